@@ -1,0 +1,39 @@
+cmake_minimum_required(VERSION 3.22)
+project(vigil VERSION 0.1.0 LANGUAGES C CXX)  # C: PCL's VTK needs it (BUILD-NOTES)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+
+option(VIGIL_BUILD_TESTS "Build the GoogleTest suite" ON)
+
+# Every dependency is a Debian 12 package; scripts/install-deps installs them.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(urdfdom REQUIRED)
+find_package(console_bridge REQUIRED)
+find_package(assimp REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+# The pipeline, one library per stage (each aliased vigil::<folder>):
+#   robot      description, kinematics, sphere model     (everything uses it)
+#   bench      benchmark harness behind `vigil bench`
+#   apps       the `vigil` command
+add_subdirectory(robot)
+add_subdirectory(bench)
+add_subdirectory(apps)
+
+if(VIGIL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

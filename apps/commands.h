@@ -1,0 +1,23 @@
+#pragma once
+// The `vigil` subcommands. Each Register* adds its subcommands to the app;
+// their callbacks throw vigil::InputError for bad input, which main() turns
+// into one line on stderr and a non-zero exit.
+
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <Eigen/Core>
+
+namespace vigil::apps {
+
+void RegisterRobotCommands(CLI::App& app);
+void RegisterBenchCommands(CLI::App& app);
+
+/// The robot YAML used when a command is given none.
+std::string DefaultRobotPath();
+
+/// Parses "v1,v2,...,vn" given to argument `arg` (e.g. "--q").
+/// @throws InputError naming `arg` for an empty list or a non-number.
+Eigen::VectorXd ParseNumberList(const std::string& text, const std::string& arg);
+
+}  // namespace vigil::apps

@@ -1,0 +1,60 @@
+// vigil: the command-line front end. See README.md for the commands.
+
+#include <exception>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "apps/commands.h"
+#include "robot/errors.h"
+
+namespace {
+
+// CLI11 reports both "vigil robot" and "vigil robot teleport" as "A
+// subcommand is required"; say which command needs one, what it expected
+// and which word it did not know.
+std::string DescribeParseError(const CLI::App& app, const CLI::ParseError& error) {
+  const CLI::App* deepest = &app;
+  std::string path = app.get_name();
+  while (!deepest->get_subcommands().empty()) {
+    deepest = deepest->get_subcommands().front();
+    path += " " + deepest->get_name();
+  }
+  const auto choices = deepest->get_subcommands({});
+  if (choices.empty() || dynamic_cast<const CLI::RequiredError*>(&error) == nullptr) {
+    return error.what();
+  }
+  std::string expected;
+  for (const CLI::App* sub : choices) expected += (expected.empty() ? "" : ", ") + sub->get_name();
+  const std::vector<std::string> unknown = deepest->remaining();
+  if (unknown.empty()) return path + ": a command is required (one of: " + expected + ")";
+  return path + ": unknown command '" + unknown.front() + "' (expected one of: " + expected + ")";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "Vigil: workspace monitoring and collision-avoiding Cartesian NMPC for "
+      "mobile manipulators",
+      "vigil"};
+  app.require_subcommand(1);
+  vigil::apps::RegisterRobotCommands(app);
+  vigil::apps::RegisterBenchCommands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    std::cerr << "vigil: error: " << DescribeParseError(app, e) << "\n";
+    return 2;
+  } catch (const vigil::InputError& e) {
+    std::cerr << "vigil: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "vigil: internal error: " << e.what() << "\n";
+    return 3;
+  }
+  return 0;
+}

@@ -1,0 +1,229 @@
+// `vigil robot check` and `vigil robot fk`.
+
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "robot/errors.h"
+#include "robot/kinematics.h"
+#include "robot/loader.h"
+
+namespace vigil::apps {
+
+namespace {
+
+using nlohmann::json;
+using robot::Model;
+
+// JSON has no infinity: unbounded limits are null.
+json LimitToJson(double value) {
+  return std::isfinite(value) ? json(value) : json(nullptr);
+}
+
+json PoseToJson(const Eigen::Vector3d& p, const Eigen::Quaterniond& quat) {
+  return {{"p", {p.x(), p.y(), p.z()}},
+          {"quat_wxyz", {quat.w(), quat.x(), quat.y(), quat.z()}}};
+}
+
+std::string FormatLimit(double value) {
+  if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(4) << value;
+  return out.str();
+}
+
+// Smallest d_R - d_R,min over the self-collision pairs at q (eqs. 14–16).
+struct SelfCollisionCheck {
+  int violations = 0;
+  double min_clearance_m = std::numeric_limits<double>::infinity();
+};
+
+SelfCollisionCheck CheckSelfCollision(const Model& model, const Eigen::VectorXd& q) {
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, q);
+  robot::ComputeSphereCentres(model, data);
+  SelfCollisionCheck out;
+  for (const robot::SelfCollisionPair& pair : model.self_collision_pairs) {
+    const double clearance =
+        (data.p_WS.col(pair.a) - data.p_WS.col(pair.b)).norm() - pair.min_distance;
+    out.min_clearance_m = std::min(out.min_clearance_m, clearance);
+    out.violations += clearance <= 0.0;
+  }
+  return out;
+}
+
+struct CheckArgs {
+  std::string robot = DefaultRobotPath();
+  bool json = false;
+  bool skip_meshes = false;
+};
+
+void RunCheck(const CheckArgs& args) {
+  robot::RobotLoadOptions options;
+  options.load_meshes = !args.skip_meshes;
+  const Model model = robot::LoadRobot(args.robot, options);
+
+  int num_meshes = 0;
+  long num_triangles = 0;
+  int num_primitives = 0;
+  for (const robot::Link& link : model.links) {
+    num_meshes += static_cast<int>(link.meshes.size());
+    num_primitives += static_cast<int>(link.primitives.size());
+    for (const robot::CollisionMesh& mesh : link.meshes) num_triangles += mesh.triangles.cols();
+  }
+  const SelfCollisionCheck home = CheckSelfCollision(model, model.home);
+
+  if (args.json) {
+    json joints = json::array();
+    for (const robot::Dof& dof : model.dofs) {
+      joints.push_back({{"name", dof.name},
+                        {"type", dof.type == robot::DofType::kRevolute ? "revolute" : "prismatic"},
+                        {"lower", LimitToJson(dof.q_min)},
+                        {"upper", LimitToJson(dof.q_max)},
+                        {"velocity", LimitToJson(dof.v_max)},
+                        {"acceleration", LimitToJson(dof.a_max)}});
+    }
+    const json out = {
+        {"robot", model.name},
+        {"file", args.robot},
+        {"base", robot::ToString(model.base)},
+        {"dof", model.num_dofs()},
+        {"end_effector", model.links[model.ee_link].name},
+        {"joints", joints},
+        {"links", model.num_urdf_links()},
+        {"meshes", num_meshes},
+        {"triangles", num_triangles},
+        {"primitives", num_primitives},
+        {"spheres", model.num_spheres()},
+        {"self_collision_pairs", model.self_collision_pairs.size()},
+        {"self_collision_excluded_link_pairs", model.self_collision_exclude.size()},
+        {"home", std::vector<double>(model.home.data(), model.home.data() + model.home.size())},
+        {"home_self_collision",
+         {{"violations", home.violations},
+          {"min_clearance_m", LimitToJson(home.min_clearance_m)}}}};
+    std::cout << out.dump(2) << "\n";
+    return;
+  }
+
+  std::cout << "robot          " << model.name << "  (" << args.robot << ")\n"
+            << "base           " << robot::ToString(model.base) << "\n"
+            << "dof            " << model.num_dofs() << "\n"
+            << "end effector   " << model.links[model.ee_link].name << "\n"
+            << "joints\n";
+  std::cout << "  " << std::left << std::setw(4) << "#" << std::setw(16) << "name"
+            << std::setw(11) << "type" << std::right << std::setw(10) << "lower"
+            << std::setw(10) << "upper" << std::setw(10) << "v_max" << std::setw(10)
+            << "a_max" << std::setw(10) << "home" << "\n";
+  for (int d = 0; d < model.num_dofs(); ++d) {
+    const robot::Dof& dof = model.dofs[d];
+    std::cout << "  " << std::left << std::setw(4) << d << std::setw(16) << dof.name
+              << std::setw(11)
+              << (dof.type == robot::DofType::kRevolute ? "revolute" : "prismatic")
+              << std::right << std::setw(10) << FormatLimit(dof.q_min) << std::setw(10)
+              << FormatLimit(dof.q_max) << std::setw(10) << FormatLimit(dof.v_max)
+              << std::setw(10) << FormatLimit(dof.a_max) << std::setw(10)
+              << FormatLimit(model.home[d]) << "\n";
+  }
+  std::cout << "  (rad, rad/s, rad/s² for revolute joints; m, m/s, m/s² for prismatic)\n"
+            << "links          " << model.num_urdf_links() << "\n"
+            << "meshes         " << num_meshes << " (" << num_triangles << " triangles"
+            << (args.skip_meshes ? ", skipped" : "") << ")\n"
+            << "spheres        " << model.num_spheres() << "\n"
+            << "self-collision " << model.self_collision_pairs.size() << " sphere pairs ("
+            << model.self_collision_exclude.size() << " link pairs excluded by config)\n"
+            << "home           " << home.violations << " self-collision violations, "
+            << "min clearance " << FormatLimit(home.min_clearance_m) << " m\n";
+}
+
+struct FkArgs {
+  std::string robot;
+  std::string urdf;
+  std::string ee;
+  std::string base = "fixed";
+  std::string q;
+  bool json = false;
+};
+
+void RunFk(const FkArgs& args) {
+  Model model;
+  if (!args.urdf.empty()) {
+    if (!args.robot.empty()) {
+      throw InputError("--urdf: give either a robot YAML or --urdf, not both");
+    }
+    if (args.ee.empty()) throw InputError("--ee: required with --urdf");
+    robot::UrdfRobotOptions options;
+    options.end_effector = args.ee;
+    options.base = args.base == "omni" ? robot::BaseType::kOmni : robot::BaseType::kFixed;
+    options.load_meshes = false;  // FK needs none
+    model = robot::LoadUrdfRobot(args.urdf, options);
+  } else {
+    robot::RobotLoadOptions options;
+    options.load_meshes = false;
+    model = robot::LoadRobot(args.robot.empty() ? DefaultRobotPath() : args.robot, options);
+  }
+  const Eigen::VectorXd q = args.q.empty() ? model.home : ParseNumberList(args.q, "--q");
+  robot::CheckConfiguration(model, q, "--q");
+
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, q);
+  const robot::Pose ee = robot::EndEffectorPose(model, data);
+  if (args.json) {
+    json links = json::object();
+    for (int l = 0; l < model.num_links(); ++l) {
+      if (model.links[l].is_virtual) continue;
+      links[model.links[l].name] = PoseToJson(data.p_WL[l], data.quat_WL[l]);
+    }
+    std::cout << json({{"ee", PoseToJson(ee.p, ee.quat)}, {"links", links}}).dump(2) << "\n";
+    return;
+  }
+  std::cout << std::fixed << std::setprecision(6);
+  const auto print = [](const std::string& name, const Eigen::Vector3d& p,
+                        const Eigen::Quaterniond& quat) {
+    std::cout << std::left << std::setw(24) << name << std::right << " p = [" << std::setw(10)
+              << p.x() << " " << std::setw(10) << p.y() << " " << std::setw(10) << p.z()
+              << "]  quat_wxyz = [" << std::setw(9) << quat.w() << " " << std::setw(9)
+              << quat.x() << " " << std::setw(9) << quat.y() << " " << std::setw(9)
+              << quat.z() << "]\n";
+  };
+  for (int l = 0; l < model.num_links(); ++l) {
+    if (!model.links[l].is_virtual) print(model.links[l].name, data.p_WL[l], data.quat_WL[l]);
+  }
+  print("end effector (" + model.links[model.ee_link].name + ")", ee.p, ee.quat);
+}
+
+}  // namespace
+
+void RegisterRobotCommands(CLI::App& app) {
+  CLI::App* robot = app.add_subcommand("robot", "Inspect a robot model");
+  robot->require_subcommand(1);
+
+  auto check_args = std::make_shared<CheckArgs>();
+  CLI::App* check = robot->add_subcommand(
+      "check", "Load a robot YAML and print its joints, limits, links, spheres and "
+               "self-collision pairs");
+  check->add_option("robot", check_args->robot, "Robot YAML (default: the embedded robot)");
+  check->add_flag("--json", check_args->json, "Print JSON");
+  check->add_flag("--skip-meshes", check_args->skip_meshes, "Do not load collision meshes");
+  check->callback([check_args] { RunCheck(*check_args); });
+
+  auto fk_args = std::make_shared<FkArgs>();
+  CLI::App* fk = robot->add_subcommand(
+      "fk", "Print every link pose and the end-effector pose (world frame) at q");
+  fk->add_option("robot", fk_args->robot, "Robot YAML (default: the embedded robot)");
+  fk->add_option("--urdf", fk_args->urdf, "Use a bare URDF instead of a robot YAML");
+  fk->add_option("--ee", fk_args->ee, "End-effector link (with --urdf)");
+  fk->add_option("--base", fk_args->base, "Base type (with --urdf)")
+      ->check(CLI::IsMember({"fixed", "omni"}));
+  fk->add_option("--q", fk_args->q,
+                 "Joint values q1,...,qn [rad or m]; omni: x,y,yaw first (default: home)");
+  fk->add_flag("--json", fk_args->json, "Print JSON");
+  fk->callback([fk_args] { RunFk(*fk_args); });
+}
+
+}  // namespace vigil::apps

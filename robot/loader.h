@@ -1,0 +1,61 @@
+#pragma once
+/// @file
+/// Building a robot::Model from a URDF (urdfdom) alone, or from Vigil's robot
+/// YAML, which names a URDF and adds what a URDF lacks: the base type, the
+/// end-effector, the home configuration, velocity and acceleration limits,
+/// the sphere model and the self-collision exclusions.
+
+#include <filesystem>
+#include <string>
+
+#include "robot/mesh_loader.h"
+#include "robot/model.h"
+
+namespace vigil::robot {
+
+/// How to turn a bare URDF into a Model.
+struct UrdfRobotOptions {
+  std::string end_effector;  ///< Required: the end-effector link's name.
+  BaseType base = BaseType::kFixed;
+  bool load_meshes = true;  ///< Load the collision meshes with assimp.
+  PackagePaths packages;    ///< For `package://` mesh paths.
+};
+
+/// Loads a URDF on its own. Limits come from the URDF (a_max = +inf, and
+/// v_max = +inf where the URDF has none, as for the omni base joints); home
+/// is zero clamped into the limits; the URDF's <sphere> collision elements
+/// become the sphere model. Collision meshes, boxes, spheres and cylinders
+/// are attached to their links.
+///
+/// Supported joints: revolute, continuous, prismatic and fixed, without
+/// mimic. The end-effector must be reached from the root through those.
+/// @throws InputError naming the file and the problem: missing or malformed
+/// file, unknown end-effector, unsupported joint, unloadable mesh.
+Model LoadUrdfRobot(const std::filesystem::path& urdf_file,
+                    const UrdfRobotOptions& options);
+
+/// Options for LoadRobot.
+struct RobotLoadOptions {
+  bool load_meshes = true;
+};
+
+/// Loads Vigil's robot YAML (format in data/robots/README.md):
+///
+///     urdf: omni_iiwa14.urdf          # relative to the YAML file
+///     end_effector: iiwa_link_ee
+///     base: omni                      # or fixed
+///     packages: {name: folder}        # optional, for package:// paths
+///     home: {joint: value, ...}       # every joint
+///     limits: {joint: {velocity: v, acceleration: a, position: [lo, hi]}}
+///     spheres: {link: [{centre: [x, y, z], radius: r}, ...]}
+///     self_collision: {exclude: [[link_a, link_b], ...]}
+///
+/// Every joint needs a positive velocity limit (from the URDF or `limits`)
+/// and an acceleration limit (from `limits`).
+/// @throws InputError as "<file>:<line>: <problem>" for missing or malformed
+/// files, unknown keys, links or joints, bad numbers, and a home
+/// configuration outside the limits; plus every LoadUrdfRobot error.
+Model LoadRobot(const std::filesystem::path& robot_yaml,
+                const RobotLoadOptions& options = {});
+
+}  // namespace vigil::robot

@@ -1,0 +1,327 @@
+// Model construction from a URDF with urdfdom: LoadUrdfRobot().
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include <console_bridge/console.h>
+#include <tinyxml.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include "robot/errors.h"
+#include "robot/loader.h"
+
+namespace vigil::robot {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// urdfdom reports why a parse failed only through console_bridge; capture the
+// first error so that it reaches the user as part of one InputError line
+// instead of as loose lines on stderr. console_bridge's handler is global:
+// loading is not meant to run concurrently.
+class CaptureConsoleErrors : public console_bridge::OutputHandler {
+ public:
+  CaptureConsoleErrors() { console_bridge::useOutputHandler(this); }
+  ~CaptureConsoleErrors() override {
+    console_bridge::restorePreviousOutputHandler();
+  }
+  CaptureConsoleErrors(const CaptureConsoleErrors&) = delete;
+  CaptureConsoleErrors& operator=(const CaptureConsoleErrors&) = delete;
+
+  void log(const std::string& text, console_bridge::LogLevel level,
+           const char* /*filename*/, int /*line*/) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR &&
+        first_error_.empty()) {
+      first_error_ = text;
+    }
+  }
+  const std::string& first_error() const { return first_error_; }
+
+ private:
+  std::string first_error_;
+};
+
+std::string ReadTextFile(const fs::path& file) {
+  if (!fs::exists(file)) {
+    throw InputError(file.string() + ": file not found");
+  }
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file.string() + ": cannot open file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+urdf::ModelInterfaceSharedPtr ParseUrdf(const fs::path& file) {
+  const std::string xml = ReadTextFile(file);
+  // urdfdom's own XML errors carry no position; TinyXML's do.
+  TiXmlDocument doc;
+  doc.Parse(xml.c_str());
+  if (doc.Error()) {
+    throw InputError(file.string() + ":" + std::to_string(doc.ErrorRow()) +
+                     ":" + std::to_string(doc.ErrorCol()) +
+                     ": malformed XML: " + doc.ErrorDesc());
+  }
+  CaptureConsoleErrors capture;
+  urdf::ModelInterfaceSharedPtr urdf = urdf::parseURDF(xml);
+  if (!urdf) {
+    const std::string reason =
+        capture.first_error().empty() ? "not a valid URDF" : capture.first_error();
+    throw InputError(file.string() + ": invalid URDF: " + reason);
+  }
+  return urdf;
+}
+
+std::string_view JointTypeName(int type) {
+  switch (type) {
+    case urdf::Joint::REVOLUTE:
+      return "revolute";
+    case urdf::Joint::CONTINUOUS:
+      return "continuous";
+    case urdf::Joint::PRISMATIC:
+      return "prismatic";
+    case urdf::Joint::FIXED:
+      return "fixed";
+    case urdf::Joint::FLOATING:
+      return "floating";
+    case urdf::Joint::PLANAR:
+      return "planar";
+    default:
+      return "unknown";
+  }
+}
+
+bool IsSupported(const urdf::Joint& joint) {
+  return joint.type == urdf::Joint::REVOLUTE ||
+         joint.type == urdf::Joint::CONTINUOUS ||
+         joint.type == urdf::Joint::PRISMATIC ||
+         joint.type == urdf::Joint::FIXED;
+}
+
+Eigen::Isometry3d ToIsometry(const urdf::Pose& pose) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = Eigen::Quaterniond(pose.rotation.w, pose.rotation.x,
+                                  pose.rotation.y, pose.rotation.z)
+                   .normalized()
+                   .toRotationMatrix();
+  X.translation() << pose.position.x, pose.position.y, pose.position.z;
+  return X;
+}
+
+// The end-effector must hang off the root through joints Vigil models.
+void CheckEndEffectorChain(const urdf::ModelInterface& urdf,
+                           const fs::path& file, const std::string& ee_name) {
+  urdf::LinkConstSharedPtr ee = urdf.getLink(ee_name);
+  if (!ee) {
+    std::vector<urdf::LinkSharedPtr> links;
+    urdf.getLinks(links);
+    std::ostringstream msg;
+    msg << file.string() << ": end-effector link '" << ee_name
+        << "' not found; the URDF has " << links.size() << " links (";
+    for (size_t i = 0; i < links.size() && i < 8; ++i) {
+      msg << (i ? ", " : "") << links[i]->name;
+    }
+    msg << (links.size() > 8 ? ", ...)" : ")");
+    throw InputError(msg.str());
+  }
+  for (urdf::LinkConstSharedPtr link = ee; link->parent_joint;
+       link = link->getParent()) {
+    const urdf::Joint& joint = *link->parent_joint;
+    if (!IsSupported(joint) || joint.mimic) {
+      throw InputError(
+          file.string() + ": end-effector '" + ee_name +
+          "' is not reachable from root '" + urdf.getRoot()->name +
+          "' by a serial chain of revolute, continuous, prismatic or fixed "
+          "joints: joint '" + joint.name + "' is " +
+          (joint.mimic ? "a mimic joint" : std::string(JointTypeName(joint.type))));
+    }
+  }
+}
+
+class UrdfModelBuilder {
+ public:
+  UrdfModelBuilder(const fs::path& file, const UrdfRobotOptions& options)
+      : file_(file), options_(options) {}
+
+  Model Build(const urdf::ModelInterface& urdf) {
+    model_.name = urdf.getName();
+    model_.base = options_.base;
+    int root_parent = -1;
+    if (options_.base == BaseType::kOmni) {
+      // Section III-A: two prismatic joints and a revolute yaw joint in the
+      // world frame ahead of the URDF root.
+      root_parent = AddVirtualLink("omni_base_x", -1, "base_x",
+                                   DofType::kPrismatic, Eigen::Vector3d::UnitX());
+      root_parent = AddVirtualLink("omni_base_y", root_parent, "base_y",
+                                   DofType::kPrismatic, Eigen::Vector3d::UnitY());
+    }
+    AddSubtree(*urdf.getRoot(), root_parent);
+    model_.ee_link = model_.FindLink(options_.end_effector);
+    VIGIL_DEMAND(model_.ee_link >= 0, "end-effector was checked to exist");
+
+    model_.home.resize(model_.num_dofs());
+    for (int i = 0; i < model_.num_dofs(); ++i) {
+      model_.home[i] = std::clamp(0.0, model_.dofs[i].q_min, model_.dofs[i].q_max);
+    }
+    model_.spheres = std::move(urdf_spheres_);
+    FinalizeModel(model_);
+    return std::move(model_);
+  }
+
+ private:
+  int AddVirtualLink(const std::string& link_name, int parent,
+                     const std::string& dof_name, DofType type,
+                     const Eigen::Vector3d& axis) {
+    Link link;
+    link.name = link_name;
+    link.parent = parent;
+    link.is_virtual = true;
+    link.axis_J = axis;
+    link.dof = AddDof(dof_name, type, model_.num_links(), -kInf, kInf, kInf);
+    model_.links.push_back(std::move(link));
+    return model_.num_links() - 1;
+  }
+
+  int AddDof(const std::string& name, DofType type, int link, double q_min,
+             double q_max, double v_max) {
+    if (model_.FindDof(name) >= 0) {
+      throw InputError(file_.string() + ": joint name '" + name +
+                       "' is used twice (Vigil names the omni base joints "
+                       "base_x, base_y, base_yaw)");
+    }
+    model_.dofs.push_back({name, type, link, q_min, q_max, v_max, kInf});
+    return model_.num_dofs() - 1;
+  }
+
+  // Depth-first, so that dofs are numbered along each path from the root.
+  void AddSubtree(const urdf::Link& ulink, int parent) {
+    if (model_.FindLink(ulink.name) >= 0) {
+      throw InputError(file_.string() + ": link name '" + ulink.name +
+                       "' clashes with a frame Vigil adds for the omni base");
+    }
+    const int index = model_.num_links();
+    Link link;
+    link.name = ulink.name;
+    link.parent = parent;
+    if (ulink.parent_joint) {
+      AddJoint(*ulink.parent_joint, index, link);
+    } else if (options_.base == BaseType::kOmni) {
+      link.axis_J = Eigen::Vector3d::UnitZ();
+      link.dof = AddDof("base_yaw", DofType::kRevolute, index, -kInf, kInf, kInf);
+    }
+    AddCollisionGeometry(ulink, index, link);
+    model_.links.push_back(std::move(link));
+    for (const auto& child : ulink.child_links) AddSubtree(*child, index);
+  }
+
+  void AddJoint(const urdf::Joint& joint, int index, Link& link) {
+    if (!IsSupported(joint)) {
+      throw InputError(file_.string() + ": joint '" + joint.name +
+                       "' has unsupported type " +
+                       std::string(JointTypeName(joint.type)));
+    }
+    if (joint.mimic) {
+      throw InputError(file_.string() + ": joint '" + joint.name +
+                       "' is a mimic joint, which Vigil does not support");
+    }
+    const Eigen::Isometry3d X_PJ = ToIsometry(joint.parent_to_joint_origin_transform);
+    link.p_PJ = X_PJ.translation();
+    link.quat_PJ = Eigen::Quaterniond(X_PJ.linear());
+    if (joint.type == urdf::Joint::FIXED) return;
+
+    const Eigen::Vector3d axis(joint.axis.x, joint.axis.y, joint.axis.z);
+    if (!(axis.norm() > 1e-9)) {
+      throw InputError(file_.string() + ": joint '" + joint.name +
+                       "' has a zero axis");
+    }
+    link.axis_J = axis.normalized();
+    double q_min = -kInf;
+    double q_max = kInf;
+    double v_max = kInf;
+    if (joint.limits) {
+      if (joint.type != urdf::Joint::CONTINUOUS) {
+        q_min = joint.limits->lower;
+        q_max = joint.limits->upper;
+      }
+      if (joint.limits->velocity > 0) v_max = joint.limits->velocity;
+    }
+    if (q_min > q_max) {
+      throw InputError(file_.string() + ": joint '" + joint.name +
+                       "' has lower limit " + std::to_string(q_min) +
+                       " above its upper limit " + std::to_string(q_max));
+    }
+    const DofType type = joint.type == urdf::Joint::PRISMATIC
+                             ? DofType::kPrismatic
+                             : DofType::kRevolute;
+    link.dof = AddDof(joint.name, type, index, q_min, q_max, v_max);
+  }
+
+  void AddCollisionGeometry(const urdf::Link& ulink, int index, Link& link) {
+    const std::string where =
+        file_.string() + ": link '" + ulink.name + "'";
+    for (const auto& collision : ulink.collision_array) {
+      if (!collision || !collision->geometry) continue;
+      const Eigen::Isometry3d X_LG = ToIsometry(collision->origin);
+      const urdf::Geometry& geometry = *collision->geometry;
+      CollisionPrimitive primitive;
+      primitive.X_LG = X_LG;
+      switch (geometry.type) {
+        case urdf::Geometry::MESH: {
+          if (!options_.load_meshes) break;
+          const auto& mesh = static_cast<const urdf::Mesh&>(geometry);
+          const fs::path path = ResolveResourcePath(
+              mesh.filename, file_.parent_path(), options_.packages, where);
+          link.meshes.push_back(LoadCollisionMesh(
+              path, Eigen::Vector3d(mesh.scale.x, mesh.scale.y, mesh.scale.z),
+              X_LG));
+          break;
+        }
+        case urdf::Geometry::BOX: {
+          const auto& box = static_cast<const urdf::Box&>(geometry);
+          primitive.kind = CollisionPrimitive::Kind::kBox;
+          primitive.size << box.dim.x, box.dim.y, box.dim.z;
+          link.primitives.push_back(primitive);
+          break;
+        }
+        case urdf::Geometry::SPHERE: {
+          const auto& sphere = static_cast<const urdf::Sphere&>(geometry);
+          primitive.kind = CollisionPrimitive::Kind::kSphere;
+          primitive.size << sphere.radius, 0, 0;
+          link.primitives.push_back(primitive);
+          urdf_spheres_.push_back({index, X_LG.translation(), sphere.radius});
+          break;
+        }
+        case urdf::Geometry::CYLINDER: {
+          const auto& cylinder = static_cast<const urdf::Cylinder&>(geometry);
+          primitive.kind = CollisionPrimitive::Kind::kCylinder;
+          primitive.size << cylinder.radius, cylinder.length, 0;
+          link.primitives.push_back(primitive);
+          break;
+        }
+        default:
+          break;
+      }
+    }
+  }
+
+  const fs::path file_;
+  const UrdfRobotOptions& options_;
+  Model model_;
+  std::vector<Sphere> urdf_spheres_;
+};
+
+}  // namespace
+
+Model LoadUrdfRobot(const fs::path& urdf_file, const UrdfRobotOptions& options) {
+  const urdf::ModelInterfaceSharedPtr urdf = ParseUrdf(urdf_file);
+  CheckEndEffectorChain(*urdf, urdf_file, options.end_effector);
+  return UrdfModelBuilder(urdf_file, options).Build(*urdf);
+}
+
+}  // namespace vigil::robot

@@ -1,0 +1,33 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test binary per folder; test files mirror the source tree.
+function(vigil_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    VIGIL_DEFAULT_ROBOT="${PROJECT_SOURCE_DIR}/data/robots/omni_iiwa14/omni_iiwa14.yaml")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+vigil_add_test(robot_test
+  SOURCES
+    robot/default_robot_test.cc
+    robot/kinematics_test.cc
+    robot/mesh_loader_test.cc
+    robot/model_test.cc
+    robot/robot_yaml_test.cc
+    robot/urdf_loader_test.cc
+  LIBS vigil::robot)
+
+vigil_add_test(bench_test
+  SOURCES bench/harness_test.cc
+  LIBS vigil::bench)
+
+vigil_add_test(apps_test
+  SOURCES apps/cli_test.cc
+  LIBS vigil::robot nlohmann_json::nlohmann_json)
+target_compile_definitions(apps_test PRIVATE VIGIL_BINARY="$<TARGET_FILE:vigil>")
+add_dependencies(apps_test vigil)

@@ -1,0 +1,193 @@
+// End-to-end tests of the `vigil` command: output formats, and one clear
+// stderr line plus a non-zero exit for every kind of bad input.
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "robot/kinematics.h"
+#include "robot/loader.h"
+#include "tests/robot/toy_robot.h"
+#include "tests/test_utils.h"
+
+namespace vigil {
+namespace {
+
+using nlohmann::json;
+using testing::TempDir;
+
+struct Output {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+
+class CliTest : public ::testing::Test {
+ protected:
+  Output Run(const std::string& args) {
+    const std::string command = std::string(VIGIL_BINARY) + " " + args + " >" +
+                                (dir_ / "stdout").string() + " 2>" + (dir_ / "stderr").string() +
+                                " </dev/null";
+    const int status = std::system(command.c_str());
+    Output output;
+    output.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    output.out = testing::ReadFile(dir_ / "stdout");
+    output.err = testing::ReadFile(dir_ / "stderr");
+    return output;
+  }
+
+  // Bad input: a non-zero exit and exactly one stderr line with every part.
+  void ExpectOneLineError(const std::string& args, const std::vector<std::string>& parts) {
+    SCOPED_TRACE("vigil " + args);
+    const Output output = Run(args);
+    EXPECT_NE(output.exit_code, 0);
+    EXPECT_NE(output.exit_code, -1) << "crashed";
+    EXPECT_EQ(std::count(output.err.begin(), output.err.end(), '\n'), 1) << output.err;
+    EXPECT_EQ(output.err.rfind("vigil: error: ", 0), 0u) << output.err;
+    for (const std::string& part : parts) {
+      EXPECT_NE(output.err.find(part), std::string::npos) << output.err << "missing: " << part;
+    }
+  }
+
+  TempDir dir_;
+};
+
+TEST_F(CliTest, RobotCheckPrintsCountsOfTheDefaultRobot) {
+  const Output output = Run("robot check");
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  EXPECT_EQ(output.err, "");
+  for (const char* part : {"dof            10", "base_yaw", "iiwa_joint_7", "links          11",
+                           "spheres        58", "self-collision 1044 sphere pairs"}) {
+    EXPECT_NE(output.out.find(part), std::string::npos) << output.out << "missing: " << part;
+  }
+}
+
+TEST_F(CliTest, RobotCheckJson) {
+  const Output output = Run(std::string("robot check ") + VIGIL_DEFAULT_ROBOT + " --json");
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(output.out);
+  EXPECT_EQ(j["dof"], 10);
+  EXPECT_EQ(j["joints"].size(), 10u);
+  EXPECT_EQ(j["joints"][0]["lower"], nullptr);  // the omni base is unbounded
+  EXPECT_EQ(j["joints"][3]["acceleration"], 8.57);
+  EXPECT_EQ(j["spheres"], 58);
+  EXPECT_EQ(j["self_collision_pairs"], 1044);
+  EXPECT_EQ(j["home_self_collision"]["violations"], 0);
+}
+
+TEST_F(CliTest, RobotFkJsonMatchesTheLibrary) {
+  const std::string q = "0.5,-0.25,1.0,0.1,0.6,-0.2,-1.4,0.3,0.8,-0.5";
+  const Output output = Run("robot fk --q=" + q + " --json");
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(output.out);
+
+  robot::RobotLoadOptions options;
+  options.load_meshes = false;
+  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT, options);
+  robot::Data data(model);
+  Eigen::VectorXd qv(10);
+  qv << 0.5, -0.25, 1.0, 0.1, 0.6, -0.2, -1.4, 0.3, 0.8, -0.5;
+  robot::ForwardKinematics(model, data, qv);
+  const robot::Pose ee = robot::EndEffectorPose(model, data);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(j["ee"]["p"][i].get<double>(), ee.p[i], 1e-12);
+  EXPECT_NEAR(j["ee"]["quat_wxyz"][0].get<double>(), ee.quat.w(), 1e-12);
+  EXPECT_NEAR(j["ee"]["quat_wxyz"][3].get<double>(), ee.quat.z(), 1e-12);
+  EXPECT_EQ(j["links"].size(), 11u);
+  EXPECT_EQ(j["links"]["iiwa_link_ee"], j["ee"]);
+  EXPECT_EQ(j["links"]["base_footprint"]["p"], json::array({0.5, -0.25, 0.0}));
+}
+
+TEST_F(CliTest, RobotFkOnABareUrdfWithOmniBase) {
+  const auto urdf = dir_.Write("toy.urdf", testing::ToyUrdf());
+  // Hand-computed in tests/robot/kinematics_test.cc: ee at (0, 2.2, 0.25).
+  const Output output = Run("robot fk --urdf " + urdf.string() +
+                            " --ee ee --base omni --json --q "
+                            "1,2,1.5707963267948966,1.5707963267948966,1.5707963267948966,0.25");
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(output.out);
+  EXPECT_NEAR(j["ee"]["p"][0].get<double>(), 0.0, 1e-12);
+  EXPECT_NEAR(j["ee"]["p"][1].get<double>(), 2.2, 1e-12);
+  EXPECT_NEAR(j["ee"]["p"][2].get<double>(), 0.25, 1e-12);
+  EXPECT_EQ(j["links"].size(), 6u);  // the URDF's links, not the base's virtual frames
+
+  const Output text = Run("robot fk --urdf " + urdf.string() + " --ee ee --q=-1,0,0.5");
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.out.find("end effector (ee)"), std::string::npos) << text.out;
+}
+
+TEST_F(CliTest, BenchKinematicsJsonHasTheCommonForm) {
+  const Output output = Run("bench kinematics --json --iterations 200");
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(output.out);
+  EXPECT_EQ(j["benchmark"], "kinematics");
+  ASSERT_GE(j["results"].size(), 4u);
+  for (const json& r : j["results"]) {
+    for (const char* key : {"name", "unit", "median", "p99", "max", "n"}) {
+      EXPECT_TRUE(r.contains(key)) << key;
+    }
+    EXPECT_LE(r["median"].get<double>(), r["p99"].get<double>());
+    EXPECT_LE(r["p99"].get<double>(), r["max"].get<double>());
+  }
+  ASSERT_EQ(j["ratios"].size(), 1u);
+  EXPECT_EQ(j["ratios"][0]["baseline"], "reference_fk_spheres_jacobians");
+}
+
+TEST_F(CliTest, BadFilesGiveOneLine) {
+  ExpectOneLineError("robot check /nonexistent/robot.yaml",
+                     {"/nonexistent/robot.yaml", "file not found"});
+  const auto yaml = dir_.Write("bad.yaml", "urdf: x.urdf\nbase: [omni\n");
+  ExpectOneLineError("robot check " + yaml.string(), {"bad.yaml:", "malformed YAML"});
+  const auto xml = dir_.Write("bad.urdf", "<robot name=\"r\"><link name=\"a\"></robot>");
+  ExpectOneLineError("robot fk --urdf " + xml.string() + " --ee a", {"bad.urdf:", "malformed XML"});
+  const auto toy = dir_.Write("toy.urdf", testing::ToyUrdf());
+  ExpectOneLineError("robot fk --urdf " + toy.string() + " --ee tcp",
+                     {"toy.urdf", "end-effector link 'tcp' not found"});
+}
+
+TEST_F(CliTest, BadRobotYamlGivesOneLine) {
+  dir_.Write("toy.urdf", testing::ToyUrdf());
+  const std::string head =
+      "urdf: toy.urdf\nend_effector: ee\nbase: fixed\nhome: {j1: 0, j2: 0, j3: 0}\n"
+      "limits: {j1: {acceleration: 1}, j2: {acceleration: 1}, j3: {acceleration: 1}}\n";
+  const auto sphere = dir_.Write("sphere.yaml",
+                                 head + "spheres: {wrist: [{centre: [0, 0, 0], radius: 1}]}\n");
+  ExpectOneLineError("robot check " + sphere.string(),
+                     {"sphere.yaml:6:", "unknown link 'wrist'"});
+  dir_.Write("junk.stl", "not a mesh");
+  dir_.Write("mesh.urdf", testing::ToyUrdf(
+                              "<collision><geometry><mesh filename=\"junk.stl\"/></geometry>"
+                              "</collision>"));
+  std::string mesh_yaml = head + "spheres: {l1: [{centre: [0, 0, 0], radius: 1}]}\n";
+  mesh_yaml.replace(0, std::string("urdf: toy.urdf").size(), "urdf: mesh.urdf");
+  const auto mesh = dir_.Write("mesh.yaml", mesh_yaml);
+  ExpectOneLineError("robot check " + mesh.string(), {"junk.stl", "cannot load mesh"});
+}
+
+TEST_F(CliTest, NotASerialChainGivesOneLine) {
+  const auto urdf = dir_.Write(
+      "float.urdf",
+      "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/>"
+      "<joint name=\"free\" type=\"floating\"><parent link=\"a\"/><child link=\"b\"/></joint>"
+      "</robot>");
+  ExpectOneLineError("robot fk --urdf " + urdf.string() + " --ee b",
+                     {"float.urdf", "not reachable from root 'a' by a serial chain"});
+}
+
+TEST_F(CliTest, BadJointValuesGiveOneLine) {
+  ExpectOneLineError("robot fk --q 0,0,0", {"--q", "expected 10 joint values", "got 3"});
+  ExpectOneLineError("robot fk --q 0,nan,0,0,0,0,0,0,0,0", {"--q", "value 2 (base_y) is nan"});
+  ExpectOneLineError("robot fk --q 0,0,zero,0,0,0,0,0,0,0", {"--q", "'zero'", "not a number"});
+  ExpectOneLineError("robot fk --q 0,0,", {"--q", "ends with a comma"});
+}
+
+TEST_F(CliTest, BadArgumentsGiveOneLine) {
+  ExpectOneLineError("", {"vigil: a command is required", "robot", "bench"});
+  ExpectOneLineError("robot teleport", {"vigil robot: unknown command 'teleport'", "check, fk"});
+  ExpectOneLineError("robot fk --base tracked --urdf x.urdf --ee a", {"--base", "tracked"});
+}
+
+}  // namespace
+}  // namespace vigil
