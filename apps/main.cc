@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
       "Vigil: workspace monitoring and collision-avoiding Cartesian NMPC for "
       "mobile manipulators",
       "vigil"};
+  app.set_version_flag("--version", VIGIL_VERSION);
   app.require_subcommand(1);
   vigil::apps::RegisterRobotCommands(app);
   vigil::apps::RegisterBenchCommands(app);

@@ -148,6 +148,7 @@ struct FkArgs {
   std::string base = "fixed";
   std::string q;
   bool json = false;
+  bool base_given = false;
 };
 
 void RunFk(const FkArgs& args) {
@@ -163,6 +164,10 @@ void RunFk(const FkArgs& args) {
     options.load_meshes = false;  // FK needs none
     model = robot::LoadUrdfRobot(args.urdf, options);
   } else {
+    if (!args.ee.empty() || args.base_given) {
+      throw InputError(std::string(args.ee.empty() ? "--base" : "--ee") +
+                       ": only with --urdf; a robot YAML names its own");
+    }
     robot::RobotLoadOptions options;
     options.load_meshes = false;
     model = robot::LoadRobot(args.robot.empty() ? DefaultRobotPath() : args.robot, options);
@@ -223,7 +228,10 @@ void RegisterRobotCommands(CLI::App& app) {
   fk->add_option("--q", fk_args->q,
                  "Joint values q1,...,qn [rad or m]; omni: x,y,yaw first (default: home)");
   fk->add_flag("--json", fk_args->json, "Print JSON");
-  fk->callback([fk_args] { RunFk(*fk_args); });
+  fk->callback([fk, fk_args] {
+    fk_args->base_given = fk->count("--base") > 0;
+    RunFk(*fk_args);
+  });
 }
 
 }  // namespace vigil::apps

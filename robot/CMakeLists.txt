@@ -13,4 +13,6 @@ target_include_directories(vigil_robot PUBLIC
 # Eigen is in the public headers; the file formats are not.
 target_link_libraries(vigil_robot
   PUBLIC Eigen3::Eigen
-  PRIVATE urdfdom::urdfdom_model console_bridge::console_bridge assimp::assimp yaml-cpp)
+  PRIVATE urdfdom::urdfdom_model console_bridge::console_bridge ${TINYXML_LIBRARY}
+          assimp::assimp yaml-cpp)
+target_include_directories(vigil_robot PRIVATE ${TINYXML_INCLUDE_DIR})

@@ -187,6 +187,9 @@ TEST_F(CliTest, BadArgumentsGiveOneLine) {
   ExpectOneLineError("", {"vigil: a command is required", "robot", "bench"});
   ExpectOneLineError("robot teleport", {"vigil robot: unknown command 'teleport'", "check, fk"});
   ExpectOneLineError("robot fk --base tracked --urdf x.urdf --ee a", {"--base", "tracked"});
+  ExpectOneLineError("robot fk --ee iiwa_link_7", {"--ee", "only with --urdf"});
+  ExpectOneLineError("robot fk --base omni", {"--base", "only with --urdf"});
+  ExpectOneLineError("robot fk --urdf x.urdf", {"--ee", "required with --urdf"});
 }
 
 }  // namespace
