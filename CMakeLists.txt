@@ -31,7 +31,7 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 # The pipeline, one library per stage (each aliased vigil::<folder>):
 #   robot      description, kinematics, sphere model     (everything uses it)
 #   bench      benchmark harness behind `vigil bench`
-#   apps       the `vigil` command
+#   apps       the `vigil` command and its subcommands
 add_subdirectory(robot)
 add_subdirectory(bench)
 add_subdirectory(apps)

@@ -1,13 +1,18 @@
-add_executable(vigil
+# The `vigil` subcommands (vigil::apps) and the executable that runs them.
+add_library(vigil_apps
   bench_commands.cc
   common.cc
-  main.cc
   robot_commands.cc
 )
-target_include_directories(vigil PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(vigil PRIVATE vigil::robot vigil::bench CLI11::CLI11
-  nlohmann_json::nlohmann_json)
+add_library(vigil::apps ALIAS vigil_apps)
+target_include_directories(vigil_apps PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
+target_link_libraries(vigil_apps
+  PUBLIC CLI11::CLI11 Eigen3::Eigen
+  PRIVATE vigil::robot vigil::bench nlohmann_json::nlohmann_json)
 # The embedded default robot, used when a command names no robot YAML.
-target_compile_definitions(vigil PRIVATE
-  VIGIL_VERSION="${PROJECT_VERSION}"
+target_compile_definitions(vigil_apps PRIVATE
   VIGIL_DEFAULT_ROBOT="${PROJECT_SOURCE_DIR}/data/robots/omni_iiwa14/omni_iiwa14.yaml")
+
+add_executable(vigil main.cc)
+target_link_libraries(vigil PRIVATE vigil::apps vigil::robot)
+target_compile_definitions(vigil PRIVATE VIGIL_VERSION="${PROJECT_VERSION}")
