@@ -25,14 +25,18 @@ find_package(assimp REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(TBB REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
 # The pipeline, one library per stage (each aliased vigil::<folder>):
 #   robot      description, kinematics, sphere model     (everything uses it)
+#   raycast    Embree scenes, the instanced robot, packet queries
 #   bench      benchmark harness behind `vigil bench`
 #   apps       the `vigil` command and its subcommands
 add_subdirectory(robot)
+add_subdirectory(raycast)
 add_subdirectory(bench)
 add_subdirectory(apps)
 

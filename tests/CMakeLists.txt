@@ -22,6 +22,12 @@ vigil_add_test(robot_test
     robot/urdf_loader_test.cc
   LIBS vigil::robot)
 
+vigil_add_test(raycast_test
+  SOURCES
+    raycast/robot_scene_test.cc
+    raycast/scene_test.cc
+  LIBS vigil::raycast)
+
 vigil_add_test(bench_test
   SOURCES bench/harness_test.cc
   LIBS vigil::bench)
