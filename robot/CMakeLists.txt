@@ -5,6 +5,7 @@ add_library(vigil_robot
   model.cc
   reference_kinematics.cc
   robot_yaml.cc
+  yaml_reader.cc
   urdf_loader.cc
 )
 add_library(vigil::robot ALIAS vigil_robot)

@@ -4,108 +4,15 @@
 #include <set>
 #include <sstream>
 
-#include <yaml-cpp/yaml.h>
-
 #include "robot/errors.h"
 #include "robot/loader.h"
+#include "robot/yaml_reader.h"
 
 namespace vigil::robot {
 
 namespace fs = std::filesystem;
 
 namespace {
-
-// Turns YAML problems into "<file>:<line>: <field>: <problem>".
-class YamlReader {
- public:
-  explicit YamlReader(fs::path file) : file_(std::move(file)) {}
-
-  [[noreturn]] void Fail(const YAML::Node& node, const std::string& field,
-                         const std::string& problem) const {
-    std::ostringstream msg;
-    msg << file_.string();
-    if (node.IsDefined() && node.Mark().line >= 0) {
-      msg << ":" << node.Mark().line + 1;
-    }
-    msg << ": " << field << ": " << problem;
-    throw InputError(msg.str());
-  }
-
-  YAML::Node Load() const {
-    if (!fs::exists(file_)) throw InputError(file_.string() + ": file not found");
-    try {
-      YAML::Node root = YAML::LoadFile(file_.string());
-      if (!root.IsMap()) {
-        throw InputError(file_.string() + ": expected a YAML map of robot settings");
-      }
-      return root;
-    } catch (const YAML::ParserException& e) {
-      throw InputError(file_.string() + ":" + std::to_string(e.mark.line + 1) +
-                       ":" + std::to_string(e.mark.column + 1) +
-                       ": malformed YAML: " + e.msg);
-    } catch (const YAML::BadFile&) {
-      throw InputError(file_.string() + ": cannot open file");
-    }
-  }
-
-  const YAML::Node Required(const YAML::Node& map, const std::string& key) const {
-    const YAML::Node node = map[key];
-    if (!node) Fail(map, key, "required key is missing");
-    return node;
-  }
-
-  std::string String(const YAML::Node& node, const std::string& field) const {
-    if (!node.IsScalar()) Fail(node, field, "expected a string");
-    return node.Scalar();
-  }
-
-  double Number(const YAML::Node& node, const std::string& field) const {
-    double value = 0.0;
-    if (!node.IsScalar() || !YAML::convert<double>::decode(node, value)) {
-      Fail(node, field, "expected a number, found '" +
-                            (node.IsScalar() ? node.Scalar() : "a collection") + "'");
-    }
-    if (!std::isfinite(value)) Fail(node, field, "expected a finite number");
-    return value;
-  }
-
-  double Positive(const YAML::Node& node, const std::string& field) const {
-    const double value = Number(node, field);
-    if (!(value > 0)) Fail(node, field, "expected a positive number");
-    return value;
-  }
-
-  Eigen::Vector3d Vector3(const YAML::Node& node, const std::string& field) const {
-    if (!node.IsSequence() || node.size() != 3) {
-      Fail(node, field, "expected a list of 3 numbers [x, y, z]");
-    }
-    return {Number(node[0], field), Number(node[1], field), Number(node[2], field)};
-  }
-
-  void CheckKeys(const YAML::Node& map, const std::string& field,
-                 const std::set<std::string>& allowed) const {
-    if (!map.IsMap()) Fail(map, field, "expected a map");
-    for (const auto& entry : map) {
-      const std::string key = entry.first.Scalar();
-      if (!allowed.count(key)) {
-        std::string expected;
-        for (const auto& name : allowed) expected += (expected.empty() ? "" : ", ") + name;
-        Fail(entry.first, field.empty() ? key : field + "." + key,
-             "unknown key (expected one of: " + expected + ")");
-      }
-    }
-  }
-
-  const fs::path& file() const { return file_; }
-
- private:
-  fs::path file_;
-};
-
-fs::path RelativeTo(const fs::path& yaml_file, const std::string& path) {
-  const fs::path p(path);
-  return p.is_absolute() ? p : (yaml_file.parent_path() / p).lexically_normal();
-}
 
 int LinkOrFail(const YamlReader& yaml, const Model& model, const YAML::Node& node,
                const std::string& field) {
@@ -151,11 +58,11 @@ Model LoadRobot(const fs::path& robot_yaml, const RobotLoadOptions& options) {
     if (!packages.IsMap()) yaml.Fail(packages, "packages", "expected a map of name: folder");
     for (const auto& entry : packages) {
       urdf_options.packages[entry.first.Scalar()] =
-          RelativeTo(robot_yaml, yaml.String(entry.second, "packages." + entry.first.Scalar()));
+          yaml.Path(yaml.String(entry.second, "packages." + entry.first.Scalar()));
     }
   }
   const fs::path urdf_file =
-      RelativeTo(robot_yaml, yaml.String(yaml.Required(root, "urdf"), "urdf"));
+      yaml.Path(yaml.String(yaml.Required(root, "urdf"), "urdf"));
   Model model = LoadUrdfRobot(urdf_file, urdf_options);
   if (const YAML::Node name = root["name"]) model.name = yaml.String(name, "name");
 
