@@ -33,10 +33,12 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 # The pipeline, one library per stage (each aliased vigil::<folder>):
 #   robot      description, kinematics, sphere model     (everything uses it)
 #   raycast    Embree scenes, the instanced robot, packet queries
+#   perception sensors, simulated sensors, self-filter, readers
 #   bench      benchmark harness behind `vigil bench`
 #   apps       the `vigil` command and its subcommands
 add_subdirectory(robot)
 add_subdirectory(raycast)
+add_subdirectory(perception)
 add_subdirectory(bench)
 add_subdirectory(apps)
 

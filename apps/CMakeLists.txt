@@ -9,9 +9,8 @@ target_include_directories(vigil_apps PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_
 target_link_libraries(vigil_apps
   PUBLIC CLI11::CLI11 Eigen3::Eigen
   PRIVATE vigil::robot vigil::bench nlohmann_json::nlohmann_json)
-# The embedded default robot, used when a command names no robot YAML.
-target_compile_definitions(vigil_apps PRIVATE
-  VIGIL_DEFAULT_ROBOT="${PROJECT_SOURCE_DIR}/data/robots/omni_iiwa14/omni_iiwa14.yaml")
+# The embedded default data, used when a command names no file.
+target_compile_definitions(vigil_apps PRIVATE VIGIL_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 
 add_executable(vigil main.cc)
 target_link_libraries(vigil PRIVATE vigil::apps vigil::robot)

@@ -6,6 +6,7 @@
 
 #include "apps/commands.h"
 #include "bench/kinematics_bench.h"
+#include "bench/selffilter_bench.h"
 #include "robot/loader.h"
 
 namespace vigil::apps {
@@ -48,6 +49,24 @@ void RegisterBenchCommands(CLI::App& app) {
     bench_options.iterations = args->iterations;
     Print(bench::RunKinematicsBench(model, bench_options), args->json);
   });
+
+  auto sf = std::make_shared<bench::SelfFilterBenchOptions>();
+  auto sf_json = std::make_shared<bool>(false);
+  sf->robot = DefaultRobotPath();
+  sf->rig = DefaultRigPath();
+  sf->world = DataPath("worlds/cell.yaml");
+  CLI::App* selffilter = bench->add_subcommand(
+      "selffilter",
+      "The robot self-filter on one frame set (2 depth cameras + 2 laser scanners) vs a raw "
+      "Embree packet loop");
+  selffilter->add_option("--robot", sf->robot, "Robot YAML");
+  selffilter->add_option("--rig", sf->rig, "Sensor rig YAML");
+  selffilter->add_option("--world", sf->world, "World YAML the frames are simulated in");
+  selffilter->add_option("--time", sf->time_s, "World time [s]");
+  selffilter->add_option("--iterations", sf->iterations, "Timed frame sets")->check(CLI::Range(10, 100000));
+  selffilter->add_option("--threads", sf->threads, "TBB threads")->check(CLI::Range(1, 256));
+  selffilter->add_flag("--json", *sf_json, "Print JSON");
+  selffilter->callback([sf, sf_json] { Print(bench::RunSelfFilterBench(*sf), *sf_json); });
 }
 
 }  // namespace vigil::apps

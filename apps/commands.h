@@ -13,8 +13,12 @@ namespace vigil::apps {
 void RegisterRobotCommands(CLI::App& app);
 void RegisterBenchCommands(CLI::App& app);
 
+/// A file of the embedded default data, e.g. DataPath("worlds/cell.yaml").
+std::string DataPath(const std::string& relative);
 /// The robot YAML used when a command is given none.
 std::string DefaultRobotPath();
+/// The sensor rig of the default robot (the paper's Fig. 2).
+std::string DefaultRigPath();
 
 /// Parses "v1,v2,...,vn" given to argument `arg` (e.g. "--q").
 /// @throws InputError naming `arg` for an empty list or a non-number.

@@ -7,7 +7,13 @@
 
 namespace vigil::apps {
 
-std::string DefaultRobotPath() { return VIGIL_DEFAULT_ROBOT; }
+std::string DataPath(const std::string& relative) {
+  return std::string(VIGIL_DATA_DIR) + "/" + relative;
+}
+
+std::string DefaultRobotPath() { return DataPath("robots/omni_iiwa14/omni_iiwa14.yaml"); }
+
+std::string DefaultRigPath() { return DataPath("sensors/omni_iiwa14_rig.yaml"); }
 
 Eigen::VectorXd ParseNumberList(const std::string& text, const std::string& arg) {
   if (!text.empty() && text.back() == ',') {

@@ -33,6 +33,10 @@ nlohmann::ordered_json Report::ToJson() const {
     out["ratios"].push_back(
         {{"name", r.name}, {"baseline", r.baseline}, {"value", r.value}});
   }
+  if (!metrics.empty()) {
+    out["metrics"] = nlohmann::ordered_json::object();
+    for (const Metric& m : metrics) out["metrics"][m.name] = m.value;
+  }
   return out;
 }
 
@@ -55,6 +59,9 @@ std::string Report::ToTable() const {
   for (const Ratio& r : ratios) {
     out << "ratio " << r.baseline << " / " << r.name << " = "
         << std::setprecision(2) << r.value << "x\n";
+  }
+  for (const Metric& m : metrics) {
+    out << m.name << " = " << std::setprecision(3) << m.value << "\n";
   }
   return out.str();
 }

@@ -7,7 +7,8 @@
 ///    "results": [{"name", "unit": "us"|"ms", "median", "p99", "max", "n"}],
 ///    "ratios":  [{"name", "baseline", "value"}]}
 /// A ratio is baseline median / result median, both measured in the same
-/// process on the same input.
+/// process on the same input. A benchmark may add "metrics": named numbers
+/// derived from the medians, such as Mrays/s.
 
 #include <chrono>
 #include <functional>
@@ -33,10 +34,16 @@ struct Ratio {
   double value = 0.0;    ///< baseline.median / name.median (> 1: faster).
 };
 
+struct Metric {
+  std::string name;  ///< Says its unit, e.g. "selffilter_mrays_per_s".
+  double value = 0.0;
+};
+
 struct Report {
   std::string benchmark;
   std::vector<Result> results;
   std::vector<Ratio> ratios;
+  std::vector<Metric> metrics;
 
   const Result& Find(const std::string& name) const;
   /// Appends the ratio baseline.median / result.median.

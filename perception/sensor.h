@@ -76,7 +76,8 @@ struct Sensor {
   Eigen::Vector3d RayDirection(int i) const;
   /// Is value a return (finite, within range)?
   bool IsReturn(float value) const {
-    return value >= min_range && value <= max_range;  // false for NaN
+    return value >= static_cast<float>(min_range) &&
+           value <= static_cast<float>(max_range);  // false for NaN
   }
 };
 

@@ -21,6 +21,8 @@ struct RobotSceneOptions {
   /// model inflation); per-link entries override it.
   double scale = 1.0;
   std::map<std::string, double> link_scale;
+  /// Cell size of the culling spheres [m] (see RobotScene::cull_spheres).
+  double cull_cell_m = 0.08;
 };
 
 /// A bounding sphere of one link's (scaled) geometry, in the link frame.
@@ -44,8 +46,14 @@ class RobotScene {
   const Scene& scene() const { return top_; }
   /// The link an instance id belongs to, or -1.
   int LinkOfInstance(std::uint32_t inst_id) const;
-  /// Per link (Model::links order).
+  /// Per link (Model::links order): one sphere around all its geometry.
   const std::vector<LinkBound>& link_bounds() const { return bounds_; }
+  /// Per link: small spheres that together contain all of its geometry, for
+  /// culling rays that cannot meet the robot. Triangles are split until no
+  /// edge exceeds cull_cell_m, grouped by the grid cell of their centroid,
+  /// and each group gets the sphere around its triangles' vertices; since a
+  /// sphere is convex, it holds every triangle of its group whole.
+  const std::vector<std::vector<LinkBound>>& cull_spheres() const { return cull_spheres_; }
   /// Per link: its scale factor.
   double link_scale(int link) const { return scales_[link]; }
   int num_triangles() const { return num_triangles_; }
@@ -58,6 +66,7 @@ class RobotScene {
   std::vector<int> instance_link_;    // per instance id: its link
   std::vector<double> scales_;
   std::vector<LinkBound> bounds_;
+  std::vector<std::vector<LinkBound>> cull_spheres_;
   int num_triangles_ = 0;
 };
 

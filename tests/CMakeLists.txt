@@ -8,6 +8,7 @@ function(vigil_add_test name)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
+    VIGIL_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     VIGIL_DEFAULT_ROBOT="${PROJECT_SOURCE_DIR}/data/robots/omni_iiwa14/omni_iiwa14.yaml")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
@@ -27,6 +28,14 @@ vigil_add_test(raycast_test
     raycast/robot_scene_test.cc
     raycast/scene_test.cc
   LIBS vigil::raycast)
+
+vigil_add_test(perception_test
+  SOURCES
+    perception/self_filter_test.cc
+    perception/sensor_test.cc
+    perception/simulator_test.cc
+    perception/world_test.cc
+  LIBS vigil::perception)
 
 vigil_add_test(bench_test
   SOURCES bench/harness_test.cc

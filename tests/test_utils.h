@@ -42,6 +42,14 @@ class TempDir {
   std::filesystem::path path_;
 };
 
+/// `text` with the first `from` replaced by `to`; fails the test if absent.
+inline std::string Replace(std::string text, const std::string& from, const std::string& to) {
+  const size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << "'" << from << "' not in the text";
+  if (at == std::string::npos) return text;
+  return text.replace(at, from.size(), to);
+}
+
 inline std::string ReadFile(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};

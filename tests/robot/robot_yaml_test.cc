@@ -36,11 +36,7 @@ self_collision:
 )";
 }
 
-std::string Replace(std::string text, const std::string& from, const std::string& to) {
-  const size_t at = text.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  return text.replace(at, from.size(), to);
-}
+using testing::Replace;
 
 class RobotYamlTest : public ::testing::Test {
  protected:

@@ -1,0 +1,226 @@
+#include "perception/self_filter.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include <tbb/parallel_for.h>
+
+#include "perception/ray_tiles.h"
+#include "robot/errors.h"
+
+namespace vigil::perception {
+
+int LabelledFrame::Count(PixelLabel label) const {
+  return static_cast<int>(std::count(labels.begin(), labels.end(), label));
+}
+
+SelfFilter::SelfFilter(const robot::Model& model, const SensorRig& rig,
+                       const SelfFilterOptions& options)
+    : model_(model), rig_(rig), options_(options) {
+  if (options.padding_m < 0 || options.padding_sigmas < 0) {
+    throw InputError("self-filter: padding cannot be negative");
+  }
+  link_padding_.assign(model.num_links(), static_cast<float>(options.padding_m));
+  for (const auto& [name, padding] : options.link_padding_m) {
+    const int link = model.FindLink(name);
+    if (link < 0) throw InputError("self-filter: link_padding names unknown link '" + name + "'");
+    if (padding < 0) throw InputError("self-filter: padding of '" + name + "' cannot be negative");
+    link_padding_[link] = static_cast<float>(padding);
+  }
+  max_padding_ = *std::max_element(link_padding_.begin(), link_padding_.end());
+}
+
+namespace {
+
+// The pixel interval [lo, hi] covered by a sphere's projection along one
+// image axis: the tangent planes through the camera centre that contain the
+// other image axis touch the sphere at angles α ± β, where α is the
+// centre's bearing in that plane and sin β = r / distance.
+// Returns false when the sphere is entirely behind the camera on this axis.
+bool ProjectedInterval(double lateral, double z, double r, double f, double c, double& lo,
+                       double& hi) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const double d = std::hypot(lateral, z);
+  if (d <= r) {
+    lo = -kInf;
+    hi = kInf;
+    return true;
+  }
+  const double alpha = std::atan2(lateral, z);
+  const double beta = std::asin(r / d);
+  const double a0 = alpha - beta;
+  const double a1 = alpha + beta;
+  if (a0 >= M_PI / 2 || a1 <= -M_PI / 2) return false;
+  lo = a0 <= -M_PI / 2 ? -kInf : f * std::tan(a0) + c;
+  hi = a1 >= M_PI / 2 ? kInf : f * std::tan(a1) + c;
+  return true;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> SelfFilter::RobotTiles(int s, const Eigen::Isometry3d& X_WS,
+                                                 const raycast::RobotScene& robot,
+                                                 const robot::Data& data) const {
+  const Sensor& sensor = rig_.sensors[s];
+  const RayTiles tiles(sensor);
+  if (sensor.type != SensorType::kDepthCamera) return std::vector<std::uint8_t>(tiles.num_tiles(), 1);
+  std::vector<std::uint8_t> mask(tiles.num_tiles(), 0);
+  const PinholeIntrinsics& cam = sensor.camera;
+  const Eigen::Isometry3d X_SW = X_WS.inverse();
+  // Only a ray that meets the robot's geometry can be labelled robot or
+  // robot shadow (the padding reaches along rays, not across them), so the
+  // spheres need no widening beyond float round-off.
+  constexpr double kWiden = 1e-3;
+  for (int l = 0; l < model_.num_links(); ++l) {
+    for (const raycast::LinkBound& sphere : robot.cull_spheres()[l]) {
+      const Eigen::Vector3d c_S = X_SW * (data.p_WL[l] + data.R_WL[l] * sphere.centre_L);
+      const double r = sphere.radius + kWiden;
+      if (c_S.z() + r <= 0 || c_S.z() - r > sensor.max_range) continue;
+      double u0, u1, v0, v1;
+      if (!ProjectedInterval(c_S.x(), c_S.z(), r, cam.fx, cam.cx, u0, u1)) continue;
+      if (!ProjectedInterval(c_S.y(), c_S.z(), r, cam.fy, cam.cy, v0, v1)) continue;
+      // Pixel u covers [u − ½, u + ½).
+      const int pu0 = static_cast<int>(std::floor(std::max(u0 + 0.5, 0.0)));
+      const int pu1 = static_cast<int>(std::floor(std::min(u1 + 0.5, cam.width - 1.0)));
+      const int pv0 = static_cast<int>(std::floor(std::max(v0 + 0.5, 0.0)));
+      const int pv1 = static_cast<int>(std::floor(std::min(v1 + 0.5, cam.height - 1.0)));
+      if (pu0 > pu1 || pv0 > pv1) continue;
+      for (int ty = pv0 / RayTiles::kTile; ty <= pv1 / RayTiles::kTile; ++ty) {
+        for (int tx = pu0 / RayTiles::kTile; tx <= pu1 / RayTiles::kTile; ++tx) {
+          mask[ty * tiles.tiles_x() + tx] = 1;
+        }
+      }
+    }
+  }
+  return mask;
+}
+
+void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
+                       const raycast::RobotScene& robot, const robot::Data& data,
+                       LabelledFrame& out) const {
+  if (frame.sensor < 0 || frame.sensor >= static_cast<int>(rig_.sensors.size())) {
+    throw InputError("self-filter: frame names sensor " + std::to_string(frame.sensor) +
+                     ", but the rig has " + std::to_string(rig_.sensors.size()));
+  }
+  const Sensor& sensor = rig_.sensors[frame.sensor];
+  if (frame.width != sensor.width() || frame.height != sensor.height() ||
+      static_cast<int>(frame.values.size()) != sensor.num_rays()) {
+    throw InputError("sensor '" + sensor.name + "': frame is " + std::to_string(frame.width) + "x" +
+                     std::to_string(frame.height) + " with " + std::to_string(frame.values.size()) +
+                     " values, the sensor has " + std::to_string(sensor.width()) + "x" +
+                     std::to_string(sensor.height()));
+  }
+  const int n = sensor.num_rays();
+  out.sensor = frame.sensor;
+  out.stamp_s = frame.stamp_s;
+  out.X_WS = X_WS;
+  out.width = frame.width;
+  out.height = frame.height;
+  out.labels.resize(n);
+  out.robot_values.resize(n);
+  out.obstacle_rays.resize(n);
+  out.obstacle_points_W.resize(n);
+
+  const RayTiles tiles(sensor);
+  const std::vector<std::uint8_t> robot_tiles = RobotTiles(frame.sensor, X_WS, robot, data);
+  const Eigen::Isometry3f X = X_WS.cast<float>();
+  const float sigmas = static_cast<float>(options_.padding_sigmas);
+  const float max_range = static_cast<float>(sensor.max_range);
+  const auto padding = [&](int link, float value) {
+    return link_padding_[link] + sigmas * static_cast<float>(sensor.noise.Sigma(value));
+  };
+
+  // Pass 1, per row of tiles: every ray is obstacle or no-return unless its
+  // tile may hold the robot; those tiles are traced and relabelled. Then the
+  // row's obstacles are counted, and pass 2 writes each row's obstacle
+  // points at its offset. Rows are contiguous in memory (row-major images).
+  const int rows = tiles.tiles_y();
+  const int per_row = tiles.tiles_x();
+  const int row_height = sensor.type == SensorType::kDepthCamera ? RayTiles::kTile : 1;
+  const auto row_range = [&](int row) {
+    const int begin = row * row_height * frame.width;
+    return std::pair<int, int>(begin, std::min(n, begin + row_height * frame.width));
+  };
+  std::vector<int> row_obstacles(rows + 1, 0);
+  std::vector<int> row_cast(rows, 0);
+  tbb::parallel_for(0, rows, [&](int row) {
+    const auto [begin, end] = row_range(row);
+    for (int i = begin; i < end; ++i) {
+      out.labels[i] = sensor.IsReturn(frame.values[i]) ? PixelLabel::kObstacle : PixelLabel::kNoReturn;
+      out.robot_values[i] = kNoReturn;
+    }
+    for (int tile = row * per_row; tile < (row + 1) * per_row; ++tile) {
+      if (!robot_tiles[tile]) continue;
+      int rays[16];
+      const int count = tiles.Rays(tile, rays);
+      float t_far[16];
+      for (int lane = 0; lane < count; ++lane) {
+        const float m = frame.values[rays[lane]];
+        t_far[lane] = sensor.IsReturn(m)
+                          ? std::min(max_range, m + max_padding_ + sigmas * static_cast<float>(sensor.noise.Sigma(m)))
+                          : max_range;
+      }
+      raycast::RayHitPacket16 packet;
+      tiles.FillPacket(X, rays, count, t_far, packet);
+      robot.scene().Intersect16(packet);
+      row_cast[row] += count;
+      for (int lane = 0; lane < count; ++lane) {
+        if (packet.geom_id[lane] == raycast::kNoHit) continue;
+        const int i = rays[lane];
+        const float m = frame.values[i];
+        const float r = packet.tfar[lane];
+        out.robot_values[i] = r;
+        if (!sensor.IsReturn(m)) continue;
+        const float pad = padding(robot.LinkOfInstance(packet.inst_id[lane]), m);
+        if (std::abs(m - r) <= pad) {
+          out.labels[i] = PixelLabel::kRobot;
+        } else if (r < m - pad) {
+          out.labels[i] = PixelLabel::kRobotShadow;
+        }
+      }
+    }
+    int obstacles = 0;
+    for (int i = begin; i < end; ++i) obstacles += out.labels[i] == PixelLabel::kObstacle;
+    row_obstacles[row + 1] = obstacles;
+  });
+  std::partial_sum(row_obstacles.begin(), row_obstacles.end(), row_obstacles.begin());
+  out.num_robot_rays_cast = std::accumulate(row_cast.begin(), row_cast.end(), 0);
+
+  // p_W = o + value · R_WS · dir_S(i); for a camera dir_S is affine in
+  // (u, v), so it is built from R's columns without a division per pixel.
+  const Eigen::Vector3f o = X.translation();
+  const Eigen::Matrix3f R = X.linear();
+  const bool camera = sensor.type == SensorType::kDepthCamera;
+  const float inv_fx = camera ? static_cast<float>(1.0 / sensor.camera.fx) : 0.0f;
+  const float inv_fy = camera ? static_cast<float>(1.0 / sensor.camera.fy) : 0.0f;
+  const float cx = static_cast<float>(sensor.camera.cx);
+  const float cy = static_cast<float>(sensor.camera.cy);
+  tbb::parallel_for(0, rows, [&](int row) {
+    const auto [begin, end] = row_range(row);
+    int k = row_obstacles[row];
+    if (!camera) {
+      for (int i = begin; i < end; ++i) {
+        if (out.labels[i] != PixelLabel::kObstacle) continue;
+        out.obstacle_points_W[k] = o + frame.values[i] * (R * sensor.RayDirection(i).cast<float>());
+        out.obstacle_rays[k++] = i;
+      }
+      return;
+    }
+    for (int v = begin / frame.width; v < end / frame.width; ++v) {
+      const Eigen::Vector3f d_row = R.col(2) + ((v - cy) * inv_fy) * R.col(1);
+      const Eigen::Vector3f d_u = inv_fx * R.col(0);
+      for (int u = 0, i = v * frame.width; u < frame.width; ++u, ++i) {
+        if (out.labels[i] != PixelLabel::kObstacle) continue;
+        out.obstacle_points_W[k] = o + frame.values[i] * (d_row + (u - cx) * d_u);
+        out.obstacle_rays[k++] = i;
+      }
+    }
+  });
+  const int total = row_obstacles[rows];
+  out.obstacle_rays.resize(total);
+  out.obstacle_points_W.resize(total);
+}
+
+}  // namespace vigil::perception

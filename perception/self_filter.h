@@ -1,0 +1,96 @@
+#pragma once
+/// @file
+/// The robot self-filter (paper, Section II; Vigil ray casts the robot's
+/// meshes with Embree instead of the GPU Realtime URDF Filter).
+///
+/// For every ray of a frame it casts the same ray against the robot at the
+/// frame's configuration and labels the measurement:
+///  - kRobot:       the measurement lies within the padding of the robot's
+///                  surface along the ray;
+///  - kRobotShadow: the ray passes through the robot before its measured
+///                  value (the robot hides what lies behind it);
+///  - kObstacle:    any other return;
+///  - kNoReturn:    no return.
+/// Padding along the ray is padding_m (per link, default for all) plus
+/// padding_sigmas × the sensor's noise σ at the measured value; the model can
+/// also be inflated per link with raycast::RobotSceneOptions::scale.
+///
+/// Robot rays are cast only where the robot can appear: camera tiles that
+/// the projected bounding spheres of the links overlap. Every other ray is
+/// obstacle or no-return directly.
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "perception/frame.h"
+#include "perception/sensor.h"
+#include "raycast/robot_scene.h"
+#include "robot/kinematics.h"
+
+namespace vigil::perception {
+
+enum class PixelLabel : std::uint8_t { kNoReturn = 0, kObstacle = 1, kRobot = 2, kRobotShadow = 3 };
+
+struct SelfFilterOptions {
+  double padding_m = 0.02;                       ///< Along the ray, every link.
+  std::map<std::string, double> link_padding_m;  ///< Overrides per link.
+  double padding_sigmas = 3.0;                   ///< Plus this many noise σ.
+};
+
+/// One frame after the self-filter.
+struct LabelledFrame {
+  int sensor = -1;
+  double stamp_s = 0.0;
+  Eigen::Isometry3d X_WS = Eigen::Isometry3d::Identity();
+  int width = 0;
+  int height = 0;
+  std::vector<PixelLabel> labels;  ///< Per ray.
+  /// Per ray: the value (depth or range) where the ray first meets the
+  /// robot, NaN where it does not. Traced up to the return plus padding, or
+  /// to max_range for rays without a return. Finite entries are the
+  /// robot-shadow rays: beyond them space is occluded by the robot.
+  std::vector<float> robot_values;
+  /// Obstacle returns in the world frame, and the ray each came from.
+  std::vector<Eigen::Vector3f> obstacle_points_W;
+  std::vector<int> obstacle_rays;
+  int num_robot_rays_cast = 0;  ///< Rays traced against the robot.
+
+  int Count(PixelLabel label) const;
+};
+
+class SelfFilter {
+ public:
+  /// @throws InputError for link_padding_m naming an unknown link or a
+  /// negative padding.
+  SelfFilter(const robot::Model& model, const SensorRig& rig, const SelfFilterOptions& options = {});
+
+  /// Labels `frame` of sensor frame.sensor at pose X_WS. `robot` must be at
+  /// the frame's configuration, with `data` its forward kinematics. Reuses
+  /// out's storage. Thread-safe: frames of different sensors can be filtered
+  /// concurrently; each frame's tiles run in parallel on TBB.
+  /// @throws InputError when the frame's size does not match its sensor.
+  void Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
+             const raycast::RobotScene& robot, const robot::Data& data,
+             LabelledFrame& out) const;
+
+  /// Tiles of the camera `sensor` at X_WS where the robot can appear (1) or
+  /// cannot (0), from the projected bounding spheres of the links. Lasers:
+  /// every tile.
+  std::vector<std::uint8_t> RobotTiles(int sensor, const Eigen::Isometry3d& X_WS,
+                                       const raycast::RobotScene& robot,
+                                       const robot::Data& data) const;
+
+ private:
+  const robot::Model& model_;
+  const SensorRig& rig_;
+  SelfFilterOptions options_;
+  std::vector<float> link_padding_;  // per link
+  float max_padding_ = 0.0f;
+};
+
+}  // namespace vigil::perception
