@@ -27,6 +27,10 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(TBB REQUIRED)
+find_package(OpenCV REQUIRED core imgcodecs)
+find_package(PCL REQUIRED COMPONENTS common io)
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+find_package(RosbagStorage REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 

@@ -12,6 +12,7 @@ namespace vigil::apps {
 
 void RegisterRobotCommands(CLI::App& app);
 void RegisterBenchCommands(CLI::App& app);
+void RegisterInspectCommand(CLI::App& app);
 
 /// A file of the embedded default data, e.g. DataPath("worlds/cell.yaml").
 std::string DataPath(const std::string& relative);

@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", VIGIL_VERSION);
   app.require_subcommand(1);
   vigil::apps::RegisterRobotCommands(app);
+  vigil::apps::RegisterInspectCommand(app);
   vigil::apps::RegisterBenchCommands(app);
   try {
     app.parse(argc, argv);

@@ -57,6 +57,7 @@ struct NoiseModel {
 
 struct Sensor {
   std::string name;
+  std::string topic;  ///< In ROS bags: the topic it publishes on (optional).
   SensorType type = SensorType::kDepthCamera;
   /// The robot link it is mounted on, or -1 for fixed in the world.
   int mount_link = -1;

@@ -6,7 +6,7 @@ namespace vigil::perception {
 
 namespace {
 
-Sensor ReadSensor(const YamlReader& yaml, const YAML::Node& node, const robot::Model& model,
+Sensor ReadSensor(const YamlReader& yaml, const YAML::Node& node, const robot::Model* model,
                   const std::string& field) {
   Sensor sensor;
   sensor.name = yaml.String(yaml.Required(node, "name"), field + ".name");
@@ -16,21 +16,23 @@ Sensor ReadSensor(const YamlReader& yaml, const YAML::Node& node, const robot::M
     sensor.type = SensorType::kDepthCamera;
     yaml.CheckKeys(node, where,
                    {"name", "type", "mount", "xyz", "rpy", "optical_frame", "width", "height",
-                    "fx", "fy", "cx", "cy", "depth_scale", "min_range", "max_range", "noise"});
+                    "fx", "fy", "cx", "cy", "depth_scale", "min_range", "max_range", "noise",
+                    "topic"});
   } else if (type == "laser_scanner") {
     sensor.type = SensorType::kLaserScanner;
     yaml.CheckKeys(node, where,
                    {"name", "type", "mount", "xyz", "rpy", "angle_min", "angle_max",
-                    "angle_increment", "min_range", "max_range", "noise"});
+                    "angle_increment", "min_range", "max_range", "noise", "topic"});
   } else {
     yaml.Fail(node["type"], where + ".type",
               "expected depth_camera or laser_scanner, found '" + type + "'");
   }
 
+  if (node["topic"]) sensor.topic = yaml.String(node["topic"], where + ".topic");
   const std::string mount = yaml.String(yaml.Required(node, "mount"), where + ".mount");
   if (mount != "world") {
-    sensor.mount_link = model.FindLink(mount);
-    if (sensor.mount_link < 0 || model.links[sensor.mount_link].is_virtual) {
+    sensor.mount_link = model ? model->FindLink(mount) : -1;
+    if (sensor.mount_link < 0 || model->links[sensor.mount_link].is_virtual) {
       yaml.Fail(node["mount"], where + ".mount",
                 "unknown link '" + mount + "' (a robot link, or 'world')");
     }
@@ -93,7 +95,7 @@ Sensor ReadSensor(const YamlReader& yaml, const YAML::Node& node, const robot::M
 }  // namespace
 
 SensorRig ReadSensorRig(const YamlReader& yaml, const YAML::Node& list,
-                        const robot::Model& model) {
+                        const robot::Model* model) {
   if (!list.IsSequence()) yaml.Fail(list, "sensors", "expected a list of sensors");
   SensorRig rig;
   for (size_t i = 0; i < list.size(); ++i) {
@@ -109,7 +111,7 @@ SensorRig ReadSensorRig(const YamlReader& yaml, const YAML::Node& list,
 SensorRig LoadSensorRig(const std::filesystem::path& file, const robot::Model& model) {
   const YamlReader yaml(file);
   const YAML::Node root = yaml.Load();
-  return ReadSensorRig(yaml, yaml.Required(root, "sensors"), model);
+  return ReadSensorRig(yaml, yaml.Required(root, "sensors"), &model);
 }
 
 }  // namespace vigil::perception

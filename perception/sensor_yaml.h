@@ -11,10 +11,11 @@
 
 namespace vigil::perception {
 
-/// Reads one `sensors:` list. Mounts name links of `model`, or "world".
+/// Reads one `sensors:` list. Mounts name links of `model`, or "world"
+/// (the only mount allowed when model is null).
 /// @throws InputError as "<file>:<line>: <field>: <problem>".
 SensorRig ReadSensorRig(const YamlReader& yaml, const YAML::Node& list,
-                        const robot::Model& model);
+                        const robot::Model* model);
 
 /// Loads a rig file: a map with a `sensors:` list.
 SensorRig LoadSensorRig(const std::filesystem::path& file, const robot::Model& model);

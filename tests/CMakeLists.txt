@@ -29,13 +29,21 @@ vigil_add_test(raycast_test
     raycast/scene_test.cc
   LIBS vigil::raycast)
 
+# Writes ROS 1 bags for the reader tests; C++17 like the reader.
+add_library(vigil_test_bag_writer OBJECT perception/bag_writer.cc)
+set_target_properties(vigil_test_bag_writer PROPERTIES CXX_STANDARD 17)
+target_include_directories(vigil_test_bag_writer PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(vigil_test_bag_writer PRIVATE RosbagStorage::RosbagStorage)
+
 vigil_add_test(perception_test
   SOURCES
+    perception/recording_test.cc
     perception/self_filter_test.cc
     perception/sensor_test.cc
     perception/simulator_test.cc
     perception/world_test.cc
-  LIBS vigil::perception)
+    $<TARGET_OBJECTS:vigil_test_bag_writer>
+  LIBS vigil::perception opencv_core opencv_imgcodecs RosbagStorage::RosbagStorage)
 
 vigil_add_test(bench_test
   SOURCES bench/harness_test.cc

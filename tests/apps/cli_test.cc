@@ -135,6 +135,28 @@ TEST_F(CliTest, BenchKinematicsJsonHasTheCommonForm) {
   EXPECT_EQ(j["ratios"][0]["baseline"], "reference_fk_spheres_jacobians");
 }
 
+TEST_F(CliTest, InspectSummarisesTheRealLaserBag) {
+  const Output output = Run(std::string("inspect ") + VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag");
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(output.out);
+  EXPECT_EQ(j["format"], "rosbag");
+  ASSERT_EQ(j["sensors"].size(), 1u);
+  EXPECT_EQ(j["sensors"][0]["topic"], "/scan");
+  EXPECT_EQ(j["sensors"][0]["frames"], 360);
+  EXPECT_EQ(j["sensors"][0]["width"], 681);
+  EXPECT_NEAR(j["duration_s"].get<double>(), 35.8, 0.1);
+  EXPECT_NEAR(j["sensors"][0]["rate_hz"].get<double>(), 10.0, 0.1);
+  EXPECT_GT(j["sensors"][0]["depth"]["valid_fraction"].get<double>(), 0.9);
+}
+
+TEST_F(CliTest, InspectBadRecordingsGiveOneLine) {
+  ExpectOneLineError("inspect /nonexistent/run.bag", {"/nonexistent/run.bag", "recording not found"});
+  const auto junk = dir_.Write("junk.bag", "this is not a bag");
+  ExpectOneLineError("inspect " + junk.string(), {"junk.bag", "cannot read the bag"});
+  const auto pcd = dir_.Write("junk.pcd", "nope");
+  ExpectOneLineError("inspect " + pcd.string(), {"junk.pcd", "cannot read the PCD file"});
+}
+
 TEST_F(CliTest, BadFilesGiveOneLine) {
   ExpectOneLineError("robot check /nonexistent/robot.yaml",
                      {"/nonexistent/robot.yaml", "file not found"});

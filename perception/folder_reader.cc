@@ -1,0 +1,236 @@
+// Vigil's recording folder format (README.md, "Recording folder format").
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "perception/readers.h"
+#include "perception/sensor_yaml.h"
+#include "robot/errors.h"
+
+namespace vigil::perception {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> fields;
+  std::string field;
+  std::istringstream in(line);
+  while (std::getline(in, field, ',')) {
+    const size_t a = field.find_first_not_of(" \t\r");
+    const size_t b = field.find_last_not_of(" \t\r");
+    fields.push_back(a == std::string::npos ? "" : field.substr(a, b - a + 1));
+  }
+  if (!line.empty() && line.back() == ',') fields.emplace_back();
+  return fields;
+}
+
+bool ParseNumber(const std::string& text, double& value) {
+  if (text.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  value = std::strtod(text.c_str(), &end);
+  return end && *end == '\0' && errno != ERANGE;
+}
+
+// One CSV row of a stream, kept as text until it is delivered.
+struct Row {
+  double stamp_s = 0.0;
+  std::vector<std::string> fields;  // after the stamp
+  int line = 0;
+  bool malformed = false;
+};
+
+struct Stream {
+  int sensor = -1;  // -1: joint states
+  fs::path csv;
+  std::vector<Row> rows;
+  size_t next = 0;
+};
+
+// Reads a CSV of "stamp_s,..." rows. A first line whose first field is not a
+// number is a header. Rows that are cut short or do not parse are kept as
+// malformed, to be counted when their turn comes.
+std::vector<Row> ReadRows(const fs::path& csv, size_t expected_fields,
+                          std::vector<std::string>* header) {
+  std::ifstream in(csv);
+  if (!in) throw InputError(csv.string() + ": cannot open file");
+  std::vector<Row> rows;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::vector<std::string> fields = SplitCsv(line);
+    Row row;
+    row.line = number;
+    double stamp = 0.0;
+    if (!ParseNumber(fields[0], stamp)) {
+      if (rows.empty() && number == 1) {
+        if (header) {
+          *header = std::vector<std::string>(fields.begin() + 1, fields.end());
+          if (expected_fields == 0) expected_fields = header->size();
+        }
+        continue;
+      }
+      row.malformed = true;
+    }
+    row.stamp_s = stamp;
+    row.fields.assign(fields.begin() + 1, fields.end());
+    if (expected_fields && row.fields.size() != expected_fields) row.malformed = true;
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+class FolderReader : public RecordingReader {
+ public:
+  FolderReader(const fs::path& folder, const robot::Model* model) : folder_(folder) {
+    const YamlReader yaml(folder / "manifest.yaml");
+    const YAML::Node root = yaml.Load();
+    yaml.CheckKeys(root, "", {"format", "sensors", "frames", "joint_states"});
+    if (root["format"] && yaml.String(root["format"], "format") != "vigil-recording-1") {
+      yaml.Fail(root["format"], "format", "expected vigil-recording-1");
+    }
+    rig_ = ReadSensorRig(yaml, yaml.Required(root, "sensors"), model);
+    stats_.sensors.resize(rig_.sensors.size());
+    if (const YAML::Node frames = root["frames"]) {
+      if (!frames.IsMap()) yaml.Fail(frames, "frames", "expected a map of sensor: index.csv");
+      for (const auto& entry : frames) {
+        const std::string name = entry.first.Scalar();
+        const int s = rig_.Find(name);
+        if (s < 0) {
+          yaml.Fail(entry.first, "frames", "'" + name + "' is not a sensor of the manifest");
+        }
+        Stream stream;
+        stream.sensor = s;
+        stream.csv = yaml.Path(yaml.String(entry.second, "frames." + name));
+        const Sensor& sensor = rig_.sensors[s];
+        const size_t fields = sensor.type == SensorType::kDepthCamera ? 1 : sensor.num_rays();
+        stream.rows = ReadRows(stream.csv, fields, nullptr);
+        streams_.push_back(std::move(stream));
+      }
+    }
+    if (const YAML::Node joints = root["joint_states"]) {
+      Stream stream;
+      stream.csv = yaml.Path(yaml.String(joints, "joint_states"));
+      stream.rows = ReadRows(stream.csv, 0, &joint_names_);
+      if (joint_names_.empty()) {
+        throw InputError(stream.csv.string() + ": expected a header row \"stamp_s,<joint names>\"");
+      }
+      streams_.push_back(std::move(stream));
+    }
+  }
+
+  const SensorRig& rig() const override { return rig_; }
+  std::string format() const override { return "folder"; }
+
+  bool Next(RecordedMessage& out) override {
+    while (true) {
+      // Merge the streams by the stamp at their heads; each stream stays in
+      // file order, so time going backwards shows up per stream.
+      Stream* best = nullptr;
+      for (Stream& s : streams_) {
+        if (s.next >= s.rows.size()) continue;
+        if (!best || s.rows[s.next].stamp_s < best->rows[best->next].stamp_s) best = &s;
+      }
+      if (!best) return false;
+      const Row& row = best->rows[best->next++];
+      StreamStats& s = best->sensor < 0 ? stats_.joint_states : stats_.sensors[best->sensor];
+      if (row.malformed) {
+        ++s.messages;
+        ++s.skipped["malformed line"];
+        continue;
+      }
+      if (!InTimeOrder(s, row.stamp_s)) continue;
+      if (best->sensor < 0) {
+        if (!ParseJoints(row, out)) continue;
+        return true;
+      }
+      if (!ReadFrame(*best, row, out.frame)) continue;
+      out.kind = RecordedMessage::Kind::kFrame;
+      if (Accept(out.frame)) return true;
+    }
+  }
+
+ private:
+  bool ParseJoints(const Row& row, RecordedMessage& out) {
+    StreamStats& s = stats_.joint_states;
+    JointStateSample sample;
+    sample.stamp_s = row.stamp_s;
+    sample.names = joint_names_;
+    for (const std::string& field : row.fields) {
+      double value = 0.0;
+      if (!ParseNumber(field, value) || !std::isfinite(value)) {
+        ++s.skipped["non-finite joint value"];
+        return false;
+      }
+      sample.positions.push_back(value);
+    }
+    CountJointState(row.stamp_s);
+    out.kind = RecordedMessage::Kind::kJointState;
+    out.joints = std::move(sample);
+    return true;
+  }
+
+  // Fills frame from the row's image file or inline ranges; counts and
+  // returns false when the image cannot be used.
+  bool ReadFrame(const Stream& stream, const Row& row, DepthFrame& frame) {
+    const Sensor& sensor = rig_.sensors[stream.sensor];
+    frame.sensor = stream.sensor;
+    frame.stamp_s = row.stamp_s;
+    if (sensor.type == SensorType::kLaserScanner) {
+      frame.width = sensor.num_rays();
+      frame.height = 1;
+      frame.values.resize(frame.width);
+      for (int i = 0; i < frame.width; ++i) {
+        double value = 0.0;
+        // "nan", "inf" parse; anything else unreadable is no return.
+        frame.values[i] = ParseNumber(row.fields[i], value) ? static_cast<float>(value) : kNoReturn;
+      }
+      return true;
+    }
+    const fs::path image = stream.csv.parent_path() / row.fields[0];
+    const cv::Mat mat = fs::is_regular_file(image) ? cv::imread(image.string(), cv::IMREAD_UNCHANGED)
+                                                   : cv::Mat();
+    if (mat.empty()) {
+      CountSkip(stream.sensor, "unreadable image");
+      return false;
+    }
+    if (mat.channels() != 1 || (mat.depth() != CV_16U && mat.depth() != CV_32F)) {
+      CountSkip(stream.sensor, "unsupported encoding");
+      return false;
+    }
+    frame.width = mat.cols;
+    frame.height = mat.rows;
+    frame.values.resize(static_cast<size_t>(mat.rows) * mat.cols);
+    const float scale = static_cast<float>(sensor.camera.depth_scale);
+    for (int v = 0; v < mat.rows; ++v) {
+      for (int u = 0; u < mat.cols; ++u) {
+        frame.values[v * mat.cols + u] =
+            mat.depth() == CV_16U ? mat.at<std::uint16_t>(v, u) * scale : mat.at<float>(v, u);
+      }
+    }
+    return true;
+  }
+
+  fs::path folder_;
+  SensorRig rig_;
+  std::vector<Stream> streams_;
+  std::vector<std::string> joint_names_;
+};
+
+}  // namespace
+
+std::unique_ptr<RecordingReader> OpenFolderRecording(const fs::path& folder,
+                                                     const robot::Model* model) {
+  return std::make_unique<FolderReader>(folder, model);
+}
+
+}  // namespace vigil::perception

@@ -1,0 +1,140 @@
+// Organised PCD clouds (read with PCL) as depth frames.
+
+#include <cstdint>
+#include <fstream>
+
+#include <pcl/console/print.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+
+#include "perception/readers.h"
+#include "perception/sensor_yaml.h"
+#include "robot/errors.h"
+
+namespace vigil::perception {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// PCL prints its own complaints on stderr; Vigil reports one InputError line
+// instead, so quiet PCL while a file loads.
+class QuietPcl {
+ public:
+  QuietPcl() : level_(pcl::console::getVerbosityLevel()) {
+    pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+  }
+  ~QuietPcl() { pcl::console::setVerbosityLevel(level_); }
+  QuietPcl(const QuietPcl&) = delete;
+  QuietPcl& operator=(const QuietPcl&) = delete;
+
+ private:
+  pcl::console::VERBOSITY_LEVEL level_;
+};
+
+// PCL reads binary data past the end of a truncated file (it crashed on a
+// cut-off binary_compressed cloud), so check the sizes its header promises.
+void CheckComplete(const fs::path& file) {
+  pcl::PCDReader reader;
+  pcl::PCLPointCloud2 header;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  int version = 0, data_type = 0;
+  unsigned int data_index = 0;
+  if (!fs::is_regular_file(file)) throw InputError(file.string() + ": file not found");
+  if (reader.readHeader(file.string(), header, origin, orientation, version, data_type, data_index) < 0) {
+    throw InputError(file.string() + ": cannot read the PCD file (bad header)");
+  }
+  const std::uintmax_t size = fs::file_size(file);
+  const std::uintmax_t points = static_cast<std::uintmax_t>(header.width) * header.height;
+  if (points == 0) throw InputError(file.string() + ": cannot read the PCD file (no points in its header)");
+  int xyz = 0;
+  for (const pcl::PCLPointField& field : header.fields) {
+    xyz += field.name == "x" || field.name == "y" || field.name == "z";
+  }
+  if (xyz != 3) throw InputError(file.string() + ": cannot read the PCD file (it has no x, y, z fields)");
+  if (data_type == 1 && data_index + points * header.point_step > size) {
+    throw InputError(file.string() + ": truncated: the header promises " + std::to_string(points) +
+                     " points, the file holds fewer");
+  }
+  if (data_type == 2) {
+    std::ifstream in(file, std::ios::binary);
+    in.seekg(data_index);
+    std::uint32_t compressed = 0, uncompressed = 0;
+    in.read(reinterpret_cast<char*>(&compressed), 4);
+    in.read(reinterpret_cast<char*>(&uncompressed), 4);
+    if (!in || data_index + 8 + static_cast<std::uintmax_t>(compressed) > size ||
+        uncompressed != points * header.point_step) {
+      throw InputError(file.string() + ": truncated or corrupt compressed point data");
+    }
+  }
+}
+
+class PcdReader : public RecordingReader {
+ public:
+  PcdReader(const fs::path& file, const robot::Model* model, const RecordingOptions& options) {
+    const QuietPcl quiet;
+    CheckComplete(file);
+    pcl::PointCloud<pcl::PointXYZ> cloud;
+    if (pcl::io::loadPCDFile(file.string(), cloud) < 0 || cloud.empty()) {
+      throw InputError(file.string() + ": cannot read the PCD file (missing fields, truncated or corrupt)");
+    }
+    if (cloud.height <= 1) {
+      throw InputError(file.string() + ": not an organised cloud (height " +
+                       std::to_string(cloud.height) + "); Vigil reads organised clouds as depth images");
+    }
+    const int width = static_cast<int>(cloud.width), height = static_cast<int>(cloud.height);
+    std::vector<Eigen::Vector3f> points(cloud.size());
+    for (size_t i = 0; i < cloud.size(); ++i) points[i] = cloud[i].getVector3fMap();
+
+    if (!options.sensor_config.empty()) {
+      const YamlReader yaml(options.sensor_config);
+      rig_ = ReadSensorRig(yaml, yaml.Required(yaml.Load(), "sensors"), model);
+      if (rig_.sensors.size() != 1 || rig_.sensors[0].type != SensorType::kDepthCamera) {
+        throw InputError(options.sensor_config.string() + ": a PCD recording takes one depth_camera");
+      }
+    } else {
+      Sensor sensor;
+      sensor.name = file.stem().string();
+      sensor.type = SensorType::kDepthCamera;
+      sensor.camera = FitIntrinsics(points, width, height, file.string());
+      // Permissive limits: the cloud is what it is.
+      sensor.min_range = 1e-3;
+      sensor.max_range = 1e3;
+      rig_.sensors.push_back(sensor);
+    }
+    stats_.sensors.resize(1);
+    frame_.sensor = 0;
+    frame_.stamp_s = cloud.header.stamp * 1e-6;  // PCL stamps are microseconds
+    frame_.width = width;
+    frame_.height = height;
+    frame_.values.resize(points.size());
+    // The depth of each pixel is its point's z in the camera frame.
+    for (size_t i = 0; i < points.size(); ++i) frame_.values[i] = points[i].z();
+  }
+
+  const SensorRig& rig() const override { return rig_; }
+  std::string format() const override { return "pcd"; }
+
+  bool Next(RecordedMessage& out) override {
+    if (done_) return false;
+    done_ = true;
+    out.kind = RecordedMessage::Kind::kFrame;
+    out.frame = std::move(frame_);
+    return InTimeOrder(stats_.sensors[0], out.frame.stamp_s) && Accept(out.frame);
+  }
+
+ private:
+  SensorRig rig_;
+  DepthFrame frame_;
+  bool done_ = false;
+};
+
+}  // namespace
+
+std::unique_ptr<RecordingReader> OpenPcdRecording(const fs::path& file, const robot::Model* model,
+                                                  const RecordingOptions& options) {
+  return std::make_unique<PcdReader>(file, model, options);
+}
+
+}  // namespace vigil::perception

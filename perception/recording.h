@@ -1,0 +1,112 @@
+#pragma once
+/// @file
+/// Recorded input for offline replay. Three formats, one interface that
+/// streams messages in file order:
+///  - ROS 1 bags (Debian's rosbag_storage): sensor_msgs/Image (16UC1 mm,
+///    32FC1 m) with CameraInfo, LaserScan and JointState; extrinsics from a
+///    sensor config or /tf_static;
+///  - Vigil's folder format: a manifest.yaml of sensors plus per-frame 16-bit
+///    PNG or TIFF depth images, laser scans and joint states as CSV, all with
+///    timestamps (README.md, "Recording folder format");
+///  - organised PCD clouds (PCL), each one depth frame.
+///
+/// Bad data never crashes a reader. Per-ray problems (NaN, inf, zero depth,
+/// negative or out-of-range values) become no-return and are counted; a bad
+/// message (wrong size, unsupported encoding, time going backwards, a sensor
+/// the configuration lacks) is skipped and counted by reason; a file that
+/// cannot be read at all (missing, truncated, corrupt) is an InputError
+/// naming it.
+
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "perception/frame.h"
+#include "perception/sensor.h"
+#include "robot/model.h"
+
+namespace vigil::perception {
+
+/// Joint positions at one time, by name (as recorded).
+struct JointStateSample {
+  double stamp_s = 0.0;
+  std::vector<std::string> names;
+  std::vector<double> positions;
+};
+
+struct RecordedMessage {
+  enum class Kind { kFrame, kJointState };
+  Kind kind = Kind::kFrame;
+  DepthFrame frame;         ///< kFrame
+  JointStateSample joints;  ///< kJointState
+};
+
+/// What a reader saw, per sensor and overall.
+struct StreamStats {
+  long messages = 0;  ///< Read, including skipped ones.
+  long frames = 0;    ///< Delivered.
+  double first_stamp_s = 0.0;
+  double last_stamp_s = 0.0;
+  std::map<std::string, long> skipped;  ///< Reason -> count.
+  long rays = 0;              ///< In delivered frames.
+  long valid_rays = 0;        ///< Returns within range.
+  long nan_or_inf = 0;        ///< Rays that were NaN or inf.
+  long zero = 0;              ///< Rays that were exactly 0 ("no return" in 16UC1).
+  long negative = 0;          ///< Rays below 0.
+  long out_of_range = 0;      ///< Finite, positive, outside [min_range, max_range].
+  double min_value = 0.0, max_value = 0.0, sum_value = 0.0;  ///< Over valid rays [m].
+  double latest_stamp_s = -std::numeric_limits<double>::infinity();  ///< Of any message read.
+};
+
+struct RecordingStats {
+  std::vector<StreamStats> sensors;  ///< Per rig sensor.
+  StreamStats joint_states;
+  std::map<std::string, long> ignored_topics;  ///< Bags: topics no sensor reads.
+};
+
+class RecordingReader {
+ public:
+  virtual ~RecordingReader() = default;
+  /// The recording's sensors (from its manifest, sensor config or data).
+  virtual const SensorRig& rig() const = 0;
+  /// The next message; false at the end.
+  /// @throws InputError when the file turns out to be unreadable.
+  virtual bool Next(RecordedMessage& out) = 0;
+  const RecordingStats& stats() const { return stats_; }
+  /// "rosbag", "folder" or "pcd".
+  virtual std::string format() const = 0;
+
+ protected:
+  /// Counts a message of stream s stamped `stamp_s`; false (counted as
+  /// "time went backwards") when it is older than a message already read.
+  static bool InTimeOrder(StreamStats& s, double stamp_s);
+  /// Maps a raw frame's rays to metres-or-NaN in place and counts them.
+  /// Returns false (and counts why) when the frame must be skipped. The
+  /// frame's message must already be counted by InTimeOrder.
+  bool Accept(DepthFrame& frame);
+  void CountSkip(int sensor, const std::string& reason);
+  void CountJointState(double stamp_s);
+
+  RecordingStats stats_;
+};
+
+struct RecordingOptions {
+  /// Sensors (and extrinsics) for formats that do not carry them: a sensor
+  /// YAML whose names match bag topics' sensors (see README), or empty.
+  std::filesystem::path sensor_config;
+};
+
+/// Opens a recording: a .bag file, a folder with manifest.yaml, or a .pcd
+/// file. `model` resolves sensor mounts on robot links (may be null: then
+/// every mount must be "world").
+/// @throws InputError for a missing or unreadable recording.
+std::unique_ptr<RecordingReader> OpenRecording(const std::filesystem::path& path,
+                                               const robot::Model* model,
+                                               const RecordingOptions& options = {});
+
+}  // namespace vigil::perception

@@ -1,0 +1,99 @@
+#include "tests/perception/bag_writer.h"
+
+#include <cmath>
+#include <cstring>
+
+#include <rosbag/bag.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/JointState.h>
+#include <std_msgs/String.h>
+#include <tf2_msgs/TFMessage.h>
+
+namespace vigil::testing {
+
+namespace {
+
+sensor_msgs::Image Image(double t, const std::string& encoding, int width, int height, int bytes) {
+  sensor_msgs::Image image;
+  image.header.stamp = ros::Time(t);
+  image.header.frame_id = "camera_optical";
+  image.width = width;
+  image.height = height;
+  image.encoding = encoding;
+  image.step = width * bytes;
+  image.data.assign(static_cast<size_t>(image.step) * height, 0);
+  return image;
+}
+
+void Fill16(sensor_msgs::Image& image, uint16_t mm, bool big_endian) {
+  image.is_bigendian = big_endian;
+  for (size_t i = 0; i < image.data.size() / 2; ++i) {
+    uint8_t b[2];
+    std::memcpy(b, &mm, 2);
+    if (big_endian) std::swap(b[0], b[1]);
+    image.data[2 * i] = b[0];
+    image.data[2 * i + 1] = b[1];
+  }
+}
+
+}  // namespace
+
+void WriteTestBag(const std::string& path) {
+  rosbag::Bag bag(path, rosbag::bagmode::Write);
+  const std::string topic = "/camera/depth/image_raw";
+
+  tf2_msgs::TFMessage tf;
+  geometry_msgs::TransformStamped t;
+  t.header.frame_id = "base_link";
+  t.child_frame_id = "camera_optical";
+  t.transform.translation.x = 0.5;
+  t.transform.translation.z = 1.0;
+  t.transform.rotation.w = 1.0;
+  tf.transforms.push_back(t);
+  bag.write("/tf_static", ros::Time(0.5), tf);
+
+  sensor_msgs::CameraInfo info;
+  info.header.stamp = ros::Time(0.9);
+  info.header.frame_id = "camera_optical";
+  info.width = 4;
+  info.height = 3;
+  info.K = {2.0, 0, 1.5, 0, 2.0, 1.0, 0, 0, 1};
+  bag.write("/camera/depth/camera_info", ros::Time(0.9), info);
+
+  sensor_msgs::Image a = Image(1.0, "16UC1", 4, 3, 2);
+  Fill16(a, 1000, false);
+  a.data[0] = a.data[1] = 0;  // one pixel without a return
+  bag.write(topic, ros::Time(1.0), a);
+
+  sensor_msgs::JointState js;
+  js.header.stamp = ros::Time(1.1);
+  js.name = {"iiwa_joint_1", "iiwa_joint_2"};
+  js.position = {0.1, -0.2};
+  bag.write("/joint_states", ros::Time(1.1), js);
+
+  sensor_msgs::Image b = Image(1.2, "32FC1", 4, 3, 4);
+  for (int i = 0; i < 12; ++i) {
+    const float v = i == 5 ? std::nanf("") : 2.0f;
+    std::memcpy(&b.data[4 * i], &v, 4);
+  }
+  bag.write(topic, ros::Time(1.2), b);
+
+  bag.write(topic, ros::Time(1.3), Image(1.3, "8UC1", 4, 3, 1));
+  sensor_msgs::Image wide = Image(1.4, "16UC1", 5, 3, 2);
+  Fill16(wide, 1000, false);
+  bag.write(topic, ros::Time(1.4), wide);
+  sensor_msgs::Image back = Image(1.15, "16UC1", 4, 3, 2);  // stamped before t = 1.2
+  Fill16(back, 1000, false);
+  bag.write(topic, ros::Time(1.45), back);
+  sensor_msgs::Image be = Image(1.5, "16UC1", 4, 3, 2);
+  Fill16(be, 1500, true);
+  bag.write(topic, ros::Time(1.5), be);
+
+  std_msgs::String chatter;
+  chatter.data = "hello";
+  bag.write("/chatter", ros::Time(1.6), chatter);
+  bag.close();
+}
+
+}  // namespace vigil::testing

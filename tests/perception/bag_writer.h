@@ -1,0 +1,22 @@
+#pragma once
+// Writes small ROS 1 bags for the reader tests (bag_writer.cc is C++17,
+// like the reader, because of ROS 1's message headers).
+
+#include <string>
+
+namespace vigil::testing {
+
+/// A bag with a 4×3 depth camera (/camera/depth/image_raw, 16UC1 mm, its
+/// CameraInfo, optical frame "camera_optical" under "base_link" in
+/// /tf_static), JointState on /joint_states, and these messages in order:
+///   t=1.0 image, depth 1000 mm everywhere but one 0 pixel
+///   t=1.1 joints
+///   t=1.2 image 32FC1: 2.0 m, one NaN
+///   t=1.3 image encoded 8UC1 (unsupported)
+///   t=1.4 image 5×3 (contradicts the 4×3 CameraInfo)
+///   t=1.45 image stamped 1.15, before the last delivered (time backwards)
+///   t=1.5 image, big-endian 16UC1, 1500 mm
+///   t=1.6 message on /chatter (a topic no sensor reads)
+void WriteTestBag(const std::string& path);
+
+}  // namespace vigil::testing

@@ -1,0 +1,234 @@
+#include "perception/recording.h"
+
+#include <cmath>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "perception/readers.h"
+#include "robot/errors.h"
+#include "robot/loader.h"
+#include "tests/perception/bag_writer.h"
+#include "tests/test_utils.h"
+
+namespace vigil::perception {
+namespace {
+
+using testing::TempDir;
+
+// Reads everything; returns the delivered frames.
+std::vector<DepthFrame> ReadAll(RecordingReader& reader, std::vector<JointStateSample>* joints = nullptr) {
+  std::vector<DepthFrame> frames;
+  RecordedMessage m;
+  while (reader.Next(m)) {
+    if (m.kind == RecordedMessage::Kind::kFrame) frames.push_back(m.frame);
+    if (m.kind == RecordedMessage::Kind::kJointState && joints) joints->push_back(m.joints);
+  }
+  return frames;
+}
+
+TEST(RecordingTest, ReadsTheRealHokuyoBag) {
+  const auto reader = OpenRecording(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag", nullptr);
+  EXPECT_EQ(reader->format(), "rosbag");
+  ASSERT_EQ(reader->rig().sensors.size(), 1u);
+  const Sensor& laser = reader->rig().sensors[0];
+  EXPECT_EQ(laser.type, SensorType::kLaserScanner);
+  EXPECT_EQ(laser.topic, "/scan");
+  EXPECT_EQ(laser.num_rays(), 681);
+  EXPECT_NEAR(laser.scan.angle_min, -2.086, 1e-3);
+  EXPECT_NEAR(laser.scan.angle_increment, 0.006136, 1e-6);
+  const std::vector<DepthFrame> frames = ReadAll(*reader);
+  ASSERT_EQ(frames.size(), 360u);
+  for (const DepthFrame& f : frames) ASSERT_EQ(f.num_rays(), 681);
+  const StreamStats& s = reader->stats().sensors[0];
+  EXPECT_NEAR(s.last_stamp_s - s.first_stamp_s, 35.8, 0.1);
+  EXPECT_GT(s.valid_rays, s.rays * 9 / 10);
+  EXPECT_GE(s.min_value, 0.02);
+  EXPECT_LE(s.max_value, 5.6);
+}
+
+// The PCL Kinect clouds: 640×480 with NaN holes, depth ranges as published.
+TEST(RecordingTest, ReadsTheRealKinectClouds) {
+  struct Case {
+    const char* file;
+    double min_z, max_z;
+  };
+  for (const Case c : {Case{"five_people.pcd", 1.7, 9.8}, Case{"milk_cartoon_all_small_clorox.pcd", 0.5, 2.07}}) {
+    SCOPED_TRACE(c.file);
+    const auto reader = OpenRecording(std::string(VIGIL_DATA_DIR "/recordings/") + c.file, nullptr);
+    ASSERT_EQ(reader->rig().sensors.size(), 1u);
+    const PinholeIntrinsics& k = reader->rig().sensors[0].camera;
+    EXPECT_EQ(k.width, 640);
+    EXPECT_EQ(k.height, 480);
+    EXPECT_NEAR(k.fx, 525.0, 0.01);  // fitted from the points
+    EXPECT_NEAR(k.fy, 525.0, 0.01);
+    EXPECT_NEAR(k.cx, 319.5, 0.01);
+    EXPECT_NEAR(k.cy, 239.5, 0.01);
+    const std::vector<DepthFrame> frames = ReadAll(*reader);
+    ASSERT_EQ(frames.size(), 1u);
+    const StreamStats& s = reader->stats().sensors[0];
+    EXPECT_EQ(s.rays, 640 * 480);
+    EXPECT_GT(s.nan_or_inf, 10000);  // the holes
+    EXPECT_GT(s.valid_rays, 200000);
+    EXPECT_GE(s.min_value, c.min_z);
+    EXPECT_LE(s.max_value, c.max_z);
+  }
+}
+
+TEST(RecordingTest, BadPcdFilesAreInputErrors) {
+  const TempDir dir;
+  VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir.Write("junk.pcd", "not a cloud"), nullptr), InputError,
+                              "junk.pcd", "cannot read the PCD file");
+  const std::string flat =
+      "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+      "WIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n0 0 1\n1 0 1\n";
+  VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir.Write("flat.pcd", flat), nullptr), InputError,
+                              "flat.pcd", "not an organised cloud");
+  // Truncated: the header promises more points than follow.
+  std::string truncated = testing::ReadFile(VIGIL_DATA_DIR "/recordings/five_people.pcd");
+  truncated.resize(truncated.size() / 3);
+  EXPECT_THROW(OpenRecording(dir.Write("cut.pcd", truncated), nullptr), InputError);
+}
+
+TEST(RecordingTest, BagMessagesAreConvertedSkippedAndCounted) {
+  const TempDir dir;
+  const std::string path = (dir / "test.bag").string();
+  testing::WriteTestBag(path);
+  robot::RobotLoadOptions options;
+  options.load_meshes = false;
+  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT, options);
+  const auto reader = OpenRecording(path, &model);
+  ASSERT_EQ(reader->rig().sensors.size(), 1u);
+  const Sensor& camera = reader->rig().sensors[0];
+  EXPECT_EQ(camera.name, "camera_depth_image_raw");
+  EXPECT_EQ(camera.camera.width, 4);
+  EXPECT_EQ(camera.camera.fx, 2.0);
+  // Mounted through /tf_static on the robot's base_link.
+  EXPECT_EQ(camera.mount_link, model.FindLink("base_link"));
+  EXPECT_LT((camera.X_MS.translation() - Eigen::Vector3d(0.5, 0, 1.0)).norm(), 1e-12);
+
+  std::vector<JointStateSample> joints;
+  const std::vector<DepthFrame> frames = ReadAll(*reader, &joints);
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_TRUE(std::isnan(frames[0].values[0]));  // the 0 mm pixel
+  EXPECT_FLOAT_EQ(frames[0].values[1], 1.0f);
+  EXPECT_FLOAT_EQ(frames[1].values[0], 2.0f);     // 32FC1 metres
+  EXPECT_TRUE(std::isnan(frames[1].values[5]));
+  EXPECT_FLOAT_EQ(frames[2].values[3], 1.5f);     // big-endian 16UC1
+  ASSERT_EQ(joints.size(), 1u);
+  EXPECT_EQ(joints[0].names[1], "iiwa_joint_2");
+  EXPECT_DOUBLE_EQ(joints[0].positions[1], -0.2);
+
+  const StreamStats& s = reader->stats().sensors[0];
+  EXPECT_EQ(s.messages, 6);
+  EXPECT_EQ(s.frames, 3);
+  EXPECT_EQ(s.skipped.at("unsupported encoding 8UC1"), 1);
+  EXPECT_EQ(s.skipped.at("size contradicts the intrinsics"), 1);
+  EXPECT_EQ(s.skipped.at("time went backwards"), 1);
+  EXPECT_EQ(s.zero, 1);
+  EXPECT_EQ(s.nan_or_inf, 1);
+  EXPECT_EQ(reader->stats().ignored_topics.at("/chatter"), 1);
+}
+
+TEST(RecordingTest, TruncatedBagIsAnInputError) {
+  const TempDir dir;
+  std::string bag = testing::ReadFile(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag");
+  bag.resize(bag.size() / 2);
+  VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir.Write("cut.bag", bag), nullptr), InputError, "cut.bag",
+                              "truncated or corrupt");
+  VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir.Write("empty.bag", ""), nullptr), InputError, "empty.bag");
+}
+
+// A recording folder written by the test: a 4×3 camera with PNG and TIFF
+// frames and a 5-beam laser, and joint states.
+class FolderTest : public ::testing::Test {
+ protected:
+  void WriteFolder(const std::string& laser_rows, const std::string& frames_extra = "") {
+    dir_.Write("rec/manifest.yaml", R"(format: vigil-recording-1
+sensors:
+  - {name: cam, type: depth_camera, mount: world, width: 4, height: 3, fx: 2, fy: 2, cx: 1.5, cy: 1,
+     depth_scale: 0.001, min_range: 0.2, max_range: 5}
+  - {name: laser, type: laser_scanner, mount: world, angle_min: -0.2, angle_max: 0.2,
+     angle_increment: 0.1, min_range: 0.1, max_range: 10}
+frames:
+  cam: cam/index.csv
+  laser: laser.csv
+)" + frames_extra + "joint_states: joints.csv\n");
+    std::filesystem::create_directories(dir_ / "rec/cam");
+    cv::Mat mm(3, 4, CV_16UC1, cv::Scalar(1200));
+    mm.at<std::uint16_t>(2, 3) = 0;
+    cv::imwrite((dir_ / "rec/cam/000.png").string(), mm);
+    cv::Mat metres(3, 4, CV_32FC1, cv::Scalar(2.5f));
+    cv::imwrite((dir_ / "rec/cam/001.tiff").string(), metres);
+    cv::Mat wrong(4, 4, CV_16UC1, cv::Scalar(1000));
+    cv::imwrite((dir_ / "rec/cam/002.png").string(), wrong);
+    cv::Mat gray(3, 4, CV_8UC1, cv::Scalar(10));
+    cv::imwrite((dir_ / "rec/cam/003.png").string(), gray);
+    dir_.Write("rec/cam/index.csv",
+               "stamp_s,file\n0.0,000.png\n0.1,001.tiff\n0.2,002.png\n0.3,003.png\n0.25,000.png\n"
+               "0.4,missing.png\n0.5,000.png\n");
+    dir_.Write("rec/laser.csv", laser_rows);
+    dir_.Write("rec/joints.csv", "stamp_s,iiwa_joint_1,iiwa_joint_2\n0.05,0.1,0.2\n0.15,0.3,nan\n");
+  }
+  TempDir dir_;
+};
+
+TEST_F(FolderTest, ReadsFramesScansAndJointsInTimeOrder) {
+  WriteFolder("0.0,1.0,2.0,3.0,nan,-1\n0.1,1,1,1,1,0\n0.2,1,1\n");
+  const auto reader = OpenRecording(dir_ / "rec", nullptr);
+  EXPECT_EQ(reader->format(), "folder");
+  std::vector<double> stamps;
+  RecordedMessage m;
+  std::vector<DepthFrame> cam, laser;
+  int joints = 0;
+  while (reader->Next(m)) {
+    if (m.kind == RecordedMessage::Kind::kJointState) {
+      ++joints;
+      stamps.push_back(m.joints.stamp_s);
+      continue;
+    }
+    stamps.push_back(m.frame.stamp_s);
+    (m.frame.sensor == 0 ? cam : laser).push_back(m.frame);
+  }
+  EXPECT_TRUE(std::is_sorted(stamps.begin(), stamps.end()));
+  ASSERT_EQ(cam.size(), 3u);  // 000.png, 001.tiff, and 000.png again at 0.5
+  EXPECT_FLOAT_EQ(cam[0].values[0], 1.2f);
+  EXPECT_TRUE(std::isnan(cam[0].values[11]));
+  EXPECT_FLOAT_EQ(cam[1].values[4], 2.5f);
+  ASSERT_EQ(laser.size(), 2u);
+  EXPECT_FLOAT_EQ(laser[0].values[2], 3.0f);
+  EXPECT_TRUE(std::isnan(laser[0].values[3]));
+  EXPECT_TRUE(std::isnan(laser[0].values[4]));
+  EXPECT_EQ(joints, 1);
+
+  const RecordingStats& stats = reader->stats();
+  const StreamStats& c = stats.sensors[0];
+  EXPECT_EQ(c.messages, 7);
+  EXPECT_EQ(c.skipped.at("size contradicts the intrinsics"), 1);
+  EXPECT_EQ(c.skipped.at("unsupported encoding"), 1);
+  EXPECT_EQ(c.skipped.at("time went backwards"), 1);
+  EXPECT_EQ(c.skipped.at("unreadable image"), 1);
+  EXPECT_EQ(c.zero, 2);
+  const StreamStats& l = stats.sensors[1];
+  EXPECT_EQ(l.skipped.at("malformed line"), 1);  // the truncated last row
+  EXPECT_EQ(l.negative, 1);
+  EXPECT_EQ(l.nan_or_inf, 1);
+  EXPECT_EQ(l.zero, 1);
+  EXPECT_EQ(stats.joint_states.skipped.at("non-finite joint value"), 1);
+}
+
+TEST_F(FolderTest, ManifestProblemsAreInputErrors) {
+  WriteFolder("0.0,1,1,1,1,1\n", "  ghost: ghost.csv\n");
+  VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir_ / "rec", nullptr), InputError, "manifest.yaml:",
+                              "'ghost' is not a sensor of the manifest");
+  VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir_ / "nowhere", nullptr), InputError, "nowhere",
+                              "recording not found");
+  std::filesystem::create_directories(dir_ / "empty");
+  VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir_ / "empty", nullptr), InputError, "needs a manifest.yaml");
+  VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir_.Write("x.mp4", ""), nullptr), InputError,
+                              "unknown recording format");
+}
+
+}  // namespace
+}  // namespace vigil::perception
