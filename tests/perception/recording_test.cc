@@ -76,6 +76,35 @@ TEST(RecordingTest, ReadsTheRealKinectClouds) {
   }
 }
 
+// With a sensor config, bag topics map to configured sensors and mounts.
+TEST(RecordingTest, BagSensorsCanComeFromAConfig) {
+  const TempDir dir;
+  robot::RobotLoadOptions load;
+  load.load_meshes = false;
+  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT, load);
+  const std::string laser =
+      "sensors:\n  - {name: hokuyo, type: laser_scanner, topic: /scan, mount: base_link, xyz: [0.3, 0, 0.2],\n"
+      "     angle_min: -2.0862138, angle_max: 2.0862138, angle_increment: 0.0061359233,\n"
+      "     min_range: 0.02, max_range: 5.6}\n";
+  RecordingOptions options;
+  options.sensor_config = dir.Write("laser.yaml", laser);
+  auto reader = OpenRecording(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag", &model, options);
+  ASSERT_EQ(reader->rig().sensors.size(), 1u);
+  EXPECT_EQ(reader->rig().sensors[0].name, "hokuyo");
+  EXPECT_EQ(reader->rig().sensors[0].mount_link, model.FindLink("base_link"));
+  EXPECT_EQ(ReadAll(*reader).size(), 360u);
+
+  // A config that disagrees with the data: every scan is skipped, and counted.
+  options.sensor_config = dir.Write("wrong.yaml", testing::Replace(laser, "0.0061359233", "0.0122718466"));
+  reader = OpenRecording(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag", &model, options);
+  EXPECT_EQ(ReadAll(*reader).size(), 0u);
+  EXPECT_EQ(reader->stats().sensors[0].skipped.at("size contradicts the intrinsics"), 360);
+
+  options.sensor_config = dir.Write("notopic.yaml", testing::Replace(laser, "topic: /scan, ", ""));
+  VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag", &model, options),
+                              InputError, "notopic.yaml", "sensor 'hokuyo' needs a topic");
+}
+
 TEST(RecordingTest, BadPcdFilesAreInputErrors) {
   const TempDir dir;
   VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir.Write("junk.pcd", "not a cloud"), nullptr), InputError,
