@@ -38,11 +38,15 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 #   robot      description, kinematics, sphere model     (everything uses it)
 #   raycast    Embree scenes, the instanced robot, packet queries
 #   perception sensors, simulated sensors, self-filter, readers
+#   kernels    hot loops as header-only functors (voxel grid)
+#   fusion     reachability grid, obstacle spheres, nearest pairs
 #   bench      benchmark harness behind `vigil bench`
 #   apps       the `vigil` command and its subcommands
 add_subdirectory(robot)
 add_subdirectory(raycast)
 add_subdirectory(perception)
+add_subdirectory(kernels)
+add_subdirectory(fusion)
 add_subdirectory(bench)
 add_subdirectory(apps)
 

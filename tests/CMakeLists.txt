@@ -45,6 +45,16 @@ vigil_add_test(perception_test
     $<TARGET_OBJECTS:vigil_test_bag_writer>
   LIBS vigil::perception opencv_core opencv_imgcodecs RosbagStorage::RosbagStorage)
 
+vigil_add_test(kernels_test
+  SOURCES kernels/voxel_grid_test.cc
+  LIBS vigil::kernels)
+
+vigil_add_test(fusion_test
+  SOURCES
+    fusion/nearest_obstacles_test.cc
+    fusion/reachability_test.cc
+  LIBS vigil::fusion)
+
 vigil_add_test(bench_test
   SOURCES bench/harness_test.cc
   LIBS vigil::bench)

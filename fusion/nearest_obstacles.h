@@ -1,0 +1,83 @@
+#pragma once
+/// @file
+/// Obstacle spheres and nearest robot–obstacle pairs (paper, Section IV-C).
+/// Each obstacle cell of resolution r becomes a sphere at its centre with
+/// r_O = (√3/2)·r, which contains the cell. Queries give the nearest
+/// obstacle sphere per robot sphere (case 4), per link (cases 1 and 2), and
+/// per link for every sphere of that link (case 3). Every pair carries the
+/// obstacle's reachability time T_O for eq. (23).
+///
+/// All obstacle spheres have one radius, so the nearest sphere is the
+/// nearest centre. Centres are bucketed in a uniform grid; a query searches
+/// rings of buckets outwards until no unseen bucket can hold a nearer one,
+/// so results are exact (tests/fusion/nearest_obstacles_test.cc compares
+/// against brute force).
+
+#include <cstdint>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "robot/kinematics.h"
+#include "robot/model.h"
+
+namespace vigil::fusion {
+
+struct ObstacleSphere {
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  ///< Centre (the cell centre).
+  float t_reach_s = 0.0f;  ///< T_O: the reachability time of its cell [s].
+};
+
+/// A robot sphere and its nearest obstacle sphere.
+struct SpherePair {
+  int robot_sphere = -1;
+  int obstacle = -1;  ///< Index into the obstacle list; -1 when there is none.
+  /// Distance between the sphere surfaces [m], |p_R − p_O| − r_R − r_O
+  /// (negative when they overlap).
+  double distance_m = std::numeric_limits<double>::infinity();
+  float t_reach_s = std::numeric_limits<float>::infinity();  ///< The obstacle's T_O.
+};
+
+/// A link and the obstacle sphere nearest to any of its spheres.
+struct LinkPair {
+  int link = -1;
+  int robot_sphere = -1;  ///< The link's sphere that is nearest.
+  int obstacle = -1;
+  double distance_m = std::numeric_limits<double>::infinity();
+  float t_reach_s = std::numeric_limits<float>::infinity();
+};
+
+class NearestObstacles {
+ public:
+  /// @param radius_m r_O of every obstacle sphere.
+  /// @param bucket_m the edge of the search buckets (a few cells).
+  NearestObstacles(std::vector<ObstacleSphere> obstacles, double radius_m, double bucket_m);
+
+  const std::vector<ObstacleSphere>& obstacles() const { return obstacles_; }
+  double radius_m() const { return radius_m_; }
+
+  /// The nearest obstacle centre to p_W: its index (or -1 if there are
+  /// none) and distance between centres.
+  std::pair<int, double> Nearest(const Eigen::Vector3d& p_W) const;
+
+  /// Case 4: per robot sphere (model order), its nearest obstacle sphere.
+  std::vector<SpherePair> PerSphere(const robot::Model& model, const robot::Data& data) const;
+  /// Cases 1–2: per link that has spheres, the obstacle nearest to any of them.
+  std::vector<LinkPair> PerLink(const robot::Model& model, const robot::Data& data) const;
+  /// Case 3: every robot sphere paired with its link's nearest obstacle.
+  std::vector<SpherePair> PerLinkForAllSpheres(const robot::Model& model,
+                                               const robot::Data& data) const;
+
+ private:
+  using Key = std::int64_t;
+  Key KeyOf(int i, int j, int k) const;
+
+  std::vector<ObstacleSphere> obstacles_;
+  double radius_m_;
+  double bucket_m_;
+  Eigen::Vector3i lo_ = Eigen::Vector3i::Zero(), hi_ = Eigen::Vector3i::Zero();  // bucket bounds
+  std::unordered_map<Key, std::vector<int>> buckets_;
+};
+
+}  // namespace vigil::fusion

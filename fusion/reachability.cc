@@ -1,0 +1,78 @@
+#include "fusion/reachability.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <tbb/parallel_for.h>
+
+namespace vigil::fusion {
+
+std::vector<double> SphereSpeedBounds(const robot::Model& model) {
+  std::vector<double> speed(model.num_spheres(), 0.0);
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    const robot::Sphere& sphere = model.spheres[s];
+    for (const int d : model.links[sphere.link].support) {
+      const robot::Dof& dof = model.dofs[d];
+      if (dof.type == robot::DofType::kPrismatic) {
+        speed[s] += dof.v_max;
+        continue;
+      }
+      // Distance bound from joint d's axis (through its frame origin) to any
+      // point of the sphere, in any configuration.
+      double reach = sphere.p_LC.norm() + sphere.radius;
+      for (int l = sphere.link; l != dof.link; l = model.links[l].parent) {
+        const robot::Link& link = model.links[l];
+        reach += link.p_PJ.norm();
+        if (link.dof >= 0 && model.dofs[link.dof].type == robot::DofType::kPrismatic) {
+          reach += std::max(std::abs(model.dofs[link.dof].q_min), std::abs(model.dofs[link.dof].q_max));
+        }
+      }
+      speed[s] += dof.v_max * reach;
+    }
+  }
+  return speed;
+}
+
+ReachabilityGrid::ReachabilityGrid(const robot::Model& model, const kernels::VoxelGrid& grid)
+    : model_(model),
+      grid_(grid),
+      speed_(SphereSpeedBounds(model)),
+      times_(grid.num_cells(), std::numeric_limits<float>::infinity()) {}
+
+namespace {
+
+// max(0, gap) / V, with a sphere that cannot move reaching only what it covers.
+inline double Time(double gap, double speed) {
+  if (gap <= 0) return 0.0;
+  return speed > 0 ? gap / speed : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
+void ReachabilityGrid::Update(const robot::Data& data) {
+  const double hd = grid_.half_diagonal_m();
+  const int ns = model_.num_spheres();
+  tbb::parallel_for(0, grid_.dims[2], [&](int k) {
+    for (int j = 0; j < grid_.dims[1]; ++j) {
+      for (int i = 0; i < grid_.dims[0]; ++i) {
+        const Eigen::Vector3d c = grid_.Centre(i, j, k);
+        double t = std::numeric_limits<double>::infinity();
+        for (int s = 0; s < ns; ++s) {
+          const double gap = (c - data.p_WS.col(s)).norm() - model_.spheres[s].radius - hd;
+          t = std::min(t, Time(gap, speed_[s]));
+        }
+        times_[grid_.Index(i, j, k)] = static_cast<float>(t);
+      }
+    }
+  });
+}
+
+double ReachabilityGrid::TimeToReach(const robot::Data& data, const Eigen::Vector3d& p_W) const {
+  double t = std::numeric_limits<double>::infinity();
+  for (int s = 0; s < model_.num_spheres(); ++s) {
+    t = std::min(t, Time((p_W - data.p_WS.col(s)).norm() - model_.spheres[s].radius, speed_[s]));
+  }
+  return t;
+}
+
+}  // namespace vigil::fusion

@@ -1,0 +1,65 @@
+#pragma once
+/// @file
+/// The reachability grid (the paper's reference [15]; eq. (23) prunes
+/// obstacle constraints with its times): per cell, a lower bound on the time
+/// T_min that any robot part needs to reach the cell from the current
+/// configuration when every joint stays within its velocity limit.
+///
+/// Approximation (conservative). The robot is its sphere model. A point of
+/// sphere s moves no faster than
+///   V_s = Σ_prismatic j v_max,j + Σ_revolute j v_max,j · R_j,s,
+/// over the joints j that move s, where R_j,s bounds the distance from
+/// joint j's axis to any point of s in every configuration: by the triangle
+/// inequality, the sum of the fixed offsets between successive joint frames
+/// from j down to the sphere's link, plus the prismatic travel in between,
+/// plus |centre| + radius. So no part of s reaches a point p sooner than
+///   (|p − c_s| − r_s) / V_s,
+/// and no part of the robot reaches any point of a cell sooner than
+///   T_min(cell) = min_s max(0, |centre − c_s| − r_s − half_diagonal) / V_s.
+/// V_s does not depend on the configuration, so the bound holds along any
+/// motion within the limits (tests/fusion/reachability_test.cc samples
+/// such motions). It is loose for far cells: the arm's sum of joint speeds
+/// times lever arms is large.
+
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "kernels/voxel_grid.h"
+#include "robot/kinematics.h"
+#include "robot/model.h"
+
+namespace vigil::fusion {
+
+class ReachabilityGrid {
+ public:
+  ReachabilityGrid(const robot::Model& model, const kernels::VoxelGrid& grid);
+
+  /// Recomputes every cell's T_min [s] from the sphere centres in `data`
+  /// (after ForwardKinematics and ComputeSphereCentres). Runs on TBB.
+  void Update(const robot::Data& data);
+
+  const kernels::VoxelGrid& grid() const { return grid_; }
+  /// Per cell (VoxelGrid linear index) [s]; +inf where nothing can move.
+  const std::vector<float>& times() const { return times_; }
+  float time(std::int64_t index) const { return times_[index]; }
+
+  /// The same bound for any point (inside the grid or not) [s].
+  double TimeToReach(const robot::Data& data, const Eigen::Vector3d& p_W) const;
+
+  /// V_s per sphere [m/s].
+  const std::vector<double>& sphere_speed_bounds() const { return speed_; }
+
+ private:
+  const robot::Model& model_;
+  kernels::VoxelGrid grid_;
+  std::vector<double> speed_;
+  std::vector<float> times_;
+};
+
+/// V_s for every sphere of the model (see the file comment).
+std::vector<double> SphereSpeedBounds(const robot::Model& model);
+
+}  // namespace vigil::fusion

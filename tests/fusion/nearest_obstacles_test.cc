@@ -1,0 +1,103 @@
+#include "fusion/nearest_obstacles.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "robot/loader.h"
+
+namespace vigil::fusion {
+namespace {
+
+std::vector<ObstacleSphere> RandomObstacles(int n, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> x(-3, 3), z(0, 2.5);
+  std::normal_distribution<double> blob(0, 0.2);
+  std::vector<ObstacleSphere> out;
+  for (int i = 0; i < n; ++i) {
+    ObstacleSphere o;
+    // Half scattered, half a clump (a person).
+    o.p_W = i % 2 ? Eigen::Vector3d(x(rng), x(rng), z(rng))
+                  : Eigen::Vector3d(1.2 + blob(rng), 0.5 + blob(rng), 1.0 + blob(rng));
+    o.t_reach_s = static_cast<float>(i) * 0.001f;
+    out.push_back(o);
+  }
+  return out;
+}
+
+double BruteForce(const std::vector<ObstacleSphere>& obstacles, const Eigen::Vector3d& p, int* index) {
+  double best = std::numeric_limits<double>::infinity();
+  for (int o = 0; o < static_cast<int>(obstacles.size()); ++o) {
+    const double d = (obstacles[o].p_W - p).norm();
+    if (d < best) {
+      best = d;
+      *index = o;
+    }
+  }
+  return best;
+}
+
+TEST(NearestObstaclesTest, NearestMatchesBruteForce) {
+  std::mt19937_64 rng(3);
+  for (const double bucket : {0.1, 0.4, 2.0}) {
+    const std::vector<ObstacleSphere> obstacles = RandomObstacles(800, rng);
+    const NearestObstacles nearest(obstacles, 0.0866, bucket);
+    std::uniform_real_distribution<double> q(-5, 5);
+    for (int i = 0; i < 500; ++i) {
+      const Eigen::Vector3d p(q(rng), q(rng), q(rng));
+      int expected = -1;
+      const double d = BruteForce(obstacles, p, &expected);
+      const auto [o, distance] = nearest.Nearest(p);
+      ASSERT_GE(o, 0);
+      EXPECT_DOUBLE_EQ(distance, d) << "bucket " << bucket;
+      EXPECT_DOUBLE_EQ((obstacles[o].p_W - p).norm(), d);
+    }
+  }
+  const NearestObstacles empty({}, 0.05, 0.2);
+  EXPECT_EQ(empty.Nearest(Eigen::Vector3d::Zero()).first, -1);
+}
+
+TEST(NearestObstaclesTest, RobotQueriesMatchBruteForce) {
+  robot::RobotLoadOptions options;
+  options.load_meshes = false;
+  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT, options);
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  robot::ComputeSphereCentres(model, data);
+  std::mt19937_64 rng(4);
+  const std::vector<ObstacleSphere> obstacles = RandomObstacles(300, rng);
+  const double r_o = 0.5 * std::sqrt(3.0) * 0.1;  // (√3/2)·r for 10 cm cells
+  const NearestObstacles nearest(obstacles, r_o, 0.4);
+
+  const std::vector<SpherePair> per_sphere = nearest.PerSphere(model, data);
+  ASSERT_EQ(per_sphere.size(), static_cast<size_t>(model.num_spheres()));
+  for (const SpherePair& p : per_sphere) {
+    int expected = -1;
+    const double d = BruteForce(obstacles, data.p_WS.col(p.robot_sphere), &expected);
+    EXPECT_DOUBLE_EQ(p.distance_m, d - model.spheres[p.robot_sphere].radius - r_o);
+    EXPECT_EQ(p.t_reach_s, obstacles[p.obstacle].t_reach_s);
+  }
+
+  const std::vector<LinkPair> per_link = nearest.PerLink(model, data);
+  EXPECT_EQ(per_link.size(), 9u);  // base_link, iiwa_link_0..7
+  for (const LinkPair& p : per_link) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int s = 0; s < model.num_spheres(); ++s) {
+      if (model.spheres[s].link != p.link) continue;
+      for (const ObstacleSphere& o : obstacles) {
+        best = std::min(best, (o.p_W - data.p_WS.col(s)).norm() - model.spheres[s].radius - r_o);
+      }
+    }
+    EXPECT_DOUBLE_EQ(p.distance_m, best) << model.links[p.link].name;
+  }
+
+  for (const SpherePair& p : nearest.PerLinkForAllSpheres(model, data)) {
+    const int link = model.spheres[p.robot_sphere].link;
+    const auto it = std::find_if(per_link.begin(), per_link.end(), [&](const LinkPair& l) { return l.link == link; });
+    ASSERT_NE(it, per_link.end());
+    EXPECT_EQ(p.obstacle, it->obstacle);
+    EXPECT_GE(p.distance_m, it->distance_m - 1e-12);  // the link's nearest, not this sphere's
+  }
+}
+
+}  // namespace
+}  // namespace vigil::fusion
