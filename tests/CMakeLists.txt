@@ -46,7 +46,9 @@ vigil_add_test(perception_test
   LIBS vigil::perception opencv_core opencv_imgcodecs RosbagStorage::RosbagStorage)
 
 vigil_add_test(kernels_test
-  SOURCES kernels/voxel_grid_test.cc
+  SOURCES
+    kernels/min_pyramid_test.cc
+    kernels/voxel_grid_test.cc
   LIBS vigil::kernels)
 
 vigil_add_test(fusion_test
