@@ -1,0 +1,123 @@
+#include "fusion/sensor_volume.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <tbb/parallel_for.h>
+
+namespace vigil::fusion {
+
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// Per ray: the nearest obstacle return, the robot surface, and how far the
+// ray proves space free.
+void BuildChannels(const perception::Sensor& sensor, const perception::DepthFrame& frame,
+                   const perception::LabelledFrame& labelled, ClassifyScratch& scratch) {
+  const int n = frame.num_rays();
+  scratch.obstacle.resize(n);
+  scratch.limit.resize(n);
+  scratch.robot.resize(n);
+  const float max_range = static_cast<float>(sensor.max_range);
+  for (int i = 0; i < n; ++i) {
+    const perception::PixelLabel label = labelled.labels[i];
+    const float robot = std::isfinite(labelled.robot_values[i]) ? labelled.robot_values[i] : kInf;
+    scratch.obstacle[i] = label == perception::PixelLabel::kObstacle ? frame.values[i] : kInf;
+    scratch.robot[i] = robot;
+    const float seen = label == perception::PixelLabel::kNoReturn ? max_range : frame.values[i];
+    scratch.limit[i] = std::min(seen, robot);
+  }
+}
+
+// The decision shared by cameras and lasers, from the minima over the
+// cell's footprint and its value interval [near, far].
+CellClass Decide(float obstacle, float robot, float limit, float near, float far, bool whole_cell_seen,
+                 float min_range) {
+  if (obstacle <= far) return obstacle >= near ? CellClass::kOccupied : CellClass::kOccludedByObstacle;
+  if (robot < far) return CellClass::kOccludedByRobot;
+  if (whole_cell_seen && near >= min_range && limit > far) return CellClass::kFree;
+  return CellClass::kUnseen;
+}
+
+CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScratch& s,
+                             const Eigen::Vector3d& p_S, double h) {
+  const perception::PinholeIntrinsics& cam = sensor.camera;
+  const double near = p_S.z() - h, far = p_S.z() + h;
+  if (near <= 1e-3 || far < sensor.min_range || near > sensor.max_range) return CellClass::kUnseen;
+  // x/z and y/z over the cube [x ± h] × [y ± h] × [z ± h], which holds the cell.
+  const double ax0 = std::min((p_S.x() - h) / near, (p_S.x() - h) / far);
+  const double ax1 = std::max((p_S.x() + h) / near, (p_S.x() + h) / far);
+  const double ay0 = std::min((p_S.y() - h) / near, (p_S.y() - h) / far);
+  const double ay1 = std::max((p_S.y() + h) / near, (p_S.y() + h) / far);
+  // Pixel k covers [k − ½, k + ½).
+  const int u0 = static_cast<int>(std::floor(cam.fx * ax0 + cam.cx + 0.5));
+  const int u1 = static_cast<int>(std::floor(cam.fx * ax1 + cam.cx + 0.5));
+  const int v0 = static_cast<int>(std::floor(cam.fy * ay0 + cam.cy + 0.5));
+  const int v1 = static_cast<int>(std::floor(cam.fy * ay1 + cam.cy + 0.5));
+  if (u1 < 0 || v1 < 0 || u0 >= cam.width || v0 >= cam.height) return CellClass::kUnseen;
+  const bool inside = u0 >= 0 && v0 >= 0 && u1 < cam.width && v1 < cam.height;
+  return Decide(s.obstacle_min.Query(u0, v0, u1, v1), s.robot_min.Query(u0, v0, u1, v1),
+                s.limit_min.Query(u0, v0, u1, v1), static_cast<float>(near), static_cast<float>(far),
+                inside, static_cast<float>(sensor.min_range));
+}
+
+CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScratch& s,
+                            const Eigen::Vector3d& p_S, double h) {
+  if (std::abs(p_S.z()) > h) return CellClass::kUnseen;  // off the scan plane
+  const double rho = p_S.head<2>().norm();
+  if (rho <= h) return CellClass::kUnseen;  // the cell holds the scanner
+  const double near = rho - h, far = rho + h;
+  if (far < sensor.min_range || near > sensor.max_range) return CellClass::kUnseen;
+  const perception::ScanGeometry& scan = sensor.scan;
+  const double bearing = std::atan2(p_S.y(), p_S.x());
+  const double half = std::asin(h / rho);
+  // Beam i covers [angle_min + (i − ½)·inc, angle_min + (i + ½)·inc).
+  const int n = sensor.num_rays();
+  const int i0 = static_cast<int>(std::floor((bearing - half - scan.angle_min) / scan.angle_increment + 0.5));
+  const int i1 = static_cast<int>(std::floor((bearing + half - scan.angle_min) / scan.angle_increment + 0.5));
+  if (i1 < 0 || i0 >= n) return CellClass::kUnseen;
+  float obstacle = kInf, robot = kInf, limit = kInf;
+  for (int i = std::max(i0, 0); i <= std::min(i1, n - 1); ++i) {
+    obstacle = std::min(obstacle, s.obstacle[i]);
+    robot = std::min(robot, s.robot[i]);
+    limit = std::min(limit, s.limit[i]);
+  }
+  return Decide(obstacle, robot, limit, static_cast<float>(near), static_cast<float>(far),
+                i0 >= 0 && i1 < n, static_cast<float>(sensor.min_range));
+}
+
+}  // namespace
+
+void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFrame& frame,
+                   const perception::LabelledFrame& labelled, const kernels::VoxelGrid& grid,
+                   const std::vector<std::uint8_t>* cell_mask, ClassifyScratch& scratch,
+                   SensorVolume& out) {
+  out.sensor = labelled.sensor;
+  out.stamp_s = labelled.stamp_s;
+  out.cells.assign(grid.num_cells(), CellClass::kUnseen);
+  BuildChannels(sensor, frame, labelled, scratch);
+  const bool camera = sensor.type == perception::SensorType::kDepthCamera;
+  if (camera) {
+    scratch.obstacle_min.Build(scratch.obstacle.data(), frame.width, frame.height);
+    scratch.robot_min.Build(scratch.robot.data(), frame.width, frame.height);
+    scratch.limit_min.Build(scratch.limit.data(), frame.width, frame.height);
+  }
+  const Eigen::Isometry3d X_SW = labelled.X_WS.inverse();
+  const double h = grid.half_diagonal_m();
+  const Eigen::Vector3d step_i = X_SW.linear() * Eigen::Vector3d(grid.resolution_m, 0, 0);
+  tbb::parallel_for(0, grid.dims[2], [&](int k) {
+    for (int j = 0; j < grid.dims[1]; ++j) {
+      Eigen::Vector3d p_S = X_SW * grid.Centre(0, j, k);
+      for (int i = 0; i < grid.dims[0]; ++i, p_S += step_i) {
+        const std::int64_t index = grid.Index(i, j, k);
+        if (cell_mask && !(*cell_mask)[index]) continue;
+        out.cells[index] = camera ? ClassifyCameraCell(sensor, scratch, p_S, h)
+                                  : ClassifyLaserCell(sensor, scratch, p_S, h);
+      }
+    }
+  });
+}
+
+}  // namespace vigil::fusion

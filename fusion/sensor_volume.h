@@ -1,0 +1,66 @@
+#pragma once
+/// @file
+/// Per-sensor classification of the monitored cells (paper, Section II):
+/// what one sensor's self-filtered frame says about each cell of the grid.
+///
+/// Projective and conservative. Each cell is wrapped in its bounding sphere
+/// (centre, radius h = half the cell diagonal), then in the cube of edge 2h
+/// around it in the sensor frame. For a camera the cube's projection gives a
+/// pixel rectangle and its depth interval [z − h, z + h]; for a laser the
+/// sphere gives a bearing interval and a range interval. Over the rectangle
+/// (with MinPyramid, a superset of its pixels) three minima decide:
+///  - the nearest obstacle return: within the interval → kOccupied; nearer
+///    → kOccludedByObstacle;
+///  - the nearest robot surface: nearer than the far end → kOccludedByRobot;
+///  - the nearest "free limit" (the return, the robot surface, or max_range
+///    for a ray without return): beyond the far end, with the whole cell
+///    inside the field of view and range → kFree.
+/// Anything else is kUnseen. Obstacle evidence wins over robot occlusion.
+/// A superset of pixels only ever adds obstacle evidence and removes free
+/// space. A laser covers the cells its scan plane passes through, one cell
+/// thick.
+///
+/// The cost is O(cells), independent of the number of rays.
+
+#include <cstdint>
+#include <vector>
+
+#include "kernels/min_pyramid.h"
+#include "kernels/voxel_grid.h"
+#include "perception/frame.h"
+#include "perception/self_filter.h"
+#include "perception/sensor.h"
+
+namespace vigil::fusion {
+
+enum class CellClass : std::uint8_t {
+  kUnseen = 0,
+  kFree = 1,
+  kOccupied = 2,
+  kOccludedByObstacle = 3,
+  kOccludedByRobot = 4,
+};
+
+/// One sensor's view of the grid.
+struct SensorVolume {
+  int sensor = -1;
+  double stamp_s = 0.0;
+  std::vector<CellClass> cells;  ///< Per VoxelGrid linear index.
+};
+
+/// Reusable per-thread scratch for ClassifyCells.
+struct ClassifyScratch {
+  std::vector<float> obstacle, limit, robot;
+  kernels::MinPyramid obstacle_min, limit_min, robot_min;
+};
+
+/// Classifies every cell of `grid` from one frame of `sensor` and its
+/// self-filter labels.
+/// @param cell_mask optional: only cells with a non-zero entry are
+///   classified (the close range); the rest stay kUnseen.
+void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFrame& frame,
+                   const perception::LabelledFrame& labelled, const kernels::VoxelGrid& grid,
+                   const std::vector<std::uint8_t>* cell_mask, ClassifyScratch& scratch,
+                   SensorVolume& out);
+
+}  // namespace vigil::fusion

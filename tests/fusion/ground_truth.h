@@ -1,0 +1,96 @@
+#pragma once
+// Exact cell–object intersection for the simulated worlds: the ground truth
+// against which the monitoring's free cells are checked.
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Geometry>
+
+#include "kernels/voxel_grid.h"
+#include "perception/world.h"
+
+namespace vigil::testing {
+
+struct Aabb {
+  Eigen::Vector3d lo, hi;
+};
+
+inline Aabb CellBox(const kernels::VoxelGrid& g, std::int64_t index) {
+  const auto c = g.Cell(index);
+  const Eigen::Vector3d lo = g.origin_W + g.resolution_m * Eigen::Vector3d(c[0], c[1], c[2]);
+  return {lo, lo + Eigen::Vector3d::Constant(g.resolution_m)};
+}
+
+inline double PointBoxDistance(const Eigen::Vector3d& p, const Aabb& b) {
+  return (p - p.cwiseMax(b.lo).cwiseMin(b.hi)).norm();
+}
+
+// Distance from a segment to a box: the point–box distance is convex along
+// the segment, so a ternary search finds its minimum.
+inline double SegmentBoxDistance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Aabb& box) {
+  double lo = 0, hi = 1;
+  for (int i = 0; i < 100; ++i) {
+    const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
+    if (PointBoxDistance(a + m1 * (b - a), box) < PointBoxDistance(a + m2 * (b - a), box)) {
+      hi = m2;
+    } else {
+      lo = m1;
+    }
+  }
+  return PointBoxDistance(a + 0.5 * (lo + hi) * (b - a), box);
+}
+
+// Separating-axis test of an oriented box (pose X, full extents size) and an
+// axis-aligned box.
+inline bool ObbIntersectsAabb(const Eigen::Isometry3d& X, const Eigen::Vector3d& size, const Aabb& box) {
+  const Eigen::Vector3d a_centre = 0.5 * (box.lo + box.hi), a_half = 0.5 * (box.hi - box.lo);
+  const Eigen::Vector3d b_half = 0.5 * size;
+  const Eigen::Matrix3d R = X.linear();
+  const Eigen::Vector3d t = X.translation() - a_centre;
+  std::vector<Eigen::Vector3d> axes = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ(),
+                                       R.col(0), R.col(1), R.col(2)};
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      const Eigen::Vector3d c = Eigen::Vector3d::Unit(i).cross(R.col(j));
+      if (c.norm() > 1e-9) axes.push_back(c.normalized());
+    }
+  }
+  for (const Eigen::Vector3d& n : axes) {
+    const double ra = a_half.dot(n.cwiseAbs());
+    const double rb = b_half.x() * std::abs(R.col(0).dot(n)) + b_half.y() * std::abs(R.col(1).dot(n)) +
+                      b_half.z() * std::abs(R.col(2).dot(n));
+    if (std::abs(t.dot(n)) > ra + rb) return false;
+  }
+  return true;
+}
+
+/// Does cell `index` intersect object o at time t?
+inline bool CellIntersects(const kernels::VoxelGrid& g, std::int64_t index,
+                           const perception::WorldObject& o, double t_s) {
+  const Aabb box = CellBox(g, index);
+  using Kind = perception::WorldObject::Kind;
+  switch (o.kind) {
+    case Kind::kPlane: {
+      const Eigen::Vector3d n = o.X_WO.linear() * o.normal.normalized();
+      const Eigen::Vector3d centre = 0.5 * (box.lo + box.hi), half = 0.5 * (box.hi - box.lo);
+      return std::abs(n.dot(centre - o.X_WO.translation())) <= half.dot(n.cwiseAbs());
+    }
+    case Kind::kBox:
+      return ObbIntersectsAabb(o.X_WO, o.size, box);
+    case Kind::kSphere:
+      return PointBoxDistance(o.X_WO.translation(), box) <= o.size.x();
+    case Kind::kCapsule:
+      return SegmentBoxDistance(o.capsule.p0, o.capsule.p1, box) <= o.capsule.radius;
+    case Kind::kHuman:
+      for (const perception::Capsule& c : o.human.CapsulesAt(t_s)) {
+        if (SegmentBoxDistance(c.p0, c.p1, box) <= c.radius) return true;
+      }
+      return false;
+    case Kind::kMesh:
+      return false;  // the test worlds use no meshes
+  }
+  return false;
+}
+
+}  // namespace vigil::testing

@@ -1,0 +1,139 @@
+#include "fusion/sensor_volume.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "perception/sensor_yaml.h"
+#include "perception/simulator.h"
+#include "robot/loader.h"
+
+namespace vigil::fusion {
+namespace {
+
+// The default robot and rig in the work cell, one noisy frame per sensor.
+class SensorVolumeTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    model_ = new robot::Model(robot::LoadRobot(VIGIL_DEFAULT_ROBOT));
+    rig_ = new perception::SensorRig(perception::LoadSensorRig(VIGIL_DATA_DIR "/sensors/omni_iiwa14_rig.yaml", *model_));
+    world_ = new perception::World(perception::LoadWorld(VIGIL_DATA_DIR "/worlds/cell.yaml"));
+  }
+  static void TearDownTestSuite() {
+    delete world_;
+    delete rig_;
+    delete model_;
+  }
+  SensorVolumeTest()
+      : robot_(device_, *model_),
+        scene_(device_, *world_),
+        data_(*model_),
+        grid_(kernels::VoxelGrid::Centred({0, 0, 1.25}, {6, 6, 2.5}, 0.1)) {
+    robot::ForwardKinematics(*model_, data_, model_->home);
+    robot_.Update(data_);
+    scene_.SetTime(6.0);
+  }
+
+  inline static robot::Model* model_ = nullptr;
+  inline static perception::SensorRig* rig_ = nullptr;
+  inline static perception::World* world_ = nullptr;
+  raycast::Device device_;
+  raycast::RobotScene robot_;
+  perception::WorldScene scene_;
+  robot::Data data_;
+  kernels::VoxelGrid grid_;
+};
+
+// Against the rays themselves: every obstacle return lies in an obstacle
+// cell, and every point sampled inside a free cell is seen free by the ray
+// through it.
+TEST_F(SensorVolumeTest, ConsistentWithTheRays) {
+  const perception::SelfFilter filter(*model_, *rig_);
+  ClassifyScratch scratch;
+  for (int s = 0; s < static_cast<int>(rig_->sensors.size()); ++s) {
+    SCOPED_TRACE(rig_->sensors[s].name);
+    const perception::Sensor& sensor = rig_->sensors[s];
+    const Eigen::Isometry3d X_WS = perception::SensorPose(sensor, data_);
+    const perception::SimulatedFrame sim = perception::SimulateFrame(*rig_, s, X_WS, scene_, robot_, 6.0, 3);
+    perception::LabelledFrame labelled;
+    filter.Apply(sim.frame, X_WS, robot_, data_, labelled);
+    SensorVolume volume;
+    ClassifyCells(sensor, sim.frame, labelled, grid_, nullptr, scratch, volume);
+
+    int checked_returns = 0;
+    for (size_t k = 0; k < labelled.obstacle_points_W.size(); ++k) {
+      const Eigen::Vector3d p = labelled.obstacle_points_W[k].cast<double>();
+      const int i = grid_.Coordinate(p.x(), 0), j = grid_.Coordinate(p.y(), 1), l = grid_.Coordinate(p.z(), 2);
+      if (!grid_.Contains(i, j, l)) continue;
+      const CellClass c = volume.cells[grid_.Index(i, j, l)];
+      ++checked_returns;
+      ASSERT_TRUE(c == CellClass::kOccupied || c == CellClass::kOccludedByObstacle)
+          << "return at " << p.transpose() << " in a cell of class " << static_cast<int>(c);
+    }
+    EXPECT_GT(checked_returns, 100);
+
+    const Eigen::Isometry3d X_SW = X_WS.inverse();
+    long free_cells = 0, samples = 0;
+    for (std::int64_t c = 0; c < grid_.num_cells(); ++c) {
+      if (volume.cells[c] != CellClass::kFree) continue;
+      ++free_cells;
+      const auto cell = grid_.Cell(c);
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) {
+          for (int d = 0; d < 3; ++d) {
+            const Eigen::Vector3d q_W = grid_.origin_W + grid_.resolution_m * Eigen::Vector3d(
+                cell[0] + 0.05 + 0.45 * a, cell[1] + 0.05 + 0.45 * b, cell[2] + 0.05 + 0.45 * d);
+            const Eigen::Vector3d q = X_SW * q_W;
+            int ray = -1;
+            double value = 0;
+            if (sensor.type == perception::SensorType::kDepthCamera) {
+              const int u = static_cast<int>(std::lround(sensor.camera.fx * q.x() / q.z() + sensor.camera.cx));
+              const int v = static_cast<int>(std::lround(sensor.camera.fy * q.y() / q.z() + sensor.camera.cy));
+              ASSERT_TRUE(u >= 0 && v >= 0 && u < sensor.camera.width && v < sensor.camera.height);
+              ray = v * sensor.camera.width + u;
+              value = q.z();
+            } else {
+              if (std::abs(q.z()) > 0.01) continue;  // only the scan plane is seen
+              ray = static_cast<int>(std::lround((std::atan2(q.y(), q.x()) - sensor.scan.angle_min) / sensor.scan.angle_increment));
+              value = q.head<2>().norm();
+            }
+            ++samples;
+            const float m = sim.frame.values[ray];
+            const float limit = std::isnan(m) ? static_cast<float>(sensor.max_range) : m;
+            ASSERT_GT(limit, value) << "free cell " << c << " sample " << q_W.transpose();
+            ASSERT_FALSE(std::isfinite(labelled.robot_values[ray]) && labelled.robot_values[ray] <= value);
+          }
+        }
+      }
+    }
+    if (sensor.type == perception::SensorType::kDepthCamera) {
+      EXPECT_GT(free_cells, 1000);
+      EXPECT_GT(samples, 27000);
+    }
+  }
+}
+
+TEST_F(SensorVolumeTest, TheRobotOccludesAndTheMaskRestricts) {
+  const perception::SelfFilter filter(*model_, *rig_);
+  ClassifyScratch scratch;
+  const perception::Sensor& camera = rig_->sensors[0];
+  const Eigen::Isometry3d X_WS = perception::SensorPose(camera, data_);
+  const perception::SimulatedFrame sim = perception::SimulateFrame(*rig_, 0, X_WS, scene_, robot_, 6.0, 3);
+  perception::LabelledFrame labelled;
+  filter.Apply(sim.frame, X_WS, robot_, data_, labelled);
+  SensorVolume volume;
+  ClassifyCells(camera, sim.frame, labelled, grid_, nullptr, scratch, volume);
+  EXPECT_GT(std::count(volume.cells.begin(), volume.cells.end(), CellClass::kOccludedByRobot), 50);
+  EXPECT_GT(std::count(volume.cells.begin(), volume.cells.end(), CellClass::kOccupied), 100);
+
+  std::vector<std::uint8_t> mask(grid_.num_cells(), 0);
+  for (std::int64_t c = 0; c < grid_.num_cells(); c += 2) mask[c] = 1;
+  SensorVolume masked;
+  ClassifyCells(camera, sim.frame, labelled, grid_, &mask, scratch, masked);
+  for (std::int64_t c = 0; c < grid_.num_cells(); ++c) {
+    EXPECT_EQ(masked.cells[c], mask[c] ? volume.cells[c] : CellClass::kUnseen);
+  }
+}
+
+}  // namespace
+}  // namespace vigil::fusion
