@@ -2,11 +2,12 @@
 # obstacle spheres and nearest pairs.
 add_library(vigil_fusion
   fuse.cc
+  monitor.cc
   nearest_obstacles.cc
   reachability.cc
   sensor_volume.cc
 )
 add_library(vigil::fusion ALIAS vigil_fusion)
 target_include_directories(vigil_fusion PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
-target_link_libraries(vigil_fusion PUBLIC vigil::robot vigil::perception vigil::kernels Eigen3::Eigen
+target_link_libraries(vigil_fusion PUBLIC vigil::robot vigil::raycast vigil::perception vigil::kernels Eigen3::Eigen
   PRIVATE TBB::tbb)

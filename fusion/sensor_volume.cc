@@ -32,17 +32,21 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
 }
 
 // The decision shared by cameras and lasers, from the minima over the
-// cell's footprint and its value interval [near, far].
-CellClass Decide(float obstacle, float robot, float limit, float near, float far, bool whole_cell_seen,
-                 float min_range) {
-  if (obstacle <= far) return obstacle >= near ? CellClass::kOccupied : CellClass::kOccludedByObstacle;
-  if (robot < far) return CellClass::kOccludedByRobot;
-  if (whole_cell_seen && near >= min_range && limit > far) return CellClass::kFree;
+// cell's footprint and its value interval [near, far]. `margin` widens the
+// interval by the sensor's noise: a return measured up to `margin` beyond a
+// surface inside the cell still counts as inside, and never proves it free.
+CellClass Decide(float obstacle, float robot, float limit, float near, float far, float margin,
+                 bool whole_cell_seen, float min_range) {
+  if (obstacle <= far + margin) {
+    return obstacle >= near - margin ? CellClass::kOccupied : CellClass::kOccludedByObstacle;
+  }
+  if (robot < far + margin) return CellClass::kOccludedByRobot;
+  if (whole_cell_seen && near >= min_range && limit > far + margin) return CellClass::kFree;
   return CellClass::kUnseen;
 }
 
 CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScratch& s,
-                             const Eigen::Vector3d& p_S, double h) {
+                             const Eigen::Vector3d& p_S, double h, double sigmas) {
   const perception::PinholeIntrinsics& cam = sensor.camera;
   const double near = p_S.z() - h, far = p_S.z() + h;
   if (near <= 1e-3 || far < sensor.min_range || near > sensor.max_range) return CellClass::kUnseen;
@@ -60,12 +64,15 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
   const bool inside = u0 >= 0 && v0 >= 0 && u1 < cam.width && v1 < cam.height;
   return Decide(s.obstacle_min.Query(u0, v0, u1, v1), s.robot_min.Query(u0, v0, u1, v1),
                 s.limit_min.Query(u0, v0, u1, v1), static_cast<float>(near), static_cast<float>(far),
-                inside, static_cast<float>(sensor.min_range));
+                static_cast<float>(sigmas * sensor.noise.Sigma(far)), inside,
+                static_cast<float>(sensor.min_range));
 }
 
 CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScratch& s,
-                            const Eigen::Vector3d& p_S, double h) {
-  if (std::abs(p_S.z()) > h) return CellClass::kUnseen;  // off the scan plane
+                            const Eigen::Vector3d& p_S, double h, double plane_reach, double sigmas) {
+  // The scan plane is z_S = 0; it meets the (world-aligned) cell iff the
+  // centre is within plane_reach of it.
+  if (std::abs(p_S.z()) > plane_reach) return CellClass::kUnseen;
   const double rho = p_S.head<2>().norm();
   if (rho <= h) return CellClass::kUnseen;  // the cell holds the scanner
   const double near = rho - h, far = rho + h;
@@ -85,15 +92,16 @@ CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScra
     limit = std::min(limit, s.limit[i]);
   }
   return Decide(obstacle, robot, limit, static_cast<float>(near), static_cast<float>(far),
-                i0 >= 0 && i1 < n, static_cast<float>(sensor.min_range));
+                static_cast<float>(sigmas * sensor.noise.Sigma(far)), i0 >= 0 && i1 < n,
+                static_cast<float>(sensor.min_range));
 }
 
 }  // namespace
 
 void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFrame& frame,
                    const perception::LabelledFrame& labelled, const kernels::VoxelGrid& grid,
-                   const std::vector<std::uint8_t>* cell_mask, ClassifyScratch& scratch,
-                   SensorVolume& out) {
+                   const std::vector<std::uint8_t>* cell_mask, const ClassifyOptions& options,
+                   ClassifyScratch& scratch, SensorVolume& out) {
   out.sensor = labelled.sensor;
   out.stamp_s = labelled.stamp_s;
   out.cells.assign(grid.num_cells(), CellClass::kUnseen);
@@ -106,6 +114,10 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   }
   const Eigen::Isometry3d X_SW = labelled.X_WS.inverse();
   const double h = grid.half_diagonal_m();
+  // A plane with unit normal n meets an axis-aligned cube of edge r whose
+  // centre lies within (r/2)·(|n_x| + |n_y| + |n_z|) of it.
+  const double plane_reach = 0.5 * grid.resolution_m * labelled.X_WS.linear().col(2).cwiseAbs().sum();
+  const double sigmas = options.noise_sigmas;
   const Eigen::Vector3d step_i = X_SW.linear() * Eigen::Vector3d(grid.resolution_m, 0, 0);
   tbb::parallel_for(0, grid.dims[2], [&](int k) {
     for (int j = 0; j < grid.dims[1]; ++j) {
@@ -113,8 +125,8 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
       for (int i = 0; i < grid.dims[0]; ++i, p_S += step_i) {
         const std::int64_t index = grid.Index(i, j, k);
         if (cell_mask && !(*cell_mask)[index]) continue;
-        out.cells[index] = camera ? ClassifyCameraCell(sensor, scratch, p_S, h)
-                                  : ClassifyLaserCell(sensor, scratch, p_S, h);
+        out.cells[index] = camera ? ClassifyCameraCell(sensor, scratch, p_S, h, sigmas)
+                                  : ClassifyLaserCell(sensor, scratch, p_S, h, plane_reach, sigmas);
       }
     }
   });

@@ -8,7 +8,8 @@
 /// around it in the sensor frame. For a camera the cube's projection gives a
 /// pixel rectangle and its depth interval [z − h, z + h]; for a laser the
 /// sphere gives a bearing interval and a range interval. Over the rectangle
-/// (with MinPyramid, a superset of its pixels) three minima decide:
+/// (with MinPyramid, a superset of its pixels) three minima decide, with the
+/// interval widened by the sensor's noise (ClassifyOptions):
 ///  - the nearest obstacle return: within the interval → kOccupied; nearer
 ///    → kOccludedByObstacle;
 ///  - the nearest robot surface: nearer than the far end → kOccludedByRobot;
@@ -17,8 +18,8 @@
 ///    inside the field of view and range → kFree.
 /// Anything else is kUnseen. Obstacle evidence wins over robot occlusion.
 /// A superset of pixels only ever adds obstacle evidence and removes free
-/// space. A laser covers the cells its scan plane passes through, one cell
-/// thick.
+/// space. A laser covers exactly the cells its scan plane passes through
+/// (one cell thick), each as if seen whole.
 ///
 /// The cost is O(cells), independent of the number of rays.
 
@@ -48,6 +49,12 @@ struct SensorVolume {
   std::vector<CellClass> cells;  ///< Per VoxelGrid linear index.
 };
 
+struct ClassifyOptions {
+  /// Returns within this many noise σ (the sensor's NoiseModel at the cell's
+  /// far end) beyond a cell still count as in it, and never prove it free.
+  double noise_sigmas = 3.0;
+};
+
 /// Reusable per-thread scratch for ClassifyCells.
 struct ClassifyScratch {
   std::vector<float> obstacle, limit, robot;
@@ -60,7 +67,7 @@ struct ClassifyScratch {
 ///   classified (the close range); the rest stay kUnseen.
 void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFrame& frame,
                    const perception::LabelledFrame& labelled, const kernels::VoxelGrid& grid,
-                   const std::vector<std::uint8_t>* cell_mask, ClassifyScratch& scratch,
-                   SensorVolume& out);
+                   const std::vector<std::uint8_t>* cell_mask, const ClassifyOptions& options,
+                   ClassifyScratch& scratch, SensorVolume& out);
 
 }  // namespace vigil::fusion

@@ -54,6 +54,7 @@ vigil_add_test(kernels_test
 vigil_add_test(fusion_test
   SOURCES
     fusion/fuse_test.cc
+    fusion/monitor_test.cc
     fusion/nearest_obstacles_test.cc
     fusion/reachability_test.cc
     fusion/sensor_volume_test.cc

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -63,6 +65,39 @@ inline bool ObbIntersectsAabb(const Eigen::Isometry3d& X, const Eigen::Vector3d&
     if (std::abs(t.dot(n)) > ra + rb) return false;
   }
   return true;
+}
+
+/// An axis-aligned box around object o at time t (planes: everything).
+inline Aabb ObjectBounds(const perception::WorldObject& o, double t_s) {
+  using Kind = perception::WorldObject::Kind;
+  const double inf = std::numeric_limits<double>::infinity();
+  Aabb b{Eigen::Vector3d::Constant(inf), Eigen::Vector3d::Constant(-inf)};
+  const auto add = [&](const Eigen::Vector3d& p, double r) {
+    b.lo = b.lo.cwiseMin(p - Eigen::Vector3d::Constant(r));
+    b.hi = b.hi.cwiseMax(p + Eigen::Vector3d::Constant(r));
+  };
+  switch (o.kind) {
+    case Kind::kPlane:
+    case Kind::kMesh:
+      return {Eigen::Vector3d::Constant(-inf), Eigen::Vector3d::Constant(inf)};
+    case Kind::kBox:
+      add(o.X_WO.translation(), 0.5 * o.size.norm());
+      break;
+    case Kind::kSphere:
+      add(o.X_WO.translation(), o.size.x());
+      break;
+    case Kind::kCapsule:
+      add(o.capsule.p0, o.capsule.radius);
+      add(o.capsule.p1, o.capsule.radius);
+      break;
+    case Kind::kHuman:
+      for (const perception::Capsule& c : o.human.CapsulesAt(t_s)) {
+        add(c.p0, c.radius);
+        add(c.p1, c.radius);
+      }
+      break;
+  }
+  return b;
 }
 
 /// Does cell `index` intersect object o at time t?

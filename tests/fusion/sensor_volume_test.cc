@@ -58,7 +58,7 @@ TEST_F(SensorVolumeTest, ConsistentWithTheRays) {
     perception::LabelledFrame labelled;
     filter.Apply(sim.frame, X_WS, robot_, data_, labelled);
     SensorVolume volume;
-    ClassifyCells(sensor, sim.frame, labelled, grid_, nullptr, scratch, volume);
+    ClassifyCells(sensor, sim.frame, labelled, grid_, nullptr, {}, scratch, volume);
 
     int checked_returns = 0;
     for (size_t k = 0; k < labelled.obstacle_points_W.size(); ++k) {
@@ -122,14 +122,14 @@ TEST_F(SensorVolumeTest, TheRobotOccludesAndTheMaskRestricts) {
   perception::LabelledFrame labelled;
   filter.Apply(sim.frame, X_WS, robot_, data_, labelled);
   SensorVolume volume;
-  ClassifyCells(camera, sim.frame, labelled, grid_, nullptr, scratch, volume);
+  ClassifyCells(camera, sim.frame, labelled, grid_, nullptr, {}, scratch, volume);
   EXPECT_GT(std::count(volume.cells.begin(), volume.cells.end(), CellClass::kOccludedByRobot), 50);
   EXPECT_GT(std::count(volume.cells.begin(), volume.cells.end(), CellClass::kOccupied), 100);
 
   std::vector<std::uint8_t> mask(grid_.num_cells(), 0);
   for (std::int64_t c = 0; c < grid_.num_cells(); c += 2) mask[c] = 1;
   SensorVolume masked;
-  ClassifyCells(camera, sim.frame, labelled, grid_, &mask, scratch, masked);
+  ClassifyCells(camera, sim.frame, labelled, grid_, &mask, {}, scratch, masked);
   for (std::int64_t c = 0; c < grid_.num_cells(); ++c) {
     EXPECT_EQ(masked.cells[c], mask[c] ? volume.cells[c] : CellClass::kUnseen);
   }

@@ -1,0 +1,117 @@
+#include "fusion/monitor.h"
+
+#include <chrono>
+#include <cmath>
+
+#include <tbb/parallel_for.h>
+
+#include "robot/errors.h"
+
+namespace vigil::fusion {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+}  // namespace
+
+Monitor::Monitor(const robot::Model& model, const perception::SensorRig& rig,
+                 raycast::RobotScene& robot, const MonitorOptions& options)
+    : model_(model),
+      rig_(rig),
+      robot_(robot),
+      options_(options),
+      filter_(model, rig, options.self_filter),
+      data_(model),
+      scratch_(rig.sensors.size()) {
+  if (!(options.resolution_m > 0) || !(options.size_m.minCoeff() > 0)) {
+    throw InputError("monitor: resolution and grid size must be positive");
+  }
+}
+
+kernels::VoxelGrid Monitor::GridAround(const robot::Data& data) const {
+  // The base origin: the first URDF link below the omni joints, or the root.
+  int base = 0;
+  while (base < model_.num_links() && model_.links[base].is_virtual) ++base;
+  const double r = options_.resolution_m;
+  kernels::VoxelGrid grid;
+  grid.resolution_m = r;
+  for (int a = 0; a < 3; ++a) grid.dims[a] = static_cast<int>(std::ceil(options_.size_m[a] / r - 1e-9));
+  const Eigen::Vector3d p = data.p_WL[base];
+  grid.origin_W << std::round(p.x() / r) * r - 0.5 * r * grid.dims[0],
+      std::round(p.y() / r) * r - 0.5 * r * grid.dims[1], options_.floor_z_m;
+  return grid;
+}
+
+void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eigen::VectorXd& q,
+                   double now_s, MonitorResult& out) {
+  const auto start = Clock::now();
+  const int num_sensors = static_cast<int>(rig_.sensors.size());
+  VIGIL_DEMAND(static_cast<int>(frames.size()) == num_sensors, "one frame slot per sensor");
+  robot::ForwardKinematics(model_, data_, q);
+  robot::ComputeSphereCentres(model_, data_);
+  robot_.Update(data_);
+
+  auto t = Clock::now();
+  const kernels::VoxelGrid grid = GridAround(data_);
+  if (!reach_ || reach_->grid().origin_W != grid.origin_W || reach_->grid().dims != grid.dims) {
+    reach_ = std::make_unique<ReachabilityGrid>(model_, grid);
+  }
+  reach_->Update(data_);
+  const std::vector<std::uint8_t> close = CloseRangeMask(*reach_, options_.fusion.close_range_s);
+  out.timings.reachability = MsSince(t);
+
+  out.labelled.resize(num_sensors);
+  out.volumes.resize(num_sensors);
+  std::vector<double> filter_ms(num_sensors, 0.0), classify_ms(num_sensors, 0.0);
+  tbb::parallel_for(0, num_sensors, [&](int s) {
+    SensorVolume& volume = out.volumes[s];
+    if (frames[s].values.empty()) {
+      volume.sensor = s;
+      volume.stamp_s = -std::numeric_limits<double>::infinity();
+      volume.cells.assign(grid.num_cells(), CellClass::kUnseen);
+      return;
+    }
+    const Eigen::Isometry3d X_WS = perception::SensorPose(rig_.sensors[s], data_);
+    auto ts = Clock::now();
+    filter_.Apply(frames[s], X_WS, robot_, data_, out.labelled[s]);
+    filter_ms[s] = MsSince(ts);
+    ts = Clock::now();
+    ClassifyCells(rig_.sensors[s], frames[s], out.labelled[s], grid, &close, options_.classify,
+                  scratch_[s], volume);
+    classify_ms[s] = MsSince(ts);
+  });
+  // Sensors run concurrently: report the summed work of each stage.
+  out.timings.self_filter = 0;
+  out.timings.classification = 0;
+  for (int s = 0; s < num_sensors; ++s) {
+    out.timings.self_filter += filter_ms[s];
+    out.timings.classification += classify_ms[s];
+  }
+
+  t = Clock::now();
+  Fuse(out.volumes, *reach_, model_, data_, now_s, options_.fusion, out.map);
+  out.timings.fusion = MsSince(t);
+
+  t = Clock::now();
+  out.obstacle_spheres.clear();
+  for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
+    if (out.map.states[c] != CellState::kObstacle) continue;
+    out.obstacle_spheres.push_back({grid.Centre(c), reach_->time(c)});
+  }
+  const double r_o = 0.5 * std::sqrt(3.0) * grid.resolution_m;  // Section IV-C: r_O = (√3/2)·r
+  const NearestObstacles nearest(out.obstacle_spheres, r_o, 4 * grid.resolution_m);
+  out.timings.spheres = MsSince(t);
+
+  t = Clock::now();
+  out.pairs = nearest.PerSphere(model_, data_);
+  out.link_pairs = nearest.PerLink(model_, data_);
+  out.timings.nearest_pairs = MsSince(t);
+  out.timings.total = MsSince(start);
+}
+
+}  // namespace vigil::fusion

@@ -1,0 +1,81 @@
+#pragma once
+/// @file
+/// The monitoring stages of one control step, wired in order (paper,
+/// Section II and IV-C): self-filter → per-sensor classification → fusion
+/// over the close range from the reachability grid → obstacle spheres →
+/// nearest pairs. Each stage is timed. The pipeline object of the closed
+/// loop calls this; `vigil monitor` and `vigil bench monitoring` do too.
+
+#include <memory>
+#include <vector>
+
+#include "fusion/fuse.h"
+#include "fusion/nearest_obstacles.h"
+#include "fusion/reachability.h"
+#include "fusion/sensor_volume.h"
+#include "kernels/voxel_grid.h"
+#include "perception/frame.h"
+#include "perception/self_filter.h"
+#include "perception/sensor.h"
+#include "raycast/robot_scene.h"
+
+namespace vigil::fusion {
+
+struct MonitorOptions {
+  double resolution_m = 0.1;                             ///< The paper's 10 cm; 5 cm works too.
+  Eigen::Vector3d size_m = Eigen::Vector3d(6, 6, 2.5);  ///< The grid around the robot.
+  double floor_z_m = 0.0;                                ///< The grid's lowest face, world z.
+  FusionOptions fusion;
+  ClassifyOptions classify;
+  perception::SelfFilterOptions self_filter;
+};
+
+/// Per-stage wall times of one step [ms].
+struct MonitorTimings {
+  double self_filter = 0, classification = 0, fusion = 0, reachability = 0, spheres = 0,
+         nearest_pairs = 0, total = 0;
+};
+
+struct MonitorResult {
+  ObstacleMap map;
+  std::vector<ObstacleSphere> obstacle_spheres;
+  std::vector<SpherePair> pairs;         ///< Case 4: per robot sphere.
+  std::vector<LinkPair> link_pairs;      ///< Cases 1–3: per link.
+  std::vector<perception::LabelledFrame> labelled;  ///< Per sensor.
+  std::vector<SensorVolume> volumes;     ///< Per sensor.
+  MonitorTimings timings;
+};
+
+class Monitor {
+ public:
+  /// The robot scene must stay alive; Step() moves it to each q.
+  Monitor(const robot::Model& model, const perception::SensorRig& rig, raycast::RobotScene& robot,
+          const MonitorOptions& options);
+
+  /// The grid for the robot at `data`: options.size_m centred on the base
+  /// in x and y (snapped to whole cells, so cells stay put as it drives),
+  /// from floor_z_m up.
+  kernels::VoxelGrid GridAround(const robot::Data& data) const;
+
+  /// One step: `frames` holds the latest frame of each sensor (index =
+  /// sensor; frames[s].sensor == s), `q` the joint state, `now_s` the time.
+  /// Sensors without a frame (values empty) contribute nothing.
+  /// @throws InputError for a frame that does not match its sensor.
+  void Step(const std::vector<perception::DepthFrame>& frames, const Eigen::VectorXd& q,
+            double now_s, MonitorResult& out);
+
+  const robot::Data& data() const { return data_; }
+  const ReachabilityGrid* reachability() const { return reach_.get(); }
+
+ private:
+  const robot::Model& model_;
+  const perception::SensorRig& rig_;
+  raycast::RobotScene& robot_;
+  MonitorOptions options_;
+  perception::SelfFilter filter_;
+  robot::Data data_;
+  std::unique_ptr<ReachabilityGrid> reach_;
+  std::vector<ClassifyScratch> scratch_;  // per sensor
+};
+
+}  // namespace vigil::fusion

@@ -1,0 +1,128 @@
+#include "fusion/monitor.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "perception/sensor_yaml.h"
+#include "perception/simulator.h"
+#include "robot/loader.h"
+#include "tests/fusion/ground_truth.h"
+#include "tests/test_utils.h"
+
+namespace vigil::fusion {
+namespace {
+
+// A person partly hidden behind a box from the robot's cameras.
+constexpr const char* kHiddenWorld = R"(objects:
+  - {name: floor, plane: {normal: [0, 0, 1]}}
+  - {name: crate, box: {size: [0.4, 1.0, 1.1]}, xyz: [1.5, 0.4, 0.55]}
+  - name: person
+    human:
+      path: [{t: 0, xy: [2.3, -1.2]}, {t: 6, xy: [2.3, 1.8]}]
+)";
+
+// A person between the robot and the cell camera, reaching towards the arm.
+constexpr const char* kBetweenWorld = R"(objects:
+  - {name: floor, plane: {normal: [0, 0, 1]}}
+  - {name: wall, box: {size: [6.0, 0.1, 2.5]}, xyz: [1.0, -1.8, 1.25]}
+  - name: person
+    human:
+      path: [{t: 0, xy: [1.7, 0.3]}, {t: 3, xy: [1.6, 0.0]}]
+      reach: [{t: [1, 5], target: [0.9, 0.0, 1.1]}]
+)";
+
+struct Tally {
+  long frames = 0, false_free = 0, true_obstacle = 0, reported_obstacle = 0, robot_pairs = 0, free = 0;
+};
+
+// Runs the monitoring over a world: every step a random arm pose near home,
+// noisy frames from every sensor, then checks each cell that meets a real
+// object: it must be obstacle (or robot), never free.
+void RunScene(const robot::Model& model, const perception::SensorRig& rig,
+              const perception::World& world, double t0, double t1, int steps, std::uint64_t seed,
+              const MonitorOptions& options, Tally& tally) {
+  const raycast::Device device;
+  raycast::RobotScene robot(device, model);
+  perception::WorldScene scene(device, world);
+  Monitor monitor(model, rig, robot, options);
+  MonitorResult result;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  for (int step = 0; step < steps; ++step) {
+    const double t = t0 + (t1 - t0) * step / std::max(1, steps - 1);
+    Eigen::VectorXd q = model.home;
+    for (int d = 3; d < model.num_dofs(); ++d) q[d] += 0.4 * unit(rng);
+    scene.SetTime(t);
+    robot::Data data(model);
+    robot::ForwardKinematics(model, data, q);
+    robot.Update(data);
+    std::vector<perception::DepthFrame> frames(rig.sensors.size());
+    for (int s = 0; s < static_cast<int>(rig.sensors.size()); ++s) {
+      frames[s] = perception::SimulateFrame(rig, s, perception::SensorPose(rig.sensors[s], data), scene,
+                                            robot, t, seed * 1000 + step)
+                      .frame;
+      ++tally.frames;
+    }
+    monitor.Step(frames, q, t, result);
+    const kernels::VoxelGrid& grid = result.map.grid;
+    tally.reported_obstacle += result.map.Count(CellState::kObstacle);
+    tally.free += result.map.Count(CellState::kFree);
+    for (const perception::WorldObject& object : world.objects) {
+      const testing::Aabb bounds = testing::ObjectBounds(object, t);
+      int lo[3], hi[3];
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::isfinite(bounds.lo[a]) ? std::max(0, grid.Coordinate(bounds.lo[a], a)) : 0;
+        hi[a] = std::isfinite(bounds.hi[a]) ? std::min(grid.dims[a] - 1, grid.Coordinate(bounds.hi[a], a))
+                                            : grid.dims[a] - 1;
+      }
+      for (int k = lo[2]; k <= hi[2]; ++k)
+      for (int j = lo[1]; j <= hi[1]; ++j)
+      for (int i = lo[0]; i <= hi[0]; ++i) {
+        const std::int64_t c = grid.Index(i, j, k);
+        const CellState state = result.map.states[c];
+        if (state == CellState::kOutside) continue;
+        if (!testing::CellIntersects(grid, c, object, t)) continue;
+        ++tally.true_obstacle;
+        if (state == CellState::kFree) {
+          ++tally.false_free;
+          ADD_FAILURE() << "false free: cell " << c << " at " << grid.Centre(c).transpose() << " meets '"
+                        << object.name << "' at t = " << t;
+        }
+      }
+    }
+    for (const SpherePair& p : result.pairs) tally.robot_pairs += p.obstacle >= 0;
+  }
+}
+
+TEST(MonitorTest, NoFalseFreeCellsOverNoisyFramesOfSeveralScenes) {
+  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT);
+  perception::SensorRig rig = perception::LoadSensorRig(VIGIL_DATA_DIR "/sensors/omni_iiwa14_rig.yaml", model);
+  // A camera fixed in the cell, facing the robot from 3 m.
+  const testing::TempDir dir;
+  const perception::SensorRig cell = perception::LoadSensorRig(
+      dir.Write("cell.yaml", "sensors:\n  - {name: cell_camera, type: depth_camera, mount: world, "
+                             "xyz: [3.2, 0.0, 1.8], rpy: [0, 0.35, 3.14159], width: 640, height: 480, "
+                             "fx: 525, fy: 525, cx: 319.5, cy: 239.5, min_range: 0.4, max_range: 5.0, "
+                             "noise: {dropout: 0.01}}\n"),
+      model);
+  rig.sensors.push_back(cell.sensors[0]);
+
+  MonitorOptions options;
+  options.size_m << 6, 6, 2.4;
+  Tally tally;
+  RunScene(model, rig, perception::LoadWorld(VIGIL_DATA_DIR "/worlds/cell.yaml"), 0.0, 13.0, 14, 1, options, tally);
+  RunScene(model, rig, perception::LoadWorld(dir.Write("hidden.yaml", kHiddenWorld)), 0.0, 6.0, 14, 2, options, tally);
+  RunScene(model, rig, perception::LoadWorld(dir.Write("between.yaml", kBetweenWorld)), 0.0, 5.0, 14, 3, options, tally);
+  EXPECT_GE(tally.frames, 200);
+  EXPECT_EQ(tally.false_free, 0);
+  EXPECT_GT(tally.true_obstacle, 10000);
+  EXPECT_GE(tally.reported_obstacle, tally.true_obstacle / 2);
+  EXPECT_GT(tally.robot_pairs, 0);
+  EXPECT_GT(tally.free, tally.reported_obstacle);  // the sensors do clear space
+  std::printf("frames %ld, true obstacle cells %ld, reported obstacle cells %ld, free cells %ld, false free %ld\n",
+              tally.frames, tally.true_obstacle, tally.reported_obstacle, tally.free, tally.false_free);
+}
+
+}  // namespace
+}  // namespace vigil::fusion
