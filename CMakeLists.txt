@@ -31,6 +31,7 @@ find_package(OpenCV REQUIRED core imgcodecs)
 find_package(PCL REQUIRED COMPONENTS common io)
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 find_package(RosbagStorage REQUIRED)
+find_package(octomap REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 

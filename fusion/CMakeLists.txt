@@ -4,10 +4,12 @@ add_library(vigil_fusion
   fuse.cc
   monitor.cc
   nearest_obstacles.cc
+  octree_export.cc
   reachability.cc
   sensor_volume.cc
 )
 add_library(vigil::fusion ALIAS vigil_fusion)
 target_include_directories(vigil_fusion PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(vigil_fusion PUBLIC vigil::robot vigil::raycast vigil::perception vigil::kernels Eigen3::Eigen
-  PRIVATE TBB::tbb)
+  PRIVATE TBB::tbb ${OCTOMAP_LIBRARIES})
+target_include_directories(vigil_fusion PRIVATE ${OCTOMAP_INCLUDE_DIRS})

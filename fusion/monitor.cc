@@ -41,9 +41,11 @@ kernels::VoxelGrid Monitor::GridAround(const robot::Data& data) const {
   kernels::VoxelGrid grid;
   grid.resolution_m = r;
   for (int a = 0; a < 3; ++a) grid.dims[a] = static_cast<int>(std::ceil(options_.size_m[a] / r - 1e-9));
+  // Origins on multiples of r: cells stay put as the robot drives, and they
+  // are OctoMap's leaves (whose keys are centred on multiples of r).
   const Eigen::Vector3d p = data.p_WL[base];
-  grid.origin_W << std::round(p.x() / r) * r - 0.5 * r * grid.dims[0],
-      std::round(p.y() / r) * r - 0.5 * r * grid.dims[1], options_.floor_z_m;
+  grid.origin_W << std::round(p.x() / r - 0.5 * grid.dims[0]) * r,
+      std::round(p.y() / r - 0.5 * grid.dims[1]) * r, std::round(options_.floor_z_m / r) * r;
   return grid;
 }
 

@@ -53,8 +53,8 @@ class Monitor {
           const MonitorOptions& options);
 
   /// The grid for the robot at `data`: options.size_m centred on the base
-  /// in x and y (snapped to whole cells, so cells stay put as it drives),
-  /// from floor_z_m up.
+  /// in x and y, from floor_z_m up, its origin on multiples of the
+  /// resolution (cells stay put as the robot drives, and match OctoMap's).
   kernels::VoxelGrid GridAround(const robot::Data& data) const;
 
   /// One step: `frames` holds the latest frame of each sensor (index =

@@ -56,9 +56,11 @@ vigil_add_test(fusion_test
     fusion/fuse_test.cc
     fusion/monitor_test.cc
     fusion/nearest_obstacles_test.cc
+    fusion/octree_export_test.cc
     fusion/reachability_test.cc
     fusion/sensor_volume_test.cc
-  LIBS vigil::fusion)
+  LIBS vigil::fusion ${OCTOMAP_LIBRARIES})
+target_include_directories(fusion_test PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 vigil_add_test(bench_test
   SOURCES bench/harness_test.cc

@@ -1,0 +1,53 @@
+#include "fusion/octree_export.h"
+
+#include <octomap/ColorOcTree.h>
+#include <octomap/OcTree.h>
+
+#include "robot/errors.h"
+
+namespace vigil::fusion {
+
+namespace {
+
+template <typename Tree>
+void Fill(const ObstacleMap& map, Tree& tree) {
+  const kernels::VoxelGrid& grid = map.grid;
+  for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
+    const CellState state = map.states[c];
+    if (state != CellState::kObstacle && state != CellState::kFree) continue;
+    const Eigen::Vector3d p = grid.Centre(c);
+    const octomap::point3d point(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+    auto* node = tree.updateNode(point, state == CellState::kObstacle);
+    if constexpr (std::is_same_v<Tree, octomap::ColorOcTree>) {
+      if (state == CellState::kObstacle) {
+        if (map.occupied[c]) {
+          node->setColor(220, 30, 30);  // occupied: red, as in the paper's Fig. 7
+        } else {
+          node->setColor(255, 170, 190);  // occluded: rose
+        }
+      }
+    }
+  }
+  tree.updateInnerOccupancy();
+}
+
+}  // namespace
+
+void WriteOctree(const ObstacleMap& map, const std::filesystem::path& file) {
+  const std::string ext = file.extension().string();
+  bool ok = false;
+  if (ext == ".ot") {
+    octomap::ColorOcTree tree(map.grid.resolution_m);
+    Fill(map, tree);
+    ok = tree.write(file.string());
+  } else if (ext == ".bt") {
+    octomap::OcTree tree(map.grid.resolution_m);
+    Fill(map, tree);
+    ok = tree.writeBinary(file.string());
+  } else {
+    throw InputError(file.string() + ": an octree file ends in .ot (with colours) or .bt");
+  }
+  if (!ok) throw InputError(file.string() + ": cannot write the octree");
+}
+
+}  // namespace vigil::fusion

@@ -1,0 +1,20 @@
+#pragma once
+/// @file
+/// The obstacle map as an OctoMap octree, for octovis and OctoMap tools.
+/// Cells are OctoMap leaves at the map's resolution (the grid is aligned to
+/// OctoMap's keys). `.ot` files hold a ColorOcTree that tells occupied
+/// (measured, red) from occluded (rose) obstacle nodes and marks free cells
+/// free; `.bt` files hold the plain occupancy (obstacle nodes occupied, free
+/// cells free).
+
+#include <filesystem>
+
+#include "fusion/fuse.h"
+
+namespace vigil::fusion {
+
+/// Writes `map` to `file`: ColorOcTree for ".ot", OcTree for ".bt".
+/// @throws InputError for another extension or a file that cannot be written.
+void WriteOctree(const ObstacleMap& map, const std::filesystem::path& file);
+
+}  // namespace vigil::fusion
