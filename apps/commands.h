@@ -13,6 +13,7 @@ namespace vigil::apps {
 void RegisterRobotCommands(CLI::App& app);
 void RegisterBenchCommands(CLI::App& app);
 void RegisterInspectCommand(CLI::App& app);
+void RegisterMonitorCommand(CLI::App& app);
 
 /// A file of the embedded default data, e.g. DataPath("worlds/cell.yaml").
 std::string DataPath(const std::string& relative);

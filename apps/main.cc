@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   vigil::apps::RegisterRobotCommands(app);
   vigil::apps::RegisterInspectCommand(app);
+  vigil::apps::RegisterMonitorCommand(app);
   vigil::apps::RegisterBenchCommands(app);
   try {
     app.parse(argc, argv);

@@ -37,7 +37,19 @@ ReachabilityGrid::ReachabilityGrid(const robot::Model& model, const kernels::Vox
     : model_(model),
       grid_(grid),
       speed_(SphereSpeedBounds(model)),
-      times_(grid.num_cells(), std::numeric_limits<float>::infinity()) {}
+      times_(grid.num_cells(), std::numeric_limits<float>::infinity()) {
+  std::vector<int> group(model.num_links(), -1);
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    const int link = model.spheres[s].link;
+    if (group[link] < 0) {
+      group[link] = static_cast<int>(link_spheres_.size());
+      link_spheres_.emplace_back();
+      link_speed_.push_back(0.0);
+    }
+    link_spheres_[group[link]].push_back(s);
+    link_speed_[group[link]] = std::max(link_speed_[group[link]], speed_[s]);
+  }
+}
 
 namespace {
 
@@ -51,15 +63,36 @@ inline double Time(double gap, double speed) {
 
 void ReachabilityGrid::Update(const robot::Data& data) {
   const double hd = grid_.half_diagonal_m();
-  const int ns = model_.num_spheres();
+  // Each link's spheres inside one bounding sphere (centre, radius).
+  const int groups = static_cast<int>(link_spheres_.size());
+  std::vector<Eigen::Vector3d> centre(groups, Eigen::Vector3d::Zero());
+  std::vector<double> radius(groups, 0.0);
+  for (int g = 0; g < groups; ++g) {
+    for (const int s : link_spheres_[g]) centre[g] += data.p_WS.col(s);
+    centre[g] /= static_cast<double>(link_spheres_[g].size());
+    for (const int s : link_spheres_[g]) {
+      radius[g] = std::max(radius[g], (data.p_WS.col(s) - centre[g]).norm() + model_.spheres[s].radius);
+    }
+  }
   tbb::parallel_for(0, grid_.dims[2], [&](int k) {
+    std::vector<std::pair<double, int>> bound(groups);
     for (int j = 0; j < grid_.dims[1]; ++j) {
       for (int i = 0; i < grid_.dims[0]; ++i) {
         const Eigen::Vector3d c = grid_.Centre(i, j, k);
+        // No sphere of a link is nearer than the link's bounding sphere, nor
+        // faster than its fastest: visit links by that lower bound and stop
+        // once it cannot beat the best time found.
+        for (int g = 0; g < groups; ++g) {
+          bound[g] = {Time((c - centre[g]).norm() - radius[g] - hd, link_speed_[g]), g};
+        }
+        std::sort(bound.begin(), bound.end());
         double t = std::numeric_limits<double>::infinity();
-        for (int s = 0; s < ns; ++s) {
-          const double gap = (c - data.p_WS.col(s)).norm() - model_.spheres[s].radius - hd;
-          t = std::min(t, Time(gap, speed_[s]));
+        for (const auto& [lower, g] : bound) {
+          if (lower >= t) break;
+          for (const int s : link_spheres_[g]) {
+            const double gap = (c - data.p_WS.col(s)).norm() - model_.spheres[s].radius - hd;
+            t = std::min(t, Time(gap, speed_[s]));
+          }
         }
         times_[grid_.Index(i, j, k)] = static_cast<float>(t);
       }

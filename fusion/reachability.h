@@ -57,6 +57,10 @@ class ReachabilityGrid {
   kernels::VoxelGrid grid_;
   std::vector<double> speed_;
   std::vector<float> times_;
+  // Spheres grouped by link, with the group's fastest speed: a cell can
+  // skip a whole link when even its bounding sphere is too far.
+  std::vector<std::vector<int>> link_spheres_;
+  std::vector<double> link_speed_;
 };
 
 /// V_s for every sphere of the model (see the file comment).
