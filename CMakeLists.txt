@@ -44,9 +44,9 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 #   bench      benchmark harness behind `vigil bench`
 #   apps       the `vigil` command and its subcommands
 add_subdirectory(robot)
+add_subdirectory(kernels)
 add_subdirectory(raycast)
 add_subdirectory(perception)
-add_subdirectory(kernels)
 add_subdirectory(fusion)
 add_subdirectory(bench)
 add_subdirectory(apps)

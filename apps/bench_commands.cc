@@ -6,6 +6,7 @@
 
 #include "apps/commands.h"
 #include "bench/kinematics_bench.h"
+#include "bench/monitoring_bench.h"
 #include "bench/selffilter_bench.h"
 #include "robot/loader.h"
 
@@ -67,6 +68,26 @@ void RegisterBenchCommands(CLI::App& app) {
   selffilter->add_option("--threads", sf->threads, "TBB threads")->check(CLI::Range(1, 256));
   selffilter->add_flag("--json", *sf_json, "Print JSON");
   selffilter->callback([sf, sf_json] { Print(bench::RunSelfFilterBench(*sf), *sf_json); });
+
+  auto mon = std::make_shared<bench::MonitoringBenchOptions>();
+  auto mon_json = std::make_shared<bool>(false);
+  mon->robot = DefaultRobotPath();
+  mon->rig = DefaultRigPath();
+  mon->world = DataPath("worlds/cell.yaml");
+  CLI::App* monitoring = bench->add_subcommand(
+      "monitoring",
+      "The whole monitoring of one frame set at 10 and 5 cm, by stage, vs an OctoMap ray-casting "
+      "reference");
+  monitoring->add_option("--robot", mon->robot, "Robot YAML");
+  monitoring->add_option("--rig", mon->rig, "Sensor rig YAML");
+  monitoring->add_option("--world", mon->world, "World YAML the frames are simulated in");
+  monitoring->add_option("--time", mon->time_s, "World time [s]");
+  monitoring->add_option("--iterations", mon->iterations, "Timed frame sets")->check(CLI::Range(5, 100000));
+  monitoring->add_option("--reference-iterations", mon->reference_iterations, "Timed reference runs")
+      ->check(CLI::Range(1, 1000));
+  monitoring->add_option("--threads", mon->threads, "TBB threads")->check(CLI::Range(1, 256));
+  monitoring->add_flag("--json", *mon_json, "Print JSON");
+  monitoring->callback([mon, mon_json] { Print(bench::RunMonitoringBench(*mon), *mon_json); });
 }
 
 }  // namespace vigil::apps

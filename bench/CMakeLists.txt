@@ -2,10 +2,12 @@
 add_library(vigil_bench
   harness.cc
   kinematics_bench.cc
+  monitoring_bench.cc
   selffilter_bench.cc
 )
 add_library(vigil::bench ALIAS vigil_bench)
 target_include_directories(vigil_bench PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(vigil_bench PUBLIC vigil::robot vigil::perception nlohmann_json::nlohmann_json
-  PRIVATE TBB::tbb)
+  PRIVATE vigil::fusion TBB::tbb ${OCTOMAP_LIBRARIES})
+target_include_directories(vigil_bench PRIVATE ${OCTOMAP_INCLUDE_DIRS})

@@ -7,7 +7,7 @@
 #include "perception/sensor_yaml.h"
 #include "perception/simulator.h"
 #include "robot/loader.h"
-#include "tests/fusion/ground_truth.h"
+#include "perception/world_truth.h"
 #include "tests/test_utils.h"
 
 namespace vigil::fusion {
@@ -69,7 +69,7 @@ void RunScene(const robot::Model& model, const perception::SensorRig& rig,
     tally.reported_obstacle += result.map.Count(CellState::kObstacle);
     tally.free += result.map.Count(CellState::kFree);
     for (const perception::WorldObject& object : world.objects) {
-      const testing::Aabb bounds = testing::ObjectBounds(object, t);
+      const perception::Aabb bounds = perception::ObjectBounds(object, t);
       int lo[3], hi[3];
       for (int a = 0; a < 3; ++a) {
         lo[a] = std::isfinite(bounds.lo[a]) ? std::max(0, grid.Coordinate(bounds.lo[a], a)) : 0;
@@ -82,7 +82,7 @@ void RunScene(const robot::Model& model, const perception::SensorRig& rig,
         const std::int64_t c = grid.Index(i, j, k);
         const CellState state = result.map.states[c];
         if (state == CellState::kOutside) continue;
-        if (!testing::CellIntersects(grid, c, object, t)) continue;
+        if (!perception::CellIntersects(grid, c, object, t)) continue;
         ++tally.true_obstacle;
         if (state == CellState::kFree) {
           ++tally.false_free;

@@ -1,6 +1,8 @@
 #pragma once
-// Exact cell–object intersection for the simulated worlds: the ground truth
-// against which the monitoring's free cells are checked.
+/// @file
+/// Ground truth of a simulated world: exact intersection of grid cells with
+/// its objects, against which the monitoring's free cells are checked (the
+/// tests and `vigil bench monitoring`).
 
 #include <algorithm>
 #include <cmath>
@@ -12,7 +14,7 @@
 #include "kernels/voxel_grid.h"
 #include "perception/world.h"
 
-namespace vigil::testing {
+namespace vigil::perception {
 
 struct Aabb {
   Eigen::Vector3d lo, hi;
@@ -68,8 +70,8 @@ inline bool ObbIntersectsAabb(const Eigen::Isometry3d& X, const Eigen::Vector3d&
 }
 
 /// An axis-aligned box around object o at time t (planes: everything).
-inline Aabb ObjectBounds(const perception::WorldObject& o, double t_s) {
-  using Kind = perception::WorldObject::Kind;
+inline Aabb ObjectBounds(const WorldObject& o, double t_s) {
+  using Kind = WorldObject::Kind;
   const double inf = std::numeric_limits<double>::infinity();
   Aabb b{Eigen::Vector3d::Constant(inf), Eigen::Vector3d::Constant(-inf)};
   const auto add = [&](const Eigen::Vector3d& p, double r) {
@@ -91,7 +93,7 @@ inline Aabb ObjectBounds(const perception::WorldObject& o, double t_s) {
       add(o.capsule.p1, o.capsule.radius);
       break;
     case Kind::kHuman:
-      for (const perception::Capsule& c : o.human.CapsulesAt(t_s)) {
+      for (const Capsule& c : o.human.CapsulesAt(t_s)) {
         add(c.p0, c.radius);
         add(c.p1, c.radius);
       }
@@ -102,9 +104,9 @@ inline Aabb ObjectBounds(const perception::WorldObject& o, double t_s) {
 
 /// Does cell `index` intersect object o at time t?
 inline bool CellIntersects(const kernels::VoxelGrid& g, std::int64_t index,
-                           const perception::WorldObject& o, double t_s) {
+                           const WorldObject& o, double t_s) {
   const Aabb box = CellBox(g, index);
-  using Kind = perception::WorldObject::Kind;
+  using Kind = WorldObject::Kind;
   switch (o.kind) {
     case Kind::kPlane: {
       const Eigen::Vector3d n = o.X_WO.linear() * o.normal.normalized();
@@ -118,7 +120,7 @@ inline bool CellIntersects(const kernels::VoxelGrid& g, std::int64_t index,
     case Kind::kCapsule:
       return SegmentBoxDistance(o.capsule.p0, o.capsule.p1, box) <= o.capsule.radius;
     case Kind::kHuman:
-      for (const perception::Capsule& c : o.human.CapsulesAt(t_s)) {
+      for (const Capsule& c : o.human.CapsulesAt(t_s)) {
         if (SegmentBoxDistance(c.p0, c.p1, box) <= c.radius) return true;
       }
       return false;
@@ -128,4 +130,4 @@ inline bool CellIntersects(const kernels::VoxelGrid& g, std::int64_t index,
   return false;
 }
 
-}  // namespace vigil::testing
+}  // namespace vigil::perception
