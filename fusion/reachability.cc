@@ -33,11 +33,17 @@ std::vector<double> SphereSpeedBounds(const robot::Model& model) {
   return speed;
 }
 
-ReachabilityGrid::ReachabilityGrid(const robot::Model& model, const kernels::VoxelGrid& grid)
+ReachabilityGrid::ReachabilityGrid(const robot::Model& model, const kernels::VoxelGrid& grid,
+                                   double max_cell_m)
     : model_(model),
       grid_(grid),
       speed_(SphereSpeedBounds(model)),
       times_(grid.num_cells(), std::numeric_limits<float>::infinity()) {
+  block_ = std::max(1, static_cast<int>(std::floor(max_cell_m / grid.resolution_m + 1e-9)));
+  blocks_.origin_W = grid.origin_W;
+  blocks_.resolution_m = block_ * grid.resolution_m;
+  for (int a = 0; a < 3; ++a) blocks_.dims[a] = (grid.dims[a] + block_ - 1) / block_;
+  block_times_.assign(blocks_.num_cells(), std::numeric_limits<float>::infinity());
   std::vector<int> group(model.num_links(), -1);
   for (int s = 0; s < model.num_spheres(); ++s) {
     const int link = model.spheres[s].link;
@@ -62,7 +68,6 @@ inline double Time(double gap, double speed) {
 }  // namespace
 
 void ReachabilityGrid::Update(const robot::Data& data) {
-  const double hd = grid_.half_diagonal_m();
   // Each link's spheres inside one bounding sphere (centre, radius).
   const int groups = static_cast<int>(link_spheres_.size());
   std::vector<Eigen::Vector3d> centre(groups, Eigen::Vector3d::Zero());
@@ -74,27 +79,36 @@ void ReachabilityGrid::Update(const robot::Data& data) {
       radius[g] = std::max(radius[g], (data.p_WS.col(s) - centre[g]).norm() + model_.spheres[s].radius);
     }
   }
-  tbb::parallel_for(0, grid_.dims[2], [&](int k) {
+  const double block_hd = blocks_.half_diagonal_m();
+  tbb::parallel_for(0, blocks_.dims[2], [&](int k) {
     std::vector<std::pair<double, int>> bound(groups);
-    for (int j = 0; j < grid_.dims[1]; ++j) {
-      for (int i = 0; i < grid_.dims[0]; ++i) {
-        const Eigen::Vector3d c = grid_.Centre(i, j, k);
+    for (int j = 0; j < blocks_.dims[1]; ++j) {
+      for (int i = 0; i < blocks_.dims[0]; ++i) {
+        const Eigen::Vector3d c = blocks_.Centre(i, j, k);
         // No sphere of a link is nearer than the link's bounding sphere, nor
         // faster than its fastest: visit links by that lower bound and stop
         // once it cannot beat the best time found.
         for (int g = 0; g < groups; ++g) {
-          bound[g] = {Time((c - centre[g]).norm() - radius[g] - hd, link_speed_[g]), g};
+          bound[g] = {Time((c - centre[g]).norm() - radius[g] - block_hd, link_speed_[g]), g};
         }
         std::sort(bound.begin(), bound.end());
         double t = std::numeric_limits<double>::infinity();
         for (const auto& [lower, g] : bound) {
           if (lower >= t) break;
           for (const int s : link_spheres_[g]) {
-            const double gap = (c - data.p_WS.col(s)).norm() - model_.spheres[s].radius - hd;
+            const double gap = (c - data.p_WS.col(s)).norm() - model_.spheres[s].radius - block_hd;
             t = std::min(t, Time(gap, speed_[s]));
           }
         }
-        times_[grid_.Index(i, j, k)] = static_cast<float>(t);
+        block_times_[blocks_.Index(i, j, k)] = static_cast<float>(t);
+      }
+    }
+  });
+  // Every cell takes its block's time (a lower bound, as the block holds it).
+  tbb::parallel_for(0, grid_.dims[2], [&](int k) {
+    for (int j = 0; j < grid_.dims[1]; ++j) {
+      for (int i = 0; i < grid_.dims[0]; ++i) {
+        times_[grid_.Index(i, j, k)] = block_times_[blocks_.Index(i / block_, j / block_, k / block_)];
       }
     }
   });

@@ -20,6 +20,12 @@
 /// motion within the limits (tests/fusion/reachability_test.cc samples
 /// such motions). It is loose for far cells: the arm's sum of joint speeds
 /// times lever arms is large.
+///
+/// Grids finer than `max_cell_m` are evaluated on blocks of f×f×f cells
+/// (f = ⌊max_cell_m / r⌋): a block contains its cells, so its time bounds
+/// each of them from below. At 5 cm with 10 cm blocks this costs at most
+/// (half-diagonal difference) / V_s ≈ 0.043 m / V_s of tightness (about
+/// 12 ms for the base's spheres), for an 8× cheaper update.
 
 #include <cstdint>
 #include <limits>
@@ -35,7 +41,8 @@ namespace vigil::fusion {
 
 class ReachabilityGrid {
  public:
-  ReachabilityGrid(const robot::Model& model, const kernels::VoxelGrid& grid);
+  ReachabilityGrid(const robot::Model& model, const kernels::VoxelGrid& grid,
+                   double max_cell_m = 0.1);
 
   /// Recomputes every cell's T_min [s] from the sphere centres in `data`
   /// (after ForwardKinematics and ComputeSphereCentres). Runs on TBB.
@@ -61,6 +68,9 @@ class ReachabilityGrid {
   // skip a whole link when even its bounding sphere is too far.
   std::vector<std::vector<int>> link_spheres_;
   std::vector<double> link_speed_;
+  int block_ = 1;                       // f: cells per evaluated block, per axis
+  kernels::VoxelGrid blocks_;           // the grid of blocks
+  std::vector<float> block_times_;
 };
 
 /// V_s for every sphere of the model (see the file comment).
