@@ -45,11 +45,14 @@ CellClass Decide(float obstacle, float robot, float limit, float near, float far
   return CellClass::kUnseen;
 }
 
+// Both classifiers set *out_of_view when the cell lies wholly outside the
+// sensor's view (range, image, scan plane): then so does every part of it.
 CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScratch& s,
-                             const Eigen::Vector3d& p_S, double h, double sigmas) {
+                             const Eigen::Vector3d& p_S, double h, double sigmas, bool* out_of_view) {
   const perception::PinholeIntrinsics& cam = sensor.camera;
   const double near = p_S.z() - h, far = p_S.z() + h;
-  if (near <= 1e-3 || far < sensor.min_range || near > sensor.max_range) return CellClass::kUnseen;
+  *out_of_view = far < sensor.min_range || near > sensor.max_range || far <= 1e-3;
+  if (*out_of_view || near <= 1e-3) return CellClass::kUnseen;
   // x/z and y/z over the cube [x ± h] × [y ± h] × [z ± h], which holds the cell.
   const double ax0 = std::min((p_S.x() - h) / near, (p_S.x() - h) / far);
   const double ax1 = std::max((p_S.x() + h) / near, (p_S.x() + h) / far);
@@ -60,7 +63,10 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
   const int u1 = static_cast<int>(std::floor(cam.fx * ax1 + cam.cx + 0.5));
   const int v0 = static_cast<int>(std::floor(cam.fy * ay0 + cam.cy + 0.5));
   const int v1 = static_cast<int>(std::floor(cam.fy * ay1 + cam.cy + 0.5));
-  if (u1 < 0 || v1 < 0 || u0 >= cam.width || v0 >= cam.height) return CellClass::kUnseen;
+  if (u1 < 0 || v1 < 0 || u0 >= cam.width || v0 >= cam.height) {
+    *out_of_view = true;
+    return CellClass::kUnseen;
+  }
   const bool inside = u0 >= 0 && v0 >= 0 && u1 < cam.width && v1 < cam.height;
   return Decide(s.obstacle_min.Query(u0, v0, u1, v1), s.robot_min.Query(u0, v0, u1, v1),
                 s.limit_min.Query(u0, v0, u1, v1), static_cast<float>(near), static_cast<float>(far),
@@ -69,14 +75,17 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
 }
 
 CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScratch& s,
-                            const Eigen::Vector3d& p_S, double h, double plane_reach, double sigmas) {
+                            const Eigen::Vector3d& p_S, double h, double plane_reach, double sigmas,
+                            bool* out_of_view) {
   // The scan plane is z_S = 0; it meets the (world-aligned) cell iff the
   // centre is within plane_reach of it.
-  if (std::abs(p_S.z()) > plane_reach) return CellClass::kUnseen;
+  *out_of_view = std::abs(p_S.z()) > plane_reach;
+  if (*out_of_view) return CellClass::kUnseen;
   const double rho = p_S.head<2>().norm();
   if (rho <= h) return CellClass::kUnseen;  // the cell holds the scanner
   const double near = rho - h, far = rho + h;
-  if (far < sensor.min_range || near > sensor.max_range) return CellClass::kUnseen;
+  *out_of_view = far < sensor.min_range || near > sensor.max_range;
+  if (*out_of_view) return CellClass::kUnseen;
   const perception::ScanGeometry& scan = sensor.scan;
   const double bearing = std::atan2(p_S.y(), p_S.x());
   const double half = std::asin(h / rho);
@@ -84,7 +93,10 @@ CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScra
   const int n = sensor.num_rays();
   const int i0 = static_cast<int>(std::floor((bearing - half - scan.angle_min) / scan.angle_increment + 0.5));
   const int i1 = static_cast<int>(std::floor((bearing + half - scan.angle_min) / scan.angle_increment + 0.5));
-  if (i1 < 0 || i0 >= n) return CellClass::kUnseen;
+  if (i1 < 0 || i0 >= n) {
+    *out_of_view = true;
+    return CellClass::kUnseen;
+  }
   float obstacle = kInf, robot = kInf, limit = kInf;
   for (int i = std::max(i0, 0); i <= std::min(i1, n - 1); ++i) {
     obstacle = std::min(obstacle, s.obstacle[i]);
@@ -118,15 +130,52 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   // centre lies within (r/2)·(|n_x| + |n_y| + |n_z|) of it.
   const double plane_reach = 0.5 * grid.resolution_m * labelled.X_WS.linear().col(2).cwiseAbs().sum();
   const double sigmas = options.noise_sigmas;
-  const Eigen::Vector3d step_i = X_SW.linear() * Eigen::Vector3d(grid.resolution_m, 0, 0);
-  tbb::parallel_for(0, grid.dims[2], [&](int k) {
-    for (int j = 0; j < grid.dims[1]; ++j) {
-      Eigen::Vector3d p_S = X_SW * grid.Centre(0, j, k);
-      for (int i = 0; i < grid.dims[0]; ++i, p_S += step_i) {
-        const std::int64_t index = grid.Index(i, j, k);
-        if (cell_mask && !(*cell_mask)[index]) continue;
-        out.cells[index] = camera ? ClassifyCameraCell(sensor, scratch, p_S, h, sigmas)
-                                  : ClassifyLaserCell(sensor, scratch, p_S, h, plane_reach, sigmas);
+  const auto classify = [&](const Eigen::Vector3d& p_S, double half_diagonal, double reach, bool* out) {
+    return camera ? ClassifyCameraCell(sensor, scratch, p_S, half_diagonal, sigmas, out)
+                  : ClassifyLaserCell(sensor, scratch, p_S, half_diagonal, reach, sigmas, out);
+  };
+  // Blocks of 2×2×2 cells first: a block seen wholly free has only free
+  // cells (for a laser: those its plane passes through), and a block wholly
+  // out of view only unseen ones (each cell lies inside its block, so its
+  // footprint, depths and noise margin are inside the block's). Other
+  // blocks classify their cells one by one.
+  const int bx = (grid.dims[0] + 1) / 2, by = (grid.dims[1] + 1) / 2, bz = (grid.dims[2] + 1) / 2;
+  const double r = grid.resolution_m;
+  tbb::parallel_for(0, bz, [&](int kb) {
+    for (int jb = 0; jb < by; ++jb) {
+      for (int ib = 0; ib < bx; ++ib) {
+        const int i0 = 2 * ib, j0 = 2 * jb, k0 = 2 * kb;
+        const int i1 = std::min(i0 + 2, grid.dims[0]), j1 = std::min(j0 + 2, grid.dims[1]),
+                  k1 = std::min(k0 + 2, grid.dims[2]);
+        bool any = false;
+        for (int k = k0; k < k1 && !any; ++k)
+          for (int j = j0; j < j1 && !any; ++j)
+            for (int i = i0; i < i1 && !any; ++i) any = !cell_mask || (*cell_mask)[grid.Index(i, j, k)];
+        if (!any) continue;
+        const Eigen::Vector3d block_centre = grid.origin_W + r * Eigen::Vector3d(i0 + 1, j0 + 1, k0 + 1);
+        bool out_of_view = false;
+        const CellClass block = classify(X_SW * block_centre, 2 * h, 2 * plane_reach, &out_of_view);
+        for (int k = k0; k < k1; ++k) {
+          for (int j = j0; j < j1; ++j) {
+            for (int i = i0; i < i1; ++i) {
+              const std::int64_t index = grid.Index(i, j, k);
+              if (cell_mask && !(*cell_mask)[index]) continue;
+              if (out_of_view) {
+                out.cells[index] = CellClass::kUnseen;
+                continue;
+              }
+              const Eigen::Vector3d p_S = X_SW * grid.Centre(i, j, k);
+              if (block == CellClass::kFree) {
+                // A laser sees only the cells its plane passes through.
+                out.cells[index] = camera || std::abs(p_S.z()) <= plane_reach ? CellClass::kFree
+                                                                              : CellClass::kUnseen;
+                continue;
+              }
+              bool unused = false;
+              out.cells[index] = classify(p_S, h, plane_reach, &unused);
+            }
+          }
+        }
       }
     }
   });
