@@ -157,6 +157,26 @@ TEST_F(CliTest, InspectBadRecordingsGiveOneLine) {
   ExpectOneLineError("inspect " + pcd.string(), {"junk.pcd", "cannot read the PCD file"});
 }
 
+TEST_F(CliTest, MonitorWritesOctreesAndASummary) {
+  const std::string out = (dir_ / "monitor").string();
+  const Output output = Run(std::string("monitor ") + VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag --out " + out);
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json summary = json::parse(testing::ReadFile(dir_ / "monitor/summary.json"));
+  EXPECT_EQ(summary["steps"], 360);
+  EXPECT_EQ(summary["sensors"][0]["frames"], 360);
+  EXPECT_EQ(summary["grid_dims"], json::array({60, 60, 25}));
+  EXPECT_GT(summary["obstacle_cells"]["last"].get<double>(), 100);
+  for (const char* stage : {"self_filter", "classification", "reachability", "fusion", "spheres", "nearest_pairs", "total"}) {
+    EXPECT_TRUE(summary["timings_ms"].contains(stage)) << stage;
+  }
+  EXPECT_TRUE(std::filesystem::is_regular_file(dir_ / "monitor/last.ot"));
+  EXPECT_TRUE(std::filesystem::is_regular_file(dir_ / "monitor/last.bt"));
+  ExpectOneLineError("monitor /nonexistent.bag --out " + out, {"/nonexistent.bag", "recording not found"});
+  ExpectOneLineError(std::string("monitor ") + VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag --out /proc/nope",
+                     {"/proc/nope", "cannot create the output folder"});
+  ExpectOneLineError(std::string("monitor ") + VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag", {"--out"});
+}
+
 TEST_F(CliTest, BadFilesGiveOneLine) {
   ExpectOneLineError("robot check /nonexistent/robot.yaml",
                      {"/nonexistent/robot.yaml", "file not found"});
