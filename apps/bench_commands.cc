@@ -28,6 +28,19 @@ void Print(const bench::Report& report, bool json) {
   }
 }
 
+// The options of every benchmark that runs on a simulated frame set.
+void AddFrameSetOptions(CLI::App& command, bench::FrameSetSource& source, bool& json) {
+  source.robot = DefaultRobotPath();
+  source.rig = DefaultRigPath();
+  source.world = DataPath("worlds/cell.yaml");
+  command.add_option("--robot", source.robot, "Robot YAML");
+  command.add_option("--rig", source.rig, "Sensor rig YAML");
+  command.add_option("--world", source.world, "World YAML the frames are simulated in");
+  command.add_option("--time", source.time_s, "World time [s]");
+  command.add_option("--threads", source.threads, "TBB threads")->check(CLI::Range(1, 256));
+  command.add_flag("--json", json, "Print JSON");
+}
+
 }  // namespace
 
 void RegisterBenchCommands(CLI::App& app) {
@@ -53,40 +66,24 @@ void RegisterBenchCommands(CLI::App& app) {
 
   auto sf = std::make_shared<bench::SelfFilterBenchOptions>();
   auto sf_json = std::make_shared<bool>(false);
-  sf->robot = DefaultRobotPath();
-  sf->rig = DefaultRigPath();
-  sf->world = DataPath("worlds/cell.yaml");
   CLI::App* selffilter = bench->add_subcommand(
       "selffilter",
       "The robot self-filter on one frame set (2 depth cameras + 2 laser scanners) vs a raw "
       "Embree packet loop");
-  selffilter->add_option("--robot", sf->robot, "Robot YAML");
-  selffilter->add_option("--rig", sf->rig, "Sensor rig YAML");
-  selffilter->add_option("--world", sf->world, "World YAML the frames are simulated in");
-  selffilter->add_option("--time", sf->time_s, "World time [s]");
+  AddFrameSetOptions(*selffilter, sf->source, *sf_json);
   selffilter->add_option("--iterations", sf->iterations, "Timed frame sets")->check(CLI::Range(10, 100000));
-  selffilter->add_option("--threads", sf->threads, "TBB threads")->check(CLI::Range(1, 256));
-  selffilter->add_flag("--json", *sf_json, "Print JSON");
   selffilter->callback([sf, sf_json] { Print(bench::RunSelfFilterBench(*sf), *sf_json); });
 
   auto mon = std::make_shared<bench::MonitoringBenchOptions>();
   auto mon_json = std::make_shared<bool>(false);
-  mon->robot = DefaultRobotPath();
-  mon->rig = DefaultRigPath();
-  mon->world = DataPath("worlds/cell.yaml");
   CLI::App* monitoring = bench->add_subcommand(
       "monitoring",
       "The whole monitoring of one frame set at 10 and 5 cm, by stage, vs an OctoMap ray-casting "
       "reference");
-  monitoring->add_option("--robot", mon->robot, "Robot YAML");
-  monitoring->add_option("--rig", mon->rig, "Sensor rig YAML");
-  monitoring->add_option("--world", mon->world, "World YAML the frames are simulated in");
-  monitoring->add_option("--time", mon->time_s, "World time [s]");
+  AddFrameSetOptions(*monitoring, mon->source, *mon_json);
   monitoring->add_option("--iterations", mon->iterations, "Timed frame sets")->check(CLI::Range(5, 100000));
   monitoring->add_option("--reference-iterations", mon->reference_iterations, "Timed reference runs")
       ->check(CLI::Range(1, 1000));
-  monitoring->add_option("--threads", mon->threads, "TBB threads")->check(CLI::Range(1, 256));
-  monitoring->add_flag("--json", *mon_json, "Print JSON");
   monitoring->callback([mon, mon_json] { Print(bench::RunMonitoringBench(*mon), *mon_json); });
 }
 

@@ -95,14 +95,7 @@ void RunMonitor(const MonitorArgs& args) {
     double nearest = std::numeric_limits<double>::infinity();
     for (const fusion::SpherePair& p : result.pairs) nearest = std::min(nearest, p.distance_m);
     if (std::isfinite(nearest)) closest.push_back(nearest);
-    const fusion::MonitorTimings& t = result.timings;
-    timings["self_filter"].push_back(t.self_filter);
-    timings["classification"].push_back(t.classification);
-    timings["reachability"].push_back(t.reachability);
-    timings["fusion"].push_back(t.fusion);
-    timings["spheres"].push_back(t.spheres);
-    timings["nearest_pairs"].push_back(t.nearest_pairs);
-    timings["total"].push_back(t.total);
+    for (const auto& [stage, ms] : result.timings.Named()) timings[stage].push_back(ms);
     if (args.every) {
       std::ostringstream name;
       name << "frame_" << std::setw(6) << std::setfill('0') << steps << ".ot";
@@ -134,10 +127,7 @@ void RunMonitor(const MonitorArgs& args) {
   summary["free_cells"] = Stats(free_cells);
   if (!closest.empty()) summary["min_sphere_distance_m"] = *std::min_element(closest.begin(), closest.end());
   summary["timings_ms"] = ordered_json::object();
-  for (const char* stage : {"self_filter", "classification", "reachability", "fusion", "spheres",
-                            "nearest_pairs", "total"}) {
-    summary["timings_ms"][stage] = Stats(timings[stage]);
-  }
+  for (const auto& [stage, unused] : result.timings.Named()) summary["timings_ms"][stage] = Stats(timings[stage]);
   summary["octree"] = (fs::path(args.out) / "last.ot").string();
   std::ofstream(fs::path(args.out) / "summary.json") << summary.dump(2) << "\n";
   std::cout << "monitored " << steps << " frame sets; last: " << obstacle_cells.back()

@@ -1,5 +1,6 @@
 # The harness behind `vigil bench <what> --json`; each stage adds its benchmark.
 add_library(vigil_bench
+  frame_set.cc
   harness.cc
   kinematics_bench.cc
   monitoring_bench.cc

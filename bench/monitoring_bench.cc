@@ -4,10 +4,7 @@
 #include <tbb/global_control.h>
 
 #include "fusion/monitor.h"
-#include "perception/sensor_yaml.h"
-#include "perception/simulator.h"
 #include "perception/world_truth.h"
-#include "robot/loader.h"
 
 namespace vigil::bench {
 
@@ -55,23 +52,11 @@ long ReferencePipeline(const perception::SensorRig& rig, const fusion::MonitorRe
 }  // namespace
 
 Report RunMonitoringBench(const MonitoringBenchOptions& options) {
-  const tbb::global_control threads(tbb::global_control::max_allowed_parallelism, options.threads);
-  const robot::Model model = robot::LoadRobot(options.robot);
-  const perception::SensorRig rig = perception::LoadSensorRig(options.rig, model);
-  const perception::World world = perception::LoadWorld(options.world);
-  const raycast::Device device;
-  raycast::RobotScene robot(device, model);
-  perception::WorldScene scene(device, world);
-  scene.SetTime(options.time_s);
-  robot::Data data(model);
-  robot::ForwardKinematics(model, data, model.home);
-  robot.Update(data);
-  std::vector<perception::DepthFrame> frames;
-  for (int s = 0; s < static_cast<int>(rig.sensors.size()); ++s) {
-    frames.push_back(perception::SimulateFrame(rig, s, perception::SensorPose(rig.sensors[s], data), scene,
-                                               robot, options.time_s, 0)
-                         .frame);
-  }
+  const tbb::global_control threads(tbb::global_control::max_allowed_parallelism, options.source.threads);
+  SimulatedFrameSet set(options.source);
+  const robot::Model& model = set.model;
+  const perception::SensorRig& rig = set.rig;
+  const perception::World& world = set.world;
 
   Report report;
   report.benchmark = "monitoring";
@@ -80,24 +65,17 @@ Report RunMonitoringBench(const MonitoringBenchOptions& options) {
     fusion::MonitorOptions monitor_options;
     monitor_options.resolution_m = resolution;
     monitor_options.size_m << 6, 6, 2.5;
-    fusion::Monitor monitor(model, rig, robot, monitor_options);
+    fusion::Monitor monitor(model, rig, *set.robot, monitor_options);
     fusion::MonitorResult result;
     std::map<std::string, std::vector<double>> samples;
     for (int i = 0; i < options.iterations + 3; ++i) {
-      monitor.Step(frames, model.home, options.time_s, result);
+      monitor.Step(set.frames, model.home, options.source.time_s, result);
       if (i < 3) continue;  // warm-up
-      const fusion::MonitorTimings& t = result.timings;
-      samples["self_filter"].push_back(t.self_filter);
-      samples["classification"].push_back(t.classification);
-      samples["fusion"].push_back(t.fusion);
-      samples["reachability"].push_back(t.reachability);
-      samples["spheres"].push_back(t.spheres);
-      samples["nearest_pairs"].push_back(t.nearest_pairs);
-      samples["end_to_end"].push_back(t.total);
+      for (const auto& [stage, ms] : result.timings.Named()) samples[stage].push_back(ms);
     }
-    for (const char* stage : {"self_filter", "classification", "fusion", "reachability", "spheres",
-                              "nearest_pairs", "end_to_end"}) {
-      report.results.push_back(Summarise(tag + stage, "ms", samples[stage]));
+    for (const auto& [stage, unused] : result.timings.Named()) {
+      const std::string name = std::string(stage) == "total" ? "end_to_end" : stage;
+      report.results.push_back(Summarise(tag + name, "ms", samples[stage]));
     }
     report.results.push_back(TimeEach(tag + "reference_octomap_rays", "ms", 0, options.reference_iterations,
                                       [&](int) { ReferencePipeline(rig, result, result.map.grid); }));
@@ -110,7 +88,7 @@ Report RunMonitoringBench(const MonitoringBenchOptions& options) {
     for (const perception::WorldObject& object : world.objects) {
       for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
         if (true_cell[c] || result.map.states[c] == fusion::CellState::kOutside) continue;
-        true_cell[c] = perception::CellIntersects(grid, c, object, options.time_s);
+        true_cell[c] = perception::CellIntersects(grid, c, object, options.source.time_s);
       }
     }
     for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
@@ -127,7 +105,7 @@ Report RunMonitoringBench(const MonitoringBenchOptions& options) {
                               static_cast<double>(ReferencePipeline(rig, result, grid))});
     report.metrics.push_back({tag + "grid_cells", static_cast<double>(grid.num_cells())});
   }
-  report.metrics.push_back({"threads", static_cast<double>(options.threads)});
+  report.metrics.push_back({"threads", static_cast<double>(options.source.threads)});
   return report;
 }
 

@@ -8,18 +8,15 @@
 
 #include <filesystem>
 
+#include "bench/frame_set.h"
 #include "bench/harness.h"
 
 namespace vigil::bench {
 
 struct MonitoringBenchOptions {
-  std::filesystem::path robot;
-  std::filesystem::path rig;
-  std::filesystem::path world;
-  double time_s = 6.0;
+  FrameSetSource source;
   int iterations = 50;
   int reference_iterations = 3;
-  int threads = 2;
 };
 
 Report RunMonitoringBench(const MonitoringBenchOptions& options);

@@ -7,35 +7,20 @@
 
 #include "perception/ray_tiles.h"
 #include "perception/self_filter.h"
-#include "perception/sensor_yaml.h"
-#include "perception/simulator.h"
-#include "robot/loader.h"
 
 namespace vigil::bench {
 
 Report RunSelfFilterBench(const SelfFilterBenchOptions& options) {
-  const tbb::global_control threads(tbb::global_control::max_allowed_parallelism, options.threads);
-  const robot::Model model = robot::LoadRobot(options.robot);
-  const perception::SensorRig rig = perception::LoadSensorRig(options.rig, model);
-  const perception::World world = perception::LoadWorld(options.world);
-  const raycast::Device device;
-  raycast::RobotScene robot_scene(device, model);
-  perception::WorldScene world_scene(device, world);
-  world_scene.SetTime(options.time_s);
-  robot::Data data(model);
-  robot::ForwardKinematics(model, data, model.home);
-  robot_scene.Update(data);
-
+  const tbb::global_control threads(tbb::global_control::max_allowed_parallelism, options.source.threads);
+  SimulatedFrameSet set(options.source);
+  const robot::Model& model = set.model;
+  const perception::SensorRig& rig = set.rig;
+  raycast::RobotScene& robot_scene = *set.robot;
+  const robot::Data& data = set.data;
+  const std::vector<perception::DepthFrame>& frames = set.frames;
+  const std::vector<Eigen::Isometry3d>& poses = set.poses;
   const int num_sensors = static_cast<int>(rig.sensors.size());
-  std::vector<perception::DepthFrame> frames;
-  std::vector<Eigen::Isometry3d> poses;
-  long total_rays = 0;
-  for (int s = 0; s < num_sensors; ++s) {
-    poses.push_back(perception::SensorPose(rig.sensors[s], data));
-    frames.push_back(perception::SimulateFrame(rig, s, poses[s], world_scene, robot_scene,
-                                               options.time_s, 0).frame);
-    total_rays += rig.sensors[s].num_rays();
-  }
+  const long total_rays = set.rays;
 
   const perception::SelfFilter filter(model, rig);
   std::vector<perception::LabelledFrame> labelled(num_sensors);
@@ -88,7 +73,7 @@ Report RunSelfFilterBench(const SelfFilterBenchOptions& options) {
   report.metrics.push_back({"selffilter_effective_mrays_per_s", total_rays / (filter_ms * 1e3)});
   report.metrics.push_back({"selffilter_cast_mrays_per_s", filter_cast_mrays});
   report.metrics.push_back({"raw_packet_mrays_per_s", raw_mrays});
-  report.metrics.push_back({"threads", static_cast<double>(options.threads)});
+  report.metrics.push_back({"threads", static_cast<double>(options.source.threads)});
   report.ratios.push_back({"selffilter_cast_mrays_per_s", "raw_packet_mrays_per_s", filter_cast_mrays / raw_mrays});
   return report;
 }

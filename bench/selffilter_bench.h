@@ -7,17 +7,14 @@
 
 #include <filesystem>
 
+#include "bench/frame_set.h"
 #include "bench/harness.h"
 
 namespace vigil::bench {
 
 struct SelfFilterBenchOptions {
-  std::filesystem::path robot;  ///< Robot YAML.
-  std::filesystem::path rig;    ///< Sensor rig YAML.
-  std::filesystem::path world;  ///< World YAML the frames are simulated in.
-  double time_s = 6.0;          ///< World time (the default: a person reaching in).
+  FrameSetSource source;
   int iterations = 200;
-  int threads = 2;
 };
 
 Report RunSelfFilterBench(const SelfFilterBenchOptions& options);

@@ -34,6 +34,14 @@ struct MonitorOptions {
 struct MonitorTimings {
   double self_filter = 0, classification = 0, fusion = 0, reachability = 0, spheres = 0,
          nearest_pairs = 0, total = 0;
+
+  /// The stages in pipeline order, named as in reports ("total" last).
+  std::vector<std::pair<const char*, double>> Named() const {
+    return {{"self_filter", self_filter}, {"classification", classification},
+            {"reachability", reachability}, {"fusion", fusion},
+            {"spheres", spheres},           {"nearest_pairs", nearest_pairs},
+            {"total", total}};
+  }
 };
 
 struct MonitorResult {
