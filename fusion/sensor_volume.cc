@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include <tbb/parallel_for.h>
@@ -134,48 +135,61 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
     return camera ? ClassifyCameraCell(sensor, scratch, p_S, half_diagonal, sigmas, out)
                   : ClassifyLaserCell(sensor, scratch, p_S, half_diagonal, reach, sigmas, out);
   };
-  // Blocks of 2×2×2 cells first: a block seen wholly free has only free
-  // cells (for a laser: those its plane passes through), and a block wholly
-  // out of view only unseen ones (each cell lies inside its block, so its
-  // footprint, depths and noise margin are inside the block's). Other
-  // blocks classify their cells one by one.
-  const int bx = (grid.dims[0] + 1) / 2, by = (grid.dims[1] + 1) / 2, bz = (grid.dims[2] + 1) / 2;
+  // Blocks first, coarse to fine (4×4×4, then 2×2×2 cells): a block seen
+  // wholly free has only free cells (for a laser: those its plane passes
+  // through), and a block wholly out of view only unseen ones, since each
+  // cell lies inside its blocks, so its footprint, depths and noise margin
+  // are inside theirs. Other blocks split into their eight children.
+  constexpr int kLevels = 2;
+  constexpr int kTop = 1 << kLevels;
   const double r = grid.resolution_m;
-  tbb::parallel_for(0, bz, [&](int kb) {
-    for (int jb = 0; jb < by; ++jb) {
-      for (int ib = 0; ib < bx; ++ib) {
-        const int i0 = 2 * ib, j0 = 2 * jb, k0 = 2 * kb;
-        const int i1 = std::min(i0 + 2, grid.dims[0]), j1 = std::min(j0 + 2, grid.dims[1]),
-                  k1 = std::min(k0 + 2, grid.dims[2]);
-        bool any = false;
-        for (int k = k0; k < k1 && !any; ++k)
-          for (int j = j0; j < j1 && !any; ++j)
-            for (int i = i0; i < i1 && !any; ++i) any = !cell_mask || (*cell_mask)[grid.Index(i, j, k)];
-        if (!any) continue;
-        const Eigen::Vector3d block_centre = grid.origin_W + r * Eigen::Vector3d(i0 + 1, j0 + 1, k0 + 1);
-        bool out_of_view = false;
-        const CellClass block = classify(X_SW * block_centre, 2 * h, 2 * plane_reach, &out_of_view);
-        for (int k = k0; k < k1; ++k) {
-          for (int j = j0; j < j1; ++j) {
-            for (int i = i0; i < i1; ++i) {
-              const std::int64_t index = grid.Index(i, j, k);
-              if (cell_mask && !(*cell_mask)[index]) continue;
-              if (out_of_view) {
-                out.cells[index] = CellClass::kUnseen;
-                continue;
-              }
-              const Eigen::Vector3d p_S = X_SW * grid.Centre(i, j, k);
-              if (block == CellClass::kFree) {
-                // A laser sees only the cells its plane passes through.
-                out.cells[index] = camera || std::abs(p_S.z()) <= plane_reach ? CellClass::kFree
-                                                                              : CellClass::kUnseen;
-                continue;
-              }
-              bool unused = false;
-              out.cells[index] = classify(p_S, h, plane_reach, &unused);
+  const auto masked_in = [&](int i0, int j0, int k0, int size) {
+    if (!cell_mask) return true;
+    for (int k = k0; k < std::min(k0 + size, grid.dims[2]); ++k)
+      for (int j = j0; j < std::min(j0 + size, grid.dims[1]); ++j)
+        for (int i = i0; i < std::min(i0 + size, grid.dims[0]); ++i)
+          if ((*cell_mask)[grid.Index(i, j, k)]) return true;
+    return false;
+  };
+  // Settles every cell of the block [i0, i0 + size)³ (clipped to the grid).
+  const std::function<void(int, int, int, int)> settle = [&](int i0, int j0, int k0, int size) {
+    if (i0 >= grid.dims[0] || j0 >= grid.dims[1] || k0 >= grid.dims[2]) return;
+    const Eigen::Vector3d centre_W = grid.origin_W + r * (Eigen::Vector3d(i0, j0, k0) +
+                                                          Eigen::Vector3d::Constant(0.5 * size));
+    bool out_of_view = false;
+    const CellClass c = classify(X_SW * centre_W, size * h, size * plane_reach, &out_of_view);
+    if (size == 1) {
+      const std::int64_t index = grid.Index(i0, j0, k0);
+      if (!cell_mask || (*cell_mask)[index]) out.cells[index] = c;
+      return;
+    }
+    if (out_of_view) return;  // every cell stays kUnseen
+    if (c == CellClass::kFree) {
+      for (int k = k0; k < std::min(k0 + size, grid.dims[2]); ++k) {
+        for (int j = j0; j < std::min(j0 + size, grid.dims[1]); ++j) {
+          for (int i = i0; i < std::min(i0 + size, grid.dims[0]); ++i) {
+            const std::int64_t index = grid.Index(i, j, k);
+            if (cell_mask && !(*cell_mask)[index]) continue;
+            // A laser sees only the cells its plane passes through.
+            if (camera || std::abs((X_SW * grid.Centre(i, j, k)).z()) <= plane_reach) {
+              out.cells[index] = CellClass::kFree;
             }
           }
         }
+      }
+      return;
+    }
+    const int half = size / 2;
+    for (int dk = 0; dk < 2; ++dk)
+      for (int dj = 0; dj < 2; ++dj)
+        for (int di = 0; di < 2; ++di) settle(i0 + di * half, j0 + dj * half, k0 + dk * half, half);
+  };
+  const int bx = (grid.dims[0] + kTop - 1) / kTop, by = (grid.dims[1] + kTop - 1) / kTop,
+            bz = (grid.dims[2] + kTop - 1) / kTop;
+  tbb::parallel_for(0, bz, [&](int kb) {
+    for (int jb = 0; jb < by; ++jb) {
+      for (int ib = 0; ib < bx; ++ib) {
+        if (masked_in(ib * kTop, jb * kTop, kb * kTop, kTop)) settle(ib * kTop, jb * kTop, kb * kTop, kTop);
       }
     }
   });
