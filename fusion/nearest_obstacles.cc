@@ -6,38 +6,46 @@
 
 namespace vigil::fusion {
 
-namespace {
-
-constexpr int kKeyBits = 21;
-constexpr std::int64_t kKeyOffset = std::int64_t{1} << (kKeyBits - 1);
-
-int BucketOf(double x, double bucket) { return static_cast<int>(std::floor(x / bucket)); }
-
-}  // namespace
-
-NearestObstacles::Key NearestObstacles::KeyOf(int i, int j, int k) const {
-  return ((i + kKeyOffset) << (2 * kKeyBits)) | ((j + kKeyOffset) << kKeyBits) | (k + kKeyOffset);
+Eigen::Vector3i NearestObstacles::BucketOf(const Eigen::Vector3d& p) const {
+  return {static_cast<int>(std::floor(p.x() / bucket_m_)), static_cast<int>(std::floor(p.y() / bucket_m_)),
+          static_cast<int>(std::floor(p.z() / bucket_m_))};
 }
 
 NearestObstacles::NearestObstacles(std::vector<ObstacleSphere> obstacles, double radius_m,
                                    double bucket_m)
     : obstacles_(std::move(obstacles)), radius_m_(radius_m), bucket_m_(bucket_m) {
-  for (int o = 0; o < static_cast<int>(obstacles_.size()); ++o) {
-    const Eigen::Vector3d& p = obstacles_[o].p_W;
-    const Eigen::Vector3i b(BucketOf(p.x(), bucket_m_), BucketOf(p.y(), bucket_m_), BucketOf(p.z(), bucket_m_));
-    if (o == 0) {
-      lo_ = hi_ = b;
-    } else {
-      lo_ = lo_.cwiseMin(b);
-      hi_ = hi_.cwiseMax(b);
-    }
-    buckets_[KeyOf(b.x(), b.y(), b.z())].push_back(o);
+  if (obstacles_.empty()) return;
+  Eigen::Vector3d lo = obstacles_[0].p_W, hi = lo;
+  for (const ObstacleSphere& o : obstacles_) {
+    lo = lo.cwiseMin(o.p_W);
+    hi = hi.cwiseMax(o.p_W);
   }
+  // Keep the dense bucket grid small for widely spread obstacles.
+  constexpr double kMaxBuckets = 1 << 24;
+  while (((hi - lo) / bucket_m_ + Eigen::Vector3d::Ones()).prod() > kMaxBuckets) bucket_m_ *= 2;
+  lo_ = BucketOf(lo);
+  hi_ = BucketOf(hi);
+  dims_ = hi_ - lo_ + Eigen::Vector3i::Ones();
+  const auto flat = [&](const Eigen::Vector3i& b) {
+    const Eigen::Vector3i d = b - lo_;
+    return d.x() + dims_.x() * (d.y() + dims_.y() * d.z());
+  };
+  // Counting sort of the obstacles by bucket.
+  std::vector<int> bucket(obstacles_.size());
+  start_.assign(static_cast<size_t>(dims_.prod()) + 1, 0);
+  for (size_t o = 0; o < obstacles_.size(); ++o) {
+    bucket[o] = flat(BucketOf(obstacles_[o].p_W));
+    ++start_[bucket[o] + 1];
+  }
+  for (size_t b = 1; b < start_.size(); ++b) start_[b] += start_[b - 1];
+  order_.resize(obstacles_.size());
+  std::vector<int> fill(start_.begin(), start_.end() - 1);
+  for (size_t o = 0; o < obstacles_.size(); ++o) order_[fill[bucket[o]]++] = static_cast<int>(o);
 }
 
 std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const {
   if (obstacles_.empty()) return {-1, std::numeric_limits<double>::infinity()};
-  const Eigen::Vector3i q(BucketOf(p.x(), bucket_m_), BucketOf(p.y(), bucket_m_), BucketOf(p.z(), bucket_m_));
+  const Eigen::Vector3i q = BucketOf(p);
   // Rings beyond this one hold no bucket.
   const int last_ring = std::max({std::abs(q.x() - lo_.x()), std::abs(q.x() - hi_.x()),
                                   std::abs(q.y() - lo_.y()), std::abs(q.y() - hi_.y()),
@@ -46,9 +54,9 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
   double best_sq = std::numeric_limits<double>::infinity();
   const auto visit = [&](int i, int j, int k) {
     if (i < lo_.x() || i > hi_.x() || j < lo_.y() || j > hi_.y() || k < lo_.z() || k > hi_.z()) return;
-    const auto it = buckets_.find(KeyOf(i, j, k));
-    if (it == buckets_.end()) return;
-    for (const int o : it->second) {
+    const int b = (i - lo_.x()) + dims_.x() * ((j - lo_.y()) + dims_.y() * (k - lo_.z()));
+    for (int n = start_[b]; n < start_[b + 1]; ++n) {
+      const int o = order_[n];
       const double d = (obstacles_[o].p_W - p).squaredNorm();
       if (d < best_sq || (d == best_sq && o < best)) {
         best_sq = d;

@@ -8,13 +8,13 @@
 /// obstacle's reachability time T_O for eq. (23).
 ///
 /// All obstacle spheres have one radius, so the nearest sphere is the
-/// nearest centre. Centres are bucketed in a uniform grid; a query searches
-/// rings of buckets outwards until no unseen bucket can hold a nearer one,
-/// so results are exact (tests/fusion/nearest_obstacles_test.cc compares
-/// against brute force).
+/// nearest centre. Centres are bucketed in a dense uniform grid (counting
+/// sort, O(n)); a query searches rings of buckets outwards until no unseen
+/// bucket can hold a nearer one, so results are exact
+/// (tests/fusion/nearest_obstacles_test.cc compares against brute force).
 
 #include <cstdint>
-#include <unordered_map>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -51,7 +51,8 @@ struct LinkPair {
 class NearestObstacles {
  public:
   /// @param radius_m r_O of every obstacle sphere.
-  /// @param bucket_m the edge of the search buckets (a few cells).
+  /// @param bucket_m the edge of the search buckets (a few cells); grown
+  ///   when the obstacles span more than 2²⁴ buckets.
   NearestObstacles(std::vector<ObstacleSphere> obstacles, double radius_m, double bucket_m);
 
   const std::vector<ObstacleSphere>& obstacles() const { return obstacles_; }
@@ -70,14 +71,16 @@ class NearestObstacles {
                                                const robot::Data& data) const;
 
  private:
-  using Key = std::int64_t;
-  Key KeyOf(int i, int j, int k) const;
+  Eigen::Vector3i BucketOf(const Eigen::Vector3d& p) const;
 
   std::vector<ObstacleSphere> obstacles_;
   double radius_m_;
   double bucket_m_;
   Eigen::Vector3i lo_ = Eigen::Vector3i::Zero(), hi_ = Eigen::Vector3i::Zero();  // bucket bounds
-  std::unordered_map<Key, std::vector<int>> buckets_;
+  Eigen::Vector3i dims_ = Eigen::Vector3i::Zero();
+  // Bucket b holds obstacles order_[start_[b] .. start_[b + 1]).
+  std::vector<int> start_;
+  std::vector<int> order_;
 };
 
 }  // namespace vigil::fusion
