@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 namespace vigil::fusion {
@@ -12,8 +13,11 @@ std::int64_t ObstacleMap::Count(CellState state) const {
 }
 
 std::vector<std::uint8_t> CloseRangeMask(const ReachabilityGrid& reach, double close_range_s) {
-  std::vector<std::uint8_t> mask(reach.times().size());
-  for (size_t i = 0; i < mask.size(); ++i) mask[i] = reach.times()[i] <= close_range_s;
+  const std::vector<float>& times = reach.times();
+  std::vector<std::uint8_t> mask(times.size());
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, times.size()), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t i = r.begin(); i < r.end(); ++i) mask[i] = times[i] <= close_range_s;
+  });
   return mask;
 }
 

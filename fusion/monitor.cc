@@ -100,11 +100,23 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
   out.timings.fusion = MsSince(t);
 
   t = Clock::now();
-  out.obstacle_spheres.clear();
-  for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
-    if (out.map.states[c] != CellState::kObstacle) continue;
-    out.obstacle_spheres.push_back({grid.Centre(c), reach_->time(c)});
-  }
+  // Obstacle cells in index order: count per z slab, then fill each slab's
+  // part in parallel.
+  std::vector<std::int64_t> slab_start(grid.dims[2] + 1, 0);
+  const std::int64_t slab = static_cast<std::int64_t>(grid.dims[0]) * grid.dims[1];
+  tbb::parallel_for(0, grid.dims[2], [&](int k) {
+    std::int64_t n = 0;
+    for (std::int64_t c = k * slab; c < (k + 1) * slab; ++c) n += out.map.states[c] == CellState::kObstacle;
+    slab_start[k + 1] = n;
+  });
+  for (int k = 0; k < grid.dims[2]; ++k) slab_start[k + 1] += slab_start[k];
+  out.obstacle_spheres.resize(slab_start[grid.dims[2]]);
+  tbb::parallel_for(0, grid.dims[2], [&](int k) {
+    std::int64_t next = slab_start[k];
+    for (std::int64_t c = k * slab; c < (k + 1) * slab; ++c) {
+      if (out.map.states[c] == CellState::kObstacle) out.obstacle_spheres[next++] = {grid.Centre(c), reach_->time(c)};
+    }
+  });
   const double r_o = 0.5 * std::sqrt(3.0) * grid.resolution_m;  // Section IV-C: r_O = (√3/2)·r
   const NearestObstacles nearest(out.obstacle_spheres, r_o, 4 * grid.resolution_m);
   out.timings.spheres = MsSince(t);
