@@ -40,7 +40,8 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 #   raycast    Embree scenes, the instanced robot, packet queries
 #   perception sensors, simulated sensors, self-filter, readers
 #   kernels    hot loops as header-only functors (voxel grid)
-#   fusion     reachability grid, obstacle spheres, nearest pairs
+#   fusion     classification, fusion, reachability, obstacle spheres, nearest pairs
+#   control    the NMPC problem (eqs. 3-23) with exact derivatives
 #   bench      benchmark harness behind `vigil bench`
 #   apps       the `vigil` command and its subcommands
 add_subdirectory(robot)
@@ -48,6 +49,7 @@ add_subdirectory(kernels)
 add_subdirectory(raycast)
 add_subdirectory(perception)
 add_subdirectory(fusion)
+add_subdirectory(control)
 add_subdirectory(bench)
 add_subdirectory(apps)
 

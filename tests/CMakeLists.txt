@@ -62,6 +62,10 @@ vigil_add_test(fusion_test
   LIBS vigil::fusion ${OCTOMAP_LIBRARIES})
 target_include_directories(fusion_test PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
+vigil_add_test(control_test
+  SOURCES control/nmpc_problem_test.cc
+  LIBS vigil::control)
+
 vigil_add_test(bench_test
   SOURCES bench/harness_test.cc
   LIBS vigil::bench)

@@ -1,0 +1,331 @@
+#include "control/nmpc_problem.h"
+
+#include <cmath>
+#include <limits>
+
+#include "robot/errors.h"
+
+namespace vigil::control {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+}  // namespace
+
+Barrier ObstacleBarrier(double s, double c, double s_min) {
+  if (s >= s_min) return {c / s, -c / (s * s), 2 * c / (s * s * s)};
+  // Second-order Taylor expansion of c/s at s_min: finite and still rising
+  // as a constraint is violated (the literal c/s flips sign past s = 0).
+  const double a = c / s_min, b = -c / (s_min * s_min), h = 2 * c / (s_min * s_min * s_min);
+  const double ds = s - s_min;
+  return {a + b * ds + 0.5 * h * ds * ds, b + h * ds, h};
+}
+
+NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings)
+    : model_(model), settings_(settings), n_(model.num_dofs()) {
+  VIGIL_DEMAND(settings.Np >= 1 && settings.Ts > 0, "NMPC needs Np >= 1 and Ts > 0");
+  home_weight_ = Eigen::VectorXd::Constant(n_, settings.Qq);
+  if (model.base == robot::BaseType::kOmni) home_weight_.head(3).setConstant(settings.Qq_base);
+  data_.assign(settings.Np, robot::Data(model));
+}
+
+void NmpcProblem::SetInput(const NmpcInput& input) {
+  VIGIL_DEMAND(input.q0.size() == n_ && input.v0.size() == n_, "q0 and v0 sized as the model");
+  VIGIL_DEMAND(static_cast<int>(input.y_ref.size()) == settings_.Np, "one reference per step");
+  input_ = input;
+  // q and −q are one orientation; (13) is not: use the reference quaternion
+  // in the hemisphere of the current end-effector quaternion.
+  robot::Data now(model_);
+  robot::ForwardKinematics(model_, now, input.q0);
+  const Eigen::Matrix<double, 7, 1> y0 = robot::EndEffectorPoseVector(model_, now);
+  for (auto& y : input_.y_ref) {
+    if (y.tail<4>().dot(y0.tail<4>()) < 0) y.tail<4>() *= -1.0;
+  }
+  // Eq. (23): a pair constrains step k only if its obstacle is reachable by then.
+  obstacle_constraints_.clear();
+  for (int k = 1; k <= settings_.Np; ++k) {
+    for (int p = 0; p < static_cast<int>(input_.obstacles.size()); ++p) {
+      if (input_.obstacles[p].t_reach_s <= k * settings_.Ts + settings_.T_safety) {
+        obstacle_constraints_.push_back({k, p});
+      }
+    }
+  }
+}
+
+int NmpcProblem::num_self_collision_constraints() const {
+  return settings_.Np * static_cast<int>(model_.self_collision_pairs.size());
+}
+
+int NmpcProblem::num_obstacle_constraints() const {
+  return static_cast<int>(obstacle_constraints_.size());
+}
+
+int NmpcProblem::num_constraints() const {
+  return settings_.Np * n_ + num_self_collision_constraints() + num_obstacle_constraints();
+}
+
+void NmpcProblem::VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
+  lower.resize(num_variables());
+  upper.resize(num_variables());
+  const Eigen::VectorXd v_max = model_.v_max(), a_max = model_.a_max();
+  for (int k = 0; k < settings_.Np; ++k) {
+    // Eqs. (9)–(10); a measured v0 beyond the limit must not invert them.
+    const Eigen::VectorXd ramp = k * settings_.Ts * a_max;
+    const Eigen::VectorXd hi = v_max.cwiseMin(input_.v0 + ramp);
+    const Eigen::VectorXd lo = (-v_max).cwiseMax(input_.v0 - ramp).cwiseMin(hi);
+    lower.segment(v_index(k), n_) = lo;
+    upper.segment(v_index(k), n_) = hi.cwiseMax(lo);
+  }
+  for (int k = 1; k <= settings_.Np; ++k) {
+    lower.segment(q_index(k), n_) = model_.q_min();  // eq. (7)
+    upper.segment(q_index(k), n_) = model_.q_max();
+  }
+}
+
+void NmpcProblem::ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
+  lower = Eigen::VectorXd::Zero(num_constraints());
+  upper = Eigen::VectorXd::Zero(num_constraints());
+  int row = settings_.Np * n_;
+  for (int k = 1; k <= settings_.Np; ++k) {
+    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+      lower[row] = pair.min_distance * pair.min_distance;  // eqs. (14), (16)
+      upper[row++] = kInf;
+    }
+  }
+  for (const ObstacleConstraint& c : obstacle_constraints_) {
+    const ObstaclePair& pair = input_.obstacles[c.pair];
+    const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;  // (18)
+    lower[row] = d_min * d_min;  // eq. (19)
+    upper[row++] = kInf;
+  }
+}
+
+Eigen::VectorXd NmpcProblem::InitialGuess() const {
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(num_variables());
+  for (int k = 1; k <= settings_.Np; ++k) x.segment(q_index(k), n_) = input_.q0;
+  return x;
+}
+
+void NmpcProblem::Kinematics(const Eigen::VectorXd& x, int k) {
+  robot::ComputeAllKinematics(model_, data_[k - 1], x.segment(q_index(k), n_));
+}
+
+Eigen::Matrix<double, 7, 1> NmpcProblem::PoseError(int k) const {
+  return robot::EndEffectorPoseVector(model_, data_[k - 1]) - input_.y_ref[k - 1];
+}
+
+double NmpcProblem::PoseWeight(int row, int k) const {
+  const double q = row < 3 ? settings_.Qe_position : settings_.Qe_orientation;
+  return k == settings_.Np ? q * (1.0 + settings_.Re_factor) : q;  // F (11) + E (12) at Np
+}
+
+namespace {
+
+// Weight of the obstacle cost at step k: F_O from (20), plus E_O = f_O·F_O (22) at Np.
+double ObstacleCostWeight(int k, const NmpcSettings& s) { return k == s.Np ? 1.0 + s.f_obstacle : 1.0; }
+
+}  // namespace
+
+double NmpcProblem::Objective(const Eigen::VectorXd& x) {
+  double f = 0.0;
+  for (int k = 0; k < settings_.Np; ++k) f += settings_.Qv * x.segment(v_index(k), n_).squaredNorm();
+  for (int k = 1; k <= settings_.Np; ++k) {
+    Kinematics(x, k);
+    const Eigen::VectorXd dq = x.segment(q_index(k), n_) - model_.home;
+    const double rq = k == settings_.Np ? settings_.Rq : 0.0;
+    f += dq.cwiseProduct(home_weight_ + Eigen::VectorXd::Constant(n_, rq)).dot(dq);
+    const Eigen::Matrix<double, 7, 1> e = PoseError(k);
+    for (int r = 0; r < 7; ++r) f += PoseWeight(r, k) * e[r] * e[r];
+    for (const ObstaclePair& pair : input_.obstacles) {
+      const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;
+      const double s = (data_[k - 1].p_WS.col(pair.robot_sphere) - pair.p_O).squaredNorm() - d_min * d_min;
+      f += ObstacleCostWeight(k, settings_) *
+           ObstacleBarrier(s, settings_.c_obstacle, settings_.barrier_s_min).value;
+    }
+  }
+  return f;
+}
+
+void NmpcProblem::Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
+  grad = Eigen::VectorXd::Zero(num_variables());
+  for (int k = 0; k < settings_.Np; ++k) {
+    grad.segment(v_index(k), n_) = 2 * settings_.Qv * x.segment(v_index(k), n_);
+  }
+  for (int k = 1; k <= settings_.Np; ++k) {
+    Kinematics(x, k);
+    const robot::Data& d = data_[k - 1];
+    auto g = grad.segment(q_index(k), n_);
+    const Eigen::VectorXd dq = x.segment(q_index(k), n_) - model_.home;
+    const double rq = k == settings_.Np ? settings_.Rq : 0.0;
+    g += 2 * dq.cwiseProduct(home_weight_ + Eigen::VectorXd::Constant(n_, rq));
+    Eigen::Matrix<double, 7, 1> we = PoseError(k);
+    for (int r = 0; r < 7; ++r) we[r] *= 2 * PoseWeight(r, k);
+    g += d.J_ee.transpose() * we;
+    for (const ObstaclePair& pair : input_.obstacles) {
+      const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;
+      const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
+      const Barrier b = ObstacleBarrier(delta.squaredNorm() - d_min * d_min, settings_.c_obstacle,
+                                        settings_.barrier_s_min);
+      g += ObstacleCostWeight(k, settings_) * b.d1 * 2 *
+           (robot::SphereJacobian(model_, d, pair.robot_sphere).transpose() * delta);
+    }
+  }
+}
+
+void NmpcProblem::Constraints(const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+  g.resize(num_constraints());
+  for (int k = 0; k < settings_.Np; ++k) {
+    const Eigen::VectorXd q_k = k == 0 ? input_.q0 : Eigen::VectorXd(x.segment(q_index(k), n_));
+    g.segment(k * n_, n_) = x.segment(q_index(k + 1), n_) - q_k - settings_.Ts * x.segment(v_index(k), n_);
+  }
+  for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
+  int row = settings_.Np * n_;
+  for (int k = 1; k <= settings_.Np; ++k) {
+    const robot::Data& d = data_[k - 1];
+    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+      g[row++] = (d.p_WS.col(pair.a) - d.p_WS.col(pair.b)).squaredNorm();  // eq. (15)
+    }
+  }
+  for (const ObstacleConstraint& c : obstacle_constraints_) {
+    const ObstaclePair& pair = input_.obstacles[c.pair];
+    g[row++] = (data_[c.k - 1].p_WS.col(pair.robot_sphere) - pair.p_O).squaredNorm();  // eq. (17)
+  }
+}
+
+void NmpcProblem::JacobianStructure(std::vector<int>& rows, std::vector<int>& cols) const {
+  rows.clear();
+  cols.clear();
+  for (int k = 0; k < settings_.Np; ++k) {
+    for (int i = 0; i < n_; ++i) {
+      const int row = k * n_ + i;
+      rows.push_back(row);
+      cols.push_back(q_index(k + 1) + i);
+      if (k >= 1) {
+        rows.push_back(row);
+        cols.push_back(q_index(k) + i);
+      }
+      rows.push_back(row);
+      cols.push_back(v_index(k) + i);
+    }
+  }
+  int row = settings_.Np * n_;
+  const auto dense_row = [&](int k) {
+    for (int i = 0; i < n_; ++i) {
+      rows.push_back(row);
+      cols.push_back(q_index(k) + i);
+    }
+    ++row;
+  };
+  for (int k = 1; k <= settings_.Np; ++k) {
+    for (size_t p = 0; p < model_.self_collision_pairs.size(); ++p) dense_row(k);
+  }
+  for (const ObstacleConstraint& c : obstacle_constraints_) dense_row(c.k);
+}
+
+void NmpcProblem::JacobianValues(const Eigen::VectorXd& x, std::vector<double>& values) {
+  values.clear();
+  for (int k = 0; k < settings_.Np; ++k) {
+    for (int i = 0; i < n_; ++i) {
+      values.push_back(1.0);
+      if (k >= 1) values.push_back(-1.0);
+      values.push_back(-settings_.Ts);
+    }
+  }
+  for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
+  for (int k = 1; k <= settings_.Np; ++k) {
+    const robot::Data& d = data_[k - 1];
+    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+      const Eigen::Vector3d delta = d.p_WS.col(pair.a) - d.p_WS.col(pair.b);
+      const Eigen::RowVectorXd row = 2 * delta.transpose() *
+          (robot::SphereJacobian(model_, d, pair.a) - robot::SphereJacobian(model_, d, pair.b));
+      for (int i = 0; i < n_; ++i) values.push_back(row[i]);
+    }
+  }
+  for (const ObstacleConstraint& c : obstacle_constraints_) {
+    const ObstaclePair& pair = input_.obstacles[c.pair];
+    const robot::Data& d = data_[c.k - 1];
+    const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
+    const Eigen::RowVectorXd row = 2 * delta.transpose() * robot::SphereJacobian(model_, d, pair.robot_sphere);
+    for (int i = 0; i < n_; ++i) values.push_back(row[i]);
+  }
+}
+
+void NmpcProblem::HessianStructure(std::vector<int>& rows, std::vector<int>& cols) const {
+  rows.clear();
+  cols.clear();
+  for (int k = 0; k < settings_.Np; ++k) {
+    for (int i = 0; i < n_; ++i) {
+      rows.push_back(v_index(k) + i);
+      cols.push_back(v_index(k) + i);
+    }
+  }
+  for (int k = 1; k <= settings_.Np; ++k) {
+    for (int i = 0; i < n_; ++i) {
+      for (int j = 0; j <= i; ++j) {
+        rows.push_back(q_index(k) + i);
+        cols.push_back(q_index(k) + j);
+      }
+    }
+  }
+}
+
+void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Eigen::VectorXd& lambda,
+                                std::vector<double>& values) {
+  values.clear();
+  for (int k = 0; k < settings_.Np; ++k) {
+    for (int i = 0; i < n_; ++i) values.push_back(sigma * 2 * settings_.Qv);
+  }
+  // Constraint multipliers per step.
+  std::vector<Eigen::MatrixXd> H(settings_.Np, Eigen::MatrixXd::Zero(n_, n_));
+  for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
+  // ∇²|p − c|² = 2 JᵀJ + Σ_c 2(p − c)_c ∇²p_c, and the same for differences.
+  const auto add_distance_hessian = [&](Eigen::MatrixXd& h, const robot::Data& d, int a, int b,
+                                        const Eigen::Vector3d& p_O, double weight) {
+    const Eigen::Vector3d p_b = b >= 0 ? Eigen::Vector3d(d.p_WS.col(b)) : p_O;
+    const Eigen::Vector3d delta = d.p_WS.col(a) - p_b;
+    Eigen::Matrix3Xd J = robot::SphereJacobian(model_, d, a);
+    if (b >= 0) J -= robot::SphereJacobian(model_, d, b);
+    h += weight * 2 * J.transpose() * J;
+    robot::AddPointHessian(model_, d, model_.spheres[a].link, d.p_WS.col(a), weight * 2 * delta, h);
+    if (b >= 0) robot::AddPointHessian(model_, d, model_.spheres[b].link, p_b, -weight * 2 * delta, h);
+  };
+  for (int k = 1; k <= settings_.Np; ++k) {
+    const robot::Data& d = data_[k - 1];
+    Eigen::MatrixXd& h = H[k - 1];
+    const double rq = k == settings_.Np ? settings_.Rq : 0.0;
+    h.diagonal() += sigma * 2 * (home_weight_ + Eigen::VectorXd::Constant(n_, rq));
+    // Pose error: 2 J_eᵀ W J_e + Σ_c 2 W_c e_c ∇²f_c.
+    Eigen::Matrix<double, 7, 1> w;
+    for (int r = 0; r < 7; ++r) w[r] = PoseWeight(r, k);
+    h += sigma * 2 * d.J_ee.transpose() * w.asDiagonal() * d.J_ee;
+    robot::AddEndEffectorHessian(model_, d, sigma * 2 * w.cwiseProduct(PoseError(k)), h);
+    // Obstacle cost: φ''∇s∇sᵀ + φ'∇²s.
+    for (const ObstaclePair& pair : input_.obstacles) {
+      const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;
+      const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
+      const Barrier b = ObstacleBarrier(delta.squaredNorm() - d_min * d_min, settings_.c_obstacle,
+                                        settings_.barrier_s_min);
+      const double weight = sigma * ObstacleCostWeight(k, settings_);
+      const Eigen::VectorXd grad_s =
+          2 * robot::SphereJacobian(model_, d, pair.robot_sphere).transpose() * delta;
+      h += weight * b.d2 * grad_s * grad_s.transpose();
+      add_distance_hessian(h, d, pair.robot_sphere, -1, pair.p_O, weight * b.d1);
+    }
+  }
+  int row = settings_.Np * n_;
+  for (int k = 1; k <= settings_.Np; ++k) {
+    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+      add_distance_hessian(H[k - 1], data_[k - 1], pair.a, pair.b, Eigen::Vector3d::Zero(), lambda[row++]);
+    }
+  }
+  for (const ObstacleConstraint& c : obstacle_constraints_) {
+    add_distance_hessian(H[c.k - 1], data_[c.k - 1], input_.obstacles[c.pair].robot_sphere, -1,
+                         input_.obstacles[c.pair].p_O, lambda[row++]);
+  }
+  for (int k = 1; k <= settings_.Np; ++k) {
+    for (int i = 0; i < n_; ++i) {
+      for (int j = 0; j <= i; ++j) values.push_back(H[k - 1](i, j));
+    }
+  }
+}
+
+}  // namespace vigil::control

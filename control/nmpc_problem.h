@@ -1,0 +1,137 @@
+#pragma once
+/// @file
+/// The Cartesian NMPC of the paper as data (OCS2 style): the nonlinear
+/// program of eqs. (3)–(23) with exact first and second derivatives, ready
+/// for an interior-point solver. Only the solver adapter (a later file)
+/// includes Ipopt.
+///
+/// Decision variables x = [v(0) … v(Np−1), q(1) … q(Np)] (eqs. 3–4), each
+/// n = model.num_dofs() long. Constraints, in this order:
+///  - dynamics (6): q(k+1) − q(k) − Ts·v(k) = 0, k = 0 … Np−1 (q(0) = q0);
+///  - self-collision (14)–(16): |p_a − p_b|² ≥ (r_a + r_b)², every pair, k = 1 … Np;
+///  - obstacles (17)–(19): |p_i − p_O|² ≥ (r_i + r_O + d_s)², for the pairs
+///    that eq. (23) keeps at step k (T_O ≤ k·Ts + T_safety).
+/// Variable bounds: joints (7), velocities (8) with the acceleration ramps
+/// (9)–(10) from the measured v0.
+/// Objective: eq. (5) with F (11), E (12), the pose error (13), plus the
+/// obstacle cost (20)–(22) over all pairs, pruned or not.
+///
+/// Changes to the paper's literal form (documented where they are made):
+///  - The reference quaternion of every step is flipped to the hemisphere of
+///    the current end-effector quaternion when the input is set: q and −q
+///    are the same orientation, but (13) is not sign-invariant.
+///  - The barrier c/s of eq. (21), s = d² − d_min², is singular at s = 0
+///    and has the wrong sign beyond it; below s_min it continues as its
+///    second-order Taylor expansion at s_min, so the cost stays finite,
+///    smooth and growing into violation.
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "robot/kinematics.h"
+#include "robot/model.h"
+
+namespace vigil::control {
+
+/// Weights and horizon; the defaults are the paper's Section V-A.
+struct NmpcSettings {
+  double Ts = 0.1;  ///< Sampling time [s].
+  int Np = 10;      ///< Prediction steps.
+  double Qv = 5.0;  ///< Velocity weight, every joint.
+  double Qq = 0.01;       ///< Home-position weight, arm joints.
+  double Qq_base = 0.0;   ///< Home-position weight, the omni base's x, y, yaw.
+  double Qe_position = 200.0;
+  double Qe_orientation = 150.0;
+  double Re_factor = 100.0;  ///< R_e = Re_factor · Q_e.
+  double Rq = 0.0;
+  double c_obstacle = 0.1;  ///< c_i of eq. (21).
+  double f_obstacle = 20.0;  ///< f_O of eq. (22).
+  double d_safety = 0.05;    ///< d_s of eq. (18) [m].
+  double T_safety = 0.2;     ///< T_safety of eq. (23) [s].
+  double barrier_s_min = 1e-3;  ///< Where the barrier turns into its Taylor expansion [m²].
+};
+
+/// One robot–obstacle sphere pair (from the monitoring's nearest pairs).
+struct ObstaclePair {
+  int robot_sphere = -1;
+  Eigen::Vector3d p_O = Eigen::Vector3d::Zero();  ///< Obstacle centre, world [m].
+  double r_O = 0.0;                               ///< [m]
+  double t_reach_s = 0.0;                         ///< T_O for eq. (23).
+};
+
+/// What changes every control step.
+struct NmpcInput {
+  Eigen::VectorXd q0;  ///< Measured joint positions.
+  Eigen::VectorXd v0;  ///< Measured joint velocities.
+  /// y_t(k) for k = 1 … Np: (p_x, p_y, p_z, quat_w, quat_x, quat_y, quat_z).
+  std::vector<Eigen::Matrix<double, 7, 1>> y_ref;
+  std::vector<ObstaclePair> obstacles;
+};
+
+class NmpcProblem {
+ public:
+  NmpcProblem(const robot::Model& model, const NmpcSettings& settings);
+
+  /// Sets the step's input: bounds, references and the pruned constraints.
+  /// @pre sizes match the model and settings (VIGIL_DEMAND).
+  void SetInput(const NmpcInput& input);
+
+  int num_variables() const { return 2 * settings_.Np * n_; }
+  int num_constraints() const;
+  int num_self_collision_constraints() const;
+  int num_obstacle_constraints() const;
+
+  /// Index of v(k) (k = 0 … Np−1) and q(k) (k = 1 … Np) in x.
+  int v_index(int k) const { return k * n_; }
+  int q_index(int k) const { return (settings_.Np + k - 1) * n_; }
+
+  void VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
+  void ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
+  /// A feasible-ish start: v = 0, q(k) = q0 (or the shifted previous plan).
+  Eigen::VectorXd InitialGuess() const;
+
+  double Objective(const Eigen::VectorXd& x);
+  void Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad);
+  void Constraints(const Eigen::VectorXd& x, Eigen::VectorXd& g);
+
+  /// The constraint Jacobian's fixed structure (row, column) and values.
+  void JacobianStructure(std::vector<int>& rows, std::vector<int>& cols) const;
+  void JacobianValues(const Eigen::VectorXd& x, std::vector<double>& values);
+
+  /// The Lagrangian Hessian σ∇²f + Σλ_j∇²g_j, lower triangle: fixed
+  /// structure and values.
+  void HessianStructure(std::vector<int>& rows, std::vector<int>& cols) const;
+  void HessianValues(const Eigen::VectorXd& x, double sigma, const Eigen::VectorXd& lambda,
+                     std::vector<double>& values);
+
+  const NmpcSettings& settings() const { return settings_; }
+  const NmpcInput& input() const { return input_; }
+
+ private:
+  struct ObstacleConstraint {
+    int k;     ///< Prediction step 1 … Np.
+    int pair;  ///< Index into input_.obstacles.
+  };
+
+  void Kinematics(const Eigen::VectorXd& x, int k);  // fills data_[k - 1]
+  Eigen::Matrix<double, 7, 1> PoseError(int k) const;  // e_t(k), eq. (13)
+  double PoseWeight(int row, int k) const;             // Q_e, or R_e at k = Np
+
+  const robot::Model& model_;
+  NmpcSettings settings_;
+  int n_;
+  NmpcInput input_;
+  Eigen::VectorXd home_weight_;  // diag Q_q
+  std::vector<ObstacleConstraint> obstacle_constraints_;
+  std::vector<robot::Data> data_;  // per step k = 1 … Np
+};
+
+/// The barrier of eq. (21) for one pair, φ(s) = c/s, continued below s_min
+/// by its Taylor expansion; value and first two derivatives.
+struct Barrier {
+  double value, d1, d2;
+};
+Barrier ObstacleBarrier(double s, double c, double s_min);
+
+}  // namespace vigil::control
