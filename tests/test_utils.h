@@ -7,6 +7,7 @@
 #include <random>
 #include <string>
 
+#include <Eigen/Core>
 #include <gtest/gtest.h>
 
 namespace vigil::testing {
@@ -48,6 +49,22 @@ inline std::string Replace(std::string text, const std::string& from, const std:
   EXPECT_NE(at, std::string::npos) << "'" << from << "' not in the text";
   if (at == std::string::npos) return text;
   return text.replace(at, from.size(), to);
+}
+
+/// Central finite differences (step 1e-6) of a vector function of x, column
+/// by column.
+template <typename F>
+Eigen::MatrixXd NumericJacobian(const Eigen::VectorXd& x, F f) {
+  constexpr double kStep = 1e-6;
+  const Eigen::VectorXd f0 = f(x);
+  Eigen::MatrixXd J(f0.size(), x.size());
+  for (int i = 0; i < x.size(); ++i) {
+    Eigen::VectorXd plus = x, minus = x;
+    plus[i] += kStep;
+    minus[i] -= kStep;
+    J.col(i) = (f(plus) - f(minus)) / (2 * kStep);
+  }
+  return J;
 }
 
 inline std::string ReadFile(const std::filesystem::path& file) {

@@ -11,6 +11,7 @@
 #include "robot/kinematics.h"
 #include "robot/loader.h"
 #include "tests/robot/toy_robot.h"
+#include "tests/default_robot.h"
 #include "tests/test_utils.h"
 
 namespace vigil {
@@ -84,9 +85,7 @@ TEST_F(CliTest, RobotFkJsonMatchesTheLibrary) {
   ASSERT_EQ(output.exit_code, 0) << output.err;
   const json j = json::parse(output.out);
 
-  robot::RobotLoadOptions options;
-  options.load_meshes = false;
-  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT, options);
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
   robot::Data data(model);
   Eigen::VectorXd qv(10);
   qv << 0.5, -0.25, 1.0, 0.1, 0.6, -0.2, -1.4, 0.3, 0.8, -0.5;

@@ -5,21 +5,17 @@
 #include <gtest/gtest.h>
 
 #include "robot/loader.h"
+#include "tests/default_robot.h"
+#include "tests/test_utils.h"
 
 namespace vigil::control {
 namespace {
-
-robot::Model DefaultRobot() {
-  robot::RobotLoadOptions options;
-  options.load_meshes = false;
-  return robot::LoadRobot(VIGIL_DEFAULT_ROBOT, options);
-}
 
 // A short horizon keeps the finite differences cheap; obstacles near the
 // arm make the barrier, and one overlapping pair its Taylor branch, matter.
 class NmpcProblemTest : public ::testing::Test {
  protected:
-  NmpcProblemTest() : model_(DefaultRobot()) {
+  NmpcProblemTest() : model_(testing::DefaultRobotWithoutMeshes()) {
     settings_.Np = 3;
     problem_ = std::make_unique<NmpcProblem>(model_, settings_);
     robot::Data data(model_);
@@ -87,19 +83,7 @@ TEST_F(NmpcProblemTest, VelocityBoundsRampFromTheMeasuredVelocity) {
   EXPECT_TRUE((hi.head(n).array() <= model_.v_max().array()).all());
 }
 
-template <typename F>
-Eigen::MatrixXd NumericJacobian(const Eigen::VectorXd& x, F f) {
-  const double h = 1e-6;
-  const Eigen::VectorXd f0 = f(x);
-  Eigen::MatrixXd J(f0.size(), x.size());
-  for (int i = 0; i < x.size(); ++i) {
-    Eigen::VectorXd a = x, b = x;
-    a[i] += h;
-    b[i] -= h;
-    J.col(i) = (f(a) - f(b)) / (2 * h);
-  }
-  return J;
-}
+using testing::NumericJacobian;
 
 TEST_F(NmpcProblemTest, GradientMatchesFiniteDifferences) {
   std::mt19937_64 rng(1);

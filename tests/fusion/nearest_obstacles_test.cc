@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "robot/loader.h"
+#include "tests/default_robot.h"
 
 namespace vigil::fusion {
 namespace {
@@ -57,9 +58,7 @@ TEST(NearestObstaclesTest, NearestMatchesBruteForce) {
 }
 
 TEST(NearestObstaclesTest, RobotQueriesMatchBruteForce) {
-  robot::RobotLoadOptions options;
-  options.load_meshes = false;
-  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT, options);
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
   robot::Data data(model);
   robot::ForwardKinematics(model, data, model.home);
   robot::ComputeSphereCentres(model, data);

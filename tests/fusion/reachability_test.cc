@@ -5,15 +5,12 @@
 #include <gtest/gtest.h>
 
 #include "robot/loader.h"
+#include "tests/default_robot.h"
 
 namespace vigil::fusion {
 namespace {
 
-robot::Model DefaultRobot() {
-  robot::RobotLoadOptions options;
-  options.load_meshes = false;
-  return robot::LoadRobot(VIGIL_DEFAULT_ROBOT, options);
-}
+using testing::DefaultRobotWithoutMeshes;
 
 // Distance from p to the axis-aligned cell box.
 double BoxDistance(const kernels::VoxelGrid& g, int i, int j, int k, const Eigen::Vector3d& p) {
@@ -25,7 +22,7 @@ double BoxDistance(const kernels::VoxelGrid& g, int i, int j, int k, const Eigen
 // Random motions within the velocity and joint limits: wherever a robot
 // sphere is at time t, every cell it touches must have T_min <= t.
 TEST(ReachabilityGridTest, ConservativeAlongSampledMotions) {
-  const robot::Model model = DefaultRobot();
+  const robot::Model model = DefaultRobotWithoutMeshes();
   const kernels::VoxelGrid grid = kernels::VoxelGrid::Centred({0, 0, 1.25}, {6, 6, 2.5}, 0.1);
   ReachabilityGrid reach(model, grid);
   robot::Data start(model), moving(model);
@@ -91,7 +88,7 @@ TEST(ReachabilityGridTest, ConservativeAlongSampledMotions) {
 // and it must not be vacuous (some touched cell's bound is a fair share of
 // the time it took), or the random motions above would prove little.
 TEST(ReachabilityGridTest, AdversarialSweepStaysWithinTheBound) {
-  const robot::Model model = DefaultRobot();
+  const robot::Model model = DefaultRobotWithoutMeshes();
   const kernels::VoxelGrid grid = kernels::VoxelGrid::Centred({0, 0, 1.0}, {6, 6, 2.5}, 0.05);
   ReachabilityGrid reach(model, grid);
   robot::Data start(model), moving(model);
@@ -129,7 +126,7 @@ TEST(ReachabilityGridTest, AdversarialSweepStaysWithinTheBound) {
 }
 
 TEST(ReachabilityGridTest, TimesGrowWithDistanceAndCoverTheRobot) {
-  const robot::Model model = DefaultRobot();
+  const robot::Model model = DefaultRobotWithoutMeshes();
   const kernels::VoxelGrid grid = kernels::VoxelGrid::Centred({0, 0, 1.25}, {6, 6, 2.5}, 0.1);
   ReachabilityGrid reach(model, grid);
   robot::Data data(model);

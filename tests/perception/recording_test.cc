@@ -10,6 +10,7 @@
 #include "robot/errors.h"
 #include "robot/loader.h"
 #include "tests/perception/bag_writer.h"
+#include "tests/default_robot.h"
 #include "tests/test_utils.h"
 
 namespace vigil::perception {
@@ -79,9 +80,7 @@ TEST(RecordingTest, ReadsTheRealKinectClouds) {
 // With a sensor config, bag topics map to configured sensors and mounts.
 TEST(RecordingTest, BagSensorsCanComeFromAConfig) {
   const TempDir dir;
-  robot::RobotLoadOptions load;
-  load.load_meshes = false;
-  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT, load);
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
   const std::string laser =
       "sensors:\n  - {name: hokuyo, type: laser_scanner, topic: /scan, mount: base_link, xyz: [0.3, 0, 0.2],\n"
       "     angle_min: -2.0862138, angle_max: 2.0862138, angle_increment: 0.0061359233,\n"
@@ -124,9 +123,7 @@ TEST(RecordingTest, BagMessagesAreConvertedSkippedAndCounted) {
   const TempDir dir;
   const std::string path = (dir / "test.bag").string();
   testing::WriteTestBag(path);
-  robot::RobotLoadOptions options;
-  options.load_meshes = false;
-  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT, options);
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
   const auto reader = OpenRecording(path, &model);
   ASSERT_EQ(reader->rig().sensors.size(), 1u);
   const Sensor& camera = reader->rig().sensors[0];

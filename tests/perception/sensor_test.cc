@@ -7,6 +7,7 @@
 #include "perception/sensor_yaml.h"
 #include "robot/errors.h"
 #include "robot/loader.h"
+#include "tests/default_robot.h"
 #include "tests/test_utils.h"
 
 namespace vigil::perception {
@@ -99,9 +100,7 @@ TEST(SensorTest, BodyToOpticalLooksAlongBodyX) {
 class RigTest : public ::testing::Test {
  protected:
   RigTest() {
-    robot::RobotLoadOptions options;
-    options.load_meshes = false;
-    model_ = robot::LoadRobot(VIGIL_DEFAULT_ROBOT, options);
+    model_ = testing::DefaultRobotWithoutMeshes();
   }
   SensorRig LoadText(const std::string& sensors) {
     return LoadSensorRig(dir_.Write("rig.yaml", "sensors:\n" + sensors), model_);

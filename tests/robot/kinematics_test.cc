@@ -8,6 +8,7 @@
 #include "robot/errors.h"
 #include "robot/loader.h"
 #include "robot/reference_kinematics.h"
+#include "tests/default_robot.h"
 #include "tests/robot/toy_robot.h"
 #include "tests/test_utils.h"
 
@@ -26,11 +27,7 @@ Model LoadToy(const TempDir& dir, BaseType base) {
   return LoadUrdfRobot(dir.Write("toy.urdf", ToyUrdf()), options);
 }
 
-Model LoadDefaultRobot() {
-  RobotLoadOptions options;
-  options.load_meshes = false;
-  return LoadRobot(VIGIL_DEFAULT_ROBOT, options);
-}
+Model LoadDefaultRobot() { return testing::DefaultRobotWithoutMeshes(); }
 
 Eigen::VectorXd RandomConfiguration(const Model& model, std::mt19937_64& rng) {
   Eigen::VectorXd q(model.num_dofs());
@@ -119,20 +116,7 @@ TEST(ForwardKinematicsTest, DefaultRobotAgreesWithReference) {
   }
 }
 
-// Central finite differences of a function of q, column by column.
-template <typename F>
-Eigen::MatrixXd NumericJacobian(const Eigen::VectorXd& q, F f) {
-  constexpr double kStep = 1e-6;
-  const Eigen::VectorXd f0 = f(q);
-  Eigen::MatrixXd J(f0.size(), q.size());
-  for (int d = 0; d < q.size(); ++d) {
-    Eigen::VectorXd plus = q, minus = q;
-    plus[d] += kStep;
-    minus[d] -= kStep;
-    J.col(d) = (f(plus) - f(minus)) / (2 * kStep);
-  }
-  return J;
-}
+using testing::NumericJacobian;
 
 class DerivativeTest : public ::testing::TestWithParam<std::string> {
  protected:
