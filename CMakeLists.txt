@@ -32,6 +32,8 @@ find_package(PCL REQUIRED COMPONENTS common io)
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 find_package(RosbagStorage REQUIRED)
 find_package(octomap REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 

@@ -40,6 +40,16 @@ void NmpcProblem::SetInput(const NmpcInput& input) {
   for (auto& y : input_.y_ref) {
     if (y.tail<4>().dot(y0.tail<4>()) < 0) y.tail<4>() *= -1.0;
   }
+  // Self-collision pairs near touching; the rest cannot close in one step
+  // at these margins, and the selection is renewed every step.
+  robot::ComputeSphereCentres(model_, now);
+  self_pairs_.clear();
+  for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+    const double clearance = (now.p_WS.col(pair.a) - now.p_WS.col(pair.b)).norm() - pair.min_distance;
+    if (settings_.self_collision_margin_m < 0 || clearance < settings_.self_collision_margin_m) {
+      self_pairs_.push_back(pair);
+    }
+  }
   // Eq. (23): a pair constrains step k only if its obstacle is reachable by then.
   obstacle_constraints_.clear();
   for (int k = 1; k <= settings_.Np; ++k) {
@@ -52,7 +62,7 @@ void NmpcProblem::SetInput(const NmpcInput& input) {
 }
 
 int NmpcProblem::num_self_collision_constraints() const {
-  return settings_.Np * static_cast<int>(model_.self_collision_pairs.size());
+  return settings_.Np * static_cast<int>(self_pairs_.size());
 }
 
 int NmpcProblem::num_obstacle_constraints() const {
@@ -68,8 +78,10 @@ void NmpcProblem::VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper)
   upper.resize(num_variables());
   const Eigen::VectorXd v_max = model_.v_max(), a_max = model_.a_max();
   for (int k = 0; k < settings_.Np; ++k) {
-    // Eqs. (9)–(10); a measured v0 beyond the limit must not invert them.
-    const Eigen::VectorXd ramp = k * settings_.Ts * a_max;
+    // Eqs. (9)–(10) with (k + 1)·Ts: read literally (k·Ts from k = 0) they
+    // pin the applied v(0) to the measured v0, and the robot could never
+    // change speed. A measured v0 beyond the limit must not invert them.
+    const Eigen::VectorXd ramp = (k + 1) * settings_.Ts * a_max;
     const Eigen::VectorXd hi = v_max.cwiseMin(input_.v0 + ramp);
     const Eigen::VectorXd lo = (-v_max).cwiseMax(input_.v0 - ramp).cwiseMin(hi);
     lower.segment(v_index(k), n_) = lo;
@@ -86,7 +98,7 @@ void NmpcProblem::ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& uppe
   upper = Eigen::VectorXd::Zero(num_constraints());
   int row = settings_.Np * n_;
   for (int k = 1; k <= settings_.Np; ++k) {
-    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+    for (const robot::SelfCollisionPair& pair : self_pairs_) {
       lower[row] = pair.min_distance * pair.min_distance;  // eqs. (14), (16)
       upper[row++] = kInf;
     }
@@ -181,7 +193,7 @@ void NmpcProblem::Constraints(const Eigen::VectorXd& x, Eigen::VectorXd& g) {
   int row = settings_.Np * n_;
   for (int k = 1; k <= settings_.Np; ++k) {
     const robot::Data& d = data_[k - 1];
-    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+    for (const robot::SelfCollisionPair& pair : self_pairs_) {
       g[row++] = (d.p_WS.col(pair.a) - d.p_WS.col(pair.b)).squaredNorm();  // eq. (15)
     }
   }
@@ -216,7 +228,7 @@ void NmpcProblem::JacobianStructure(std::vector<int>& rows, std::vector<int>& co
     ++row;
   };
   for (int k = 1; k <= settings_.Np; ++k) {
-    for (size_t p = 0; p < model_.self_collision_pairs.size(); ++p) dense_row(k);
+    for (size_t p = 0; p < self_pairs_.size(); ++p) dense_row(k);
   }
   for (const ObstacleConstraint& c : obstacle_constraints_) dense_row(c.k);
 }
@@ -233,7 +245,7 @@ void NmpcProblem::JacobianValues(const Eigen::VectorXd& x, std::vector<double>& 
   for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
   for (int k = 1; k <= settings_.Np; ++k) {
     const robot::Data& d = data_[k - 1];
-    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+    for (const robot::SelfCollisionPair& pair : self_pairs_) {
       const Eigen::Vector3d delta = d.p_WS.col(pair.a) - d.p_WS.col(pair.b);
       const Eigen::RowVectorXd row = 2 * delta.transpose() *
           (robot::SphereJacobian(model_, d, pair.a) - robot::SphereJacobian(model_, d, pair.b));
@@ -313,7 +325,7 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
   }
   int row = settings_.Np * n_;
   for (int k = 1; k <= settings_.Np; ++k) {
-    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+    for (const robot::SelfCollisionPair& pair : self_pairs_) {
       add_distance_hessian(H[k - 1], data_[k - 1], pair.a, pair.b, Eigen::Vector3d::Zero(), lambda[row++]);
     }
   }

@@ -8,7 +8,8 @@
 /// Decision variables x = [v(0) … v(Np−1), q(1) … q(Np)] (eqs. 3–4), each
 /// n = model.num_dofs() long. Constraints, in this order:
 ///  - dynamics (6): q(k+1) − q(k) − Ts·v(k) = 0, k = 0 … Np−1 (q(0) = q0);
-///  - self-collision (14)–(16): |p_a − p_b|² ≥ (r_a + r_b)², every pair, k = 1 … Np;
+///  - self-collision (14)–(16): |p_a − p_b|² ≥ (r_a + r_b)², k = 1 … Np, for
+///    the pairs within self_collision_margin_m of touching at q0;
 ///  - obstacles (17)–(19): |p_i − p_O|² ≥ (r_i + r_O + d_s)², for the pairs
 ///    that eq. (23) keeps at step k (T_O ≤ k·Ts + T_safety).
 /// Variable bounds: joints (7), velocities (8) with the acceleration ramps
@@ -17,6 +18,9 @@
 /// obstacle cost (20)–(22) over all pairs, pruned or not.
 ///
 /// Changes to the paper's literal form (documented where they are made):
+///  - The ramps (9)–(10) use (k + 1)·Ts: literally, v(0) would equal the
+///    measured v0 and the robot could never change speed; so, v(0) is within
+///    Ts·a_max of v0, the first step's acceleration limit.
 ///  - The reference quaternion of every step is flipped to the hemisphere of
 ///    the current end-effector quaternion when the input is set: q and −q
 ///    are the same orientation, but (13) is not sign-invariant.
@@ -50,6 +54,9 @@ struct NmpcSettings {
   double d_safety = 0.05;    ///< d_s of eq. (18) [m].
   double T_safety = 0.2;     ///< T_safety of eq. (23) [s].
   double barrier_s_min = 1e-3;  ///< Where the barrier turns into its Taylor expansion [m²].
+  /// Self-collision pairs enter the problem only while their clearance at
+  /// q0 is below this [m] (negative: every pair). Re-selected every step.
+  double self_collision_margin_m = 0.15;
 };
 
 /// One robot–obstacle sphere pair (from the monitoring's nearest pairs).
@@ -124,6 +131,7 @@ class NmpcProblem {
   NmpcInput input_;
   Eigen::VectorXd home_weight_;  // diag Q_q
   std::vector<ObstacleConstraint> obstacle_constraints_;
+  std::vector<robot::SelfCollisionPair> self_pairs_;  // the pairs kept this step
   std::vector<robot::Data> data_;  // per step k = 1 … Np
 };
 

@@ -63,7 +63,9 @@ vigil_add_test(fusion_test
 target_include_directories(fusion_test PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 vigil_add_test(control_test
-  SOURCES control/nmpc_problem_test.cc
+  SOURCES
+    control/ipopt_solver_test.cc
+    control/nmpc_problem_test.cc
   LIBS vigil::control)
 
 vigil_add_test(bench_test

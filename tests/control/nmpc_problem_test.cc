@@ -17,6 +17,7 @@ class NmpcProblemTest : public ::testing::Test {
  protected:
   NmpcProblemTest() : model_(testing::DefaultRobotWithoutMeshes()) {
     settings_.Np = 3;
+    settings_.self_collision_margin_m = -1.0;  // every pair: the derivatives of all of them
     problem_ = std::make_unique<NmpcProblem>(model_, settings_);
     robot::Data data(model_);
     robot::ForwardKinematics(model_, data, model_.home);
@@ -69,9 +70,11 @@ TEST_F(NmpcProblemTest, VelocityBoundsRampFromTheMeasuredVelocity) {
   problem_->VariableBounds(lo, hi);
   const int n = model_.num_dofs();
   for (int i = 0; i < n; ++i) {
-    EXPECT_DOUBLE_EQ(lo[problem_->v_index(0) + i], 0.05);  // k = 0: v(0) = v0 exactly, eqs. (9)-(10)
-    EXPECT_DOUBLE_EQ(hi[problem_->v_index(0) + i], 0.05);
-    EXPECT_NEAR(hi[problem_->v_index(1) + i], std::min(model_.dofs[i].v_max, 0.05 + 0.1 * model_.dofs[i].a_max), 1e-12);
+    // Eqs. (9)-(10) with (k + 1)·Ts: the applied v(0) is within Ts·a_max of v0.
+    const double a = model_.dofs[i].a_max, vm = model_.dofs[i].v_max;
+    EXPECT_NEAR(lo[problem_->v_index(0) + i], std::max(-vm, 0.05 - 0.1 * a), 1e-12);
+    EXPECT_NEAR(hi[problem_->v_index(0) + i], std::min(vm, 0.05 + 0.1 * a), 1e-12);
+    EXPECT_NEAR(hi[problem_->v_index(1) + i], std::min(vm, 0.05 + 0.2 * a), 1e-12);
     EXPECT_EQ(lo[problem_->q_index(1) + i], model_.dofs[i].q_min);
   }
   // A measured velocity beyond the limit cannot invert the bounds.

@@ -1,0 +1,186 @@
+// The one file that includes Ipopt: a TNLP adapter over NmpcProblem.
+
+#include "control/ipopt_solver.h"
+
+#include <chrono>
+#include <cmath>
+
+#include <IpIpoptApplication.hpp>
+#include <IpTNLP.hpp>
+
+namespace vigil::control {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr double kIpoptInfinity = 2e19;
+
+double Finite(double v) {
+  if (v == std::numeric_limits<double>::infinity()) return kIpoptInfinity;
+  if (v == -std::numeric_limits<double>::infinity()) return -kIpoptInfinity;
+  return v;
+}
+
+class NmpcTnlp : public Ipopt::TNLP {
+ public:
+  NmpcTnlp(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s)
+      : problem_(problem), x0_(x0), budget_s_(budget_s), start_(Clock::now()) {
+    problem_.JacobianStructure(jac_rows_, jac_cols_);
+    problem_.HessianStructure(hess_rows_, hess_cols_);
+  }
+
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
+                    IndexStyleEnum& style) override {
+    n = problem_.num_variables();
+    m = problem_.num_constraints();
+    nnz_jac = static_cast<Ipopt::Index>(jac_rows_.size());
+    nnz_h = static_cast<Ipopt::Index>(hess_rows_.size());
+    style = C_STYLE;
+    return true;
+  }
+
+  bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
+                       Ipopt::Number* g_l, Ipopt::Number* g_u) override {
+    Eigen::VectorXd lo, hi;
+    problem_.VariableBounds(lo, hi);
+    for (int i = 0; i < n; ++i) {
+      x_l[i] = Finite(lo[i]);
+      x_u[i] = Finite(hi[i]);
+    }
+    problem_.ConstraintBounds(lo, hi);
+    for (int i = 0; i < m; ++i) {
+      g_l[i] = Finite(lo[i]);
+      g_u[i] = Finite(hi[i]);
+    }
+    return true;
+  }
+
+  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool, Ipopt::Number*,
+                          Ipopt::Number*, Ipopt::Index, bool, Ipopt::Number*) override {
+    if (init_x) Eigen::Map<Eigen::VectorXd>(x, n) = x0_;
+    return true;
+  }
+
+  bool eval_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number& f) override {
+    f = problem_.Objective(Eigen::Map<const Eigen::VectorXd>(x, n));
+    return std::isfinite(f);
+  }
+
+  bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number* grad) override {
+    problem_.Gradient(Eigen::Map<const Eigen::VectorXd>(x, n), grad_);
+    Eigen::Map<Eigen::VectorXd>(grad, n) = grad_;
+    return grad_.allFinite();
+  }
+
+  bool eval_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Number* g) override {
+    problem_.Constraints(Eigen::Map<const Eigen::VectorXd>(x, n), g_);
+    Eigen::Map<Eigen::VectorXd>(g, m) = g_;
+    return g_.allFinite();
+  }
+
+  bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Index nele,
+                  Ipopt::Index* rows, Ipopt::Index* cols, Ipopt::Number* values) override {
+    if (values == nullptr) {
+      for (int e = 0; e < nele; ++e) {
+        rows[e] = jac_rows_[e];
+        cols[e] = jac_cols_[e];
+      }
+      return true;
+    }
+    problem_.JacobianValues(Eigen::Map<const Eigen::VectorXd>(x, n), values_);
+    std::copy(values_.begin(), values_.end(), values);
+    return true;
+  }
+
+  bool eval_h(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number sigma, Ipopt::Index m,
+              const Ipopt::Number* lambda, bool, Ipopt::Index nele, Ipopt::Index* rows,
+              Ipopt::Index* cols, Ipopt::Number* values) override {
+    if (values == nullptr) {
+      for (int e = 0; e < nele; ++e) {
+        rows[e] = hess_rows_[e];
+        cols[e] = hess_cols_[e];
+      }
+      return true;
+    }
+    problem_.HessianValues(Eigen::Map<const Eigen::VectorXd>(x, n), sigma,
+                           Eigen::Map<const Eigen::VectorXd>(lambda, m), values_);
+    std::copy(values_.begin(), values_.end(), values);
+    return true;
+  }
+
+  // The wall-clock budget: Ipopt stops when this returns false.
+  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
+                             Ipopt::Number, Ipopt::Number, Ipopt::Index, const Ipopt::IpoptData*,
+                             Ipopt::IpoptCalculatedQuantities*) override {
+    iterations_ = iter;
+    if (budget_s_ > 0 && std::chrono::duration<double>(Clock::now() - start_).count() > budget_s_) {
+      out_of_time_ = true;
+      return false;
+    }
+    return true;
+  }
+
+  void finalize_solution(Ipopt::SolverReturn status, Ipopt::Index n, const Ipopt::Number* x,
+                         const Ipopt::Number*, const Ipopt::Number*, Ipopt::Index, const Ipopt::Number*,
+                         const Ipopt::Number*, Ipopt::Number obj, const Ipopt::IpoptData*,
+                         Ipopt::IpoptCalculatedQuantities*) override {
+    status_ = status;
+    x_ = Eigen::Map<const Eigen::VectorXd>(x, n);
+    objective_ = obj;
+  }
+
+  NmpcProblem& problem_;
+  Eigen::VectorXd x0_, x_, grad_, g_;
+  double budget_s_;
+  Clock::time_point start_;
+  std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
+  std::vector<double> values_;
+  int iterations_ = 0;
+  bool out_of_time_ = false;
+  Ipopt::SolverReturn status_ = Ipopt::UNASSIGNED;
+  double objective_ = 0.0;
+};
+
+}  // namespace
+
+struct IpoptSolver::Impl {
+  IpoptOptions options;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+};
+
+IpoptSolver::IpoptSolver(const IpoptOptions& options) : impl_(new Impl) {
+  impl_->options = options;
+  impl_->app = IpoptApplicationFactory();
+  Ipopt::OptionsList& o = *impl_->app->Options();
+  o.SetStringValue("sb", "yes");  // print_level 0 still prints the banner in 3.11
+  o.SetIntegerValue("print_level", 0);
+  o.SetStringValue("hessian_approximation", "exact");
+  // The paper's weights: gradient-based scaling shrinks the objective ~80x
+  // and lets the barrier dominate (BUILD-NOTES).
+  o.SetStringValue("nlp_scaling_method", "none");
+  o.SetIntegerValue("max_iter", options.max_iterations);
+  o.SetNumericValue("tol", options.tolerance);
+  o.SetStringValue("mu_strategy", "adaptive");
+  impl_->app->Initialize();
+}
+
+IpoptSolver::~IpoptSolver() { delete impl_; }
+
+SolveResult IpoptSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0) {
+  const auto start = Clock::now();
+  Ipopt::SmartPtr<NmpcTnlp> tnlp = new NmpcTnlp(problem, x0, impl_->options.wall_budget_s);
+  const Ipopt::ApplicationReturnStatus status = impl_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(tnlp)));
+  SolveResult result;
+  result.status = static_cast<int>(status);
+  result.converged = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
+  result.out_of_time = tnlp->out_of_time_;
+  result.iterations = tnlp->iterations_;
+  result.objective = tnlp->objective_;
+  result.x = tnlp->x_.size() ? tnlp->x_ : x0;
+  result.wall_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  result.message = result.converged ? "converged" : (result.out_of_time ? "out of time" : "not converged");
+  return result;
+}
+
+}  // namespace vigil::control
