@@ -1,5 +1,8 @@
 #include "control/ipopt_solver.h"
 
+#include <cmath>
+#include <limits>
+
 #include <gtest/gtest.h>
 
 #include "robot/kinematics.h"
@@ -63,6 +66,67 @@ TEST(IpoptSolverTest, FreeSpaceTrackingConvergesWithinTheLimits) {
   EXPECT_GE(converged, 38);
   std::printf("final error %.2e m, %d of 40 solves converged, %.1f iterations and %.1f ms per solve\n", error,
               converged, iterations / 40.0, solve_ms / 40.0);
+}
+
+// A static obstacle sphere in the way of the straight path to the target:
+// every obstacle constraint (19) holds at every step and every solve
+// converges. (The tracking itself is not asserted: here the robot stops
+// short of the target at the obstacle, a local minimum that issue 5's
+// scenarios still have to address.)
+TEST(IpoptSolverTest, StaticObstacleConstraintsHoldAtEveryStep) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  const NmpcSettings settings;
+  NmpcProblem problem(model, settings);
+  IpoptOptions options;
+  options.wall_budget_s = 0;
+  IpoptSolver solver(options);
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  robot::ComputeSphereCentres(model, data);
+  const Eigen::Matrix<double, 7, 1> start = robot::EndEffectorPoseVector(model, data);
+  Eigen::Matrix<double, 7, 1> target = start;
+  target.head<3>() += Eigen::Vector3d(0.0, 0.3, 0.0);  // 30 cm to the left
+  // The obstacle, a 10 cm cell's sphere, 15 cm above the middle of the
+  // straight path: that path comes 4.7 cm too close (d_min = 0.197 m for the
+  // flange sphere); the target itself is clear.
+  const Eigen::Vector3d p_O = start.head<3>() + Eigen::Vector3d(0.0, 0.15, 0.15);
+  const double r_O = 0.5 * std::sqrt(3.0) * 0.1;
+
+  const int n = model.num_dofs();
+  Eigen::VectorXd q = model.home, v = Eigen::VectorXd::Zero(n), warm;
+  double closest = std::numeric_limits<double>::infinity();
+  for (int step = 0; step < 50; ++step) {
+    NmpcInput input;
+    input.q0 = q;
+    input.v0 = v;
+    input.y_ref.assign(settings.Np, target);
+    for (int s = 0; s < model.num_spheres(); ++s) input.obstacles.push_back({s, p_O, r_O, 0.0});  // case 4
+    problem.SetInput(input);
+    const SolveResult result = solver.Solve(problem, warm.size() ? warm : problem.InitialGuess());
+    ASSERT_TRUE(result.converged) << "step " << step << ": " << result.message;
+    v = result.x.segment(problem.v_index(0), n);
+    q += settings.Ts * v;
+    robot::ForwardKinematics(model, data, q);
+    robot::ComputeSphereCentres(model, data);
+    for (int s = 0; s < model.num_spheres(); ++s) {
+      const double d_min = model.spheres[s].radius + r_O + settings.d_safety;  // eq. (18)
+      const double d = (data.p_WS.col(s) - p_O).norm();
+      closest = std::min(closest, d - model.spheres[s].radius - r_O);
+      ASSERT_GE(d, d_min - 1e-4) << "step " << step << " sphere " << s;  // eq. (19)
+    }
+    warm = result.x;
+    for (int k = 0; k + 1 < settings.Np; ++k) {
+      warm.segment(problem.v_index(k), n) = result.x.segment(problem.v_index(k + 1), n);
+    }
+    for (int k = 1; k < settings.Np; ++k) {
+      warm.segment(problem.q_index(k), n) = result.x.segment(problem.q_index(k + 1), n);
+    }
+  }
+  robot::ForwardKinematics(model, data, q);
+  const double error = (robot::EndEffectorPoseVector(model, data).head<3>() - target.head<3>()).norm();
+  EXPECT_GE(closest, settings.d_safety - 1e-4);
+  EXPECT_LT(error, 0.3);  // it did move towards the target (from 0.3 m)
+  std::printf("closest surface distance %.3f m, final error %.4f m\n", closest, error);
 }
 
 }  // namespace
