@@ -117,6 +117,14 @@ Eigen::VectorXd NmpcProblem::InitialGuess() const {
   return x;
 }
 
+Eigen::VectorXd NmpcProblem::ShiftedPlan(const Eigen::VectorXd& x) const {
+  VIGIL_DEMAND(x.size() == num_variables(), "a plan of this problem's size");
+  Eigen::VectorXd shifted = x;
+  for (int k = 0; k + 1 < settings_.Np; ++k) shifted.segment(v_index(k), n_) = x.segment(v_index(k + 1), n_);
+  for (int k = 1; k < settings_.Np; ++k) shifted.segment(q_index(k), n_) = x.segment(q_index(k + 1), n_);
+  return shifted;
+}
+
 void NmpcProblem::Kinematics(const Eigen::VectorXd& x, int k) {
   robot::ComputeAllKinematics(model_, data_[k - 1], x.segment(q_index(k), n_));
 }

@@ -95,8 +95,11 @@ class NmpcProblem {
 
   void VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
   void ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
-  /// A feasible-ish start: v = 0, q(k) = q0 (or the shifted previous plan).
+  /// A start without a previous plan: v = 0, q(k) = q0.
   Eigen::VectorXd InitialGuess() const;
+  /// The warm start from the previous step's solution x: every v(k) and
+  /// q(k) moved one step earlier, the last ones repeated.
+  Eigen::VectorXd ShiftedPlan(const Eigen::VectorXd& x) const;
 
   double Objective(const Eigen::VectorXd& x);
   void Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad);

@@ -51,14 +51,7 @@ TEST(IpoptSolverTest, FreeSpaceTrackingConvergesWithinTheLimits) {
     }
     v = command;
     q += settings.Ts * v;
-    // Warm start: the plan shifted by one step.
-    warm = result.x;
-    for (int k = 0; k + 1 < settings.Np; ++k) {
-      warm.segment(problem.v_index(k), n) = result.x.segment(problem.v_index(k + 1), n);
-    }
-    for (int k = 1; k < settings.Np; ++k) {
-      warm.segment(problem.q_index(k), n) = result.x.segment(problem.q_index(k + 1), n);
-    }
+    warm = problem.ShiftedPlan(result.x);  // warm start: the plan one step on
   }
   robot::ForwardKinematics(model, data, q);
   const double error = (robot::EndEffectorPoseVector(model, data).head<3>() - target.head<3>()).norm();
@@ -114,13 +107,7 @@ TEST(IpoptSolverTest, StaticObstacleConstraintsHoldAtEveryStep) {
       closest = std::min(closest, d - model.spheres[s].radius - r_O);
       ASSERT_GE(d, d_min - 1e-4) << "step " << step << " sphere " << s;  // eq. (19)
     }
-    warm = result.x;
-    for (int k = 0; k + 1 < settings.Np; ++k) {
-      warm.segment(problem.v_index(k), n) = result.x.segment(problem.v_index(k + 1), n);
-    }
-    for (int k = 1; k < settings.Np; ++k) {
-      warm.segment(problem.q_index(k), n) = result.x.segment(problem.q_index(k + 1), n);
-    }
+    warm = problem.ShiftedPlan(result.x);
   }
   robot::ForwardKinematics(model, data, q);
   const double error = (robot::EndEffectorPoseVector(model, data).head<3>() - target.head<3>()).norm();

@@ -160,6 +160,21 @@ TEST_F(NmpcProblemTest, HessianMatchesFiniteDifferences) {
   }
 }
 
+TEST_F(NmpcProblemTest, ShiftedPlanMovesEveryStepOneEarlier) {
+  std::mt19937_64 rng(4);
+  const Eigen::VectorXd x = RandomX(rng);
+  const Eigen::VectorXd shifted = problem_->ShiftedPlan(x);
+  const int n = model_.num_dofs();
+  for (int k = 0; k < settings_.Np; ++k) {
+    const int from = std::min(k + 1, settings_.Np - 1);
+    EXPECT_EQ(shifted.segment(problem_->v_index(k), n), x.segment(problem_->v_index(from), n));
+  }
+  for (int k = 1; k <= settings_.Np; ++k) {
+    const int from = std::min(k + 1, settings_.Np);
+    EXPECT_EQ(shifted.segment(problem_->q_index(k), n), x.segment(problem_->q_index(from), n));
+  }
+}
+
 TEST(ObstacleBarrierTest, SmoothThroughTheTaylorSwitchAndRisingIntoViolation) {
   const double c = 0.1, s_min = 1e-3;
   const Barrier below = ObstacleBarrier(s_min - 1e-12, c, s_min);
