@@ -37,19 +37,11 @@ void RayTiles::FillPacket(const Eigen::Isometry3f& X_WS, const int* rays, int co
   const Eigen::Vector3f o = X_WS.translation();
   const Eigen::Matrix3f R = X_WS.linear();
   const bool camera = sensor_.type == SensorType::kDepthCamera;
-  const float inv_fx = camera ? static_cast<float>(1.0 / sensor_.camera.fx) : 0.0f;
-  const float inv_fy = camera ? static_cast<float>(1.0 / sensor_.camera.fy) : 0.0f;
+  const CameraRayBasis basis = camera ? CameraRayBasis(sensor_.camera, R) : CameraRayBasis();
   for (int lane = 0; lane < count; ++lane) {
-    Eigen::Vector3f d;
-    if (camera) {
-      // R · ((u − cx)/fx, (v − cy)/fy, 1), without the double-precision detour.
-      const int v = rays[lane] / sensor_.camera.width;
-      const int u = rays[lane] - v * sensor_.camera.width;
-      d = R.col(2) + ((u - static_cast<float>(sensor_.camera.cx)) * inv_fx) * R.col(0) +
-          ((v - static_cast<float>(sensor_.camera.cy)) * inv_fy) * R.col(1);
-    } else {
-      d = R * sensor_.RayDirection(rays[lane]).cast<float>();
-    }
+    const int v = camera ? rays[lane] / sensor_.camera.width : 0;
+    const Eigen::Vector3f d = camera ? basis(rays[lane] - v * sensor_.camera.width, v)
+                                     : Eigen::Vector3f(R * sensor_.RayDirection(rays[lane]).cast<float>());
     packet.org_x[lane] = o.x();
     packet.org_y[lane] = o.y();
     packet.org_z[lane] = o.z();

@@ -10,6 +10,24 @@
 
 namespace vigil::perception {
 
+/// A camera's world-frame ray directions at rotation R_WS, as an affine
+/// function of the pixel: dir_W(u, v) = R_WS · ((u − cx)/fx, (v − cy)/fy, 1)
+/// = origin + u·du + v·dv (Sensor::RayDirection's model, in float and
+/// without a division per pixel). t along it is the depth.
+struct CameraRayBasis {
+  CameraRayBasis() = default;  ///< All zero: for sensors that are not cameras.
+  CameraRayBasis(const PinholeIntrinsics& camera, const Eigen::Matrix3f& R_WS)
+      : du(R_WS.col(0) / static_cast<float>(camera.fx)),
+        dv(R_WS.col(1) / static_cast<float>(camera.fy)),
+        origin(R_WS.col(2) - static_cast<float>(camera.cx) * du - static_cast<float>(camera.cy) * dv) {}
+  /// The direction of pixel (0, v): add u·du for pixel (u, v).
+  Eigen::Vector3f Row(int v) const { return origin + static_cast<float>(v) * dv; }
+  Eigen::Vector3f operator()(int u, int v) const { return Row(v) + static_cast<float>(u) * du; }
+
+  Eigen::Vector3f du = Eigen::Vector3f::Zero(), dv = Eigen::Vector3f::Zero(),
+                  origin = Eigen::Vector3f::Zero();
+};
+
 class RayTiles {
  public:
   static constexpr int kTile = 4;  ///< Camera tiles are kTile × kTile pixels.

@@ -188,15 +188,11 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
   std::partial_sum(row_obstacles.begin(), row_obstacles.end(), row_obstacles.begin());
   out.num_robot_rays_cast = std::accumulate(row_cast.begin(), row_cast.end(), 0);
 
-  // p_W = o + value · R_WS · dir_S(i); for a camera dir_S is affine in
-  // (u, v), so it is built from R's columns without a division per pixel.
+  // p_W = o + value · R_WS · dir_S(i).
   const Eigen::Vector3f o = X.translation();
   const Eigen::Matrix3f R = X.linear();
   const bool camera = sensor.type == SensorType::kDepthCamera;
-  const float inv_fx = camera ? static_cast<float>(1.0 / sensor.camera.fx) : 0.0f;
-  const float inv_fy = camera ? static_cast<float>(1.0 / sensor.camera.fy) : 0.0f;
-  const float cx = static_cast<float>(sensor.camera.cx);
-  const float cy = static_cast<float>(sensor.camera.cy);
+  const CameraRayBasis basis = camera ? CameraRayBasis(sensor.camera, R) : CameraRayBasis();
   tbb::parallel_for(0, rows, [&](int row) {
     const auto [begin, end] = row_range(row);
     int k = row_obstacles[row];
@@ -209,11 +205,10 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
       return;
     }
     for (int v = begin / frame.width; v < end / frame.width; ++v) {
-      const Eigen::Vector3f d_row = R.col(2) + ((v - cy) * inv_fy) * R.col(1);
-      const Eigen::Vector3f d_u = inv_fx * R.col(0);
+      const Eigen::Vector3f d_row = basis.Row(v);
       for (int u = 0, i = v * frame.width; u < frame.width; ++u, ++i) {
         if (out.labels[i] != PixelLabel::kObstacle) continue;
-        out.obstacle_points_W[k] = o + frame.values[i] * (d_row + (u - cx) * d_u);
+        out.obstacle_points_W[k] = o + frame.values[i] * (d_row + static_cast<float>(u) * basis.du);
         out.obstacle_rays[k++] = i;
       }
     }
