@@ -160,7 +160,9 @@ void RunFk(const FkArgs& args) {
     if (args.ee.empty()) throw InputError("--ee: required with --urdf");
     robot::UrdfRobotOptions options;
     options.end_effector = args.ee;
-    options.base = args.base == "omni" ? robot::BaseType::kOmni : robot::BaseType::kFixed;
+    options.base = args.base == "omni"           ? robot::BaseType::kOmni
+                   : args.base == "differential" ? robot::BaseType::kDifferential
+                                                 : robot::BaseType::kFixed;
     options.load_meshes = false;  // FK needs none
     model = robot::LoadUrdfRobot(args.urdf, options);
   } else {
@@ -224,7 +226,7 @@ void RegisterRobotCommands(CLI::App& app) {
   fk->add_option("--urdf", fk_args->urdf, "Use a bare URDF instead of a robot YAML");
   fk->add_option("--ee", fk_args->ee, "End-effector link (with --urdf)");
   fk->add_option("--base", fk_args->base, "Base type (with --urdf)")
-      ->check(CLI::IsMember({"fixed", "omni"}));
+      ->check(CLI::IsMember({"fixed", "omni", "differential"}));
   fk->add_option("--q", fk_args->q,
                  "Joint values q1,...,qn [rad or m]; omni: x,y,yaw first (default: home)");
   fk->add_flag("--json", fk_args->json, "Print JSON");

@@ -4,9 +4,12 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
+
+#include "robot/errors.h"
 
 namespace vigil::control {
 
@@ -155,21 +158,42 @@ IpoptSolver::IpoptSolver(const IpoptOptions& options) : impl_(new Impl) {
   Ipopt::OptionsList& o = *impl_->app->Options();
   o.SetStringValue("sb", "yes");  // print_level 0 still prints the banner in 3.11
   o.SetIntegerValue("print_level", 0);
-  o.SetStringValue("hessian_approximation", "exact");
+  o.SetStringValue("hessian_approximation", options.hessian);
   // The paper's weights: gradient-based scaling shrinks the objective ~80x
   // and lets the barrier dominate (BUILD-NOTES).
   o.SetStringValue("nlp_scaling_method", "none");
   o.SetIntegerValue("max_iter", options.max_iterations);
   o.SetNumericValue("tol", options.tolerance);
-  o.SetStringValue("mu_strategy", "adaptive");
-  impl_->app->Initialize();
+  o.SetStringValue("mu_strategy", options.mu_strategy);
+  o.SetNumericValue("mu_init", options.mu_init);
+  o.SetNumericValue("bound_push", options.bound_push);
+  o.SetNumericValue("bound_frac", options.bound_push);
+  if (options.fast_steps) {
+    o.SetStringValue("fast_step_computation", "yes");
+    o.SetIntegerValue("min_refinement_steps", 0);
+    o.SetIntegerValue("max_soc", 0);
+  }
+  if (!options.derivative_test_file.empty()) {
+    o.SetStringValue("derivative_test", "second-order");
+    o.SetNumericValue("derivative_test_tol", 1e-4);
+    // At the given point: Ipopt's default random perturbation (radius 10)
+    // lands in the barrier's Taylor branch, where the curvature 2c/s_min³
+    // swamps forward differences.
+    o.SetNumericValue("point_perturbation_radius", 0.0);
+    o.SetStringValue("output_file", options.derivative_test_file);
+    o.SetIntegerValue("file_print_level", 5);
+  }
+  VIGIL_DEMAND(impl_->app->Initialize() == Ipopt::Solve_Succeeded, "Ipopt rejected Vigil's options");
 }
+
+const IpoptOptions& IpoptSolver::options() const { return impl_->options; }
 
 IpoptSolver::~IpoptSolver() { delete impl_; }
 
-SolveResult IpoptSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0) {
+SolveResult IpoptSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s) {
   const auto start = Clock::now();
-  Ipopt::SmartPtr<NmpcTnlp> tnlp = new NmpcTnlp(problem, x0, impl_->options.wall_budget_s);
+  Ipopt::SmartPtr<NmpcTnlp> tnlp =
+      new NmpcTnlp(problem, x0, budget_s < 0 ? impl_->options.wall_budget_s : budget_s);
   const Ipopt::ApplicationReturnStatus status = impl_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(tnlp)));
   SolveResult result;
   result.status = static_cast<int>(status);

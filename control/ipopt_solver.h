@@ -11,12 +11,30 @@
 
 namespace vigil::control {
 
+/// Ipopt's options as Vigil sets them. The defaults are the tuned ones;
+/// `vigil bench control` measures each choice against its alternative.
 struct IpoptOptions {
   int max_iterations = 100;
   double tolerance = 1e-6;
   /// Wall-clock budget per solve [s], enforced from Ipopt's intermediate
   /// callback (Ipopt 3.11 has no max_wall_time); <= 0: none.
   double wall_budget_s = 0.08;
+  /// "exact" or "limited-memory" (BFGS).
+  std::string hessian = "exact";
+  /// "adaptive" or "monotone".
+  std::string mu_strategy = "adaptive";
+  /// The barrier parameter's start (Ipopt's default 0.1). A warm start sits
+  /// near the solution; a small μ keeps Ipopt from pushing it away.
+  double mu_init = 0.1;
+  /// How far Ipopt moves a start off its bounds (bound_push, bound_frac);
+  /// Ipopt's default 0.01.
+  double bound_push = 0.01;
+  /// fast_step_computation, no iterative refinement, no second-order
+  /// corrections (BUILD-NOTES: ~10%).
+  bool fast_steps = false;
+  /// Run Ipopt's second-order derivative checker on every solve and write
+  /// its report (and Ipopt's log) to this file; empty: off.
+  std::string derivative_test_file;
 };
 
 struct SolveResult {
@@ -37,8 +55,11 @@ class IpoptSolver {
   IpoptSolver(const IpoptSolver&) = delete;
   IpoptSolver& operator=(const IpoptSolver&) = delete;
 
-  /// Solves from the initial guess x0 (a shifted previous plan warm-starts).
-  SolveResult Solve(NmpcProblem& problem, const Eigen::VectorXd& x0);
+  /// Solves from the initial guess x0 (a shifted previous plan warm-starts)
+  /// within budget_s of wall time (< 0: the options' budget; 0: none).
+  SolveResult Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s = -1.0);
+
+  const IpoptOptions& options() const;
 
  private:
   struct Impl;

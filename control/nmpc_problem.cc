@@ -24,14 +24,19 @@ NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings
     : model_(model), settings_(settings), n_(model.num_dofs()) {
   VIGIL_DEMAND(settings.Np >= 1 && settings.Ts > 0, "NMPC needs Np >= 1 and Ts > 0");
   home_weight_ = Eigen::VectorXd::Constant(n_, settings.Qq);
-  if (model.base == robot::BaseType::kOmni) home_weight_.head(3).setConstant(settings.Qq_base);
+  if (robot::HasPlanarBase(model.base)) home_weight_.head(3).setConstant(settings.Qq_base);
   data_.assign(settings.Np, robot::Data(model));
 }
 
 void NmpcProblem::SetInput(const NmpcInput& input) {
   VIGIL_DEMAND(input.q0.size() == n_ && input.v0.size() == n_, "q0 and v0 sized as the model");
   VIGIL_DEMAND(static_cast<int>(input.y_ref.size()) == settings_.Np, "one reference per step");
+  for (const ObstaclePair& pair : input.obstacles) {
+    VIGIL_DEMAND(pair.robot_sphere >= 0 && pair.robot_sphere < model_.num_spheres(),
+                 "obstacle pairs name a robot sphere");
+  }
   input_ = input;
+  nonholonomic_ = model_.base == robot::BaseType::kDifferential;
   // q and −q are one orientation; (13) is not: use the reference quaternion
   // in the hemisphere of the current end-effector quaternion.
   robot::Data now(model_);
@@ -40,37 +45,93 @@ void NmpcProblem::SetInput(const NmpcInput& input) {
   for (auto& y : input_.y_ref) {
     if (y.tail<4>().dot(y0.tail<4>()) < 0) y.tail<4>() *= -1.0;
   }
-  // Self-collision pairs near touching; the rest cannot close in one step
-  // at these margins, and the selection is renewed every step.
   robot::ComputeSphereCentres(model_, now);
-  self_pairs_.clear();
+  // Candidate rows. A row violated at q0 is bounded by its value at q0
+  // instead (file comment): the robot may not get closer.
+  candidates_.clear();
+  std::vector<double> self_now, obstacle_now;
   for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
-    const double clearance = (now.p_WS.col(pair.a) - now.p_WS.col(pair.b)).norm() - pair.min_distance;
-    if (settings_.self_collision_margin_m < 0 || clearance < settings_.self_collision_margin_m) {
-      self_pairs_.push_back(pair);
+    self_now.push_back((now.p_WS.col(pair.a) - now.p_WS.col(pair.b)).squaredNorm());
+  }
+  for (const ObstaclePair& pair : input_.obstacles) {
+    obstacle_now.push_back((now.p_WS.col(pair.robot_sphere) - pair.p_O).squaredNorm());
+  }
+  for (int k = 1; k <= settings_.Np; ++k) {
+    for (size_t p = 0; p < model_.self_collision_pairs.size(); ++p) {
+      const robot::SelfCollisionPair& pair = model_.self_collision_pairs[p];
+      const double bound = pair.min_distance * pair.min_distance;  // eqs. (14), (16)
+      candidates_.push_back({k, pair.a, pair.b, std::min(bound, self_now[p]), false});
     }
   }
-  // Eq. (23): a pair constrains step k only if its obstacle is reachable by then.
-  obstacle_constraints_.clear();
   for (int k = 1; k <= settings_.Np; ++k) {
     for (int p = 0; p < static_cast<int>(input_.obstacles.size()); ++p) {
-      if (input_.obstacles[p].t_reach_s <= k * settings_.Ts + settings_.T_safety) {
-        obstacle_constraints_.push_back({k, p});
-      }
+      const ObstaclePair& pair = input_.obstacles[p];
+      // Eq. (23): a pair constrains step k only if its obstacle is reachable by then.
+      if (pair.t_reach_s > k * settings_.Ts + settings_.T_safety) continue;
+      const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;  // (18)
+      candidates_.push_back({k, p, -1, std::min(d_min * d_min, obstacle_now[p]), false});  // (19)
     }
+  }
+  if (settings_.row_activation_m < 0) {
+    for (Row& row : candidates_) row.active = true;
+    RebuildActiveRows();
+  } else {
+    ActivateRows(InitialGuess());
   }
 }
 
-int NmpcProblem::num_self_collision_constraints() const {
-  return settings_.Np * static_cast<int>(self_pairs_.size());
+Eigen::Vector3d NmpcProblem::RowDelta(const Row& row) const {
+  const robot::Data& d = data_[row.k - 1];
+  return row.b >= 0 ? Eigen::Vector3d(d.p_WS.col(row.a) - d.p_WS.col(row.b))
+                    : Eigen::Vector3d(d.p_WS.col(input_.obstacles[row.a].robot_sphere) -
+                                      input_.obstacles[row.a].p_O);
 }
+
+void NmpcProblem::RebuildActiveRows() {
+  // Self-collision rows first, then obstacle rows; each by step.
+  active_.clear();
+  for (int c = 0; c < static_cast<int>(candidates_.size()); ++c) {
+    if (candidates_[c].active && candidates_[c].b >= 0) active_.push_back(c);
+  }
+  num_active_self_ = static_cast<int>(active_.size());
+  for (int c = 0; c < static_cast<int>(candidates_.size()); ++c) {
+    if (candidates_[c].active && candidates_[c].b < 0) active_.push_back(c);
+  }
+}
+
+NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double tolerance_m) {
+  VIGIL_DEMAND(x.size() == num_variables(), "a point of this problem's size");
+  for (int k = 1; k <= settings_.Np; ++k) {
+    robot::ForwardKinematics(model_, data_[k - 1], x.segment(q_index(k), n_));
+    robot::ComputeSphereCentres(model_, data_[k - 1]);
+  }
+  RowCheck check;
+  const bool all = settings_.row_activation_m < 0;
+  for (Row& row : candidates_) {
+    const double d = RowDelta(row).norm(), d_bound = std::sqrt(row.lower);
+    if (d < d_bound - tolerance_m) {
+      ++check.violated;
+      check.worst_m = std::max(check.worst_m, d_bound - d);
+    }
+    if (!row.active && (all || d - d_bound < settings_.row_activation_m)) {
+      row.active = true;
+      ++check.added;
+    }
+  }
+  if (check.added) RebuildActiveRows();
+  return check;
+}
+
+int NmpcProblem::num_self_collision_constraints() const { return num_active_self_; }
 
 int NmpcProblem::num_obstacle_constraints() const {
-  return static_cast<int>(obstacle_constraints_.size());
+  return static_cast<int>(active_.size()) - num_active_self_;
 }
 
+int NmpcProblem::num_nonholonomic_constraints() const { return nonholonomic_ ? settings_.Np : 0; }
+
 int NmpcProblem::num_constraints() const {
-  return settings_.Np * n_ + num_self_collision_constraints() + num_obstacle_constraints();
+  return settings_.Np * n_ + num_nonholonomic_constraints() + static_cast<int>(active_.size());
 }
 
 void NmpcProblem::VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
@@ -96,17 +157,9 @@ void NmpcProblem::VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper)
 void NmpcProblem::ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
   lower = Eigen::VectorXd::Zero(num_constraints());
   upper = Eigen::VectorXd::Zero(num_constraints());
-  int row = settings_.Np * n_;
-  for (int k = 1; k <= settings_.Np; ++k) {
-    for (const robot::SelfCollisionPair& pair : self_pairs_) {
-      lower[row] = pair.min_distance * pair.min_distance;  // eqs. (14), (16)
-      upper[row++] = kInf;
-    }
-  }
-  for (const ObstacleConstraint& c : obstacle_constraints_) {
-    const ObstaclePair& pair = input_.obstacles[c.pair];
-    const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;  // (18)
-    lower[row] = d_min * d_min;  // eq. (19)
+  int row = settings_.Np * n_ + num_nonholonomic_constraints();
+  for (int c : active_) {
+    lower[row] = candidates_[c].lower;
     upper[row++] = kInf;
   }
 }
@@ -197,18 +250,15 @@ void NmpcProblem::Constraints(const Eigen::VectorXd& x, Eigen::VectorXd& g) {
     const Eigen::VectorXd q_k = k == 0 ? input_.q0 : Eigen::VectorXd(x.segment(q_index(k), n_));
     g.segment(k * n_, n_) = x.segment(q_index(k + 1), n_) - q_k - settings_.Ts * x.segment(v_index(k), n_);
   }
-  for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
   int row = settings_.Np * n_;
-  for (int k = 1; k <= settings_.Np; ++k) {
-    const robot::Data& d = data_[k - 1];
-    for (const robot::SelfCollisionPair& pair : self_pairs_) {
-      g[row++] = (d.p_WS.col(pair.a) - d.p_WS.col(pair.b)).squaredNorm();  // eq. (15)
+  if (nonholonomic_) {
+    for (int k = 0; k < settings_.Np; ++k) {
+      const double yaw = k == 0 ? input_.q0[2] : x[q_index(k) + 2];
+      g[row++] = -std::sin(yaw) * x[v_index(k)] + std::cos(yaw) * x[v_index(k) + 1];
     }
   }
-  for (const ObstacleConstraint& c : obstacle_constraints_) {
-    const ObstaclePair& pair = input_.obstacles[c.pair];
-    g[row++] = (data_[c.k - 1].p_WS.col(pair.robot_sphere) - pair.p_O).squaredNorm();  // eq. (17)
-  }
+  for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
+  for (int c : active_) g[row++] = RowDelta(candidates_[c]).squaredNorm();  // eqs. (15), (17)
 }
 
 void NmpcProblem::JacobianStructure(std::vector<int>& rows, std::vector<int>& cols) const {
@@ -228,17 +278,25 @@ void NmpcProblem::JacobianStructure(std::vector<int>& rows, std::vector<int>& co
     }
   }
   int row = settings_.Np * n_;
-  const auto dense_row = [&](int k) {
+  if (nonholonomic_) {
+    for (int k = 0; k < settings_.Np; ++k, ++row) {
+      for (int c : {v_index(k), v_index(k) + 1}) {
+        rows.push_back(row);
+        cols.push_back(c);
+      }
+      if (k >= 1) {
+        rows.push_back(row);
+        cols.push_back(q_index(k) + 2);
+      }
+    }
+  }
+  for (int c : active_) {
     for (int i = 0; i < n_; ++i) {
       rows.push_back(row);
-      cols.push_back(q_index(k) + i);
+      cols.push_back(q_index(candidates_[c].k) + i);
     }
     ++row;
-  };
-  for (int k = 1; k <= settings_.Np; ++k) {
-    for (size_t p = 0; p < self_pairs_.size(); ++p) dense_row(k);
   }
-  for (const ObstacleConstraint& c : obstacle_constraints_) dense_row(c.k);
 }
 
 void NmpcProblem::JacobianValues(const Eigen::VectorXd& x, std::vector<double>& values) {
@@ -250,22 +308,24 @@ void NmpcProblem::JacobianValues(const Eigen::VectorXd& x, std::vector<double>& 
       values.push_back(-settings_.Ts);
     }
   }
-  for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
-  for (int k = 1; k <= settings_.Np; ++k) {
-    const robot::Data& d = data_[k - 1];
-    for (const robot::SelfCollisionPair& pair : self_pairs_) {
-      const Eigen::Vector3d delta = d.p_WS.col(pair.a) - d.p_WS.col(pair.b);
-      const Eigen::RowVectorXd row = 2 * delta.transpose() *
-          (robot::SphereJacobian(model_, d, pair.a) - robot::SphereJacobian(model_, d, pair.b));
-      for (int i = 0; i < n_; ++i) values.push_back(row[i]);
+  if (nonholonomic_) {
+    for (int k = 0; k < settings_.Np; ++k) {
+      const double yaw = k == 0 ? input_.q0[2] : x[q_index(k) + 2];
+      const double c = std::cos(yaw), s = std::sin(yaw);
+      values.push_back(-s);
+      values.push_back(c);
+      if (k >= 1) values.push_back(-c * x[v_index(k)] - s * x[v_index(k) + 1]);
     }
   }
-  for (const ObstacleConstraint& c : obstacle_constraints_) {
-    const ObstaclePair& pair = input_.obstacles[c.pair];
-    const robot::Data& d = data_[c.k - 1];
-    const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
-    const Eigen::RowVectorXd row = 2 * delta.transpose() * robot::SphereJacobian(model_, d, pair.robot_sphere);
-    for (int i = 0; i < n_; ++i) values.push_back(row[i]);
+  for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
+  for (int c : active_) {
+    const Row& r = candidates_[c];
+    const robot::Data& d = data_[r.k - 1];
+    const int a = r.b >= 0 ? r.a : input_.obstacles[r.a].robot_sphere;
+    Eigen::Matrix3Xd J = robot::SphereJacobian(model_, d, a);
+    if (r.b >= 0) J -= robot::SphereJacobian(model_, d, r.b);
+    const Eigen::RowVectorXd jac = 2 * RowDelta(r).transpose() * J;
+    for (int i = 0; i < n_; ++i) values.push_back(jac[i]);
   }
 }
 
@@ -283,6 +343,14 @@ void NmpcProblem::HessianStructure(std::vector<int>& rows, std::vector<int>& col
       for (int j = 0; j <= i; ++j) {
         rows.push_back(q_index(k) + i);
         cols.push_back(q_index(k) + j);
+      }
+    }
+  }
+  if (nonholonomic_) {  // ∂²/∂q3(k)∂v1(k), ∂²/∂q3(k)∂v2(k)
+    for (int k = 1; k < settings_.Np; ++k) {
+      for (int c : {v_index(k), v_index(k) + 1}) {
+        rows.push_back(q_index(k) + 2);
+        cols.push_back(c);
       }
     }
   }
@@ -332,20 +400,29 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     }
   }
   int row = settings_.Np * n_;
-  for (int k = 1; k <= settings_.Np; ++k) {
-    for (const robot::SelfCollisionPair& pair : self_pairs_) {
-      add_distance_hessian(H[k - 1], data_[k - 1], pair.a, pair.b, Eigen::Vector3d::Zero(), lambda[row++]);
+  std::vector<double> cross;  // the non-holonomic rows' mixed terms
+  if (nonholonomic_) {
+    for (int k = 0; k < settings_.Np; ++k, ++row) {
+      if (k == 0) continue;  // linear in v(0): q3(0) is measured
+      const double yaw = x[q_index(k) + 2], c = std::cos(yaw), s = std::sin(yaw);
+      const double v1 = x[v_index(k)], v2 = x[v_index(k) + 1];
+      H[k - 1](2, 2) += lambda[row] * (s * v1 - c * v2);
+      cross.push_back(-lambda[row] * c);
+      cross.push_back(-lambda[row] * s);
     }
   }
-  for (const ObstacleConstraint& c : obstacle_constraints_) {
-    add_distance_hessian(H[c.k - 1], data_[c.k - 1], input_.obstacles[c.pair].robot_sphere, -1,
-                         input_.obstacles[c.pair].p_O, lambda[row++]);
+  for (int c : active_) {
+    const Row& r = candidates_[c];
+    const int a = r.b >= 0 ? r.a : input_.obstacles[r.a].robot_sphere;
+    const Eigen::Vector3d p_O = r.b >= 0 ? Eigen::Vector3d::Zero() : input_.obstacles[r.a].p_O;
+    add_distance_hessian(H[r.k - 1], data_[r.k - 1], a, r.b, p_O, lambda[row++]);
   }
   for (int k = 1; k <= settings_.Np; ++k) {
     for (int i = 0; i < n_; ++i) {
       for (int j = 0; j <= i; ++j) values.push_back(H[k - 1](i, j));
     }
   }
+  values.insert(values.end(), cross.begin(), cross.end());
 }
 
 }  // namespace vigil::control

@@ -8,14 +8,23 @@
 /// Decision variables x = [v(0) … v(Np−1), q(1) … q(Np)] (eqs. 3–4), each
 /// n = model.num_dofs() long. Constraints, in this order:
 ///  - dynamics (6): q(k+1) − q(k) − Ts·v(k) = 0, k = 0 … Np−1 (q(0) = q0);
-///  - self-collision (14)–(16): |p_a − p_b|² ≥ (r_a + r_b)², k = 1 … Np, for
-///    the pairs within self_collision_margin_m of touching at q0;
-///  - obstacles (17)–(19): |p_i − p_O|² ≥ (r_i + r_O + d_s)², for the pairs
-///    that eq. (23) keeps at step k (T_O ≤ k·Ts + T_safety).
+///  - differential-drive bases only: no sideways platform motion,
+///    −sin(q3(k))·v1(k) + cos(q3(k))·v2(k) = 0, k = 0 … Np−1 (paper, III-A);
+///  - the active distance rows, each one of
+///    self-collision (14)–(16): |p_a − p_b|² ≥ (r_a + r_b)², or
+///    obstacle (17)–(19): |p_i − p_O|² ≥ (r_i + r_O + d_s)², for a pair that
+///    eq. (23) keeps at step k (T_O ≤ k·Ts + T_safety).
 /// Variable bounds: joints (7), velocities (8) with the acceleration ramps
 /// (9)–(10) from the measured v0.
 /// Objective: eq. (5) with F (11), E (12), the pose error (13), plus the
 /// obstacle cost (20)–(22) over all pairs, pruned or not.
+///
+/// Active rows. Every (step, pair) that the formulation constrains is a
+/// candidate row; only those within `row_activation_m` of their bound at the
+/// initial guess enter the NLP (ActivateRows), because most are far away
+/// and each row costs Ipopt's linear solver time. The controller checks
+/// every candidate at the solution and re-solves with the violated ones
+/// added, so no constraint of the full problem is lost (NmpcController).
 ///
 /// Changes to the paper's literal form (documented where they are made):
 ///  - The ramps (9)–(10) use (k + 1)·Ts: literally, v(0) would equal the
@@ -28,6 +37,10 @@
 ///    and has the wrong sign beyond it; below s_min it continues as its
 ///    second-order Taylor expansion at s_min, so the cost stays finite,
 ///    smooth and growing into violation.
+///  - A distance row already violated at q0 (the robot starts inside an
+///    obstacle's safety distance, or an obstacle appeared there) would make
+///    the NLP infeasible; its bound becomes the distance at q0: the robot
+///    may not get closer, and the barrier cost pushes it out.
 
 #include <vector>
 
@@ -54,9 +67,10 @@ struct NmpcSettings {
   double d_safety = 0.05;    ///< d_s of eq. (18) [m].
   double T_safety = 0.2;     ///< T_safety of eq. (23) [s].
   double barrier_s_min = 1e-3;  ///< Where the barrier turns into its Taylor expansion [m²].
-  /// Self-collision pairs enter the problem only while their clearance at
-  /// q0 is below this [m] (negative: every pair). Re-selected every step.
-  double self_collision_margin_m = 0.15;
+  /// A candidate distance row enters the NLP once its clearance (distance
+  /// minus the bound's distance) is below this at an iterate [m];
+  /// negative: every candidate row, the literal formulation.
+  double row_activation_m = 0.1;
 };
 
 /// One robot–obstacle sphere pair (from the monitoring's nearest pairs).
@@ -86,8 +100,23 @@ class NmpcProblem {
 
   int num_variables() const { return 2 * settings_.Np * n_; }
   int num_constraints() const;
+  /// Active rows of each kind.
   int num_self_collision_constraints() const;
   int num_obstacle_constraints() const;
+  /// Every row the formulation would constrain (active or not).
+  int num_candidate_rows() const { return static_cast<int>(candidates_.size()); }
+  /// Rows of the non-holonomic constraint (differential-drive bases: Np).
+  int num_nonholonomic_constraints() const;
+
+  struct RowCheck {
+    int added = 0;     ///< Candidates that became active.
+    int violated = 0;  ///< Candidates below their bound by more than the tolerance.
+    double worst_m = 0;  ///< The deepest violation, as a distance [m] (≥ 0).
+  };
+  /// Checks every candidate row at x: activates those closer to their bound
+  /// than row_activation_m, and counts the violated ones (active or not).
+  /// Changes the NLP's size: call between solves.
+  RowCheck ActivateRows(const Eigen::VectorXd& x, double tolerance_m = 1e-4);
 
   /// Index of v(k) (k = 0 … Np−1) and q(k) (k = 1 … Np) in x.
   int v_index(int k) const { return k * n_; }
@@ -119,10 +148,16 @@ class NmpcProblem {
   const NmpcInput& input() const { return input_; }
 
  private:
-  struct ObstacleConstraint {
-    int k;     ///< Prediction step 1 … Np.
-    int pair;  ///< Index into input_.obstacles.
+  /// One distance row: self-collision between spheres a and b (b ≥ 0), or
+  /// obstacle pair `a` of input_.obstacles (b = −1).
+  struct Row {
+    int k;  ///< Prediction step 1 … Np.
+    int a, b;
+    double lower;  ///< Bound on the squared distance [m²].
+    bool active;
   };
+  Eigen::Vector3d RowDelta(const Row& row) const;  // p_a − p_b at data_[k − 1]
+  void RebuildActiveRows();
 
   void Kinematics(const Eigen::VectorXd& x, int k);  // fills data_[k - 1]
   Eigen::Matrix<double, 7, 1> PoseError(int k) const;  // e_t(k), eq. (13)
@@ -133,8 +168,10 @@ class NmpcProblem {
   int n_;
   NmpcInput input_;
   Eigen::VectorXd home_weight_;  // diag Q_q
-  std::vector<ObstacleConstraint> obstacle_constraints_;
-  std::vector<robot::SelfCollisionPair> self_pairs_;  // the pairs kept this step
+  std::vector<Row> candidates_;
+  std::vector<int> active_;  // indices into candidates_, in row order
+  int num_active_self_ = 0;
+  bool nonholonomic_ = false;
   std::vector<robot::Data> data_;  // per step k = 1 … Np
 };
 

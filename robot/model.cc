@@ -14,6 +14,8 @@ std::string_view ToString(BaseType base) {
       return "fixed";
     case BaseType::kOmni:
       return "omni";
+    case BaseType::kDifferential:
+      return "differential";
   }
   return "unknown";
 }

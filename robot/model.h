@@ -20,7 +20,13 @@ enum class BaseType {
   kFixed,  ///< The URDF root is the world frame.
   kOmni,   ///< Prismatic x, prismatic y, revolute yaw (about world z) ahead of
            ///< the URDF root, expressed in the world frame (paper, III-A).
+  kDifferential,  ///< The same three joints, but the platform cannot move
+                  ///< sideways: the controller adds the non-holonomic
+                  ///< constraint −sin(q3)·v1 + cos(q3)·v2 = 0 (paper, III-A).
 };
+
+/// True for the bases that add the planar x, y, yaw joints.
+inline bool HasPlanarBase(BaseType base) { return base != BaseType::kFixed; }
 
 std::string_view ToString(BaseType base);
 

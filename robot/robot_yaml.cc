@@ -51,8 +51,10 @@ Model LoadRobot(const fs::path& robot_yaml, const RobotLoadOptions& options) {
     urdf_options.base = BaseType::kFixed;
   } else if (base_name == "omni") {
     urdf_options.base = BaseType::kOmni;
+  } else if (base_name == "differential") {
+    urdf_options.base = BaseType::kDifferential;
   } else {
-    yaml.Fail(base, "base", "expected 'fixed' or 'omni', found '" + base_name + "'");
+    yaml.Fail(base, "base", "expected 'fixed', 'omni' or 'differential', found '" + base_name + "'");
   }
   if (const YAML::Node packages = root["packages"]) {
     if (!packages.IsMap()) yaml.Fail(packages, "packages", "expected a map of name: folder");

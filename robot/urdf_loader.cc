@@ -153,7 +153,7 @@ class UrdfModelBuilder {
     model_.name = urdf.getName();
     model_.base = options_.base;
     int root_parent = -1;
-    if (options_.base == BaseType::kOmni) {
+    if (HasPlanarBase(options_.base)) {
       // Section III-A: two prismatic joints and a revolute yaw joint in the
       // world frame ahead of the URDF root.
       root_parent = AddVirtualLink("omni_base_x", -1, "base_x",
@@ -211,7 +211,7 @@ class UrdfModelBuilder {
     link.parent = parent;
     if (ulink.parent_joint) {
       AddJoint(*ulink.parent_joint, index, link);
-    } else if (options_.base == BaseType::kOmni) {
+    } else if (HasPlanarBase(options_.base)) {
       link.axis_J = Eigen::Vector3d::UnitZ();
       link.dof = AddDof("base_yaw", DofType::kRevolute, index, -kInf, kInf, kInf);
     }

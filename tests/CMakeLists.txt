@@ -64,6 +64,8 @@ target_include_directories(fusion_test PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 vigil_add_test(control_test
   SOURCES
+    control/command_guard_test.cc
+    control/controller_test.cc
     control/ipopt_solver_test.cc
     control/nmpc_problem_test.cc
   LIBS vigil::control)

@@ -17,7 +17,7 @@ class NmpcProblemTest : public ::testing::Test {
  protected:
   NmpcProblemTest() : model_(testing::DefaultRobotWithoutMeshes()) {
     settings_.Np = 3;
-    settings_.self_collision_margin_m = -1.0;  // every pair: the derivatives of all of them
+    settings_.row_activation_m = -1.0;  // every row: the derivatives of all of them
     problem_ = std::make_unique<NmpcProblem>(model_, settings_);
     robot::Data data(model_);
     robot::ForwardKinematics(model_, data, model_.home);

@@ -1,0 +1,140 @@
+#pragma once
+/// @file
+/// One interface for every controller Vigil can run in the loop: the NMPC
+/// of the paper and the two baselines it is compared with
+/// (control/baselines.h). Each step takes the measured joint state, the
+/// reference poses of the next Np steps and the current obstacle spheres,
+/// and returns the joint velocities to apply for the next Ts, already
+/// passed through the command guard (control/command_guard.h), plus the
+/// platform's command of eq. (24).
+///
+/// The NMPC's real-time guard: Ipopt gets a wall-clock budget (default
+/// 0.8·Ts). When it fails, runs out of time, or returns a point that breaks
+/// a constraint of the full problem, the step falls back to the rest of the
+/// previous plan if that is still collision-free against the current
+/// obstacles, or else to braking at a_max. Every step reports where its
+/// command came from.
+
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "control/command_guard.h"
+#include "control/ipopt_solver.h"
+#include "control/nmpc_problem.h"
+#include "control/obstacle_selection.h"
+#include "fusion/nearest_obstacles.h"
+#include "robot/kinematics.h"
+#include "robot/model.h"
+
+namespace vigil::control {
+
+struct ControllerInput {
+  double time_s = 0.0;
+  Eigen::VectorXd q;  ///< Measured joint positions (base: world x, y, yaw).
+  Eigen::VectorXd v;  ///< Measured joint velocities (the command in force).
+  /// y_t(k), k = 1 … Np: (p, quat w x y z) of the end-effector reference at
+  /// time_s + k·Ts. Fewer entries: the last one is held.
+  std::vector<Eigen::Matrix<double, 7, 1>> y_ref;
+  /// The current obstacle spheres with their T_O; null or empty: none.
+  const fusion::NearestObstacles* obstacles = nullptr;
+};
+
+enum class CommandSource {
+  kController,    ///< The controller's own result (an NMPC solve, a baseline law).
+  kPreviousPlan,  ///< NMPC fallback: the next step of the last good plan.
+  kBraking,       ///< Fallback: every joint slows down at a_max.
+};
+std::string_view ToString(CommandSource source);
+
+struct ControlCommand {
+  /// Joint velocities for the next Ts, every joint (a planar base's first
+  /// three: world-frame v1, v2 and the yaw rate v3). Within every limit.
+  Eigen::VectorXd v;
+  /// The platform's command in its own frame (eq. 24); zero without a base.
+  PlatformVelocity platform;
+  CommandSource source = CommandSource::kController;
+  std::string reason;   ///< Why a fallback was taken (empty otherwise).
+  GuardReport guard;    ///< What the command guard changed.
+  int status = 0;       ///< Ipopt's status of the last solve (NMPC).
+  int iterations = 0;   ///< Ipopt iterations, summed over this step's solves.
+  int solves = 0;       ///< Solves this step (re-solves add rows that were violated).
+  int active_rows = 0;  ///< Distance rows in the last solve.
+  int candidate_rows = 0;
+  int violated_rows = 0;  ///< Candidate rows the last solution broke (> 1e-4 m).
+  double step_ms = 0.0;   ///< Wall time of the whole step.
+
+  bool is_fallback() const { return source != CommandSource::kController; }
+  /// The arm's joint velocities (the joints after a planar base).
+  Eigen::VectorXd arm(const robot::Model& model) const;
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual std::string_view name() const = 0;
+  /// Steps per prediction horizon the controller reads from y_ref.
+  virtual int horizon() const = 0;
+  virtual double Ts() const = 0;
+  virtual ControlCommand Step(const ControllerInput& input) = 0;
+  /// Forgets any plan (a new run).
+  virtual void Reset() {}
+};
+
+struct NmpcControllerOptions {
+  NmpcSettings nmpc;
+  IpoptOptions ipopt;  ///< wall_budget_s ≤ 0 here means "no budget".
+  ObstacleSelection selection = ObstacleSelection::kCase4;
+  /// The step's wall-clock budget as a fraction of Ts (the guard's 0.8·Ts);
+  /// overrides ipopt.wall_budget_s when > 0.
+  double budget_fraction = 0.8;
+  /// Solves per step at most: the first, plus re-solves with the rows its
+  /// solution violated.
+  int max_solves = 3;
+};
+
+class NmpcController : public Controller {
+ public:
+  /// The model must outlive the controller.
+  NmpcController(const robot::Model& model, const NmpcControllerOptions& options = {});
+
+  std::string_view name() const override { return "nmpc"; }
+  int horizon() const override { return options_.nmpc.Np; }
+  double Ts() const override { return options_.nmpc.Ts; }
+  ControlCommand Step(const ControllerInput& input) override;
+  void Reset() override;
+
+  const NmpcControllerOptions& options() const { return options_; }
+  /// Changes the step's wall-clock budget (a fraction of Ts; ≤ 0: none).
+  void set_budget_fraction(double fraction) { options_.budget_fraction = fraction; }
+  /// The last accepted plan x (empty before the first).
+  const Eigen::VectorXd& plan() const { return plan_; }
+  const NmpcProblem& problem() const { return problem_; }
+
+ private:
+  // The fallback: the previous plan's next step if its remaining poses
+  // stay clear of the current obstacles and of each other, else braking.
+  void Fallback(const ControllerInput& input, const Eigen::VectorXd& v_prev, std::string reason,
+                ControlCommand& command);
+  bool PlanStillClear(const ControllerInput& input, int first_pose) const;
+
+  const robot::Model& model_;
+  NmpcControllerOptions options_;
+  NmpcProblem problem_;
+  IpoptSolver solver_;
+  robot::Data data_;
+  mutable robot::Data check_data_;
+  Eigen::VectorXd plan_;   // the last accepted solution
+  int plan_age_ = 0;       // steps since it was accepted
+  Eigen::VectorXd last_command_;
+};
+
+/// Fills command.v from a requested velocity through the guard, and the
+/// platform command from it (shared by every controller).
+void FinishCommand(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,
+                   const Eigen::VectorXd& requested, double Ts, ControlCommand& command);
+
+}  // namespace vigil::control

@@ -1,0 +1,136 @@
+#include "control/controller_config.h"
+
+#include "robot/errors.h"
+#include "robot/yaml_reader.h"
+
+namespace vigil::control {
+
+void ControllerConfig::SetTs(double Ts) {
+  nmpc.nmpc.Ts = Ts;
+  potential_field.tracker.Ts = Ts;
+  separation_monitoring.tracker.Ts = Ts;
+}
+
+namespace {
+
+void ReadTracker(const YamlReader& yaml, const YAML::Node& node, TrackerGains& g) {
+  if (node["k_position"]) g.k_position = yaml.Positive(node["k_position"], "k_position");
+  if (node["k_orientation"]) g.k_orientation = yaml.Positive(node["k_orientation"], "k_orientation");
+  if (node["damping"]) g.damping = yaml.Positive(node["damping"], "damping");
+  if (node["k_home"]) g.k_home = yaml.Number(node["k_home"], "k_home");
+}
+
+double NonNegative(const YamlReader& yaml, const YAML::Node& node, const std::string& field) {
+  const double v = yaml.Number(node, field);
+  if (v < 0) yaml.Fail(node, field, "must be >= 0");
+  return v;
+}
+
+}  // namespace
+
+ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
+  const YamlReader yaml(file);
+  const YAML::Node root = yaml.Load();
+  yaml.CheckKeys(root, "controller file",
+                 {"controller", "Ts", "nmpc", "ipopt", "potential_field", "separation_monitoring"});
+  ControllerConfig config;
+  if (root["controller"]) {
+    config.type = yaml.String(root["controller"], "controller");
+    if (config.type != "nmpc" && config.type != "potential_field" && config.type != "separation_monitoring") {
+      yaml.Fail(root["controller"], "controller",
+                "expected nmpc, potential_field or separation_monitoring, found '" + config.type + "'");
+    }
+  }
+  if (root["Ts"]) config.SetTs(yaml.Positive(root["Ts"], "Ts"));
+
+  if (const YAML::Node n = root["nmpc"]) {
+    yaml.CheckKeys(n, "nmpc",
+                   {"Np", "Qv", "Qq", "Qq_base", "Qe_position", "Qe_orientation", "Re_factor", "Rq",
+                    "c_obstacle", "f_obstacle", "d_safety", "T_safety", "barrier_s_min",
+                    "row_activation_m", "obstacle_selection", "budget_fraction", "max_solves"});
+    NmpcSettings& s = config.nmpc.nmpc;
+    if (n["Np"]) {
+      s.Np = yaml.Integer(n["Np"], "Np");
+      if (s.Np < 1) yaml.Fail(n["Np"], "Np", "must be >= 1");
+    }
+    const auto non_negative = [&](const char* key, double& value) {
+      if (n[key]) value = NonNegative(yaml, n[key], key);
+    };
+    non_negative("Qv", s.Qv);
+    non_negative("Qq", s.Qq);
+    non_negative("Qq_base", s.Qq_base);
+    non_negative("Qe_position", s.Qe_position);
+    non_negative("Qe_orientation", s.Qe_orientation);
+    non_negative("Re_factor", s.Re_factor);
+    non_negative("Rq", s.Rq);
+    non_negative("c_obstacle", s.c_obstacle);
+    non_negative("f_obstacle", s.f_obstacle);
+    non_negative("d_safety", s.d_safety);
+    non_negative("T_safety", s.T_safety);
+    if (n["barrier_s_min"]) s.barrier_s_min = yaml.Positive(n["barrier_s_min"], "barrier_s_min");
+    if (n["row_activation_m"]) s.row_activation_m = yaml.Number(n["row_activation_m"], "row_activation_m");
+    if (n["obstacle_selection"]) {
+      try {
+        config.nmpc.selection = ParseObstacleSelection(yaml.String(n["obstacle_selection"], "obstacle_selection"));
+      } catch (const InputError& e) {
+        yaml.Fail(n["obstacle_selection"], "obstacle_selection", "expected case1, case2, case3 or case4");
+      }
+    }
+    if (n["budget_fraction"]) config.nmpc.budget_fraction = yaml.Number(n["budget_fraction"], "budget_fraction");
+    if (n["max_solves"]) {
+      config.nmpc.max_solves = yaml.Integer(n["max_solves"], "max_solves");
+      if (config.nmpc.max_solves < 1) yaml.Fail(n["max_solves"], "max_solves", "must be >= 1");
+    }
+  }
+  if (const YAML::Node n = root["ipopt"]) {
+    yaml.CheckKeys(n, "ipopt", {"max_iterations", "tolerance", "hessian", "mu_strategy", "mu_init",
+                                "bound_push", "fast_steps"});
+    IpoptOptions& o = config.nmpc.ipopt;
+    if (n["max_iterations"]) o.max_iterations = yaml.Integer(n["max_iterations"], "max_iterations");
+    if (n["tolerance"]) o.tolerance = yaml.Positive(n["tolerance"], "tolerance");
+    if (n["hessian"]) {
+      o.hessian = yaml.String(n["hessian"], "hessian");
+      if (o.hessian != "exact" && o.hessian != "limited-memory") {
+        yaml.Fail(n["hessian"], "hessian", "expected exact or limited-memory");
+      }
+    }
+    if (n["mu_strategy"]) {
+      o.mu_strategy = yaml.String(n["mu_strategy"], "mu_strategy");
+      if (o.mu_strategy != "adaptive" && o.mu_strategy != "monotone") {
+        yaml.Fail(n["mu_strategy"], "mu_strategy", "expected adaptive or monotone");
+      }
+    }
+    if (n["mu_init"]) o.mu_init = yaml.Positive(n["mu_init"], "mu_init");
+    if (n["bound_push"]) o.bound_push = yaml.Positive(n["bound_push"], "bound_push");
+    if (n["fast_steps"]) o.fast_steps = yaml.Bool(n["fast_steps"], "fast_steps");
+  }
+  if (const YAML::Node n = root["potential_field"]) {
+    yaml.CheckKeys(n, "potential_field", {"k_position", "k_orientation", "damping", "k_home", "eta", "rho0_m"});
+    ReadTracker(yaml, n, config.potential_field.tracker);
+    if (n["eta"]) config.potential_field.eta = NonNegative(yaml, n["eta"], "eta");
+    if (n["rho0_m"]) config.potential_field.rho0_m = yaml.Positive(n["rho0_m"], "rho0_m");
+  }
+  if (const YAML::Node n = root["separation_monitoring"]) {
+    yaml.CheckKeys(n, "separation_monitoring",
+                   {"k_position", "k_orientation", "damping", "k_home", "d_stop_m", "d_slow_m"});
+    SeparationMonitoringOptions& o = config.separation_monitoring;
+    ReadTracker(yaml, n, o.tracker);
+    if (n["d_stop_m"]) o.d_stop_m = NonNegative(yaml, n["d_stop_m"], "d_stop_m");
+    if (n["d_slow_m"]) o.d_slow_m = yaml.Positive(n["d_slow_m"], "d_slow_m");
+    if (o.d_slow_m <= o.d_stop_m) yaml.Fail(n, "separation_monitoring", "d_slow_m must exceed d_stop_m");
+  }
+  return config;
+}
+
+std::unique_ptr<Controller> MakeController(const robot::Model& model, const ControllerConfig& config) {
+  if (config.type == "potential_field") {
+    return std::make_unique<PotentialFieldController>(model, config.potential_field);
+  }
+  if (config.type == "separation_monitoring") {
+    return std::make_unique<SeparationMonitoringController>(model, config.separation_monitoring);
+  }
+  VIGIL_DEMAND(config.type == "nmpc", "controller type nmpc, potential_field or separation_monitoring");
+  return std::make_unique<NmpcController>(model, config.nmpc);
+}
+
+}  // namespace vigil::control

@@ -1,0 +1,195 @@
+#include <chrono>
+#include <cmath>
+
+#include "control/controller.h"
+#include "robot/errors.h"
+
+namespace vigil::control {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+}  // namespace
+
+std::string_view ToString(CommandSource source) {
+  switch (source) {
+    case CommandSource::kController: return "controller";
+    case CommandSource::kPreviousPlan: return "previous_plan";
+    case CommandSource::kBraking: return "braking";
+  }
+  return "unknown";
+}
+
+Eigen::VectorXd ControlCommand::arm(const robot::Model& model) const {
+  const int first = robot::HasPlanarBase(model.base) ? 3 : 0;
+  return v.tail(v.size() - first);
+}
+
+void FinishCommand(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,
+                   const Eigen::VectorXd& requested, double Ts, ControlCommand& command) {
+  command.v = SafeVelocity(model, q, v_prev, requested, Ts, &command.guard);
+  if (robot::HasPlanarBase(model.base)) {
+    const double yaw = std::isfinite(q[2]) ? q[2] : 0.0;
+    command.platform = PlatformCommand(yaw, command.v[0], command.v[1], command.v[2]);
+  }
+}
+
+NmpcController::NmpcController(const robot::Model& model, const NmpcControllerOptions& options)
+    : model_(model),
+      options_(options),
+      problem_(model, options.nmpc),
+      solver_(options.ipopt),
+      data_(model),
+      check_data_(model),
+      last_command_(Eigen::VectorXd::Zero(model.num_dofs())) {
+  VIGIL_DEMAND(options.max_solves >= 1, "NMPC needs max_solves >= 1");
+}
+
+void NmpcController::Reset() {
+  plan_.resize(0);
+  plan_age_ = 0;
+  last_command_.setZero();
+}
+
+bool NmpcController::PlanStillClear(const ControllerInput& input, int first_pose) const {
+  const int n = model_.num_dofs();
+  for (int k = first_pose; k <= options_.nmpc.Np; ++k) {
+    robot::ForwardKinematics(model_, check_data_, plan_.segment(problem_.q_index(k), n));
+    robot::ComputeSphereCentres(model_, check_data_);
+    if (input.obstacles && MinimumClearance(model_, check_data_, *input.obstacles) <= 0.0) return false;
+    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+      if ((check_data_.p_WS.col(pair.a) - check_data_.p_WS.col(pair.b)).norm() < pair.min_distance) {
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
+void NmpcController::Fallback(const ControllerInput& input, const Eigen::VectorXd& v_prev,
+                              std::string reason, ControlCommand& command) {
+  command.reason = std::move(reason);
+  const int n = model_.num_dofs();
+  const int next = plan_age_ + 1;  // the plan's v(next) is this step's command
+  if (plan_.size() && next < options_.nmpc.Np && input.q.allFinite() && PlanStillClear(input, next + 1)) {
+    command.source = CommandSource::kPreviousPlan;
+    FinishCommand(model_, input.q, v_prev, plan_.segment(problem_.v_index(next), n), Ts(), command);
+    plan_age_ = next;
+  } else {
+    command.source = CommandSource::kBraking;
+    FinishCommand(model_, input.q, v_prev, Eigen::VectorXd::Zero(n), Ts(), command);
+    plan_.resize(0);
+  }
+}
+
+ControlCommand NmpcController::Step(const ControllerInput& input) {
+  const auto start = Clock::now();
+  const int n = model_.num_dofs();
+  const int Np = options_.nmpc.Np;
+  ControlCommand command;
+  VIGIL_DEMAND(input.q.size() == n && input.v.size() == n, "controller input sized as the model");
+  // The command in force: the measured velocity, or the last command when
+  // the measurement is unusable.
+  const Eigen::VectorXd v_prev = input.v.allFinite() ? input.v : last_command_;
+  const auto finish = [&]() {
+    last_command_ = command.v;
+    command.step_ms = 1e3 * Seconds(start);
+    return command;
+  };
+
+  bool reference_ok = !input.y_ref.empty();
+  for (const auto& y : input.y_ref) reference_ok = reference_ok && y.allFinite() && y.tail<4>().norm() > 0.5;
+  if (!input.q.allFinite()) {
+    Fallback(input, v_prev, "non-finite joint state", command);
+    return finish();
+  }
+  if (!reference_ok) {
+    Fallback(input, v_prev, "missing or non-finite reference", command);
+    return finish();
+  }
+
+  robot::ForwardKinematics(model_, data_, input.q);
+  robot::ComputeSphereCentres(model_, data_);
+  NmpcInput nlp;
+  nlp.q0 = input.q;
+  nlp.v0 = v_prev;
+  for (int k = 0; k < Np; ++k) {
+    const auto& y = input.y_ref[std::min<size_t>(k, input.y_ref.size() - 1)];
+    Eigen::Matrix<double, 7, 1> unit = y;
+    unit.tail<4>().normalize();
+    nlp.y_ref.push_back(unit);
+  }
+  if (input.obstacles) nlp.obstacles = SelectObstacles(options_.selection, model_, data_, *input.obstacles);
+  problem_.SetInput(nlp);
+
+  // Warm start: the last plan, one step on per step since it was made.
+  Eigen::VectorXd x = problem_.InitialGuess();
+  if (plan_.size()) {
+    x = plan_;
+    for (int s = 0; s <= plan_age_; ++s) x = problem_.ShiftedPlan(x);
+  }
+  problem_.ActivateRows(x);
+
+  const double budget_s = options_.budget_fraction > 0 ? options_.budget_fraction * Ts()
+                                                        : options_.ipopt.wall_budget_s;
+  bool accepted = false;
+  std::string failure;
+  for (int solve = 0; solve < options_.max_solves; ++solve) {
+    double left_s = -1.0;  // no budget
+    if (budget_s > 0) {
+      left_s = budget_s - Seconds(start);
+      if (left_s <= 0) {
+        failure = "out of time";
+        break;
+      }
+    }
+    const SolveResult result = solver_.Solve(problem_, x, left_s > 0 ? left_s : 0.0);
+    ++command.solves;
+    command.iterations += result.iterations;
+    command.status = result.status;
+    command.active_rows = problem_.num_self_collision_constraints() + problem_.num_obstacle_constraints();
+    command.candidate_rows = problem_.num_candidate_rows();
+    if (!result.converged) {
+      failure = result.out_of_time ? "out of time" : "solver failed (Ipopt status " + std::to_string(result.status) + ")";
+      break;
+    }
+    if (!result.x.allFinite()) {
+      failure = "solver returned a non-finite point";
+      break;
+    }
+    x = result.x;
+    const NmpcProblem::RowCheck check = problem_.ActivateRows(x);
+    command.violated_rows = check.violated;
+    if (check.violated == 0) {
+      accepted = true;
+      break;
+    }
+    failure = "solution violates " + std::to_string(check.violated) + " distance rows";
+    if (check.added == 0) break;  // an active row itself is violated: no re-solve helps
+  }
+  if (accepted) {
+    // The point must also meet its variable bounds (Ipopt keeps them up to
+    // its tolerance; the guard below enforces them exactly).
+    Eigen::VectorXd lo, hi;
+    problem_.VariableBounds(lo, hi);
+    const double slack = 1e-6;
+    if (((x.array() < lo.array() - slack) || (x.array() > hi.array() + slack)).any()) {
+      accepted = false;
+      failure = "solution breaks a variable bound";
+    }
+  }
+  if (!accepted) {
+    Fallback(input, v_prev, failure, command);
+    return finish();
+  }
+  plan_ = x;
+  plan_age_ = 0;
+  command.source = CommandSource::kController;
+  FinishCommand(model_, input.q, v_prev, x.segment(problem_.v_index(0), n), Ts(), command);
+  return finish();
+}
+
+}  // namespace vigil::control

@@ -1,0 +1,464 @@
+#include "control/controller.h"
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "control/baselines.h"
+#include "robot/errors.h"
+#include "control/controller_config.h"
+#include "fusion/reachability.h"
+#include "tests/default_robot.h"
+#include "tests/test_utils.h"
+
+namespace vigil::control {
+namespace {
+
+using Pose7 = Eigen::Matrix<double, 7, 1>;
+
+// A closed loop with the robot integrated kinematically (q += Ts·v).
+class ClosedLoop {
+ public:
+  ClosedLoop(const robot::Model& model, Controller& controller)
+      : model_(model), controller_(controller), data_(model), q_(model.home),
+        v_(Eigen::VectorXd::Zero(model.num_dofs())) {}
+
+  Pose7 Pose() {
+    robot::ForwardKinematics(model_, data_, q_);
+    return robot::EndEffectorPoseVector(model_, data_);
+  }
+
+  ControlCommand Step(const Pose7& target, const fusion::NearestObstacles* obstacles = nullptr) {
+    ControllerInput input;
+    input.q = q_;
+    input.v = v_;
+    input.y_ref.assign(controller_.horizon(), target);
+    input.obstacles = obstacles;
+    ControlCommand command = controller_.Step(input);
+    CheckLimits(command);
+    v_ = command.v;
+    q_ += controller_.Ts() * v_;
+    return command;
+  }
+
+  void CheckLimits(const ControlCommand& command) {
+    ASSERT_EQ(command.v.size(), model_.num_dofs());
+    ASSERT_TRUE(command.v.allFinite());
+    for (int i = 0; i < model_.num_dofs(); ++i) {
+      const robot::Dof& dof = model_.dofs[i];
+      ASSERT_LE(std::abs(command.v[i]), dof.v_max + 1e-9) << dof.name;
+      ASSERT_LE(std::abs(command.v[i] - v_[i]), controller_.Ts() * dof.a_max + 1e-9) << dof.name;
+      const double next = q_[i] + controller_.Ts() * command.v[i];
+      ASSERT_LE(next, dof.q_max + 1e-9) << dof.name;
+      ASSERT_GE(next, dof.q_min - 1e-9) << dof.name;
+    }
+  }
+
+  Eigen::VectorXd& q() { return q_; }
+  Eigen::VectorXd& v() { return v_; }
+  robot::Data& data() { return data_; }
+
+ private:
+  const robot::Model& model_;
+  Controller& controller_;
+  robot::Data data_;
+  Eigen::VectorXd q_, v_;
+};
+
+NmpcControllerOptions TestOptions() {
+  NmpcControllerOptions options;
+  options.budget_fraction = 0;  // tests measure no time
+  options.ipopt.wall_budget_s = 0;
+  return options;
+}
+
+// Obstacle spheres of 10 cm cells at the given centres, T_O from the
+// reachability bound of the robot at `data`.
+fusion::NearestObstacles Obstacles(const robot::Model& model, const robot::Data& data,
+                                   const std::vector<Eigen::Vector3d>& centres) {
+  std::vector<fusion::ObstacleSphere> spheres;
+  const std::vector<double> speed = fusion::SphereSpeedBounds(model);
+  const double r_O = 0.5 * std::sqrt(3.0) * 0.1;
+  for (const Eigen::Vector3d& c : centres) {
+    double t = std::numeric_limits<double>::infinity();
+    for (int s = 0; s < model.num_spheres(); ++s) {
+      t = std::min(t, std::max(0.0, (c - data.p_WS.col(s)).norm() - model.spheres[s].radius - r_O) / speed[s]);
+    }
+    spheres.push_back({c, static_cast<float>(t)});
+  }
+  return fusion::NearestObstacles(spheres, r_O, 0.3);
+}
+
+TEST(NmpcControllerTest, FreeSpaceTrackingConvergesBelowOneMillimetre) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  ClosedLoop loop(model, controller);
+  Pose7 target = loop.Pose();
+  target.head<3>() += Eigen::Vector3d(0.05, -0.03, 0.04);
+  int fallbacks = 0;
+  for (int step = 0; step < 40; ++step) fallbacks += loop.Step(target).is_fallback();
+  const double error = (loop.Pose().head<3>() - target.head<3>()).norm();
+  EXPECT_LT(error, 1e-3);
+  EXPECT_EQ(fallbacks, 0);
+  // The platform command is eq. (24) of the base joints' command.
+  const ControlCommand last = loop.Step(target);
+  const PlatformVelocity p = PlatformCommand(loop.q()[2] - controller.Ts() * last.v[2], last.v[0], last.v[1], last.v[2]);
+  EXPECT_NEAR(p.vx, last.platform.vx, 1e-12);
+  EXPECT_NEAR(p.vy, last.platform.vy, 1e-12);
+  EXPECT_EQ(last.arm(model).size(), 7);
+}
+
+TEST(NmpcControllerTest, TheFirstStepObeysTheAccelerationLimits) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  ClosedLoop loop(model, controller);
+  Pose7 target = loop.Pose();
+  target.head<3>() += Eigen::Vector3d(0.6, 0.4, -0.3);  // far: every joint wants to go fast
+  const ControlCommand first = loop.Step(target);  // ClosedLoop asserts the limits
+  EXPECT_EQ(first.source, CommandSource::kController);
+  // It does accelerate as hard as allowed on some joint.
+  double most = 0;
+  for (int i = 0; i < model.num_dofs(); ++i) most = std::max(most, std::abs(first.v[i]) / (0.1 * model.dofs[i].a_max));
+  EXPECT_GT(most, 0.99);
+}
+
+TEST(NmpcControllerTest, StaticObstacleIsAvoidedWithEveryConstraintMet) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  ClosedLoop loop(model, controller);
+  const Pose7 start = loop.Pose();
+  Pose7 target = start;
+  target.head<3>() += Eigen::Vector3d(0.0, 0.3, 0.0);
+  robot::ComputeSphereCentres(model, loop.data());
+  // A 2×2 block of cells 15 cm above the middle of the straight path.
+  std::vector<Eigen::Vector3d> centres;
+  for (double dy : {-0.05, 0.05}) {
+    for (double dz : {-0.05, 0.05}) centres.push_back(start.head<3>() + Eigen::Vector3d(0, 0.15 + dy, 0.2 + dz));
+  }
+  const double d_s = controller.options().nmpc.d_safety;
+  double closest = std::numeric_limits<double>::infinity();
+  int fallbacks = 0;
+  for (int step = 0; step < 50; ++step) {
+    robot::ForwardKinematics(model, loop.data(), loop.q());
+    robot::ComputeSphereCentres(model, loop.data());
+    const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), centres);
+    const ControlCommand command = loop.Step(target, &obstacles);
+    fallbacks += command.is_fallback();
+    EXPECT_EQ(command.violated_rows, 0);
+    robot::ForwardKinematics(model, loop.data(), loop.q());
+    robot::ComputeSphereCentres(model, loop.data());
+    const double clearance = MinimumClearance(model, loop.data(), obstacles);
+    closest = std::min(closest, clearance);
+    ASSERT_GE(clearance, d_s - 1e-4) << "step " << step;  // eqs. (18)-(19)
+    for (const robot::SelfCollisionPair& pair : model.self_collision_pairs) {
+      ASSERT_GE((loop.data().p_WS.col(pair.a) - loop.data().p_WS.col(pair.b)).norm(), pair.min_distance - 1e-4);
+    }
+  }
+  EXPECT_EQ(fallbacks, 0);
+  const double error = (loop.Pose().head<3>() - target.head<3>()).norm();
+  std::printf("closest %.3f m, final error %.4f m\n", closest, error);
+  EXPECT_LT(error, 0.3);
+}
+
+TEST(NmpcControllerTest, SolverFailureWithoutAPlanBrakes) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcControllerOptions options = TestOptions();
+  NmpcController good(model, options);
+  ClosedLoop loop(model, good);
+  Pose7 target = loop.Pose();
+  target.head<3>() += Eigen::Vector3d(0.2, 0.0, 0.0);
+  for (int step = 0; step < 3; ++step) ASSERT_FALSE(loop.Step(target).is_fallback());
+  const Eigen::VectorXd plan = good.plan();
+
+  // The same state, a solver allowed one iteration: it cannot converge.
+  options.ipopt.max_iterations = 1;
+  NmpcController failing(model, options);
+  ClosedLoop failing_loop(model, failing);
+  failing_loop.q() = model.home;
+  failing_loop.v() = Eigen::VectorXd::Zero(model.num_dofs());
+  // First step: there is no plan yet, so it brakes (from rest: zero).
+  ControlCommand c = failing_loop.Step(target);
+  EXPECT_EQ(c.source, CommandSource::kBraking);
+  EXPECT_NE(c.reason.find("solver failed"), std::string::npos) << c.reason;
+  EXPECT_TRUE(c.v.isZero());
+}
+
+TEST(NmpcControllerTest, FailuresAfterAGoodSolveFollowThePreviousPlan) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcControllerOptions options = TestOptions();
+  NmpcController controller(model, options);
+  ClosedLoop loop(model, controller);
+  Pose7 target = loop.Pose();
+  target.head<3>() += Eigen::Vector3d(0.2, 0.0, 0.0);
+  ASSERT_FALSE(loop.Step(target).is_fallback());
+  const Eigen::VectorXd plan = controller.plan();
+  const int n = model.num_dofs();
+  // A non-finite reference is a failure the controller sees before solving.
+  Pose7 broken = target;
+  broken[0] = std::numeric_limits<double>::quiet_NaN();
+  for (int k = 1; k < controller.horizon(); ++k) {
+    const ControlCommand c = loop.Step(broken);
+    ASSERT_EQ(c.source, CommandSource::kPreviousPlan) << "step " << k;
+    EXPECT_TRUE(c.v.isApprox(plan.segment(controller.problem().v_index(k), n), 1e-12) || c.guard.clamped);
+  }
+  // The plan is used up: braking, down to rest.
+  for (int k = 0; k < 30; ++k) {
+    const ControlCommand c = loop.Step(broken);
+    ASSERT_EQ(c.source, CommandSource::kBraking);
+  }
+  EXPECT_TRUE(loop.v().isZero());
+}
+
+TEST(NmpcControllerTest, APlanThatNowHitsAnObstacleIsNotFollowed) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  ClosedLoop loop(model, controller);
+  Pose7 target = loop.Pose();
+  target.head<3>() += Eigen::Vector3d(0.2, 0.0, 0.0);
+  ASSERT_FALSE(loop.Step(target).is_fallback());
+  // An obstacle appears on the end-effector's planned path.
+  robot::ForwardKinematics(model, loop.data(), loop.q());
+  robot::ComputeSphereCentres(model, loop.data());
+  const Eigen::Vector3d ahead = loop.Pose().head<3>() + Eigen::Vector3d(0.05, 0, 0);
+  const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), {ahead});
+  Pose7 broken = target;
+  broken[3] = std::numeric_limits<double>::quiet_NaN();
+  const ControlCommand c = loop.Step(broken, &obstacles);
+  EXPECT_EQ(c.source, CommandSource::kBraking);
+}
+
+TEST(NmpcControllerTest, TimeoutsFollowThePlanThenBrake) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  ClosedLoop loop(model, controller);
+  Pose7 target = loop.Pose();
+  target.head<3>() += Eigen::Vector3d(0.3, 0.0, 0.0);
+  for (int step = 0; step < 3; ++step) ASSERT_FALSE(loop.Step(target).is_fallback());
+  const Eigen::VectorXd plan = controller.plan();
+  controller.set_budget_fraction(1e-6);  // 0.1 µs per step: no solve can finish
+  const int n = model.num_dofs();
+  for (int k = 1; k < controller.horizon(); ++k) {
+    const ControlCommand c = loop.Step(target);
+    ASSERT_EQ(c.source, CommandSource::kPreviousPlan) << "step " << k;
+    EXPECT_EQ(c.reason, "out of time");
+    EXPECT_TRUE(c.v.isApprox(plan.segment(controller.problem().v_index(k), n), 1e-12) || c.guard.clamped);
+  }
+  EXPECT_EQ(loop.Step(target).source, CommandSource::kBraking);
+  // With time again, it solves from where it is.
+  controller.set_budget_fraction(0);
+  EXPECT_EQ(loop.Step(target).source, CommandSource::kController);
+}
+
+TEST(NmpcControllerTest, NonFiniteStateNeverCommandsNaN) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  const int n = model.num_dofs();
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  ControllerInput input;
+  input.q = model.home;
+  input.v = 0.3 * model.v_max();
+  input.y_ref.assign(10, robot::EndEffectorPoseVector(model, data));
+  input.q[4] = std::numeric_limits<double>::quiet_NaN();
+  ControlCommand c = controller.Step(input);
+  EXPECT_TRUE(c.v.allFinite());
+  EXPECT_EQ(c.source, CommandSource::kBraking);
+  for (int i = 0; i < n; ++i) EXPECT_LE(std::abs(c.v[i] - input.v[i]), 0.1 * model.dofs[i].a_max + 1e-12);
+  // A NaN velocity measurement: the last command stands in for it.
+  input.q = model.home;
+  input.v = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
+  const Eigen::VectorXd last = c.v;
+  c = controller.Step(input);
+  EXPECT_TRUE(c.v.allFinite());
+  for (int i = 0; i < n; ++i) EXPECT_LE(std::abs(c.v[i] - last[i]), 0.1 * model.dofs[i].a_max + 1e-12);
+}
+
+TEST(NmpcControllerTest, StartingInsideAnObstacleMovesOutSafely) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  ClosedLoop loop(model, controller);
+  const Pose7 start = loop.Pose();
+  robot::ComputeSphereCentres(model, loop.data());
+  // An obstacle cell 4 cm from the flange sphere's centre: deep inside.
+  const int tip = model.num_spheres() - 1;
+  const Eigen::Vector3d centre = loop.data().p_WS.col(tip) + Eigen::Vector3d(0.04, 0, 0);
+  const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), {centre});
+  const double before = MinimumClearance(model, loop.data(), obstacles);
+  const double d_s = controller.options().nmpc.d_safety;
+  ASSERT_LT(before, 0.0);
+  double previous = before;
+  int solved = 0;
+  for (int step = 0; step < 20; ++step) {
+    const ControlCommand c = loop.Step(start, &obstacles);
+    solved += c.source == CommandSource::kController;
+    robot::ForwardKinematics(model, loop.data(), loop.q());
+    robot::ComputeSphereCentres(model, loop.data());
+    const double now = MinimumClearance(model, loop.data(), obstacles);
+    if (previous < d_s) {
+      EXPECT_GE(now, previous - 1e-4) << "step " << step << ": inside d_s it may not get closer";
+    } else {
+      EXPECT_GE(now, d_s - 1e-4) << "step " << step << ": once out, it stays out";
+    }
+    previous = now;
+  }
+  EXPECT_GE(previous, d_s - 1e-4);  // it moved out
+  EXPECT_GT(solved, 15);
+  std::printf("clearance %.3f -> %.3f m, %d of 20 steps solved\n", before, previous, solved);
+}
+
+TEST(NmpcControllerTest, ReferenceQuaternionSignDoesNotChangeTheCommand) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController a(model, TestOptions()), b(model, TestOptions());
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  Pose7 target = robot::EndEffectorPoseVector(model, data);
+  target.head<3>() += Eigen::Vector3d(0.05, 0.02, 0.0);
+  ControllerInput input;
+  input.q = model.home;
+  input.v = Eigen::VectorXd::Zero(model.num_dofs());
+  input.y_ref.assign(10, target);
+  const ControlCommand ca = a.Step(input);
+  for (auto& y : input.y_ref) y.tail<4>() *= -1.0;
+  const ControlCommand cb = b.Step(input);
+  EXPECT_LT((ca.v - cb.v).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(NmpcControllerTest, DifferentialDriveNeverMovesSideways) {
+  robot::Model model = testing::DefaultRobotWithoutMeshes();
+  model.base = robot::BaseType::kDifferential;
+  NmpcController controller(model, TestOptions());
+  ClosedLoop loop(model, controller);
+  Pose7 target = loop.Pose();
+  target.head<3>() += Eigen::Vector3d(0.0, 0.8, 0.0);  // sideways, beyond the arm's easy reach
+  double lateral = 0, forward = 0;
+  for (int step = 0; step < 30; ++step) {
+    const double yaw = loop.q()[2];
+    const ControlCommand c = loop.Step(target);
+    ASSERT_FALSE(c.is_fallback()) << c.reason;
+    lateral = std::max(lateral, std::abs(-std::sin(yaw) * c.v[0] + std::cos(yaw) * c.v[1]));
+    forward = std::max(forward, std::abs(c.platform.vx));
+    EXPECT_NEAR(c.platform.vy, 0.0, 1e-6);
+  }
+  EXPECT_LT(lateral, 1e-6);
+  EXPECT_GT(std::abs(loop.q()[2]), 0.05);  // to go sideways, it turned
+  std::printf("max lateral %.2e m/s, max forward %.3f m/s, yaw %.3f rad\n", lateral, forward, loop.q()[2]);
+}
+
+// Ipopt's own second-order derivative checker agrees with the NLP's
+// derivatives, with obstacles and self-collision rows active.
+TEST(NmpcControllerTest, IpoptDerivativeCheckerFindsNoErrors) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcSettings settings;
+  settings.Np = 3;
+  settings.row_activation_m = 0.2;  // the near rows: checking a row costs a Hessian evaluation
+  NmpcProblem problem(model, settings);
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  robot::ComputeSphereCentres(model, data);
+  NmpcInput input;
+  input.q0 = model.home;
+  input.v0 = Eigen::VectorXd::Constant(model.num_dofs(), 0.05);
+  Pose7 y = robot::EndEffectorPoseVector(model, data);
+  y[0] += 0.05;
+  input.y_ref.assign(3, y);
+  const int tip = model.num_spheres() - 1;
+  input.obstacles.push_back({tip, data.p_WS.col(tip) + Eigen::Vector3d(0.25, 0, 0), 0.0866, 0.0});
+  problem.SetInput(input);
+  ASSERT_GT(problem.num_obstacle_constraints(), 0);
+  ASSERT_GT(problem.num_self_collision_constraints(), 0);
+  testing::TempDir dir;
+  IpoptOptions options;
+  options.wall_budget_s = 0;
+  options.max_iterations = 0;
+  options.derivative_test_file = (dir.path() / "ipopt.log").string();
+  {
+    IpoptSolver solver(options);
+    Eigen::VectorXd x = problem.InitialGuess();
+    for (int i = 0; i < x.size(); ++i) x[i] += 0.01 * std::sin(1.7 * i);  // off the trivial point
+    solver.Solve(problem, x);
+  }
+  const std::string log = testing::ReadFile(dir.path() / "ipopt.log");
+  ASSERT_NE(log.find("Starting derivative checker"), std::string::npos) << log.substr(0, 2000);
+  EXPECT_NE(log.find("No errors detected by derivative checker"), std::string::npos) << log.substr(0, 4000);
+}
+
+TEST(BaselineTest, PotentialFieldPushesASphereAwayWhileTracking) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  PotentialFieldController controller(model);
+  ClosedLoop loop(model, controller);
+  const Pose7 start = loop.Pose();
+  robot::ComputeSphereCentres(model, loop.data());
+  // An obstacle 20 cm beside the elbow (a sphere of link 4).
+  int elbow = -1;
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    if (model.links[model.spheres[s].link].name == "iiwa_link_4") elbow = s;
+  }
+  ASSERT_GE(elbow, 0);
+  const Eigen::Vector3d c = loop.data().p_WS.col(elbow) + Eigen::Vector3d(0, 0.25, 0);
+  const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), {c});
+  const double before = MinimumClearance(model, loop.data(), obstacles);
+  for (int step = 0; step < 20; ++step) loop.Step(start, &obstacles);
+  robot::ForwardKinematics(model, loop.data(), loop.q());
+  robot::ComputeSphereCentres(model, loop.data());
+  const double after = MinimumClearance(model, loop.data(), obstacles);
+  const double drift = (loop.Pose().head<3>() - start.head<3>()).norm();
+  std::printf("clearance %.3f -> %.3f m, end-effector drift %.4f m\n", before, after, drift);
+  EXPECT_GT(after, before + 0.01);
+  // The repulsion lives in the null space of the damped pseudo-inverse,
+  // which leaks a little into the task.
+  EXPECT_LT(drift, 0.05);
+}
+
+TEST(BaselineTest, SeparationMonitoringStopsNearAnObstacle) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  SeparationMonitoringController controller(model);
+  ClosedLoop loop(model, controller);
+  Pose7 target = loop.Pose();
+  robot::ComputeSphereCentres(model, loop.data());
+  // The obstacle sits on the way to the target; tracking would run into it.
+  const Eigen::Vector3d obstacle = target.head<3>() + Eigen::Vector3d(0.45, 0, 0);
+  target.head<3>() += Eigen::Vector3d(0.6, 0, 0);
+  const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), {obstacle});
+  double closest = std::numeric_limits<double>::infinity();
+  for (int step = 0; step < 80; ++step) {
+    loop.Step(target, &obstacles);
+    robot::ForwardKinematics(model, loop.data(), loop.q());
+    robot::ComputeSphereCentres(model, loop.data());
+    closest = std::min(closest, MinimumClearance(model, loop.data(), obstacles));
+  }
+  EXPECT_LT(loop.v().cwiseAbs().maxCoeff(), 1e-3);  // stopped
+  EXPECT_GT(closest, 0.0);             // before touching
+  EXPECT_GT((loop.Pose().head<3>() - target.head<3>()).norm(), 0.1);  // and the task halted
+  std::printf("stopped at clearance %.3f m\n", closest);
+}
+
+TEST(ControllerConfigTest, TheShippedFilesLoadAndBadKeysNameTheLine) {
+  const std::filesystem::path dir = std::filesystem::path(VIGIL_DATA_DIR) / "controllers";
+  const ControllerConfig nmpc = LoadControllerConfig(dir / "nmpc.yaml");
+  EXPECT_EQ(nmpc.type, "nmpc");
+  EXPECT_EQ(nmpc.nmpc.nmpc.Np, 10);
+  EXPECT_EQ(nmpc.nmpc.nmpc.Qe_position, 200.0);
+  EXPECT_EQ(nmpc.nmpc.selection, ObstacleSelection::kCase4);
+  EXPECT_EQ(LoadControllerConfig(dir / "potential_field.yaml").type, "potential_field");
+  EXPECT_EQ(LoadControllerConfig(dir / "separation_monitoring.yaml").type, "separation_monitoring");
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  EXPECT_EQ(MakeController(model, nmpc)->name(), "nmpc");
+
+  testing::TempDir tmp;
+  const auto write = [&](const std::string& text) {
+    const std::filesystem::path p = tmp.path() / "c.yaml";
+    std::ofstream(p) << text;
+    return p;
+  };
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("nmpc:\n  Np: 10\n  Qx: 3\n")), InputError, "c.yaml:3");
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("nmpc:\n  obstacle_selection: case7\n")), InputError, "case1");
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("nmpc:\n  Np: 0\n")), InputError, "Np");
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("controller: pid\n")), InputError, "pid");
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(tmp.path() / "missing.yaml"), InputError, "missing.yaml");
+}
+
+}  // namespace
+}  // namespace vigil::control
