@@ -85,7 +85,7 @@ TEST_F(RobotYamlTest, MissingAndUnknownKeys) {
   VIGIL_EXPECT_THROWS_MESSAGE(LoadText(Replace(ToyYaml(), "spheres:", "sphere:")), InputError,
                               "robot.yaml:13:", "sphere", "unknown key");
   VIGIL_EXPECT_THROWS_MESSAGE(LoadText(Replace(ToyYaml(), "base: omni", "base: tracked")),
-                              InputError, "robot.yaml:4:", "expected 'fixed' or 'omni'");
+                              InputError, "robot.yaml:4:", "expected 'fixed', 'omni' or 'differential'");
 }
 
 TEST_F(RobotYamlTest, UnknownLinksAndJoints) {
