@@ -43,7 +43,8 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 #   perception sensors, simulated sensors, self-filter, readers
 #   kernels    hot loops as header-only functors (voxel grid)
 #   fusion     classification, fusion, reachability, obstacle spheres, nearest pairs
-#   control    the NMPC problem (eqs. 3-23) with exact derivatives
+#   control    the NMPC (eqs. 3-23), its Ipopt adapter, guard and fallback, baselines
+#   pipeline   the public dataflow object and the closed-loop simulation
 #   bench      benchmark harness behind `vigil bench`
 #   apps       the `vigil` command and its subcommands
 add_subdirectory(robot)
@@ -52,6 +53,7 @@ add_subdirectory(raycast)
 add_subdirectory(perception)
 add_subdirectory(fusion)
 add_subdirectory(control)
+add_subdirectory(pipeline)
 add_subdirectory(bench)
 add_subdirectory(apps)
 

@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "apps/commands.h"
+#include "bench/control_bench.h"
 #include "bench/kinematics_bench.h"
 #include "bench/monitoring_bench.h"
 #include "bench/selffilter_bench.h"
@@ -85,6 +86,27 @@ void RegisterBenchCommands(CLI::App& app) {
   monitoring->add_option("--reference-iterations", mon->reference_iterations, "Timed reference runs")
       ->check(CLI::Range(1, 1000));
   monitoring->callback([mon, mon_json] { Print(bench::RunMonitoringBench(*mon), *mon_json); });
+
+  auto ctl = std::make_shared<bench::ControlBenchOptions>();
+  auto ctl_json = std::make_shared<bool>(false);
+  ctl->robot = DefaultRobotPath();
+  ctl->controller = DataPath("controllers/nmpc.yaml");
+  CLI::App* control = bench->add_subcommand(
+      "control",
+      "Closed-loop NMPC runs past static obstacles (cases 1-4) and an approaching obstacle, Ipopt "
+      "option variants, and the two baselines; one thread");
+  control->add_option("--robot", ctl->robot, "Robot YAML");
+  control->add_option("--controller", ctl->controller, "Controller YAML (NMPC and baseline settings)");
+  control->add_option("--variant-steps", ctl->variant_steps, "Steps each Ipopt variant runs")
+      ->check(CLI::Range(1, 100000));
+  control->add_option("--variant-rounds", ctl->variant_rounds, "Round-robin repeats of the variants")
+      ->check(CLI::Range(1, 100));
+  control->add_option("--steps", ctl->max_steps, "Steps of every run at most (default: whole scenarios)")
+      ->check(CLI::Range(1, 100000));
+  control->add_flag("!--no-variants", ctl->variants, "Skip the Ipopt option variants");
+  control->add_flag("!--no-baselines", ctl->baselines, "Skip the baselines");
+  control->add_flag("--json", *ctl_json, "Print JSON");
+  control->callback([ctl, ctl_json] { Print(bench::RunControlBench(*ctl), *ctl_json); });
 }
 
 }  // namespace vigil::apps

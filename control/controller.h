@@ -86,10 +86,10 @@ class Controller {
 
 struct NmpcControllerOptions {
   NmpcSettings nmpc;
-  IpoptOptions ipopt;  ///< wall_budget_s ≤ 0 here means "no budget".
+  IpoptOptions ipopt;  ///< Its wall_budget_s is unused: budget_fraction rules.
   ObstacleSelection selection = ObstacleSelection::kCase4;
   /// The step's wall-clock budget as a fraction of Ts (the guard's 0.8·Ts);
-  /// overrides ipopt.wall_budget_s when > 0.
+  /// ≤ 0: none.
   double budget_fraction = 0.8;
   /// Solves per step at most: the first, plus re-solves with the rows its
   /// solution violated.

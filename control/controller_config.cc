@@ -46,7 +46,7 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
   if (const YAML::Node n = root["nmpc"]) {
     yaml.CheckKeys(n, "nmpc",
                    {"Np", "Qv", "Qq", "Qq_base", "Qe_position", "Qe_orientation", "Re_factor", "Rq",
-                    "c_obstacle", "f_obstacle", "d_safety", "T_safety", "barrier_s_min",
+                    "c_obstacle", "f_obstacle", "d_safety", "T_safety", "barrier_s_min", "obstacle_cost_range_m",
                     "row_activation_m", "obstacle_selection", "budget_fraction", "max_solves"});
     NmpcSettings& s = config.nmpc.nmpc;
     if (n["Np"]) {
@@ -68,6 +68,9 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     non_negative("d_safety", s.d_safety);
     non_negative("T_safety", s.T_safety);
     if (n["barrier_s_min"]) s.barrier_s_min = yaml.Positive(n["barrier_s_min"], "barrier_s_min");
+    if (n["obstacle_cost_range_m"]) {
+      s.obstacle_cost_range_m = yaml.Number(n["obstacle_cost_range_m"], "obstacle_cost_range_m");
+    }
     if (n["row_activation_m"]) s.row_activation_m = yaml.Number(n["row_activation_m"], "row_activation_m");
     if (n["obstacle_selection"]) {
       try {

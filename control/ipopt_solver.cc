@@ -2,6 +2,8 @@
 
 #include "control/ipopt_solver.h"
 
+#include <malloc.h>
+
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -152,7 +154,22 @@ struct IpoptSolver::Impl {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
 };
 
+namespace {
+
+void TuneMalloc() {
+  static const bool done = [] {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 128 << 20);
+    mallopt(M_TOP_PAD, 16 << 20);
+    return true;
+  }();
+  (void)done;
+}
+
+}  // namespace
+
 IpoptSolver::IpoptSolver(const IpoptOptions& options) : impl_(new Impl) {
+  if (options.tune_malloc) TuneMalloc();
   impl_->options = options;
   impl_->app = IpoptApplicationFactory();
   Ipopt::OptionsList& o = *impl_->app->Options();

@@ -15,7 +15,11 @@ namespace vigil::control {
 /// `vigil bench control` measures each choice against its alternative.
 struct IpoptOptions {
   int max_iterations = 100;
-  double tolerance = 1e-6;
+  /// Ipopt's tol. 1e-4 rather than Ipopt's 1e-8 or 1e-6: on `vigil bench
+  /// control` static case 4 it saves ~1 iteration per step (4.3 vs 5.3)
+  /// with the same largest position error (22.7 mm) and clearance (150 mm)
+  /// to the 0.1 mm over the whole run.
+  double tolerance = 1e-4;
   /// Wall-clock budget per solve [s], enforced from Ipopt's intermediate
   /// callback (Ipopt 3.11 has no max_wall_time); <= 0: none.
   double wall_budget_s = 0.08;
@@ -32,6 +36,13 @@ struct IpoptOptions {
   /// fast_step_computation, no iterative refinement, no second-order
   /// corrections (BUILD-NOTES: ~10%).
   bool fast_steps = false;
+  /// Keep freed memory in the process instead of returning it to the
+  /// kernel (glibc mallopt: mmap threshold 32 MiB, trim threshold 128 MiB,
+  /// top pad 16 MiB): MUMPS allocates and frees its work arrays on every
+  /// factorisation, and the page faults cost ~15% of a step (measured with
+  /// the same settings as GLIBC_TUNABLES: 10.9 → 9.4 ms median, `vigil
+  /// bench control` static case 4). Process-wide, once, on the first solver.
+  bool tune_malloc = true;
   /// Run Ipopt's second-order derivative checker on every solve and write
   /// its report (and Ipopt's log) to this file; empty: off.
   std::string derivative_test_file;

@@ -133,8 +133,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
   }
   problem_.ActivateRows(x);
 
-  const double budget_s = options_.budget_fraction > 0 ? options_.budget_fraction * Ts()
-                                                        : options_.ipopt.wall_budget_s;
+  const double budget_s = options_.budget_fraction > 0 ? options_.budget_fraction * Ts() : 0.0;
   bool accepted = false;
   std::string failure;
   for (int solve = 0; solve < options_.max_solves; ++solve) {

@@ -11,13 +11,32 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 }  // namespace
 
-Barrier ObstacleBarrier(double s, double c, double s_min) {
-  if (s >= s_min) return {c / s, -c / (s * s), 2 * c / (s * s * s)};
-  // Second-order Taylor expansion of c/s at s_min: finite and still rising
-  // as a constraint is violated (the literal c/s flips sign past s = 0).
-  const double a = c / s_min, b = -c / (s_min * s_min), h = 2 * c / (s_min * s_min * s_min);
+Barrier ObstacleBarrier(double s, double c, double s_min, double s_range) {
+  // φ(s) = c/s − c/s_r + c(s − s_r)/s_r² below s_r, 0 beyond: eq. (21) less
+  // its first-order Taylor expansion at s_r, so it and its slope vanish
+  // there (s_r = ∞ is the literal c/s).
+  const bool ranged = std::isfinite(s_range);
+  if (ranged && s >= s_range) return {0.0, 0.0, 0.0};
+  const auto phi = [&](double x) -> Barrier {
+    Barrier b{c / x, -c / (x * x), 2 * c / (x * x * x)};
+    if (ranged) {
+      b.value += -c / s_range + c * (x - s_range) / (s_range * s_range);
+      b.d1 += c / (s_range * s_range);
+    }
+    return b;
+  };
+  if (s >= s_min) return phi(s);
+  // Second-order Taylor expansion at s_min: finite and still rising as a
+  // constraint is violated (the literal c/s flips sign past s = 0).
+  const Barrier at = phi(s_min);
   const double ds = s - s_min;
-  return {a + b * ds + 0.5 * h * ds * ds, b + h * ds, h};
+  return {at.value + at.d1 * ds + 0.5 * at.d2 * ds * ds, at.d1 + at.d2 * ds, at.d2};
+}
+
+double NmpcProblem::BarrierRange(double d_min) const {
+  if (settings_.obstacle_cost_range_m < 0) return std::numeric_limits<double>::infinity();
+  const double d = d_min + settings_.obstacle_cost_range_m;
+  return d * d - d_min * d_min;
 }
 
 NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings)
@@ -212,7 +231,7 @@ double NmpcProblem::Objective(const Eigen::VectorXd& x) {
       const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;
       const double s = (data_[k - 1].p_WS.col(pair.robot_sphere) - pair.p_O).squaredNorm() - d_min * d_min;
       f += ObstacleCostWeight(k, settings_) *
-           ObstacleBarrier(s, settings_.c_obstacle, settings_.barrier_s_min).value;
+           ObstacleBarrier(s, settings_.c_obstacle, settings_.barrier_s_min, BarrierRange(d_min)).value;
     }
   }
   return f;
@@ -237,7 +256,8 @@ void NmpcProblem::Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
       const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;
       const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
       const Barrier b = ObstacleBarrier(delta.squaredNorm() - d_min * d_min, settings_.c_obstacle,
-                                        settings_.barrier_s_min);
+                                        settings_.barrier_s_min, BarrierRange(d_min));
+      if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
       g += ObstacleCostWeight(k, settings_) * b.d1 * 2 *
            (robot::SphereJacobian(model_, d, pair.robot_sphere).transpose() * delta);
     }
@@ -391,7 +411,8 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
       const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;
       const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
       const Barrier b = ObstacleBarrier(delta.squaredNorm() - d_min * d_min, settings_.c_obstacle,
-                                        settings_.barrier_s_min);
+                                        settings_.barrier_s_min, BarrierRange(d_min));
+      if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
       const double weight = sigma * ObstacleCostWeight(k, settings_);
       const Eigen::VectorXd grad_s =
           2 * robot::SphereJacobian(model_, d, pair.robot_sphere).transpose() * delta;

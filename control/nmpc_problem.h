@@ -37,11 +37,19 @@
 ///    and has the wrong sign beyond it; below s_min it continues as its
 ///    second-order Taylor expansion at s_min, so the cost stays finite,
 ///    smooth and growing into violation.
+///  - Summed over every pair at every distance, eq. (20) pulls the robot
+///    off its task while obstacles are still far: 58 spheres × 10 steps of
+///    c/s (the terminal one ×21) outweigh a centimetre of pose error, and
+///    the end-effector drifted 7 cm before a block that was still 0.3 m
+///    away (measured: `vigil bench control`, variant obstacle_cost_literal).
+///    The cost ends at obstacle_cost_range_m beyond d_min instead, with its
+///    value and slope going to zero there (ObstacleBarrier).
 ///  - A distance row already violated at q0 (the robot starts inside an
 ///    obstacle's safety distance, or an obstacle appeared there) would make
 ///    the NLP infeasible; its bound becomes the distance at q0: the robot
 ///    may not get closer, and the barrier cost pushes it out.
 
+#include <limits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -67,10 +75,13 @@ struct NmpcSettings {
   double d_safety = 0.05;    ///< d_s of eq. (18) [m].
   double T_safety = 0.2;     ///< T_safety of eq. (23) [s].
   double barrier_s_min = 1e-3;  ///< Where the barrier turns into its Taylor expansion [m²].
+  /// The obstacle cost acts on pairs closer than this beyond their d_min
+  /// [m]; negative: every pair at any distance, the literal eq. (20).
+  double obstacle_cost_range_m = 0.3;
   /// A candidate distance row enters the NLP once its clearance (distance
   /// minus the bound's distance) is below this at an iterate [m];
   /// negative: every candidate row, the literal formulation.
-  double row_activation_m = 0.1;
+  double row_activation_m = 0.02;
 };
 
 /// One robot–obstacle sphere pair (from the monitoring's nearest pairs).
@@ -157,6 +168,7 @@ class NmpcProblem {
     bool active;
   };
   Eigen::Vector3d RowDelta(const Row& row) const;  // p_a − p_b at data_[k − 1]
+  double BarrierRange(double d_min) const;         // s_range of a pair
   void RebuildActiveRows();
 
   void Kinematics(const Eigen::VectorXd& x, int k);  // fills data_[k - 1]
@@ -175,11 +187,14 @@ class NmpcProblem {
   std::vector<robot::Data> data_;  // per step k = 1 … Np
 };
 
-/// The barrier of eq. (21) for one pair, φ(s) = c/s, continued below s_min
-/// by its Taylor expansion; value and first two derivatives.
+/// The barrier of eq. (21) for one pair, φ(s) = c/s, ended at s_range (its
+/// value and slope reach zero there) and continued below s_min by its
+/// Taylor expansion; value and first two derivatives.
 struct Barrier {
   double value, d1, d2;
 };
-Barrier ObstacleBarrier(double s, double c, double s_min);
+/// s_range: where the cost ends (+inf: the literal c/s, eq. 21).
+Barrier ObstacleBarrier(double s, double c, double s_min,
+                        double s_range = std::numeric_limits<double>::infinity());
 
 }  // namespace vigil::control

@@ -118,12 +118,12 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
     }
   });
   const double r_o = 0.5 * std::sqrt(3.0) * grid.resolution_m;  // Section IV-C: r_O = (√3/2)·r
-  const NearestObstacles nearest(out.obstacle_spheres, r_o, 4 * grid.resolution_m);
+  out.nearest = std::make_shared<const NearestObstacles>(out.obstacle_spheres, r_o, 4 * grid.resolution_m);
   out.timings.spheres = MsSince(t);
 
   t = Clock::now();
-  out.pairs = nearest.PerSphere(model_, data_);
-  out.link_pairs = nearest.PerLink(model_, data_);
+  out.pairs = out.nearest->PerSphere(model_, data_);
+  out.link_pairs = out.nearest->PerLink(model_, data_);
   out.timings.nearest_pairs = MsSince(t);
   out.timings.total = MsSince(start);
 }

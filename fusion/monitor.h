@@ -47,6 +47,8 @@ struct MonitorTimings {
 struct MonitorResult {
   ObstacleMap map;
   std::vector<ObstacleSphere> obstacle_spheres;
+  /// The same spheres, searchable (the controller's obstacle input).
+  std::shared_ptr<const NearestObstacles> nearest;
   std::vector<SpherePair> pairs;         ///< Case 4: per robot sphere.
   std::vector<LinkPair> link_pairs;      ///< Cases 1–3: per link.
   std::vector<perception::LabelledFrame> labelled;  ///< Per sensor.

@@ -64,14 +64,21 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
       }
     }
   };
-  for (int r = 0; r <= last_ring; ++r) {
-    for (int dz = -r; dz <= r; ++dz) {
-      for (int dy = -r; dy <= r; ++dy) {
-        if (std::abs(dz) == r || std::abs(dy) == r) {
-          for (int dx = -r; dx <= r; ++dx) visit(q.x() + dx, q.y() + dy, q.z() + dz);
+  // Rings closer than the grid's box are empty: start at the box.
+  int first_ring = 0;
+  for (int a = 0; a < 3; ++a) first_ring = std::max({first_ring, lo_[a] - q[a], q[a] - hi_[a]});
+  for (int r = first_ring; r <= last_ring; ++r) {
+    // The ring's buckets (Chebyshev distance r from q) inside the grid.
+    const int z0 = std::max(q.z() - r, lo_.z()), z1 = std::min(q.z() + r, hi_.z());
+    const int y0 = std::max(q.y() - r, lo_.y()), y1 = std::min(q.y() + r, hi_.y());
+    const int x0 = std::max(q.x() - r, lo_.x()), x1 = std::min(q.x() + r, hi_.x());
+    for (int k = z0; k <= z1; ++k) {
+      for (int j = y0; j <= y1; ++j) {
+        if (std::abs(k - q.z()) == r || std::abs(j - q.y()) == r) {
+          for (int i = x0; i <= x1; ++i) visit(i, j, k);
         } else {
-          visit(q.x() - r, q.y() + dy, q.z() + dz);
-          if (r > 0) visit(q.x() + r, q.y() + dy, q.z() + dz);
+          visit(q.x() - r, j, k);
+          if (r > 0) visit(q.x() + r, j, k);
         }
       }
     }

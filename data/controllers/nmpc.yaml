@@ -16,13 +16,14 @@ nmpc:
   d_safety: 0.05
   T_safety: 0.2
   barrier_s_min: 0.001
-  row_activation_m: 0.1
+  obstacle_cost_range_m: 0.3
+  row_activation_m: 0.02
   obstacle_selection: case4
   budget_fraction: 0.8
   max_solves: 3
 ipopt:
   max_iterations: 100
-  tolerance: 1.0e-6
+  tolerance: 1.0e-4
   hessian: exact
   mu_strategy: adaptive
   mu_init: 0.1

@@ -4,6 +4,8 @@
 #include <sys/wait.h>
 
 #include <cstdlib>
+#include <set>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -132,6 +134,27 @@ TEST_F(CliTest, BenchKinematicsJsonHasTheCommonForm) {
   }
   ASSERT_EQ(j["ratios"].size(), 1u);
   EXPECT_EQ(j["ratios"][0]["baseline"], "reference_fk_spheres_jacobians");
+}
+
+TEST_F(CliTest, BenchControlJsonReportsEveryCase) {
+  const Output output = Run("bench control --json --steps 3 --variant-steps 2 --no-baselines");
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(output.out);
+  EXPECT_EQ(j["benchmark"], "control");
+  std::set<std::string> names;
+  for (const json& r : j["results"]) names.insert(r["name"].get<std::string>());
+  for (const char* name : {"static_case1_step", "static_case2_step", "static_case3_step", "static_case4_step",
+                           "approach_case4_step", "variant_configured_step", "variant_hessian_limited_memory_step"}) {
+    EXPECT_TRUE(names.count(name)) << name;
+  }
+  std::set<std::string> metrics;
+  for (const auto& [name, value] : j["metrics"].items()) metrics.insert(name);
+  for (const char* metric : {"static_case4_fallbacks", "static_case4_max_position_error_m",
+                             "static_case4_min_clearance_m", "static_case4_constraint_violations",
+                             "static_case4_ipopt_iterations_mean", "approach_case4_steps_over_budget"}) {
+    EXPECT_TRUE(metrics.count(metric)) << metric;
+  }
+  EXPECT_GE(j["ratios"].size(), 5u);
 }
 
 TEST_F(CliTest, InspectSummarisesTheRealLaserBag) {

@@ -1,5 +1,6 @@
 #include "control/nmpc_problem.h"
 
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -172,6 +173,33 @@ TEST_F(NmpcProblemTest, ShiftedPlanMovesEveryStepOneEarlier) {
   for (int k = 1; k <= settings_.Np; ++k) {
     const int from = std::min(k + 1, settings_.Np);
     EXPECT_EQ(shifted.segment(problem_->q_index(k), n), x.segment(problem_->q_index(from), n));
+  }
+}
+
+TEST(ObstacleBarrierTest, TheRangedCostEndsWithZeroValueAndSlope) {
+  const double c = 0.1, s_min = 1e-3, s_range = 0.2;
+  const Barrier inside = ObstacleBarrier(s_range - 1e-9, c, s_min, s_range);
+  EXPECT_NEAR(inside.value, 0.0, 1e-9);
+  EXPECT_NEAR(inside.d1, 0.0, 1e-6);
+  const Barrier beyond = ObstacleBarrier(s_range + 1e-9, c, s_min, s_range);
+  EXPECT_EQ(beyond.value, 0.0);
+  EXPECT_EQ(beyond.d1, 0.0);
+  // Below the range it falls monotonically, as c/s does.
+  double last = std::numeric_limits<double>::infinity();
+  for (double s = -0.01; s < s_range; s += 0.001) {
+    const Barrier b = ObstacleBarrier(s, c, s_min, s_range);
+    EXPECT_LT(b.value, last) << s;
+    EXPECT_LE(b.d1, 0.0) << s;
+    last = b.value;
+  }
+  // And its derivatives are those of its value.
+  for (double s : {-0.005, 0.0005, 0.01, 0.1}) {
+    const double h = 1e-7;
+    const Barrier b = ObstacleBarrier(s, c, s_min, s_range);
+    EXPECT_NEAR(b.d1, (ObstacleBarrier(s + h, c, s_min, s_range).value - ObstacleBarrier(s - h, c, s_min, s_range).value) / (2 * h),
+                1e-5 * std::abs(b.d1) + 1e-6) << s;
+    EXPECT_NEAR(b.d2, (ObstacleBarrier(s + h, c, s_min, s_range).d1 - ObstacleBarrier(s - h, c, s_min, s_range).d1) / (2 * h),
+                1e-5 * std::abs(b.d2) + 1e-4) << s;
   }
 }
 

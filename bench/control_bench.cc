@@ -1,0 +1,294 @@
+#include "bench/control_bench.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "control/baselines.h"
+#include "control/controller_config.h"
+#include "control/obstacle_selection.h"
+#include "fusion/nearest_obstacles.h"
+#include "fusion/reachability.h"
+#include "robot/loader.h"
+
+namespace vigil::bench {
+
+namespace {
+
+using Pose7 = Eigen::Matrix<double, 7, 1>;
+
+Pose7 HomePose(const robot::Model& model) {
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  return robot::EndEffectorPoseVector(model, data);
+}
+
+Eigen::Vector3d LinkOrigin(const robot::Model& model, const std::string& link) {
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  const int index = model.FindLink(link);
+  return index >= 0 ? data.p_WL[index] : data.p_WL[model.ee_link];
+}
+
+}  // namespace
+
+ControlScenario StaticGapScenario(const robot::Model& model) {
+  const Pose7 start = HomePose(model);
+  ControlScenario s;
+  s.name = "static";
+  s.duration_s = 20.0;
+  // 0.1 m/s forwards with a 5 cm vertical wave: the platform has to drive
+  // the arm through the gap while the end-effector follows.
+  s.reference = [start](double t) {
+    Pose7 y = start;
+    y[0] += 0.1 * t;
+    y[2] += 0.05 * std::sin(2 * M_PI * t / 10.0);
+    return y;
+  };
+  // Two groups of 10 cm cells beside the platform's path, 0.3 m thick, from
+  // the floor to 1.2 m; the gap between their inner centres is 1.6 m, which
+  // leaves the platform's spheres (half-width 0.563 m) 0.15 m on either side.
+  std::vector<Eigen::Vector3d> cells;
+  for (int ix = 0; ix < 7; ++ix) {
+    for (int iy = 0; iy < 3; ++iy) {
+      for (int iz = 0; iz < 12; ++iz) {
+        for (double side : {-1.0, 1.0}) {
+          cells.emplace_back(1.05 + 0.1 * ix, side * (0.80 + 0.1 * iy), 0.05 + 0.1 * iz);
+        }
+      }
+    }
+  }
+  s.obstacles = [cells](double) { return cells; };
+  return s;
+}
+
+ControlScenario ApproachScenario(const robot::Model& model) {
+  const Pose7 start = HomePose(model);
+  const Eigen::Vector3d elbow = LinkOrigin(model, "iiwa_link_4");
+  ControlScenario s;
+  s.name = "approach";
+  s.duration_s = 12.0;
+  s.reference = [start](double) { return start; };
+  // A 30 cm block (3×3×3 cells) comes from 1.3 m to the arm's left at
+  // 0.3 m/s until its centre is 0.25 m from the elbow (its nearest cells
+  // then overlap the elbow's spheres at home), stays 3 s, and leaves.
+  s.obstacles = [elbow](double t) {
+    const double in = (1.3 - 0.25) / 0.3;  // 3.5 s
+    double offset = 1.3;
+    if (t < in) {
+      offset = 1.3 - 0.3 * t;
+    } else if (t < in + 3.0) {
+      offset = 0.25;
+    } else {
+      offset = std::min(1.3, 0.25 + 0.3 * (t - in - 3.0));
+    }
+    std::vector<Eigen::Vector3d> cells;
+    for (int i = -1; i <= 1; ++i) {
+      for (int j = -1; j <= 1; ++j) {
+        for (int k = -1; k <= 1; ++k) cells.push_back(elbow + Eigen::Vector3d(0.1 * i, offset + 0.1 * j, 0.1 * k));
+      }
+    }
+    return cells;
+  };
+  return s;
+}
+
+ControlRunStats RunControlScenario(const robot::Model& model, control::Controller& controller,
+                                   const ControlScenario& scenario, double d_safety, int max_steps,
+                                   bool keep_trace) {
+  controller.Reset();
+  const double Ts = controller.Ts();
+  const double r_O = 0.5 * std::sqrt(3.0) * scenario.cell_m;
+  const std::vector<double> speed = fusion::SphereSpeedBounds(model);
+  robot::Data data(model);
+  Eigen::VectorXd q = model.home, v = Eigen::VectorXd::Zero(model.num_dofs());
+  ControlRunStats stats;
+  stats.min_clearance_m = std::numeric_limits<double>::infinity();
+  int steps = static_cast<int>(std::round(scenario.duration_s / Ts));
+  if (max_steps >= 0) steps = std::min(steps, max_steps);
+  double rows = 0;
+  for (int step = 0; step < steps; ++step) {
+    const double t = step * Ts;
+    robot::ForwardKinematics(model, data, q);
+    robot::ComputeSphereCentres(model, data);
+    // Obstacle spheres with T_O from the reachability bound (the
+    // monitoring's ReachabilityGrid gives the same for its cells).
+    std::vector<fusion::ObstacleSphere> spheres;
+    for (const Eigen::Vector3d& c : scenario.obstacles(t)) {
+      double t_reach = std::numeric_limits<double>::infinity();
+      for (int s = 0; s < model.num_spheres(); ++s) {
+        t_reach = std::min(t_reach, std::max(0.0, (c - data.p_WS.col(s)).norm() - model.spheres[s].radius - r_O) / speed[s]);
+      }
+      spheres.push_back({c, static_cast<float>(t_reach)});
+    }
+    const fusion::NearestObstacles obstacles(std::move(spheres), r_O, 0.3);
+    control::ControllerInput input;
+    input.time_s = t;
+    input.q = q;
+    input.v = v;
+    for (int k = 1; k <= controller.horizon(); ++k) input.y_ref.push_back(scenario.reference(t + k * Ts));
+    input.obstacles = &obstacles;
+    const control::ControlCommand command = controller.Step(input);
+    stats.step_ms.push_back(command.step_ms);
+    stats.iterations.push_back(command.iterations);
+    stats.fallbacks += command.is_fallback();
+    rows += command.active_rows;
+    v = command.v;
+    q += Ts * v;
+    // Judge the new state against the obstacles of the next instant.
+    robot::ForwardKinematics(model, data, q);
+    robot::ComputeSphereCentres(model, data);
+    const fusion::NearestObstacles next(
+        [&] {
+          std::vector<fusion::ObstacleSphere> s;
+          for (const Eigen::Vector3d& c : scenario.obstacles(t + Ts)) s.push_back({c, 0.0f});
+          return s;
+        }(),
+        r_O, 0.3);
+    const double clearance = control::MinimumClearance(model, data, next);
+    stats.min_clearance_m = std::min(stats.min_clearance_m, clearance);
+    bool self_violation = false;
+    for (const robot::SelfCollisionPair& pair : model.self_collision_pairs) {
+      self_violation |= (data.p_WS.col(pair.a) - data.p_WS.col(pair.b)).norm() < pair.min_distance - 1e-4;
+    }
+    stats.constraint_violations += clearance < d_safety - 1e-4 || self_violation;
+    stats.collisions += clearance < 0.0;
+    const double error = (robot::EndEffectorPoseVector(model, data).head<3>() - scenario.reference(t + Ts).head<3>()).norm();
+    stats.max_position_error_m = std::max(stats.max_position_error_m, error);
+    stats.final_position_error_m = error;
+    ++stats.steps;
+    if (keep_trace) {
+      stats.trace.push_back({t + Ts, error, clearance, command.iterations, command.active_rows, command.step_ms,
+                             command.source, q});
+    }
+  }
+  stats.mean_active_rows = stats.steps ? rows / stats.steps : 0.0;
+  return stats;
+}
+
+namespace {
+
+void AddRun(Report& report, const std::string& name, const ControlRunStats& stats, bool details = true) {
+  report.results.push_back(Summarise(name + "_step", "ms", stats.step_ms));
+  if (!details) return;
+  const double iterations = std::accumulate(stats.iterations.begin(), stats.iterations.end(), 0.0);
+  report.metrics.push_back({name + "_ipopt_iterations_mean", stats.steps ? iterations / stats.steps : 0.0});
+  report.metrics.push_back(
+      {name + "_ipopt_iterations_max",
+       stats.iterations.empty() ? 0.0 : double(*std::max_element(stats.iterations.begin(), stats.iterations.end()))});
+  report.metrics.push_back({name + "_fallbacks", double(stats.fallbacks)});
+  report.metrics.push_back({name + "_fallback_percent", stats.steps ? 100.0 * stats.fallbacks / stats.steps : 0.0});
+  report.metrics.push_back({name + "_max_position_error_m", stats.max_position_error_m});
+  report.metrics.push_back({name + "_min_clearance_m", stats.min_clearance_m});
+  report.metrics.push_back({name + "_constraint_violations", double(stats.constraint_violations)});
+  report.metrics.push_back({name + "_collisions", double(stats.collisions)});
+  report.metrics.push_back({name + "_active_rows_mean", stats.mean_active_rows});
+  report.metrics.push_back({name + "_steps", double(stats.steps)});
+}
+
+}  // namespace
+
+Report RunControlBench(const ControlBenchOptions& options) {
+  robot::RobotLoadOptions load;
+  load.load_meshes = false;
+  const robot::Model model = robot::LoadRobot(options.robot, load);
+  const control::ControllerConfig config = control::LoadControllerConfig(options.controller);
+  const double d_s = config.nmpc.nmpc.d_safety;
+  const ControlScenario gap = StaticGapScenario(model);
+  const ControlScenario approach = ApproachScenario(model);
+  const double budget_ms = 1e3 * config.nmpc.budget_fraction * config.nmpc.nmpc.Ts;
+
+  Report report;
+  report.benchmark = "control";
+  for (int c = 1; c <= 4; ++c) {
+    control::NmpcControllerOptions o = config.nmpc;
+    o.selection = static_cast<control::ObstacleSelection>(c);
+    control::NmpcController nmpc(model, o);
+    const ControlRunStats stats = RunControlScenario(model, nmpc, gap, d_s, options.max_steps);
+    const std::string name = "static_case" + std::to_string(c);
+    AddRun(report, name, stats);
+    const int over = static_cast<int>(std::count_if(stats.step_ms.begin(), stats.step_ms.end(),
+                                                    [&](double ms) { return ms > budget_ms; }));
+    report.metrics.push_back({name + "_steps_over_budget", double(over)});
+  }
+  {
+    control::NmpcControllerOptions o = config.nmpc;
+    o.selection = control::ObstacleSelection::kCase4;
+    control::NmpcController nmpc(model, o);
+    const ControlRunStats stats = RunControlScenario(model, nmpc, approach, d_s, options.max_steps);
+    AddRun(report, "approach_case4", stats);
+    const int over = static_cast<int>(std::count_if(stats.step_ms.begin(), stats.step_ms.end(),
+                                                    [&](double ms) { return ms > budget_ms; }));
+    report.metrics.push_back({"approach_case4_steps_over_budget", double(over)});
+  }
+  report.metrics.push_back({"step_budget_ms", budget_ms});
+
+  if (options.variants) {
+    // Each Ipopt choice against the configured one, on the same first steps
+    // of the static case-4 run, in this process.
+    // The slow ones (hundreds of ms per step) run the first `slow_steps`
+    // only, against the configured options on those same steps.
+    struct Variant {
+      std::string name;
+      std::function<void(control::NmpcControllerOptions&)> apply;
+      bool slow = false;
+    };
+    const std::vector<Variant> variants = {
+        {"configured", [](control::NmpcControllerOptions&) {}},
+        {"configured_short", [](control::NmpcControllerOptions&) {}, true},
+        {"hessian_limited_memory", [](control::NmpcControllerOptions& o) { o.ipopt.hessian = "limited-memory"; }, true},
+        {"mu_monotone", [](control::NmpcControllerOptions& o) { o.ipopt.mu_strategy = "monotone"; }},
+        {"mu_init_1e-3", [](control::NmpcControllerOptions& o) { o.ipopt.mu_init = 1e-3; }},
+        {"bound_push_1e-6", [](control::NmpcControllerOptions& o) { o.ipopt.bound_push = 1e-6; }},
+        {"fast_steps", [](control::NmpcControllerOptions& o) { o.ipopt.fast_steps = !o.ipopt.fast_steps; }},
+        {"obstacle_cost_literal", [](control::NmpcControllerOptions& o) { o.nmpc.obstacle_cost_range_m = -1.0; }},
+        {"all_rows", [](control::NmpcControllerOptions& o) { o.nmpc.row_activation_m = -1.0; }, true},
+        {"rows_within_0.1", [](control::NmpcControllerOptions& o) { o.nmpc.row_activation_m = 0.1; }},
+        {"tolerance_1e-6", [](control::NmpcControllerOptions& o) { o.ipopt.tolerance = 1e-6; }},
+    };
+    // Round robin, `variant_rounds` times, so that the machine's drift
+    // spreads over every variant alike; the samples of all rounds are pooled.
+    std::vector<ControlRunStats> pooled(variants.size());
+    for (int round = 0; round < options.variant_rounds; ++round) {
+      for (size_t v = 0; v < variants.size(); ++v) {
+        control::NmpcControllerOptions o = config.nmpc;
+        o.selection = control::ObstacleSelection::kCase4;
+        o.budget_fraction = 0;  // a variant may be slow; it is measured, not cut off
+        variants[v].apply(o);
+        control::NmpcController nmpc(model, o);
+        const int steps = variants[v].slow ? std::min(options.slow_variant_steps, options.variant_steps)
+                                           : options.variant_steps;
+        const ControlRunStats stats = RunControlScenario(model, nmpc, gap, d_s, steps);
+        ControlRunStats& all = pooled[v];
+        all.step_ms.insert(all.step_ms.end(), stats.step_ms.begin(), stats.step_ms.end());
+        all.iterations.insert(all.iterations.end(), stats.iterations.begin(), stats.iterations.end());
+        all.steps += stats.steps;
+        all.fallbacks += stats.fallbacks;
+        all.max_position_error_m = std::max(all.max_position_error_m, stats.max_position_error_m);
+      }
+    }
+    for (size_t v = 0; v < variants.size(); ++v) {
+      const ControlRunStats& stats = pooled[v];
+      const std::string name = "variant_" + variants[v].name;
+      AddRun(report, name, stats, false);
+      const double iterations = std::accumulate(stats.iterations.begin(), stats.iterations.end(), 0.0);
+      report.metrics.push_back({name + "_ipopt_iterations_mean", stats.steps ? iterations / stats.steps : 0.0});
+      report.metrics.push_back({name + "_fallbacks", double(stats.fallbacks)});
+      report.metrics.push_back({name + "_max_position_error_m", stats.max_position_error_m});
+      if (variants[v].name.rfind("configured", 0) != 0) {
+        report.AddRatio(name + "_step", variants[v].slow ? "variant_configured_short_step" : "variant_configured_step");
+      }
+    }
+  }
+
+  if (options.baselines) {
+    control::PotentialFieldController pf(model, config.potential_field);
+    AddRun(report, "static_potential_field", RunControlScenario(model, pf, gap, d_s, options.max_steps));
+    control::SeparationMonitoringController ssm(model, config.separation_monitoring);
+    AddRun(report, "static_separation_monitoring", RunControlScenario(model, ssm, gap, d_s, options.max_steps));
+  }
+  return report;
+}
+
+}  // namespace vigil::bench

@@ -1,0 +1,94 @@
+#pragma once
+/// @file
+/// Vigil's public entry point: the whole dataflow of one control step, in
+/// the paper's order —
+///   sensors → self-filter → per-sensor update → fusion → reachability →
+///   nearest pairs → controller —
+/// with every stage timed. Embed it as a perception front end: feed the
+/// latest frame of each sensor and the joint state; get back the obstacle
+/// map, the robot–obstacle sphere pairs and the velocity command.
+///
+/// @code
+///   vigil::robot::Model model = vigil::robot::LoadRobot("robot.yaml");
+///   vigil::perception::SensorRig rig = vigil::perception::LoadSensorRig("rig.yaml", model);
+///   vigil::pipeline::Pipeline pipeline(model, rig,
+///       vigil::control::LoadControllerConfig("nmpc.yaml"));
+///   // every Ts:
+///   const vigil::pipeline::StepOutput& out = pipeline.Step(frames, q, v, t, y_ref);
+///   send(out.command.v);                // or out.command.platform + arm
+///   use(out.monitor.map, out.monitor.pairs);
+/// @endcode
+///
+/// The robot and rig must outlive the pipeline. One Step at a time; the
+/// stages use TBB internally (per sensor, per grid slab).
+
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "control/controller.h"
+#include "control/controller_config.h"
+#include "fusion/monitor.h"
+#include "perception/frame.h"
+#include "perception/sensor.h"
+#include "raycast/robot_scene.h"
+#include "raycast/scene.h"
+#include "robot/model.h"
+
+namespace vigil::pipeline {
+
+/// Wall time of every stage of one step [ms], in pipeline order.
+struct StageTimings {
+  fusion::MonitorTimings monitoring;  ///< self-filter … nearest pairs.
+  double control = 0.0;
+  double total = 0.0;
+
+  std::vector<std::pair<std::string, double>> Named() const;
+};
+
+struct StepOutput {
+  fusion::MonitorResult monitor;  ///< Map, obstacle spheres, pairs, per-sensor results.
+  control::ControlCommand command;
+  StageTimings timings;
+};
+
+struct PipelineOptions {
+  fusion::MonitorOptions monitor;
+};
+
+class Pipeline {
+ public:
+  /// Builds the robot's Embree scene from its meshes.
+  Pipeline(const robot::Model& model, const perception::SensorRig& rig,
+           const control::ControllerConfig& controller, const PipelineOptions& options = {});
+  ~Pipeline();
+
+  /// One control step at time t: frames[s] is sensor s's latest frame
+  /// (empty values: none this step), q and v the measured joint state,
+  /// y_ref the end-effector reference at t + k·Ts, k = 1 … horizon().
+  /// @throws InputError for frames that do not match their sensors.
+  const StepOutput& Step(const std::vector<perception::DepthFrame>& frames, const Eigen::VectorXd& q,
+                         const Eigen::VectorXd& v, double t_s,
+                         const std::vector<Eigen::Matrix<double, 7, 1>>& y_ref);
+
+  int horizon() const { return controller_->horizon(); }
+  double Ts() const { return controller_->Ts(); }
+  const control::Controller& controller() const { return *controller_; }
+  raycast::RobotScene& robot_scene() { return *robot_scene_; }
+  const robot::Model& model() const { return model_; }
+  const perception::SensorRig& rig() const { return rig_; }
+
+ private:
+  const robot::Model& model_;
+  const perception::SensorRig& rig_;
+  raycast::Device device_;
+  std::unique_ptr<raycast::RobotScene> robot_scene_;
+  std::unique_ptr<fusion::Monitor> monitor_;
+  std::unique_ptr<control::Controller> controller_;
+  StepOutput out_;
+};
+
+}  // namespace vigil::pipeline
