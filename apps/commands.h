@@ -14,6 +14,7 @@ void RegisterRobotCommands(CLI::App& app);
 void RegisterBenchCommands(CLI::App& app);
 void RegisterInspectCommand(CLI::App& app);
 void RegisterMonitorCommand(CLI::App& app);
+void RegisterSimCommand(CLI::App& app);
 
 /// A file of the embedded default data, e.g. DataPath("worlds/cell.yaml").
 std::string DataPath(const std::string& relative);

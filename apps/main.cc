@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
   vigil::apps::RegisterRobotCommands(app);
   vigil::apps::RegisterInspectCommand(app);
   vigil::apps::RegisterMonitorCommand(app);
+  vigil::apps::RegisterSimCommand(app);
   vigil::apps::RegisterBenchCommands(app);
   try {
     app.parse(argc, argv);

@@ -83,8 +83,9 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
     filter_.Apply(frames[s], X_WS, robot_, data_, out.labelled[s]);
     filter_ms[s] = MsSince(ts);
     ts = Clock::now();
-    ClassifyCells(rig_.sensors[s], frames[s], out.labelled[s], grid, &close, options_.classify,
-                  scratch_[s], volume);
+    ClassifyOptions classify = options_.classify;
+    classify.floor_z_m = grid.origin_W.z();  // the grid's lowest face
+    ClassifyCells(rig_.sensors[s], frames[s], out.labelled[s], grid, &close, classify, scratch_[s], volume);
     classify_ms[s] = MsSince(ts);
   });
   // Sensors run concurrently: report the summed work of each stage.

@@ -16,7 +16,7 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 // Per ray: the nearest obstacle return, the robot surface, and how far the
 // ray proves space free.
 void BuildChannels(const perception::Sensor& sensor, const perception::DepthFrame& frame,
-                   const perception::LabelledFrame& labelled, ClassifyScratch& scratch) {
+                   const perception::LabelledFrame& labelled, double floor_z_m, ClassifyScratch& scratch) {
   const int n = frame.num_rays();
   scratch.obstacle.resize(n);
   scratch.limit.resize(n);
@@ -29,6 +29,19 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     scratch.robot[i] = robot;
     const float seen = label == perception::PixelLabel::kNoReturn ? max_range : frame.values[i];
     scratch.limit[i] = std::min(seen, robot);
+  }
+  // Floor returns: a return below the grid's floor on a downward ray
+  // occupies no cell of the grid, and all it occludes lies lower still,
+  // outside the grid; it still proves the space in front of it free. As an
+  // obstacle return it would only turn the cells whose footprint it shares
+  // with nearer pixels into "occluded" (the min-mipmap is conservative):
+  // phantom obstacles along the platform's edges.
+  if (std::isfinite(floor_z_m)) {
+    const double sensor_z = labelled.X_WS.translation().z();
+    for (size_t p = 0; p < labelled.obstacle_points_W.size(); ++p) {
+      const double z = labelled.obstacle_points_W[p].z();
+      if (z < floor_z_m && z < sensor_z) scratch.obstacle[labelled.obstacle_rays[p]] = kInf;
+    }
   }
 }
 
@@ -118,7 +131,7 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   out.sensor = labelled.sensor;
   out.stamp_s = labelled.stamp_s;
   out.cells.assign(grid.num_cells(), CellClass::kUnseen);
-  BuildChannels(sensor, frame, labelled, scratch);
+  BuildChannels(sensor, frame, labelled, options.floor_z_m, scratch);
   const bool camera = sensor.type == perception::SensorType::kDepthCamera;
   if (camera) {
     scratch.obstacle_min.Build(scratch.obstacle.data(), frame.width, frame.height);

@@ -24,6 +24,7 @@
 /// The cost is O(cells), independent of the number of rays.
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "kernels/min_pyramid.h"
@@ -53,6 +54,10 @@ struct ClassifyOptions {
   /// Returns within this many noise σ (the sensor's NoiseModel at the cell's
   /// far end) beyond a cell still count as in it, and never prove it free.
   double noise_sigmas = 3.0;
+  /// The grid's floor (world z) [m]: obstacle returns below it on
+  /// downward rays are floor, which frees the space in front of it but
+  /// occupies and occludes nothing inside the grid. −inf: none.
+  double floor_z_m = -std::numeric_limits<double>::infinity();
 };
 
 /// Reusable per-thread scratch for ClassifyCells.

@@ -3,8 +3,9 @@
 # `vigil sim`.
 add_library(vigil_pipeline
   pipeline.cc
+  sim.cc
 )
 add_library(vigil::pipeline ALIAS vigil_pipeline)
 target_include_directories(vigil_pipeline PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(vigil_pipeline PUBLIC vigil::fusion vigil::control vigil::perception vigil::raycast
-  PRIVATE TBB::tbb)
+  PRIVATE TBB::tbb yaml-cpp nlohmann_json::nlohmann_json)

@@ -78,6 +78,8 @@ class Pipeline {
   double Ts() const { return controller_->Ts(); }
   const control::Controller& controller() const { return *controller_; }
   raycast::RobotScene& robot_scene() { return *robot_scene_; }
+  /// The Embree device of the robot's scene (a simulated world shares it).
+  const raycast::Device& device() const { return device_; }
   const robot::Model& model() const { return model_; }
   const perception::SensorRig& rig() const { return rig_; }
 

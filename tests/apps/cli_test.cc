@@ -3,7 +3,9 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <filesystem>
 #include <set>
 #include <string>
 
@@ -155,6 +157,34 @@ TEST_F(CliTest, BenchControlJsonReportsEveryCase) {
     EXPECT_TRUE(metrics.count(metric)) << metric;
   }
   EXPECT_GE(j["ratios"].size(), 5u);
+}
+
+TEST_F(CliTest, SimWritesMetricsAndASummary) {
+  const std::filesystem::path out = dir_.path() / "sim";
+  const Output output =
+      Run(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/paper_static_case4.yaml --steps 4 --out " + out.string());
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const std::string csv = testing::ReadFile(out / "metrics.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5);  // header + 4 steps
+  for (const char* column : {"position_error_m", "orientation_error_deg", "min_distance_m", "source",
+                             "self_filter_ms", "classification_ms", "control_ms", "total_ms"}) {
+    EXPECT_NE(csv.find(column), std::string::npos) << column;
+  }
+  const json j = json::parse(testing::ReadFile(out / "summary.json"));
+  EXPECT_EQ(j["scenario"], "paper_static_case4");
+  EXPECT_EQ(j["steps"], 4);
+  EXPECT_EQ(j["collisions"], 0);
+  EXPECT_EQ(j["fallbacks"], 0);  // the controller solves from the first step on
+  EXPECT_GT(j["min_distance_m"].get<double>(), 0.3);
+  EXPECT_LT(j["max_position_error_m"].get<double>(), 0.01);
+  EXPECT_TRUE(j["stages_ms"].contains("nearest_pairs"));
+  EXPECT_TRUE(j["stages_ms"].contains("control"));
+}
+
+TEST_F(CliTest, SimBadScenariosGiveOneLine) {
+  ExpectOneLineError("sim /nonexistent/s.yaml --out " + (dir_.path() / "x").string(), {"/nonexistent/s.yaml"});
+  const std::filesystem::path bad = dir_.Write("bad.yaml", "name: x\nrobot: r.yaml\nrig: s.yaml\ncontroller: c.yaml\nspeed: 3\n");
+  ExpectOneLineError("sim " + bad.string() + " --out " + (dir_.path() / "x").string(), {"bad.yaml:5", "speed"});
 }
 
 TEST_F(CliTest, InspectSummarisesTheRealLaserBag) {

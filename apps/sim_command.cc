@@ -1,0 +1,60 @@
+// `vigil sim <scenario.yaml> --out DIR`: the closed loop in simulation
+// (pipeline/sim.h) — simulated sensors, the whole pipeline, the robot
+// integrated kinematically — with per-step metrics and a summary.
+
+#include <unistd.h>
+
+#include <iostream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "pipeline/sim.h"
+#include "robot/errors.h"
+
+namespace vigil::apps {
+
+namespace {
+struct SimArgs {
+  std::string scenario;
+  std::string out;
+  std::string controller;
+  int runs = 1;
+  int steps = -1;
+};
+}  // namespace
+
+void RegisterSimCommand(CLI::App& app) {
+  auto args = std::make_shared<SimArgs>();
+  CLI::App* sim = app.add_subcommand(
+      "sim", "Run a scenario in closed loop: simulated sensors, perception and the controller; writes "
+             "DIR/metrics.csv and DIR/summary.json");
+  sim->add_option("scenario", args->scenario, "Scenario YAML (data/scenarios/)")->required();
+  sim->add_option("--out", args->out, "Output folder")->required();
+  sim->add_option("--controller", args->controller, "Controller YAML instead of the scenario's");
+  sim->add_option("--runs", args->runs, "Seeded runs of a random scenario")->check(CLI::Range(1, 100000));
+  sim->add_option("--steps", args->steps, "Stop after this many steps")->check(CLI::Range(1, 10000000));
+  sim->callback([args] {
+    const pipeline::Scenario scenario = pipeline::LoadScenario(args->scenario);
+    pipeline::SimOptions options;
+    options.out = args->out;
+    options.controller_override = args->controller;
+    options.runs = args->runs;
+    options.max_steps = args->steps;
+    options.progress = isatty(STDERR_FILENO);
+    const std::vector<pipeline::SimSummary> summaries = pipeline::RunSimulation(scenario, options);
+    int collisions = 0;
+    double max_error = 0, min_distance = 1e9;
+    for (const auto& s : summaries) {
+      collisions += s.collisions;
+      max_error = std::max(max_error, s.max_position_error_m);
+      min_distance = std::min(min_distance, s.min_distance_m);
+    }
+    std::cout << scenario.name << ": " << summaries.size() << " run(s), max position error "
+              << 100 * max_error << " cm, min distance " << min_distance << " m, " << collisions
+              << " colliding steps; wrote " << args->out << "/metrics.csv and summary.json\n";
+  });
+}
+
+}  // namespace vigil::apps

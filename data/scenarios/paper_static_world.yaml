@@ -1,0 +1,80 @@
+# The Fig. 4 set-up of the paper: two groups of obstacle spheres beside the
+# platform's path; the end-effector reference passes between them. Each
+# group is 3 x 3 x 4 spheres of 10 cm radius, 0.2 m apart, from the floor
+# to 1.2 m; the inner faces are 1.3 m apart (0.07 m more than the
+# platform's sphere model on either side, with the 10 cm map's
+# conservative cells).
+objects:
+  - {name: floor, plane: {normal: [0, 0, 1]}}
+  - {name: left_000, sphere: {radius: 0.1}, xyz: [1.20, 0.85, 0.10]}
+  - {name: left_001, sphere: {radius: 0.1}, xyz: [1.20, 0.85, 0.40]}
+  - {name: left_002, sphere: {radius: 0.1}, xyz: [1.20, 0.85, 0.70]}
+  - {name: left_003, sphere: {radius: 0.1}, xyz: [1.20, 0.85, 1.00]}
+  - {name: left_010, sphere: {radius: 0.1}, xyz: [1.20, 1.05, 0.10]}
+  - {name: left_011, sphere: {radius: 0.1}, xyz: [1.20, 1.05, 0.40]}
+  - {name: left_012, sphere: {radius: 0.1}, xyz: [1.20, 1.05, 0.70]}
+  - {name: left_013, sphere: {radius: 0.1}, xyz: [1.20, 1.05, 1.00]}
+  - {name: left_020, sphere: {radius: 0.1}, xyz: [1.20, 1.25, 0.10]}
+  - {name: left_021, sphere: {radius: 0.1}, xyz: [1.20, 1.25, 0.40]}
+  - {name: left_022, sphere: {radius: 0.1}, xyz: [1.20, 1.25, 0.70]}
+  - {name: left_023, sphere: {radius: 0.1}, xyz: [1.20, 1.25, 1.00]}
+  - {name: left_100, sphere: {radius: 0.1}, xyz: [1.40, 0.85, 0.10]}
+  - {name: left_101, sphere: {radius: 0.1}, xyz: [1.40, 0.85, 0.40]}
+  - {name: left_102, sphere: {radius: 0.1}, xyz: [1.40, 0.85, 0.70]}
+  - {name: left_103, sphere: {radius: 0.1}, xyz: [1.40, 0.85, 1.00]}
+  - {name: left_110, sphere: {radius: 0.1}, xyz: [1.40, 1.05, 0.10]}
+  - {name: left_111, sphere: {radius: 0.1}, xyz: [1.40, 1.05, 0.40]}
+  - {name: left_112, sphere: {radius: 0.1}, xyz: [1.40, 1.05, 0.70]}
+  - {name: left_113, sphere: {radius: 0.1}, xyz: [1.40, 1.05, 1.00]}
+  - {name: left_120, sphere: {radius: 0.1}, xyz: [1.40, 1.25, 0.10]}
+  - {name: left_121, sphere: {radius: 0.1}, xyz: [1.40, 1.25, 0.40]}
+  - {name: left_122, sphere: {radius: 0.1}, xyz: [1.40, 1.25, 0.70]}
+  - {name: left_123, sphere: {radius: 0.1}, xyz: [1.40, 1.25, 1.00]}
+  - {name: left_200, sphere: {radius: 0.1}, xyz: [1.60, 0.85, 0.10]}
+  - {name: left_201, sphere: {radius: 0.1}, xyz: [1.60, 0.85, 0.40]}
+  - {name: left_202, sphere: {radius: 0.1}, xyz: [1.60, 0.85, 0.70]}
+  - {name: left_203, sphere: {radius: 0.1}, xyz: [1.60, 0.85, 1.00]}
+  - {name: left_210, sphere: {radius: 0.1}, xyz: [1.60, 1.05, 0.10]}
+  - {name: left_211, sphere: {radius: 0.1}, xyz: [1.60, 1.05, 0.40]}
+  - {name: left_212, sphere: {radius: 0.1}, xyz: [1.60, 1.05, 0.70]}
+  - {name: left_213, sphere: {radius: 0.1}, xyz: [1.60, 1.05, 1.00]}
+  - {name: left_220, sphere: {radius: 0.1}, xyz: [1.60, 1.25, 0.10]}
+  - {name: left_221, sphere: {radius: 0.1}, xyz: [1.60, 1.25, 0.40]}
+  - {name: left_222, sphere: {radius: 0.1}, xyz: [1.60, 1.25, 0.70]}
+  - {name: left_223, sphere: {radius: 0.1}, xyz: [1.60, 1.25, 1.00]}
+  - {name: right_000, sphere: {radius: 0.1}, xyz: [1.20, -0.85, 0.10]}
+  - {name: right_001, sphere: {radius: 0.1}, xyz: [1.20, -0.85, 0.40]}
+  - {name: right_002, sphere: {radius: 0.1}, xyz: [1.20, -0.85, 0.70]}
+  - {name: right_003, sphere: {radius: 0.1}, xyz: [1.20, -0.85, 1.00]}
+  - {name: right_010, sphere: {radius: 0.1}, xyz: [1.20, -1.05, 0.10]}
+  - {name: right_011, sphere: {radius: 0.1}, xyz: [1.20, -1.05, 0.40]}
+  - {name: right_012, sphere: {radius: 0.1}, xyz: [1.20, -1.05, 0.70]}
+  - {name: right_013, sphere: {radius: 0.1}, xyz: [1.20, -1.05, 1.00]}
+  - {name: right_020, sphere: {radius: 0.1}, xyz: [1.20, -1.25, 0.10]}
+  - {name: right_021, sphere: {radius: 0.1}, xyz: [1.20, -1.25, 0.40]}
+  - {name: right_022, sphere: {radius: 0.1}, xyz: [1.20, -1.25, 0.70]}
+  - {name: right_023, sphere: {radius: 0.1}, xyz: [1.20, -1.25, 1.00]}
+  - {name: right_100, sphere: {radius: 0.1}, xyz: [1.40, -0.85, 0.10]}
+  - {name: right_101, sphere: {radius: 0.1}, xyz: [1.40, -0.85, 0.40]}
+  - {name: right_102, sphere: {radius: 0.1}, xyz: [1.40, -0.85, 0.70]}
+  - {name: right_103, sphere: {radius: 0.1}, xyz: [1.40, -0.85, 1.00]}
+  - {name: right_110, sphere: {radius: 0.1}, xyz: [1.40, -1.05, 0.10]}
+  - {name: right_111, sphere: {radius: 0.1}, xyz: [1.40, -1.05, 0.40]}
+  - {name: right_112, sphere: {radius: 0.1}, xyz: [1.40, -1.05, 0.70]}
+  - {name: right_113, sphere: {radius: 0.1}, xyz: [1.40, -1.05, 1.00]}
+  - {name: right_120, sphere: {radius: 0.1}, xyz: [1.40, -1.25, 0.10]}
+  - {name: right_121, sphere: {radius: 0.1}, xyz: [1.40, -1.25, 0.40]}
+  - {name: right_122, sphere: {radius: 0.1}, xyz: [1.40, -1.25, 0.70]}
+  - {name: right_123, sphere: {radius: 0.1}, xyz: [1.40, -1.25, 1.00]}
+  - {name: right_200, sphere: {radius: 0.1}, xyz: [1.60, -0.85, 0.10]}
+  - {name: right_201, sphere: {radius: 0.1}, xyz: [1.60, -0.85, 0.40]}
+  - {name: right_202, sphere: {radius: 0.1}, xyz: [1.60, -0.85, 0.70]}
+  - {name: right_203, sphere: {radius: 0.1}, xyz: [1.60, -0.85, 1.00]}
+  - {name: right_210, sphere: {radius: 0.1}, xyz: [1.60, -1.05, 0.10]}
+  - {name: right_211, sphere: {radius: 0.1}, xyz: [1.60, -1.05, 0.40]}
+  - {name: right_212, sphere: {radius: 0.1}, xyz: [1.60, -1.05, 0.70]}
+  - {name: right_213, sphere: {radius: 0.1}, xyz: [1.60, -1.05, 1.00]}
+  - {name: right_220, sphere: {radius: 0.1}, xyz: [1.60, -1.25, 0.10]}
+  - {name: right_221, sphere: {radius: 0.1}, xyz: [1.60, -1.25, 0.40]}
+  - {name: right_222, sphere: {radius: 0.1}, xyz: [1.60, -1.25, 0.70]}
+  - {name: right_223, sphere: {radius: 0.1}, xyz: [1.60, -1.25, 1.00]}

@@ -1,0 +1,349 @@
+#include "pipeline/sim.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <limits>
+#include <random>
+
+#include <nlohmann/json.hpp>
+
+#include "perception/sensor_yaml.h"
+#include "perception/simulator.h"
+#include "pipeline/pipeline.h"
+#include "robot/errors.h"
+#include "robot/loader.h"
+#include "robot/yaml_reader.h"
+
+namespace vigil::pipeline {
+
+namespace {
+
+using Pose7 = Eigen::Matrix<double, 7, 1>;
+
+double SegmentPointDistance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
+}
+
+// Distance from p to the object's surface (negative inside for boxes,
+// spheres and capsules); +inf for planes and meshes.
+double ObjectDistance(const perception::WorldObject& o, double t_s, const Eigen::Vector3d& p) {
+  using Kind = perception::WorldObject::Kind;
+  switch (o.kind) {
+    case Kind::kPlane:
+    case Kind::kMesh:
+      return std::numeric_limits<double>::infinity();
+    case Kind::kBox: {
+      const Eigen::Vector3d local = o.X_WO.inverse() * p;
+      const Eigen::Vector3d half = 0.5 * o.size;
+      const Eigen::Vector3d q = local.cwiseAbs() - half;
+      const double outside = q.cwiseMax(0.0).norm();
+      return outside > 0 ? outside : q.maxCoeff();
+    }
+    case Kind::kSphere:
+      return (p - o.X_WO.translation()).norm() - o.size.x();
+    case Kind::kCapsule:
+      return SegmentPointDistance(o.capsule.p0, o.capsule.p1, p) - o.capsule.radius;
+    case Kind::kHuman: {
+      double d = std::numeric_limits<double>::infinity();
+      for (const perception::Capsule& c : o.human.CapsulesAt(t_s)) {
+        d = std::min(d, SegmentPointDistance(c.p0, c.p1, p) - c.radius);
+      }
+      return d;
+    }
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+template <typename T>
+std::array<double, 3> Stats(std::vector<T> v) {
+  if (v.empty()) return {0, 0, 0};
+  std::sort(v.begin(), v.end());
+  const auto rank = [&](double p) { return v[std::min(v.size() - 1, size_t(std::ceil(p * v.size())) - 1)]; };
+  return {double(rank(0.5)), double(rank(0.99)), double(v.back())};
+}
+
+}  // namespace
+
+double TrueMinimumDistance(const robot::Model& model, const robot::Data& data, const perception::World& world,
+                           double t_s) {
+  double d = std::numeric_limits<double>::infinity();
+  for (const perception::WorldObject& o : world.objects) {
+    for (int s = 0; s < model.num_spheres(); ++s) {
+      d = std::min(d, ObjectDistance(o, t_s, data.p_WS.col(s)) - model.spheres[s].radius);
+    }
+  }
+  return d;
+}
+
+Pose7 Scenario::Reference(const Pose7& y0, double t_s) const {
+  Pose7 y = y0;
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  if (!reference.empty()) {
+    if (t_s <= reference.front().t_s) {
+      offset = reference.front().offset_m;
+    } else if (t_s >= reference.back().t_s) {
+      offset = reference.back().offset_m;
+    } else {
+      for (size_t i = 1; i < reference.size(); ++i) {
+        if (t_s <= reference[i].t_s) {
+          const double a = (t_s - reference[i - 1].t_s) / (reference[i].t_s - reference[i - 1].t_s);
+          offset = (1 - a) * reference[i - 1].offset_m + a * reference[i].offset_m;
+          break;
+        }
+      }
+    }
+  }
+  offset += wave_amplitude_m * std::sin(2 * M_PI * t_s / wave_period_s);
+  y.head<3>() += offset;
+  return y;
+}
+
+Scenario LoadScenario(const std::filesystem::path& file) {
+  const YamlReader yaml(file);
+  const YAML::Node root = yaml.Load();
+  yaml.CheckKeys(root, "scenario", {"name", "robot", "rig", "world", "controller", "duration", "seed", "noise",
+                                    "resolution", "floor_clearance", "reference", "random", "obstacle_selection"});
+  Scenario s;
+  s.file = file;
+  s.name = root["name"] ? yaml.String(root["name"], "name") : file.stem().string();
+  s.robot = yaml.Path(yaml.String(yaml.Required(root, "robot"), "robot"));
+  s.rig = yaml.Path(yaml.String(yaml.Required(root, "rig"), "rig"));
+  s.controller = yaml.Path(yaml.String(yaml.Required(root, "controller"), "controller"));
+  if (root["world"]) s.world = yaml.Path(yaml.String(root["world"], "world"));
+  if (root["duration"]) s.duration_s = yaml.Positive(root["duration"], "duration");
+  if (root["seed"]) s.seed = static_cast<std::uint64_t>(yaml.Integer(root["seed"], "seed"));
+  if (root["noise"]) s.noise = yaml.Bool(root["noise"], "noise");
+  if (root["resolution"]) s.resolution_m = yaml.Positive(root["resolution"], "resolution");
+  if (root["floor_clearance"]) s.floor_clearance_m = yaml.Number(root["floor_clearance"], "floor_clearance");
+  if (const YAML::Node ref = root["reference"]) {
+    yaml.CheckKeys(ref, "reference", {"waypoints", "wave"});
+    if (const YAML::Node w = ref["waypoints"]) {
+      if (!w.IsSequence() || w.size() == 0) yaml.Fail(w, "waypoints", "expected a list of {t, offset}");
+      for (const YAML::Node& p : w) {
+        yaml.CheckKeys(p, "waypoint", {"t", "offset"});
+        ReferenceWaypoint wp{yaml.Number(yaml.Required(p, "t"), "t"), yaml.Vector3(yaml.Required(p, "offset"), "offset")};
+        if (!s.reference.empty() && wp.t_s <= s.reference.back().t_s) {
+          yaml.Fail(p, "t", "waypoint times must increase");
+        }
+        s.reference.push_back(wp);
+      }
+    }
+    if (const YAML::Node wave = ref["wave"]) {
+      yaml.CheckKeys(wave, "wave", {"amplitude", "period"});
+      s.wave_amplitude_m = yaml.Vector3(yaml.Required(wave, "amplitude"), "amplitude");
+      s.wave_period_s = yaml.Positive(yaml.Required(wave, "period"), "period");
+    }
+  }
+  if (const YAML::Node r = root["random"]) {
+    yaml.CheckKeys(r, "random", {"boxes", "person"});
+    s.random.enabled = true;
+    if (r["boxes"]) s.random.boxes = yaml.Integer(r["boxes"], "boxes");
+    if (r["person"]) s.random.person = yaml.Bool(r["person"], "person");
+  }
+  if (root["obstacle_selection"]) {
+    s.obstacle_selection = yaml.String(root["obstacle_selection"], "obstacle_selection");
+    try {
+      control::ParseObstacleSelection(s.obstacle_selection);
+    } catch (const InputError&) {
+      yaml.Fail(root["obstacle_selection"], "obstacle_selection", "expected case1, case2, case3 or case4");
+    }
+  }
+  if (s.world.empty() && !s.random.enabled) yaml.Fail(root, "world", "give a world file or a random: block");
+  return s;
+}
+
+perception::World RandomWorld(const Scenario& scenario, const Eigen::Vector3d& ee_home, int run) {
+  std::mt19937_64 rng(scenario.seed + static_cast<std::uint64_t>(run) * 7919);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  perception::World world;
+  perception::WorldObject floor;
+  floor.name = "floor";
+  floor.kind = perception::WorldObject::Kind::kPlane;
+  world.objects.push_back(floor);
+  // Boxes on either side of the path the reference takes, at least 0.85 m
+  // from its centre line (the platform is 1.13 m wide).
+  const Eigen::Vector3d end = scenario.Reference(Pose7::Zero(), scenario.duration_s).head<3>();
+  for (int b = 0; b < scenario.random.boxes; ++b) {
+    perception::WorldObject box;
+    box.name = "box" + std::to_string(b);
+    box.kind = perception::WorldObject::Kind::kBox;
+    box.size = Eigen::Vector3d(0.2 + 0.5 * u(rng), 0.2 + 0.4 * u(rng), 0.3 + 1.2 * u(rng));
+    const double along = -0.5 + (end.x() + 1.5) * u(rng);
+    const double side = (u(rng) < 0.5 ? -1.0 : 1.0) * (0.85 + 0.5 * box.size.y() + 0.8 * u(rng));
+    box.X_WO = Eigen::Translation3d(along, ee_home.y() + side, 0.5 * box.size.z()) *
+               Eigen::AngleAxisd(0.3 * (u(rng) - 0.5), Eigen::Vector3d::UnitZ());
+    world.objects.push_back(box);
+  }
+  if (scenario.random.person) {
+    perception::WorldObject person;
+    person.name = "person";
+    person.kind = perception::WorldObject::Kind::kHuman;
+    const double x = 0.5 + (end.x() + 1.0) * u(rng);
+    const double side = u(rng) < 0.5 ? -1.0 : 1.0;
+    const double t0 = scenario.duration_s * 0.5 * u(rng);
+    // Walks up from 3 m to 1.2 m beside the path, waits, walks off.
+    person.human.path = {{t0, Eigen::Vector2d(x, side * 3.0)},
+                         {t0 + 3.0, Eigen::Vector2d(x, side * 1.2)},
+                         {t0 + 5.0, Eigen::Vector2d(x, side * 1.2)},
+                         {t0 + 8.0, Eigen::Vector2d(x + 1.0, side * 3.0)}};
+    world.objects.push_back(person);
+  }
+  return world;
+}
+
+std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions& options) {
+  const robot::Model model = robot::LoadRobot(scenario.robot);
+  const perception::SensorRig rig = perception::LoadSensorRig(scenario.rig, model);
+  control::ControllerConfig config = control::LoadControllerConfig(
+      options.controller_override.empty() ? scenario.controller : std::filesystem::path(options.controller_override));
+  if (!scenario.obstacle_selection.empty()) {
+    config.nmpc.selection = control::ParseObstacleSelection(scenario.obstacle_selection);
+  }
+  std::filesystem::create_directories(options.out);
+  std::ofstream csv(options.out / "metrics.csv");
+  if (!csv) throw InputError(options.out.string() + ": cannot write metrics.csv");
+  csv << std::setprecision(6);
+
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  const Pose7 y0 = robot::EndEffectorPoseVector(model, data);
+  const perception::World file_world =
+      scenario.random.enabled ? perception::World{} : perception::LoadWorld(scenario.world);
+  const int runs = scenario.random.enabled ? std::max(1, options.runs) : 1;
+  std::vector<SimSummary> summaries;
+  bool header = false;
+  for (int run = 0; run < runs; ++run) {
+    const perception::World world = scenario.random.enabled ? RandomWorld(scenario, y0.head<3>(), run) : file_world;
+    PipelineOptions pipeline_options;
+    pipeline_options.monitor.resolution_m = scenario.resolution_m;
+    pipeline_options.monitor.floor_z_m = scenario.floor_clearance_m;
+    Pipeline pipeline(model, rig, config, pipeline_options);
+    perception::WorldScene scene(pipeline.device(), world);
+    perception::SimulationOptions sim;
+    sim.noise = scenario.noise;
+    sim.seed = scenario.seed + run;
+    const double Ts = pipeline.Ts();
+    int steps = static_cast<int>(std::round(scenario.duration_s / Ts));
+    if (options.max_steps >= 0) steps = std::min(steps, options.max_steps);
+    Eigen::VectorXd q = model.home, v = Eigen::VectorXd::Zero(model.num_dofs());
+    SimSummary summary;
+    summary.scenario = scenario.name;
+    summary.controller = config.type;
+    summary.min_distance_m = std::numeric_limits<double>::infinity();
+    std::vector<std::vector<double>> stage_ms;
+    std::vector<std::string> stage_names;
+    for (int step = 0; step < steps; ++step) {
+      const double t = step * Ts;
+      scene.SetTime(t);
+      robot::ForwardKinematics(model, data, q);
+      pipeline.robot_scene().Update(data);
+      std::vector<perception::DepthFrame> frames;
+      for (int s = 0; s < static_cast<int>(rig.sensors.size()); ++s) {
+        frames.push_back(perception::SimulateFrame(rig, s, perception::SensorPose(rig.sensors[s], data), scene,
+                                                   pipeline.robot_scene(), t, step, sim)
+                             .frame);
+      }
+      std::vector<Pose7> y_ref;
+      for (int k = 1; k <= pipeline.horizon(); ++k) y_ref.push_back(scenario.Reference(y0, t + k * Ts));
+      const StepOutput& out = pipeline.Step(frames, q, v, t, y_ref);
+      v = out.command.v;
+      q += Ts * v;
+      // Judge the new state at t + Ts against the true world.
+      robot::ForwardKinematics(model, data, q);
+      robot::ComputeSphereCentres(model, data);
+      const Pose7 y = robot::EndEffectorPoseVector(model, data);
+      const Pose7 target = scenario.Reference(y0, t + Ts);
+      const double position_error = (y.head<3>() - target.head<3>()).norm();
+      const double dot = std::clamp(y.tail<4>().dot(target.tail<4>()), -1.0, 1.0);
+      const double orientation_error = std::acos(std::clamp(2 * dot * dot - 1, -1.0, 1.0)) * 180.0 / M_PI;
+      const double distance = TrueMinimumDistance(model, data, world, t + Ts);
+      summary.max_position_error_m = std::max(summary.max_position_error_m, position_error);
+      summary.mean_position_error_m += position_error;
+      summary.max_orientation_error_deg = std::max(summary.max_orientation_error_deg, orientation_error);
+      summary.mean_orientation_error_deg += orientation_error;
+      summary.min_distance_m = std::min(summary.min_distance_m, distance);
+      summary.collisions += distance < 0;
+      summary.fallbacks += out.command.is_fallback();
+      ++summary.steps;
+      const auto named = out.timings.Named();
+      if (stage_names.empty()) {
+        for (const auto& [name, ms] : named) stage_names.push_back(name);
+        stage_ms.resize(named.size());
+      }
+      for (size_t i = 0; i < named.size(); ++i) stage_ms[i].push_back(named[i].second);
+      if (!header) {
+        csv << "run,t,position_error_m,orientation_error_deg,min_distance_m,source,ipopt_status,iterations,"
+               "obstacle_spheres,base_x,base_y,base_yaw";
+        for (const std::string& name : stage_names) csv << ',' << name << "_ms";
+        csv << '\n';
+        header = true;
+      }
+      csv << run << ',' << t + Ts << ',' << position_error << ',' << orientation_error << ',' << distance << ','
+          << control::ToString(out.command.source) << ',' << out.command.status << ',' << out.command.iterations
+          << ',' << out.monitor.obstacle_spheres.size() << ',' << q[0] << ',' << q[1] << ',' << q[2];
+      for (const auto& [name, ms] : named) csv << ',' << ms;
+      csv << '\n';
+      if (options.progress && (step % 10 == 0 || step + 1 == steps)) {
+        std::cerr << "\r" << scenario.name << " run " << run + 1 << "/" << runs << "  step " << step + 1 << "/"
+                  << steps << "  error " << std::fixed << std::setprecision(3) << position_error << " m  distance "
+                  << distance << " m   " << std::flush;
+        std::cerr.unsetf(std::ios::fixed);
+      }
+    }
+    if (summary.steps) {
+      summary.mean_position_error_m /= summary.steps;
+      summary.mean_orientation_error_deg /= summary.steps;
+    }
+    for (size_t i = 0; i < stage_names.size(); ++i) summary.stages.emplace_back(stage_names[i], Stats(stage_ms[i]));
+    summaries.push_back(summary);
+  }
+  if (options.progress) std::cerr << "\n";
+
+  nlohmann::ordered_json j;
+  const auto one = [](const SimSummary& s) {
+    nlohmann::ordered_json r;
+    r["scenario"] = s.scenario;
+    r["controller"] = s.controller;
+    r["steps"] = s.steps;
+    r["max_position_error_m"] = s.max_position_error_m;
+    r["mean_position_error_m"] = s.mean_position_error_m;
+    r["max_orientation_error_deg"] = s.max_orientation_error_deg;
+    r["mean_orientation_error_deg"] = s.mean_orientation_error_deg;
+    r["min_distance_m"] = s.min_distance_m;
+    r["collisions"] = s.collisions;
+    r["fallbacks"] = s.fallbacks;
+    for (const auto& [name, st] : s.stages) r["stages_ms"][name] = {{"median", st[0]}, {"p99", st[1]}, {"max", st[2]}};
+    return r;
+  };
+  if (summaries.size() == 1) {
+    j = one(summaries[0]);
+  } else {
+    int collisions = 0, runs_with_collision = 0;
+    double max_error = 0, min_distance = std::numeric_limits<double>::infinity();
+    for (const SimSummary& s : summaries) {
+      collisions += s.collisions;
+      runs_with_collision += s.collisions > 0;
+      max_error = std::max(max_error, s.max_position_error_m);
+      min_distance = std::min(min_distance, s.min_distance_m);
+    }
+    j["scenario"] = scenario.name;
+    j["runs"] = summaries.size();
+    j["collisions"] = collisions;
+    j["runs_with_collision"] = runs_with_collision;
+    j["max_position_error_m"] = max_error;
+    j["min_distance_m"] = min_distance;
+    j["per_run"] = nlohmann::ordered_json::array();
+    for (const SimSummary& s : summaries) j["per_run"].push_back(one(s));
+  }
+  std::ofstream(options.out / "summary.json") << j.dump(2) << "\n";
+  return summaries;
+}
+
+}  // namespace vigil::pipeline

@@ -1,0 +1,98 @@
+#pragma once
+/// @file
+/// `vigil sim`: the closed loop of the paper's Section V in simulation. The
+/// robot is integrated kinematically (q += Ts·v, as in the paper); the
+/// rig's sensors render the world (perception/simulator.h, with the noise
+/// model); the whole pipeline (pipeline.h) perceives and controls. Every
+/// step is judged against the world's true geometry, not the map.
+///
+/// Scenario YAML (data/scenarios/README.md): robot, rig, world, controller,
+/// duration, seed, noise, monitor resolution, and the end-effector
+/// reference as waypoints (offsets from the home pose, linear in time) plus
+/// an optional sine wave. A `random:` block replaces the world by a seeded
+/// random layout (boxes beside the path and a person crossing it).
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "control/controller_config.h"
+#include "fusion/monitor.h"
+#include "perception/world.h"
+
+namespace vigil::pipeline {
+
+struct ReferenceWaypoint {
+  double t_s = 0.0;
+  Eigen::Vector3d offset_m = Eigen::Vector3d::Zero();  ///< From the home end-effector position, world.
+};
+
+struct RandomLayout {
+  bool enabled = false;
+  int boxes = 6;      ///< Boxes beside the path.
+  bool person = true;  ///< A person who crosses the path.
+};
+
+struct Scenario {
+  std::string name;
+  std::filesystem::path file;
+  std::filesystem::path robot, rig, world, controller;
+  double duration_s = 20.0;
+  std::uint64_t seed = 1;
+  bool noise = true;
+  double resolution_m = 0.1;
+  /// The monitored grid starts this high above the floor [m]: the floor's
+  /// own measurements would otherwise be obstacles under the platform.
+  double floor_clearance_m = 0.1;
+  std::vector<ReferenceWaypoint> reference;
+  Eigen::Vector3d wave_amplitude_m = Eigen::Vector3d::Zero();
+  double wave_period_s = 10.0;
+  RandomLayout random;
+  std::string obstacle_selection;  ///< Overrides the controller file's (case1 … case4); empty: keep.
+
+  /// The end-effector reference at time t for a robot whose home pose is y0.
+  Eigen::Matrix<double, 7, 1> Reference(const Eigen::Matrix<double, 7, 1>& y0, double t_s) const;
+};
+
+/// @throws InputError "<file>:<line>: <field>: <problem>".
+Scenario LoadScenario(const std::filesystem::path& file);
+
+/// The seeded random world of a `random:` scenario (floor, boxes beside the
+/// reference path, a person crossing it) for run `run` of the set.
+perception::World RandomWorld(const Scenario& scenario, const Eigen::Vector3d& ee_home, int run);
+
+struct SimOptions {
+  std::filesystem::path out;  ///< Folder for metrics.csv and summary.json (created).
+  std::string controller_override;  ///< A controller YAML instead of the scenario's.
+  int runs = 1;                ///< Random scenarios: seeded runs seed … seed + runs − 1.
+  int max_steps = -1;          ///< < 0: the whole duration.
+  bool progress = false;       ///< A progress line on stderr.
+};
+
+/// Per-run summary (also summary.json).
+struct SimSummary {
+  std::string scenario, controller;
+  int steps = 0;
+  double max_position_error_m = 0, mean_position_error_m = 0;
+  double max_orientation_error_deg = 0, mean_orientation_error_deg = 0;
+  double min_distance_m = 0;  ///< Robot spheres to world objects, true geometry.
+  int collisions = 0;         ///< Steps with a true distance below zero.
+  int fallbacks = 0;
+  /// Per stage: median, p99, max [ms].
+  std::vector<std::pair<std::string, std::array<double, 3>>> stages;
+};
+
+/// Runs the scenario (for random scenarios, every run) and writes
+/// metrics.csv (one row per step; runs > 1: run column) and summary.json.
+std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions& options);
+
+/// Smallest distance from any robot sphere surface to any world object at
+/// time t (planes, i.e. the floor, and meshes excluded) [m].
+double TrueMinimumDistance(const robot::Model& model, const robot::Data& data, const perception::World& world,
+                           double t_s);
+
+}  // namespace vigil::pipeline
