@@ -2,8 +2,8 @@
 /// @file
 /// A min-mipmap of an image: level 0 is the image, each level above holds
 /// the minimum of 2×2 blocks of the one below. A rectangle query returns the
-/// minimum over at most 2×2 blocks of the lowest level at which the
-/// rectangle spans no more than two blocks per axis. Those blocks cover the
+/// minimum over at most 4×4 blocks of the lowest level at which the
+/// rectangle spans no more than four blocks per axis. Those blocks cover the
 /// rectangle, so the result is never larger than the true minimum: for
 /// monitoring, a conservative answer (a superset of the pixels can only make
 /// space look less free). Header-only: no TBB, Embree or OctoMap.
@@ -43,15 +43,19 @@ class MinPyramid {
     u1 = std::min(u1, width_[0] - 1);
     v1 = std::min(v1, height_[0] - 1);
     if (u0 > u1 || v0 > v1) return std::numeric_limits<float>::infinity();
+    // The lowest level at which the rectangle spans at most kSpan blocks
+    // per axis: with kSpan = 4 the blocks overhang the rectangle by less
+    // than its own size on each axis (with 2 they could cover 4× its width).
+    constexpr int kSpan = 4;
     size_t l = 0;
-    while (l + 1 < levels_.size() && ((u1 >> l) - (u0 >> l) > 1 || (v1 >> l) - (v0 >> l) > 1)) ++l;
+    while (l + 1 < levels_.size() && ((u1 >> l) - (u0 >> l) >= kSpan || (v1 >> l) - (v0 >> l) >= kSpan)) ++l;
     const int a0 = u0 >> l, a1 = u1 >> l, b0 = v0 >> l, b1 = v1 >> l;
     const std::vector<float>& here = levels_[l];
     const int w = width_[l];
-    float m = here[b0 * w + a0];
-    m = std::min(m, here[b0 * w + a1]);
-    m = std::min(m, here[b1 * w + a0]);
-    m = std::min(m, here[b1 * w + a1]);
+    float m = std::numeric_limits<float>::infinity();
+    for (int b = b0; b <= b1; ++b) {
+      for (int a = a0; a <= a1; ++a) m = std::min(m, here[b * w + a]);
+    }
     return m;
   }
 
