@@ -4,6 +4,7 @@ add_library(vigil_apps
   common.cc
   inspect_command.cc
   monitor_command.cc
+  paper_command.cc
   robot_commands.cc
   sim_command.cc
 )

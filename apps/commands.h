@@ -15,6 +15,7 @@ void RegisterBenchCommands(CLI::App& app);
 void RegisterInspectCommand(CLI::App& app);
 void RegisterMonitorCommand(CLI::App& app);
 void RegisterSimCommand(CLI::App& app);
+void RegisterPaperCommand(CLI::App& app);
 
 /// A file of the embedded default data, e.g. DataPath("worlds/cell.yaml").
 std::string DataPath(const std::string& relative);

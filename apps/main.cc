@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
   vigil::apps::RegisterInspectCommand(app);
   vigil::apps::RegisterMonitorCommand(app);
   vigil::apps::RegisterSimCommand(app);
+  vigil::apps::RegisterPaperCommand(app);
   vigil::apps::RegisterBenchCommands(app);
   try {
     app.parse(argc, argv);
