@@ -68,6 +68,7 @@ vigil_add_test(control_test
     control/controller_test.cc
     control/ipopt_solver_test.cc
     control/nmpc_problem_test.cc
+    control/obstacle_selection_test.cc
   LIBS vigil::control)
 
 vigil_add_test(bench_test

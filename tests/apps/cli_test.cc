@@ -181,6 +181,16 @@ TEST_F(CliTest, SimWritesMetricsAndASummary) {
   EXPECT_TRUE(j["stages_ms"].contains("control"));
 }
 
+TEST_F(CliTest, PaperTablePrintsARowPerRun) {
+  const Output output = Run("paper-table --steps 1 --out " + (dir_.path() / "paper").string());
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  for (const char* row : {"`paper_static_case1` | nmpc", "`paper_static_case4` | potential_field",
+                          "`paper_human` | nmpc", "`paper_human` | separation_monitoring"}) {
+    EXPECT_NE(output.out.find(row), std::string::npos) << row << "\n" << output.out;
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir_.path() / "paper" / "paper_human_nmpc" / "summary.json"));
+}
+
 TEST_F(CliTest, SimBadScenariosGiveOneLine) {
   ExpectOneLineError("sim /nonexistent/s.yaml --out " + (dir_.path() / "x").string(), {"/nonexistent/s.yaml"});
   const std::filesystem::path bad = dir_.Write("bad.yaml", "name: x\nrobot: r.yaml\nrig: s.yaml\ncontroller: c.yaml\nspeed: 3\n");
