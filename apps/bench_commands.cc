@@ -107,6 +107,8 @@ void RegisterBenchCommands(CLI::App& app) {
   control->add_flag("!--no-baselines", ctl->baselines, "Skip the baselines");
   control->add_flag("--json", *ctl_json, "Print JSON");
   control->callback([ctl, ctl_json] { Print(bench::RunControlBench(*ctl), *ctl_json); });
+
+  RegisterBenchPipelineCommand(*bench);
 }
 
 }  // namespace vigil::apps

@@ -15,6 +15,8 @@ void RegisterBenchCommands(CLI::App& app);
 void RegisterInspectCommand(CLI::App& app);
 void RegisterMonitorCommand(CLI::App& app);
 void RegisterSimCommand(CLI::App& app);
+/// `vigil bench pipeline`, added to the `bench` subcommand.
+void RegisterBenchPipelineCommand(CLI::App& bench);
 void RegisterPaperCommand(CLI::App& app);
 
 /// A file of the embedded default data, e.g. DataPath("worlds/cell.yaml").

@@ -4,12 +4,14 @@
 
 #include <unistd.h>
 
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "bench/harness.h"
 #include "pipeline/sim.h"
 #include "robot/errors.h"
 
@@ -54,6 +56,43 @@ void RegisterSimCommand(CLI::App& app) {
     std::cout << scenario.name << ": " << summaries.size() << " run(s), max position error "
               << 100 * max_error << " cm, min distance " << min_distance << " m, " << collisions
               << " colliding steps; wrote " << args->out << "/metrics.csv and summary.json\n";
+  });
+}
+
+void RegisterBenchPipelineCommand(CLI::App& bench) {
+  struct Args {
+    std::string scenario = DataPath("scenarios/paper_human.yaml");
+    int steps = 200;
+    bool json = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = bench.add_subcommand(
+      "pipeline", "The throughput of every pipeline stage over a simulated closed-loop sequence (default: paper_human)");
+  cmd->add_option("--scenario", args->scenario, "Scenario YAML");
+  cmd->add_option("--steps", args->steps, "Control steps")->check(CLI::Range(1, 1000000));
+  cmd->add_flag("--json", args->json, "Print JSON");
+  cmd->callback([args] {
+    const pipeline::Scenario scenario = pipeline::LoadScenario(args->scenario);
+    pipeline::SimOptions options;
+    options.out = std::filesystem::temp_directory_path() / ("vigil_bench_pipeline_" + std::to_string(getpid()));
+    options.max_steps = args->steps;
+    options.progress = isatty(STDERR_FILENO);
+    options.report = false;
+    const pipeline::SimSummary s = pipeline::RunSimulation(scenario, options).front();
+    std::filesystem::remove_all(options.out);
+    bench::Report report;
+    report.benchmark = "pipeline";
+    for (const auto& [name, st] : s.stages) report.results.push_back({name, "ms", st[0], st[1], st[2], s.steps});
+    report.metrics.push_back({"steps", double(s.steps)});
+    report.metrics.push_back({"steps_per_s_at_median", s.stages.empty() ? 0.0 : 1000.0 / s.stages.back().second[0]});
+    report.metrics.push_back({"max_position_error_m", s.max_position_error_m});
+    report.metrics.push_back({"min_distance_m", s.min_distance_m});
+    report.metrics.push_back({"fallbacks", double(s.fallbacks)});
+    if (args->json) {
+      std::cout << report.ToJson().dump(2) << "\n";
+    } else {
+      std::cout << report.ToTable();
+    }
   });
 }
 

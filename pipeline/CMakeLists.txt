@@ -3,6 +3,7 @@
 # `vigil sim`.
 add_library(vigil_pipeline
   pipeline.cc
+  report.cc
   sim.cc
 )
 add_library(vigil::pipeline ALIAS vigil_pipeline)

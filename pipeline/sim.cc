@@ -14,6 +14,7 @@
 #include "perception/sensor_yaml.h"
 #include "perception/simulator.h"
 #include "pipeline/pipeline.h"
+#include "pipeline/report.h"
 #include "robot/errors.h"
 #include "robot/loader.h"
 #include "robot/yaml_reader.h"
@@ -67,6 +68,31 @@ std::array<double, 3> Stats(std::vector<T> v) {
   std::sort(v.begin(), v.end());
   const auto rank = [&](double p) { return v[std::min(v.size() - 1, size_t(std::ceil(p * v.size())) - 1)]; };
   return {double(rank(0.5)), double(rank(0.99)), double(v.back())};
+}
+
+// A 3D replay frame: the robot's spheres, the obstacle nodes within 2.5 m
+// of the base (occupied and only-occluded apart) and the pairs closer than 0.5 m.
+ReportFrame MakeFrame(const robot::Model& model, const robot::Data& data, const StepOutput& out, double t_s) {
+  ReportFrame frame;
+  frame.t_s = t_s;
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    frame.robot_spheres.emplace_back(data.p_WS(0, s), data.p_WS(1, s), data.p_WS(2, s), model.spheres[s].radius);
+  }
+  const kernels::VoxelGrid& grid = out.monitor.map.grid;
+  frame.cell_m = static_cast<float>(grid.resolution_m);
+  const Eigen::Vector2d base(data.p_WS(0, 0), data.p_WS(1, 0));
+  for (const fusion::ObstacleSphere& o : out.monitor.obstacle_spheres) {
+    if ((o.p_W.head<2>() - base).norm() > 2.5) continue;
+    const Eigen::Vector3d rel = (o.p_W - grid.origin_W) / grid.resolution_m;
+    const std::int64_t index = grid.Index(static_cast<int>(rel.x()), static_cast<int>(rel.y()), static_cast<int>(rel.z()));
+    (out.monitor.map.occupied[index] ? frame.occupied : frame.occluded).push_back(o.p_W.cast<float>());
+  }
+  for (const fusion::SpherePair& p : out.monitor.pairs) {
+    if (p.obstacle < 0 || p.distance_m > 0.5) continue;
+    frame.distance_lines.emplace_back(data.p_WS.col(p.robot_sphere).cast<float>(),
+                                      out.monitor.obstacle_spheres[p.obstacle].p_W.cast<float>());
+  }
+  return frame;
 }
 
 }  // namespace
@@ -220,7 +246,10 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
   std::vector<SimSummary> summaries;
   bool header = false;
   for (int run = 0; run < runs; ++run) {
-    const perception::World world = scenario.random.enabled ? RandomWorld(scenario, y0.head<3>(), run) : file_world;
+    perception::World world = scenario.random.enabled ? RandomWorld(scenario, y0.head<3>(), run) : file_world;
+    if (scenario.remove_people) {
+      std::erase_if(world.objects, [](const perception::WorldObject& o) { return o.animated(); });
+    }
     PipelineOptions pipeline_options;
     pipeline_options.monitor.resolution_m = scenario.resolution_m;
     pipeline_options.monitor.floor_z_m = scenario.floor_clearance_m;
@@ -239,6 +268,8 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     summary.min_distance_m = std::numeric_limits<double>::infinity();
     std::vector<std::vector<double>> stage_ms;
     std::vector<std::string> stage_names;
+    ReportData report;
+    report.title = "Vigil: " + scenario.name + " (" + config.type + ")";
     for (int step = 0; step < steps; ++step) {
       const double t = step * Ts;
       scene.SetTime(t);
@@ -271,6 +302,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       summary.min_distance_m = std::min(summary.min_distance_m, distance);
       summary.collisions += distance < 0;
       summary.fallbacks += out.command.is_fallback();
+      summary.base_path.emplace_back(q[0], q[1]);
       ++summary.steps;
       const auto named = out.timings.Named();
       if (stage_names.empty()) {
@@ -290,6 +322,17 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
           << ',' << out.monitor.obstacle_spheres.size() << ',' << q[0] << ',' << q[1] << ',' << q[2];
       for (const auto& [name, ms] : named) csv << ',' << ms;
       csv << '\n';
+      if (run == 0) {
+        const auto ms_of = [&](const char* stage) {
+          for (const auto& [name, ms] : named) {
+            if (name == stage) return ms;
+          }
+          return 0.0;
+        };
+        report.steps.push_back({t + Ts, position_error, orientation_error, distance, ms_of("total"), ms_of("control"),
+                                ms_of("monitoring"), q[0], q[1]});
+        if (step % options.report_frame_every == 0) report.frames.push_back(MakeFrame(model, data, out, t + Ts));
+      }
       if (options.progress && (step % 10 == 0 || step + 1 == steps)) {
         std::cerr << "\r" << scenario.name << " run " << run + 1 << "/" << runs << "  step " << step + 1 << "/"
                   << steps << "  error " << std::fixed << std::setprecision(3) << position_error << " m  distance "
@@ -303,6 +346,23 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     }
     for (size_t i = 0; i < stage_names.size(); ++i) summary.stages.emplace_back(stage_names[i], Stats(stage_ms[i]));
     summaries.push_back(summary);
+    if (run == 0 && options.report) {
+      // Fig. 8: the platform's path without the people, same everything else.
+      perception::World alone = world;
+      std::erase_if(alone.objects, [](const perception::WorldObject& o) { return o.animated(); });
+      if (alone.objects.size() != world.objects.size() && options.compare_without_people) {
+        SimOptions quiet = options;
+        quiet.out = options.out / "without_people";
+        quiet.progress = false;
+        quiet.report = false;
+        quiet.runs = 1;
+        Scenario without = scenario;
+        without.name = scenario.name + "_without_people";
+        without.remove_people = true;
+        report.path_without_people = RunSimulation(without, quiet).front().base_path;
+      }
+      WriteReport(options.out / "report.html", report);
+    }
   }
   if (options.progress) std::cerr << "\n";
 

@@ -52,6 +52,7 @@ struct Scenario {
   Eigen::Vector3d wave_amplitude_m = Eigen::Vector3d::Zero();
   double wave_period_s = 10.0;
   RandomLayout random;
+  bool remove_people = false;      ///< Runs the world without its people (Fig. 8's comparison).
   std::string obstacle_selection;  ///< Overrides the controller file's (case1 … case4); empty: keep.
 
   /// The end-effector reference at time t for a robot whose home pose is y0.
@@ -71,6 +72,11 @@ struct SimOptions {
   int runs = 1;                ///< Random scenarios: seeded runs seed … seed + runs − 1.
   int max_steps = -1;          ///< < 0: the whole duration.
   bool progress = false;       ///< A progress line on stderr.
+  bool report = true;          ///< Write report.html (pipeline/report.h) for the first run.
+  int report_frame_every = 5;  ///< Steps between 3D replay frames.
+  /// For a world with people, run it once more without them for the
+  /// report's platform-path comparison (written to out/without_people).
+  bool compare_without_people = true;
 };
 
 /// Per-run summary (also summary.json).
@@ -82,12 +88,14 @@ struct SimSummary {
   double min_distance_m = 0;  ///< Robot spheres to world objects, true geometry.
   int collisions = 0;         ///< Steps with a true distance below zero.
   int fallbacks = 0;
+  std::vector<Eigen::Vector2d> base_path;  ///< The platform's x, y after each step.
   /// Per stage: median, p99, max [ms].
   std::vector<std::pair<std::string, std::array<double, 3>>> stages;
 };
 
 /// Runs the scenario (for random scenarios, every run) and writes
-/// metrics.csv (one row per step; runs > 1: run column) and summary.json.
+/// metrics.csv (one row per step; runs > 1: run column), summary.json and
+/// report.html.
 std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions& options);
 
 /// Smallest distance from any robot sphere surface to any world object at

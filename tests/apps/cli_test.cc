@@ -191,6 +191,51 @@ TEST_F(CliTest, PaperTablePrintsARowPerRun) {
   EXPECT_TRUE(std::filesystem::exists(dir_.path() / "paper" / "paper_human_nmpc" / "summary.json"));
 }
 
+// report.html opens offline in Debian's headless Chromium: no console
+// errors, the page's script reports every plot and the 3D view drawn, and
+// a screenshot is not blank.
+TEST_F(CliTest, SimReportDrawsInHeadlessChromium) {
+  if (std::system("command -v chromium >/dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "chromium is not installed (scripts/install-deps installs it)";
+  }
+  const std::filesystem::path out = dir_.path() / "report";
+  const Output sim = Run(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/paper_human.yaml --steps 12 --out " + out.string());
+  ASSERT_EQ(sim.exit_code, 0) << sim.err;
+  const std::filesystem::path html = out / "report.html";
+  ASSERT_TRUE(std::filesystem::exists(html));
+  const std::string browser = "chromium --headless --no-sandbox --disable-gpu --no-first-run --user-data-dir=" +
+                              (dir_.path() / "chromium").string() + " --window-size=1200,1600 ";
+  const std::string page = "file://" + std::filesystem::absolute(html).string();
+  const std::string dom_log = (dir_.path() / "dom.log").string();
+  ASSERT_EQ(std::system((browser + "--enable-logging=stderr --v=0 --dump-dom " + page + " >" +
+                         (dir_.path() / "dom.html").string() + " 2>" + dom_log).c_str()), 0);
+  const std::string dom = testing::ReadFile(dir_.path() / "dom.html");
+  EXPECT_NE(dom.find("drawn: 5 plots, 12 steps, 3 3D frames"), std::string::npos) << dom.substr(0, 400);
+  const std::string log = testing::ReadFile(dom_log);
+  EXPECT_EQ(log.find("Uncaught"), std::string::npos) << log;
+  EXPECT_EQ(log.find(":CONSOLE"), std::string::npos) << log;  // nothing written to the console
+  const std::filesystem::path png = dir_.path() / "shot.png";
+  ASSERT_EQ(std::system((browser + "--screenshot=" + png.string() + " " + page + " >/dev/null 2>&1").c_str()), 0);
+  ASSERT_TRUE(std::filesystem::exists(png));
+  EXPECT_GT(std::filesystem::file_size(png), 20000u);  // plots and spheres, not a blank page
+}
+
+TEST_F(CliTest, BenchPipelineReportsEveryStage) {
+  const Output output = Run("bench pipeline --json --steps 3");
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(output.out);
+  EXPECT_EQ(j["benchmark"], "pipeline");
+  std::set<std::string> names;
+  for (const json& r : j["results"]) {
+    names.insert(r["name"].get<std::string>());
+    EXPECT_EQ(r["n"], 3);
+  }
+  for (const char* stage : {"self_filter", "classification", "reachability", "fusion", "spheres", "nearest_pairs",
+                            "monitoring", "control", "total"}) {
+    EXPECT_TRUE(names.count(stage)) << stage;
+  }
+}
+
 TEST_F(CliTest, SimBadScenariosGiveOneLine) {
   ExpectOneLineError("sim /nonexistent/s.yaml --out " + (dir_.path() / "x").string(), {"/nonexistent/s.yaml"});
   const std::filesystem::path bad = dir_.Write("bad.yaml", "name: x\nrobot: r.yaml\nrig: s.yaml\ncontroller: c.yaml\nspeed: 3\n");
