@@ -12,7 +12,7 @@ add_library(vigil::apps ALIAS vigil_apps)
 target_include_directories(vigil_apps PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(vigil_apps
   PUBLIC CLI11::CLI11 Eigen3::Eigen
-  PRIVATE vigil::robot vigil::perception vigil::fusion vigil::bench vigil::pipeline nlohmann_json::nlohmann_json)
+  PRIVATE vigil::robot vigil::perception vigil::fusion vigil::bench vigil::pipeline vigil::control nlohmann_json::nlohmann_json)
 # The embedded default data, used when a command names no file.
 target_compile_definitions(vigil_apps PRIVATE VIGIL_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 

@@ -17,6 +17,9 @@
 #include "bench/harness.h"
 #include "fusion/monitor.h"
 #include "fusion/octree_export.h"
+#include "control/controller_config.h"
+#include "pipeline/report.h"
+#include "pipeline/sim.h"
 #include "perception/recording.h"
 #include "robot/errors.h"
 #include "robot/loader.h"
@@ -36,6 +39,10 @@ struct MonitorArgs {
   double resolution_m = 0.1;
   double close_range_s = 1.0;
   bool every = false;
+  // vigil replay: a report, and with a reference the controller in shadow mode.
+  bool replay = false;
+  std::string reference;
+  std::string controller;
 };
 
 ordered_json Stats(std::vector<double> values) {
@@ -74,6 +81,24 @@ void RunMonitor(const MonitorArgs& args) {
   long steps = 0;
   std::vector<double> obstacle_cells, free_cells, closest;
   std::map<std::string, std::vector<double>> timings;
+  // Shadow mode: the controller sees every step but commands nothing.
+  std::unique_ptr<control::Controller> controller;
+  pipeline::Scenario reference;
+  if (args.replay && !args.reference.empty()) {
+    reference = pipeline::LoadReference(args.reference);
+    controller = control::MakeController(
+        model, control::LoadControllerConfig(args.controller.empty() ? DataPath("controllers/nmpc.yaml") : args.controller));
+  }
+  Eigen::Matrix<double, 7, 1> y0 = Eigen::Matrix<double, 7, 1>::Zero();
+  bool have_y0 = false;
+  double t0 = 0.0;
+  Eigen::VectorXd shadow_v = Eigen::VectorXd::Zero(model.num_dofs());
+  long fallbacks = 0;
+  std::vector<double> control_ms;
+  pipeline::ReportData report;
+  report.title = "Vigil replay: " + args.recording;
+  report.distance_label = "Minimum robot-obstacle sphere distance (from the map)";
+  robot::Data data(model);
   while (reader->Next(message)) {
     if (message.kind == perception::RecordedMessage::Kind::kJointState) {
       for (size_t i = 0; i < message.joints.names.size(); ++i) {
@@ -96,6 +121,42 @@ void RunMonitor(const MonitorArgs& args) {
     for (const fusion::SpherePair& p : result.pairs) nearest = std::min(nearest, p.distance_m);
     if (std::isfinite(nearest)) closest.push_back(nearest);
     for (const auto& [stage, ms] : result.timings.Named()) timings[stage].push_back(ms);
+    if (args.replay) {
+      robot::ForwardKinematics(model, data, q);
+      robot::ComputeSphereCentres(model, data);
+      if (!have_y0) {
+        y0 = robot::EndEffectorPoseVector(model, data);
+        t0 = now;
+        have_y0 = true;
+      }
+      pipeline::ReportStep step;
+      step.t_s = now - t0;
+      step.position_error_m = step.orientation_error_deg = std::numeric_limits<double>::quiet_NaN();
+      step.min_distance_m = std::isfinite(nearest) ? nearest : std::numeric_limits<double>::quiet_NaN();
+      step.monitoring_ms = result.timings.total;
+      step.base_x = q[0];
+      step.base_y = q.size() > 1 ? q[1] : 0.0;
+      if (controller) {
+        control::ControllerInput input;
+        input.time_s = now;
+        input.q = q;
+        input.v = shadow_v;
+        for (int k = 1; k <= controller->horizon(); ++k) {
+          input.y_ref.push_back(reference.Reference(y0, now - t0 + k * controller->Ts()));
+        }
+        input.obstacles = result.nearest.get();
+        const control::ControlCommand command = controller->Step(input);
+        shadow_v = command.v;  // what the robot would have been told
+        fallbacks += command.is_fallback();
+        control_ms.push_back(command.step_ms);
+        step.control_ms = command.step_ms;
+      }
+      step.total_ms = step.monitoring_ms + step.control_ms;
+      report.steps.push_back(step);
+      if (steps % 5 == 1) {
+        report.frames.push_back(pipeline::MakeReportFrame(model, data, result, step.t_s));
+      }
+    }
     if (args.every) {
       std::ostringstream name;
       name << "frame_" << std::setw(6) << std::setfill('0') << steps << ".ot";
@@ -129,6 +190,13 @@ void RunMonitor(const MonitorArgs& args) {
   summary["timings_ms"] = ordered_json::object();
   for (const auto& [stage, unused] : result.timings.Named()) summary["timings_ms"][stage] = Stats(timings[stage]);
   summary["octree"] = (fs::path(args.out) / "last.ot").string();
+  if (controller) {
+    summary["shadow_controller"] = {{"controller", std::string(controller->name())},
+                                    {"steps", control_ms.size()},
+                                    {"fallbacks", fallbacks},
+                                    {"step_ms", Stats(control_ms)}};
+  }
+  if (args.replay) pipeline::WriteReport(fs::path(args.out) / "report.html", report);
   std::ofstream(fs::path(args.out) / "summary.json") << summary.dump(2) << "\n";
   std::cout << "monitored " << steps << " frame sets; last: " << obstacle_cells.back()
             << " obstacle cells; wrote " << (fs::path(args.out) / "summary.json").string() << "\n";
@@ -148,6 +216,22 @@ void RegisterMonitorCommand(CLI::App& app) {
   monitor->add_option("--close-range", args->close_range_s, "Monitor cells the robot reaches within this time [s]");
   monitor->add_flag("--every", args->every, "Write an octree for every frame set, not only the last");
   monitor->callback([args] { RunMonitor(*args); });
+
+  auto replay_args = std::make_shared<MonitorArgs>();
+  replay_args->replay = true;
+  CLI::App* replay = app.add_subcommand(
+      "replay", "Run perception over a recording (and, with --reference, the controller in shadow mode); write "
+                "the final octree, summary.json and report.html");
+  replay->add_option("recording", replay_args->recording, "A .bag, a .pcd, or a folder with manifest.yaml")->required();
+  replay->add_option("--robot", replay_args->robot, "Robot YAML (default: the embedded robot)");
+  replay->add_option("--out", replay_args->out, "Output folder")->required();
+  replay->add_option("--sensors", replay_args->sensors, "Sensor YAML for formats without one");
+  replay->add_option("--resolution", replay_args->resolution_m, "Cell size [m] (default 0.1)");
+  replay->add_option("--reference", replay_args->reference,
+                     "Reference YAML (waypoints of end-effector offsets from the start pose): runs the controller "
+                     "in shadow mode");
+  replay->add_option("--controller", replay_args->controller, "Controller YAML (default: data/controllers/nmpc.yaml)");
+  replay->callback([replay_args] { RunMonitor(*replay_args); });
 }
 
 }  // namespace vigil::apps

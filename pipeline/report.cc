@@ -46,10 +46,10 @@ function plot(id, title, unit, series) {
   const L = 56, R = 12, T = 24, B = 30, W = c.width - L - R, H = c.height - T - B;
   let x0 = Infinity, x1 = -Infinity, y0 = Infinity, y1 = -Infinity;
   for (const s of series) for (const [x, y] of s.points) {
-    if (!isFinite(x) || !isFinite(y)) continue;
+    if (!Number.isFinite(x) || !Number.isFinite(y)) continue;
     x0 = Math.min(x0, x); x1 = Math.max(x1, x); y0 = Math.min(y0, y); y1 = Math.max(y1, y);
   }
-  if (!isFinite(x0)) { x0 = 0; x1 = 1; y0 = 0; y1 = 1; }
+  if (!Number.isFinite(x0)) { x0 = 0; x1 = 1; y0 = 0; y1 = 1; }
   if (s_equal(y0, y1)) { y1 = y0 + 1; }
   if (s_equal(x0, x1)) { x1 = x0 + 1; }
   const sx = x => L + (x - x0) / (x1 - x0) * W, sy = y => T + H - (y - y0) / (y1 - y0) * H;
@@ -63,7 +63,7 @@ function plot(id, title, unit, series) {
   series.forEach((s, i) => {
     g.strokeStyle = s.color; g.beginPath(); let first = true;
     for (const [x, y] of s.points) {
-      if (!isFinite(y)) { first = true; continue; }
+      if (!Number.isFinite(y)) { first = true; continue; }
       if (first) g.moveTo(sx(x), sy(y)); else g.lineTo(sx(x), sy(y));
       first = false;
     }
@@ -75,7 +75,7 @@ const st = data.steps;
 const col = k => st.map(s => [s.t, s[k]]);
 plot("errors", "End-effector position error", "cm", [{name: "position", color: "#c22", points: st.map(s => [s.t, 100 * s.position_error])}]);
 plot("orientation", "Orientation error arccos(2<q,qt>^2-1)", "deg", [{name: "orientation", color: "#a60", points: col("orientation_error")}]);
-plot("distance", "Minimum robot-obstacle distance (true geometry)", "m", [{name: "distance", color: "#22a", points: col("min_distance")}]);
+plot("distance", data.distance_label, "m", [{name: "distance", color: "#22a", points: col("min_distance")}]);
 plot("time", "Computation time per step", "ms", [
   {name: "total", color: "#222", points: col("total_ms")},
   {name: "monitoring", color: "#2a2", points: col("monitoring_ms")},
@@ -141,16 +141,40 @@ nlohmann::json Vec(const Eigen::Vector3f& v) { return {Mm(v.x()), Mm(v.y()), Mm(
 
 }  // namespace
 
+ReportFrame MakeReportFrame(const robot::Model& model, const robot::Data& data, const fusion::MonitorResult& monitor, double t_s) {
+  ReportFrame frame;
+  frame.t_s = t_s;
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    frame.robot_spheres.emplace_back(data.p_WS(0, s), data.p_WS(1, s), data.p_WS(2, s), model.spheres[s].radius);
+  }
+  const kernels::VoxelGrid& grid = monitor.map.grid;
+  frame.cell_m = static_cast<float>(grid.resolution_m);
+  const Eigen::Vector2d base(data.p_WS(0, 0), data.p_WS(1, 0));
+  for (const fusion::ObstacleSphere& o : monitor.obstacle_spheres) {
+    if ((o.p_W.head<2>() - base).norm() > 2.5) continue;
+    const Eigen::Vector3d rel = (o.p_W - grid.origin_W) / grid.resolution_m;
+    const std::int64_t index = grid.Index(static_cast<int>(rel.x()), static_cast<int>(rel.y()), static_cast<int>(rel.z()));
+    (monitor.map.occupied[index] ? frame.occupied : frame.occluded).push_back(o.p_W.cast<float>());
+  }
+  for (const fusion::SpherePair& p : monitor.pairs) {
+    if (p.obstacle < 0 || p.distance_m > 0.5) continue;
+    frame.distance_lines.emplace_back(data.p_WS.col(p.robot_sphere).cast<float>(),
+                                      monitor.obstacle_spheres[p.obstacle].p_W.cast<float>());
+  }
+  return frame;
+}
+
 void WriteReport(const std::filesystem::path& file, const ReportData& data) {
   nlohmann::json j;
   j["title"] = data.title;
+  j["distance_label"] = data.distance_label;
   j["steps"] = nlohmann::json::array();
   double closest = std::numeric_limits<double>::infinity(), closest_t = 0;
   for (const ReportStep& s : data.steps) {
     j["steps"].push_back({{"t", s.t_s},
                           {"position_error", s.position_error_m},
                           {"orientation_error", s.orientation_error_deg},
-                          {"min_distance", std::isfinite(s.min_distance_m) ? nlohmann::json(s.min_distance_m) : nlohmann::json()},
+                          {"min_distance", s.min_distance_m},  // non-finite: null, not drawn
                           {"total_ms", s.total_ms},
                           {"monitoring_ms", s.monitoring_ms},
                           {"control_ms", s.control_ms},

@@ -14,6 +14,10 @@
 
 #include <Eigen/Core>
 
+#include "fusion/monitor.h"
+#include "robot/kinematics.h"
+#include "robot/model.h"
+
 namespace vigil::pipeline {
 
 struct ReportStep {
@@ -35,11 +39,17 @@ struct ReportFrame {
 
 struct ReportData {
   std::string title;
+  std::string distance_label = "Minimum robot-obstacle distance (true geometry)";
   std::vector<ReportStep> steps;
   std::vector<ReportFrame> frames;
   /// The platform path of the same scenario without its people (empty: none).
   std::vector<Eigen::Vector2d> path_without_people;
 };
+
+/// A replay frame from a pipeline step: the robot's spheres at `data`, the
+/// obstacle nodes within 2.5 m of the base (occupied and only-occluded
+/// apart), and the pairs closer than 0.5 m.
+ReportFrame MakeReportFrame(const robot::Model& model, const robot::Data& data, const fusion::MonitorResult& monitor, double t_s);
 
 /// @throws InputError when the file cannot be written.
 void WriteReport(const std::filesystem::path& file, const ReportData& data);

@@ -70,31 +70,6 @@ std::array<double, 3> Stats(std::vector<T> v) {
   return {double(rank(0.5)), double(rank(0.99)), double(v.back())};
 }
 
-// A 3D replay frame: the robot's spheres, the obstacle nodes within 2.5 m
-// of the base (occupied and only-occluded apart) and the pairs closer than 0.5 m.
-ReportFrame MakeFrame(const robot::Model& model, const robot::Data& data, const StepOutput& out, double t_s) {
-  ReportFrame frame;
-  frame.t_s = t_s;
-  for (int s = 0; s < model.num_spheres(); ++s) {
-    frame.robot_spheres.emplace_back(data.p_WS(0, s), data.p_WS(1, s), data.p_WS(2, s), model.spheres[s].radius);
-  }
-  const kernels::VoxelGrid& grid = out.monitor.map.grid;
-  frame.cell_m = static_cast<float>(grid.resolution_m);
-  const Eigen::Vector2d base(data.p_WS(0, 0), data.p_WS(1, 0));
-  for (const fusion::ObstacleSphere& o : out.monitor.obstacle_spheres) {
-    if ((o.p_W.head<2>() - base).norm() > 2.5) continue;
-    const Eigen::Vector3d rel = (o.p_W - grid.origin_W) / grid.resolution_m;
-    const std::int64_t index = grid.Index(static_cast<int>(rel.x()), static_cast<int>(rel.y()), static_cast<int>(rel.z()));
-    (out.monitor.map.occupied[index] ? frame.occupied : frame.occluded).push_back(o.p_W.cast<float>());
-  }
-  for (const fusion::SpherePair& p : out.monitor.pairs) {
-    if (p.obstacle < 0 || p.distance_m > 0.5) continue;
-    frame.distance_lines.emplace_back(data.p_WS.col(p.robot_sphere).cast<float>(),
-                                      out.monitor.obstacle_spheres[p.obstacle].p_W.cast<float>());
-  }
-  return frame;
-}
-
 }  // namespace
 
 double TrueMinimumDistance(const robot::Model& model, const robot::Data& data, const perception::World& world,
@@ -131,6 +106,40 @@ Pose7 Scenario::Reference(const Pose7& y0, double t_s) const {
   return y;
 }
 
+namespace {
+
+void ReadReference(const YamlReader& yaml, const YAML::Node& ref, Scenario& s) {
+  yaml.CheckKeys(ref, "reference", {"waypoints", "wave"});
+  if (const YAML::Node w = ref["waypoints"]) {
+    if (!w.IsSequence() || w.size() == 0) yaml.Fail(w, "waypoints", "expected a list of {t, offset}");
+    for (const YAML::Node& p : w) {
+      yaml.CheckKeys(p, "waypoint", {"t", "offset"});
+      ReferenceWaypoint wp{yaml.Number(yaml.Required(p, "t"), "t"), yaml.Vector3(yaml.Required(p, "offset"), "offset")};
+      if (!s.reference.empty() && wp.t_s <= s.reference.back().t_s) {
+        yaml.Fail(p, "t", "waypoint times must increase");
+      }
+      s.reference.push_back(wp);
+    }
+  }
+  if (const YAML::Node wave = ref["wave"]) {
+    yaml.CheckKeys(wave, "wave", {"amplitude", "period"});
+    s.wave_amplitude_m = yaml.Vector3(yaml.Required(wave, "amplitude"), "amplitude");
+    s.wave_period_s = yaml.Positive(yaml.Required(wave, "period"), "period");
+  }
+}
+
+}  // namespace
+
+Scenario LoadReference(const std::filesystem::path& file) {
+  const YamlReader yaml(file);
+  const YAML::Node root = yaml.Load();
+  Scenario s;
+  s.file = file;
+  ReadReference(yaml, root, s);
+  if (s.reference.empty()) yaml.Fail(root, "waypoints", "a reference needs waypoints");
+  return s;
+}
+
 Scenario LoadScenario(const std::filesystem::path& file) {
   const YamlReader yaml(file);
   const YAML::Node root = yaml.Load();
@@ -148,25 +157,7 @@ Scenario LoadScenario(const std::filesystem::path& file) {
   if (root["noise"]) s.noise = yaml.Bool(root["noise"], "noise");
   if (root["resolution"]) s.resolution_m = yaml.Positive(root["resolution"], "resolution");
   if (root["floor_clearance"]) s.floor_clearance_m = yaml.Number(root["floor_clearance"], "floor_clearance");
-  if (const YAML::Node ref = root["reference"]) {
-    yaml.CheckKeys(ref, "reference", {"waypoints", "wave"});
-    if (const YAML::Node w = ref["waypoints"]) {
-      if (!w.IsSequence() || w.size() == 0) yaml.Fail(w, "waypoints", "expected a list of {t, offset}");
-      for (const YAML::Node& p : w) {
-        yaml.CheckKeys(p, "waypoint", {"t", "offset"});
-        ReferenceWaypoint wp{yaml.Number(yaml.Required(p, "t"), "t"), yaml.Vector3(yaml.Required(p, "offset"), "offset")};
-        if (!s.reference.empty() && wp.t_s <= s.reference.back().t_s) {
-          yaml.Fail(p, "t", "waypoint times must increase");
-        }
-        s.reference.push_back(wp);
-      }
-    }
-    if (const YAML::Node wave = ref["wave"]) {
-      yaml.CheckKeys(wave, "wave", {"amplitude", "period"});
-      s.wave_amplitude_m = yaml.Vector3(yaml.Required(wave, "amplitude"), "amplitude");
-      s.wave_period_s = yaml.Positive(yaml.Required(wave, "period"), "period");
-    }
-  }
+  if (const YAML::Node ref = root["reference"]) ReadReference(yaml, ref, s);
   if (const YAML::Node r = root["random"]) {
     yaml.CheckKeys(r, "random", {"boxes", "person"});
     s.random.enabled = true;
@@ -331,7 +322,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
         };
         report.steps.push_back({t + Ts, position_error, orientation_error, distance, ms_of("total"), ms_of("control"),
                                 ms_of("monitoring"), q[0], q[1]});
-        if (step % options.report_frame_every == 0) report.frames.push_back(MakeFrame(model, data, out, t + Ts));
+        if (step % options.report_frame_every == 0) report.frames.push_back(MakeReportFrame(model, data, out.monitor, t + Ts));
       }
       if (options.progress && (step % 10 == 0 || step + 1 == steps)) {
         std::cerr << "\r" << scenario.name << " run " << run + 1 << "/" << runs << "  step " << step + 1 << "/"

@@ -62,6 +62,11 @@ struct Scenario {
 /// @throws InputError "<file>:<line>: <field>: <problem>".
 Scenario LoadScenario(const std::filesystem::path& file);
 
+/// A reference file for `vigil replay`: `waypoints:` and optional `wave:`
+/// as in a scenario's `reference:` (offsets from the end-effector pose at
+/// the recording's start). Returns a Scenario holding only the reference.
+Scenario LoadReference(const std::filesystem::path& file);
+
 /// The seeded random world of a `random:` scenario (floor, boxes beside the
 /// reference path, a person crossing it) for run `run` of the set.
 perception::World RandomWorld(const Scenario& scenario, const Eigen::Vector3d& ee_home, int run);

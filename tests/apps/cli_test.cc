@@ -236,6 +236,26 @@ TEST_F(CliTest, BenchPipelineReportsEveryStage) {
   }
 }
 
+TEST_F(CliTest, ReplayOfTheRealLaserBagWritesAReport) {
+  const std::filesystem::path out = dir_.path() / "replay";
+  const Output output =
+      Run(std::string("replay ") + VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag --out " + out.string());
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  for (const char* file : {"last.ot", "last.bt", "summary.json", "report.html"}) {
+    EXPECT_TRUE(std::filesystem::exists(out / file)) << file;
+  }
+  const json j = json::parse(testing::ReadFile(out / "summary.json"));
+  EXPECT_EQ(j["steps"], 360);
+  EXPECT_TRUE(j["timings_ms"].contains("total"));
+  const std::string html = testing::ReadFile(out / "report.html");
+  EXPECT_NE(html.find("\"frames\":[{"), std::string::npos);
+  // A broken reference file is one line naming it.
+  const std::filesystem::path bad = dir_.Write("ref.yaml", "waypoints:\n  - {t: 1.0, offset: [0, 0]}\n");
+  ExpectOneLineError(std::string("replay ") + VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag --out " + out.string() +
+                         " --reference " + bad.string(),
+                     {"ref.yaml:2", "offset"});
+}
+
 TEST_F(CliTest, SimBadScenariosGiveOneLine) {
   ExpectOneLineError("sim /nonexistent/s.yaml --out " + (dir_.path() / "x").string(), {"/nonexistent/s.yaml"});
   const std::filesystem::path bad = dir_.Write("bad.yaml", "name: x\nrobot: r.yaml\nrig: s.yaml\ncontroller: c.yaml\nspeed: 3\n");
