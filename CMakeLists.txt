@@ -61,3 +61,26 @@ if(VIGIL_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# `cmake --install`: the libraries, their headers under include/vigil, and
+# a CMake package for find_package(vigil) (tests/consumer builds against it).
+include(CMakePackageConfigHelpers)
+set(VIGIL_EXPORTED robot kernels raycast perception fusion control pipeline)
+foreach(part IN LISTS VIGIL_EXPORTED)
+  get_target_property(type vigil_${part} TYPE)
+  if(type STREQUAL "INTERFACE_LIBRARY")
+    target_include_directories(vigil_${part} INTERFACE $<INSTALL_INTERFACE:include/vigil>)
+  else()
+    target_include_directories(vigil_${part} PUBLIC $<INSTALL_INTERFACE:include/vigil>)
+  endif()
+  set_target_properties(vigil_${part} PROPERTIES EXPORT_NAME ${part})
+  install(TARGETS vigil_${part} EXPORT vigilTargets ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
+  install(DIRECTORY ${part}/ DESTINATION include/vigil/${part} FILES_MATCHING PATTERN "*.h")
+endforeach()
+install(EXPORT vigilTargets NAMESPACE vigil:: DESTINATION lib/cmake/vigil)
+configure_package_config_file(cmake/vigilConfig.cmake.in ${PROJECT_BINARY_DIR}/vigilConfig.cmake
+  INSTALL_DESTINATION lib/cmake/vigil)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/vigilConfigVersion.cmake COMPATIBILITY SameMajorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/vigilConfig.cmake ${PROJECT_BINARY_DIR}/vigilConfigVersion.cmake
+  cmake/FindRosbagStorage.cmake DESTINATION lib/cmake/vigil)
+install(TARGETS vigil RUNTIME DESTINATION bin)

@@ -80,3 +80,10 @@ vigil_add_test(apps_test
   LIBS vigil::robot nlohmann_json::nlohmann_json)
 target_compile_definitions(apps_test PRIVATE VIGIL_BINARY="$<TARGET_FILE:vigil>")
 add_dependencies(apps_test vigil)
+
+# The installed package: install this build into a scratch prefix, build
+# tests/consumer against it with find_package(vigil), and run it.
+add_test(NAME install_consumer
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer_test -P ${PROJECT_SOURCE_DIR}/tests/consumer/run.cmake)
+set_tests_properties(install_consumer PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
