@@ -256,6 +256,20 @@ TEST_F(CliTest, ReplayOfTheRealLaserBagWritesAReport) {
                      {"ref.yaml:2", "offset"});
 }
 
+// The Monte Carlo set's CI subset: two seeded random layouts, no collision.
+// (The full set: vigil sim data/scenarios/random.yaml --runs 200.)
+TEST_F(CliTest, RandomScenariosRunWithoutCollisions) {
+  const std::filesystem::path out = dir_.path() / "random";
+  const Output output =
+      Run(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/random.yaml --runs 2 --steps 40 --out " + out.string());
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(testing::ReadFile(out / "summary.json"));
+  EXPECT_EQ(j["runs"], 2);
+  EXPECT_EQ(j["collisions"], 0);
+  ASSERT_EQ(j["per_run"].size(), 2u);
+  EXPECT_NE(j["per_run"][0]["min_distance_m"], j["per_run"][1]["min_distance_m"]);  // two layouts
+}
+
 TEST_F(CliTest, SimBadScenariosGiveOneLine) {
   ExpectOneLineError("sim /nonexistent/s.yaml --out " + (dir_.path() / "x").string(), {"/nonexistent/s.yaml"});
   const std::filesystem::path bad = dir_.Write("bad.yaml", "name: x\nrobot: r.yaml\nrig: s.yaml\ncontroller: c.yaml\nspeed: 3\n");
