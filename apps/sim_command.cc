@@ -55,7 +55,7 @@ void RegisterSimCommand(CLI::App& app) {
     }
     std::cout << scenario.name << ": " << summaries.size() << " run(s), max position error "
               << 100 * max_error << " cm, min distance " << min_distance << " m, " << collisions
-              << " colliding steps; wrote " << args->out << "/metrics.csv and summary.json\n";
+              << " colliding steps; wrote " << args->out << "/metrics.csv, summary.json and report.html\n";
   });
 }
 
