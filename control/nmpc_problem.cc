@@ -33,6 +33,13 @@ Barrier ObstacleBarrier(double s, double c, double s_min, double s_range) {
   return {at.value + at.d1 * ds + 0.5 * at.d2 * ds * ds, at.d1 + at.d2 * ds, at.d2};
 }
 
+NmpcProblem::PairCost NmpcProblem::PairBarrier(const robot::Data& d, const ObstaclePair& pair) const {
+  const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;  // (18)
+  const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
+  return {delta, ObstacleBarrier(delta.squaredNorm() - d_min * d_min, settings_.c_obstacle, settings_.barrier_s_min,
+                                 BarrierRange(d_min))};  // (21)
+}
+
 double NmpcProblem::BarrierRange(double d_min) const {
   if (settings_.obstacle_cost_range_m < 0) return std::numeric_limits<double>::infinity();
   const double d = d_min + settings_.obstacle_cost_range_m;
@@ -228,10 +235,7 @@ double NmpcProblem::Objective(const Eigen::VectorXd& x) {
     const Eigen::Matrix<double, 7, 1> e = PoseError(k);
     for (int r = 0; r < 7; ++r) f += PoseWeight(r, k) * e[r] * e[r];
     for (const ObstaclePair& pair : input_.obstacles) {
-      const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;
-      const double s = (data_[k - 1].p_WS.col(pair.robot_sphere) - pair.p_O).squaredNorm() - d_min * d_min;
-      f += ObstacleCostWeight(k, settings_) *
-           ObstacleBarrier(s, settings_.c_obstacle, settings_.barrier_s_min, BarrierRange(d_min)).value;
+      f += ObstacleCostWeight(k, settings_) * PairBarrier(data_[k - 1], pair).barrier.value;
     }
   }
   return f;
@@ -253,10 +257,7 @@ void NmpcProblem::Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
     for (int r = 0; r < 7; ++r) we[r] *= 2 * PoseWeight(r, k);
     g += d.J_ee.transpose() * we;
     for (const ObstaclePair& pair : input_.obstacles) {
-      const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;
-      const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
-      const Barrier b = ObstacleBarrier(delta.squaredNorm() - d_min * d_min, settings_.c_obstacle,
-                                        settings_.barrier_s_min, BarrierRange(d_min));
+      const auto [delta, b] = PairBarrier(d, pair);
       if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
       g += ObstacleCostWeight(k, settings_) * b.d1 * 2 *
            (robot::SphereJacobian(model_, d, pair.robot_sphere).transpose() * delta);
@@ -408,10 +409,7 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     robot::AddEndEffectorHessian(model_, d, sigma * 2 * w.cwiseProduct(PoseError(k)), h);
     // Obstacle cost: φ''∇s∇sᵀ + φ'∇²s.
     for (const ObstaclePair& pair : input_.obstacles) {
-      const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;
-      const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
-      const Barrier b = ObstacleBarrier(delta.squaredNorm() - d_min * d_min, settings_.c_obstacle,
-                                        settings_.barrier_s_min, BarrierRange(d_min));
+      const auto [delta, b] = PairBarrier(d, pair);
       if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
       const double weight = sigma * ObstacleCostWeight(k, settings_);
       const Eigen::VectorXd grad_s =

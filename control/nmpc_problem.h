@@ -101,6 +101,13 @@ struct NmpcInput {
   std::vector<ObstaclePair> obstacles;
 };
 
+/// The barrier of eq. (21) for one pair, φ(s) = c/s, ended at s_range (its
+/// value and slope reach zero there) and continued below s_min by its
+/// Taylor expansion; value and first two derivatives.
+struct Barrier {
+  double value, d1, d2;
+};
+
 class NmpcProblem {
  public:
   NmpcProblem(const robot::Model& model, const NmpcSettings& settings);
@@ -169,6 +176,11 @@ class NmpcProblem {
   };
   Eigen::Vector3d RowDelta(const Row& row) const;  // p_a − p_b at data_[k − 1]
   double BarrierRange(double d_min) const;         // s_range of a pair
+  struct PairCost {
+    Eigen::Vector3d delta;  // p_i − p_O
+    Barrier barrier;        // φ(s) and its derivatives in s
+  };
+  PairCost PairBarrier(const robot::Data& d, const ObstaclePair& pair) const;
   void RebuildActiveRows();
 
   void Kinematics(const Eigen::VectorXd& x, int k);  // fills data_[k - 1]
@@ -187,12 +199,6 @@ class NmpcProblem {
   std::vector<robot::Data> data_;  // per step k = 1 … Np
 };
 
-/// The barrier of eq. (21) for one pair, φ(s) = c/s, ended at s_range (its
-/// value and slope reach zero there) and continued below s_min by its
-/// Taylor expansion; value and first two derivatives.
-struct Barrier {
-  double value, d1, d2;
-};
 /// s_range: where the cost ends (+inf: the literal c/s, eq. 21).
 Barrier ObstacleBarrier(double s, double c, double s_min,
                         double s_range = std::numeric_limits<double>::infinity());
