@@ -27,11 +27,7 @@ Eigen::Vector3d OrientationError(const Eigen::Quaterniond& to, const Eigen::Quat
 }
 
 bool Usable(const ControllerInput& input, int n) {
-  if (input.q.size() != n || input.v.size() != n || !input.q.allFinite() || input.y_ref.empty()) return false;
-  for (const auto& y : input.y_ref) {
-    if (!y.allFinite() || y.tail<4>().norm() < 0.5) return false;
-  }
-  return true;
+  return input.q.size() == n && input.v.size() == n && input.q.allFinite() && ReferenceUsable(input.y_ref);
 }
 
 ControlCommand Brake(const robot::Model& model, const ControllerInput& input, double Ts) {

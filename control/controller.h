@@ -132,6 +132,10 @@ class NmpcController : public Controller {
   Eigen::VectorXd last_command_;
 };
 
+/// True when y_ref has at least one entry and every one is finite with a
+/// quaternion of usable length (> 0.5; it is normalised before use).
+bool ReferenceUsable(const std::vector<Eigen::Matrix<double, 7, 1>>& y_ref);
+
 /// Fills command.v from a requested velocity through the guard, and the
 /// platform command from it (shared by every controller).
 void FinishCommand(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,

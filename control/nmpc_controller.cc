@@ -28,6 +28,14 @@ Eigen::VectorXd ControlCommand::arm(const robot::Model& model) const {
   return v.tail(v.size() - first);
 }
 
+bool ReferenceUsable(const std::vector<Eigen::Matrix<double, 7, 1>>& y_ref) {
+  if (y_ref.empty()) return false;
+  for (const auto& y : y_ref) {
+    if (!y.allFinite() || !(y.tail<4>().norm() > 0.5)) return false;
+  }
+  return true;
+}
+
 void FinishCommand(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,
                    const Eigen::VectorXd& requested, double Ts, ControlCommand& command) {
   command.v = SafeVelocity(model, q, v_prev, requested, Ts, &command.guard);
@@ -100,13 +108,11 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
     return command;
   };
 
-  bool reference_ok = !input.y_ref.empty();
-  for (const auto& y : input.y_ref) reference_ok = reference_ok && y.allFinite() && y.tail<4>().norm() > 0.5;
   if (!input.q.allFinite()) {
     Fallback(input, v_prev, "non-finite joint state", command);
     return finish();
   }
-  if (!reference_ok) {
+  if (!ReferenceUsable(input.y_ref)) {
     Fallback(input, v_prev, "missing or non-finite reference", command);
     return finish();
   }
