@@ -116,11 +116,7 @@ ControlRunStats RunControlScenario(const robot::Model& model, control::Controlle
     // monitoring's ReachabilityGrid gives the same for its cells).
     std::vector<fusion::ObstacleSphere> spheres;
     for (const Eigen::Vector3d& c : scenario.obstacles(t)) {
-      double t_reach = std::numeric_limits<double>::infinity();
-      for (int s = 0; s < model.num_spheres(); ++s) {
-        t_reach = std::min(t_reach, std::max(0.0, (c - data.p_WS.col(s)).norm() - model.spheres[s].radius - r_O) / speed[s]);
-      }
-      spheres.push_back({c, static_cast<float>(t_reach)});
+      spheres.push_back({c, static_cast<float>(fusion::BallReachTime(model, speed, data, c, r_O))});
     }
     const fusion::NearestObstacles obstacles(std::move(spheres), r_O, 0.3);
     control::ControllerInput input;

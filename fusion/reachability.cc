@@ -114,12 +114,17 @@ void ReachabilityGrid::Update(const robot::Data& data) {
   });
 }
 
-double ReachabilityGrid::TimeToReach(const robot::Data& data, const Eigen::Vector3d& p_W) const {
+double BallReachTime(const robot::Model& model, const std::vector<double>& speeds, const robot::Data& data,
+                     const Eigen::Vector3d& p_W, double radius) {
   double t = std::numeric_limits<double>::infinity();
-  for (int s = 0; s < model_.num_spheres(); ++s) {
-    t = std::min(t, Time((p_W - data.p_WS.col(s)).norm() - model_.spheres[s].radius, speed_[s]));
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    t = std::min(t, Time((p_W - data.p_WS.col(s)).norm() - model.spheres[s].radius - radius, speeds[s]));
   }
   return t;
+}
+
+double ReachabilityGrid::TimeToReach(const robot::Data& data, const Eigen::Vector3d& p_W) const {
+  return BallReachTime(model_, speed_, data, p_W, 0.0);
 }
 
 }  // namespace vigil::fusion

@@ -53,7 +53,8 @@ class ReachabilityGrid {
   const std::vector<float>& times() const { return times_; }
   float time(std::int64_t index) const { return times_[index]; }
 
-  /// The same bound for any point (inside the grid or not) [s].
+  /// The same bound for any point (inside the grid or not) [s]
+  /// (BallReachTime with radius 0).
   double TimeToReach(const robot::Data& data, const Eigen::Vector3d& p_W) const;
 
   /// V_s per sphere [m/s].
@@ -75,5 +76,11 @@ class ReachabilityGrid {
 
 /// V_s for every sphere of the model (see the file comment).
 std::vector<double> SphereSpeedBounds(const robot::Model& model);
+
+/// The same bound for a ball of `radius` at p_W, the robot's sphere centres
+/// in `data` and their speed bounds `speeds` (SphereSpeedBounds) [s]:
+/// min_s max(0, |p − c_s| − r_s − radius) / V_s.
+double BallReachTime(const robot::Model& model, const std::vector<double>& speeds, const robot::Data& data,
+                     const Eigen::Vector3d& p_W, double radius);
 
 }  // namespace vigil::fusion

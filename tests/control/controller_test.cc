@@ -83,11 +83,7 @@ fusion::NearestObstacles Obstacles(const robot::Model& model, const robot::Data&
   const std::vector<double> speed = fusion::SphereSpeedBounds(model);
   const double r_O = 0.5 * std::sqrt(3.0) * 0.1;
   for (const Eigen::Vector3d& c : centres) {
-    double t = std::numeric_limits<double>::infinity();
-    for (int s = 0; s < model.num_spheres(); ++s) {
-      t = std::min(t, std::max(0.0, (c - data.p_WS.col(s)).norm() - model.spheres[s].radius - r_O) / speed[s]);
-    }
-    spheres.push_back({c, static_cast<float>(t)});
+    spheres.push_back({c, static_cast<float>(fusion::BallReachTime(model, speed, data, c, r_O))});
   }
   return fusion::NearestObstacles(spheres, r_O, 0.3);
 }
