@@ -234,13 +234,24 @@ Report RunControlBench(const ControlBenchOptions& options) {
         {"configured", [](control::NmpcControllerOptions&) {}},
         {"configured_short", [](control::NmpcControllerOptions&) {}, true},
         {"hessian_limited_memory", [](control::NmpcControllerOptions& o) { o.ipopt.hessian = "limited-memory"; }, true},
-        {"mu_monotone", [](control::NmpcControllerOptions& o) { o.ipopt.mu_strategy = "monotone"; }},
-        {"mu_init_1e-3", [](control::NmpcControllerOptions& o) { o.ipopt.mu_init = 1e-3; }},
-        {"bound_push_1e-6", [](control::NmpcControllerOptions& o) { o.ipopt.bound_push = 1e-6; }},
-        {"fast_steps", [](control::NmpcControllerOptions& o) { o.ipopt.fast_steps = !o.ipopt.fast_steps; }},
+        {"mu_adaptive", [](control::NmpcControllerOptions& o) { o.ipopt.mu_strategy = "adaptive"; }},
+        {"adaptive_ipopt_defaults",  // the adaptive quality-function μ, mu_init, bound_push, no fast steps
+         [](control::NmpcControllerOptions& o) {
+           o.ipopt.mu_strategy = "adaptive";
+           o.ipopt.mu_init = 0.1;
+           o.ipopt.bound_push = 0.01;
+           o.ipopt.fast_steps = false;
+         }},
+        {"adaptive_probing", [](control::NmpcControllerOptions& o) { o.ipopt.mu_strategy = "adaptive"; o.ipopt.mu_oracle = "probing"; }},
+        {"adaptive_loqo", [](control::NmpcControllerOptions& o) { o.ipopt.mu_strategy = "adaptive"; o.ipopt.mu_oracle = "loqo"; }},
+        {"mu_init_0.1", [](control::NmpcControllerOptions& o) { o.ipopt.mu_init = 0.1; }},
+        {"bound_push_0.01", [](control::NmpcControllerOptions& o) { o.ipopt.bound_push = 0.01; }},
+        {"no_fast_steps", [](control::NmpcControllerOptions& o) { o.ipopt.fast_steps = false; }},
         {"obstacle_cost_literal", [](control::NmpcControllerOptions& o) { o.nmpc.obstacle_cost_range_m = -1.0; }},
         {"all_rows", [](control::NmpcControllerOptions& o) { o.nmpc.row_activation_m = -1.0; }, true},
         {"rows_within_0.1", [](control::NmpcControllerOptions& o) { o.nmpc.row_activation_m = 0.1; }},
+        {"no_structure_reuse", [](control::NmpcControllerOptions& o) { o.ipopt.reuse_structure = false; }},
+        {"mumps_scaling_77", [](control::NmpcControllerOptions& o) { o.ipopt.mumps_scaling = 77; }},
         {"tolerance_1e-6", [](control::NmpcControllerOptions& o) { o.ipopt.tolerance = 1e-6; }},
     };
     // Round robin, `variant_rounds` times, so that the machine's drift

@@ -65,6 +65,9 @@ struct ControlCommand {
   int active_rows = 0;  ///< Distance rows in the last solve.
   int candidate_rows = 0;
   int violated_rows = 0;  ///< Candidate rows the last solution broke (> 1e-4 m).
+  /// Pairs added to the selection because a solution brought a robot sphere
+  /// closer than d_s to an obstacle sphere the selection had not paired it with.
+  int added_pairs = 0;
   double step_ms = 0.0;   ///< Wall time of the whole step.
 
   bool is_fallback() const { return source != CommandSource::kController; }
@@ -120,6 +123,12 @@ class NmpcController : public Controller {
   void Fallback(const ControllerInput& input, const Eigen::VectorXd& v_prev, std::string reason,
                 ControlCommand& command);
   bool PlanStillClear(const ControllerInput& input, int first_pose) const;
+  // The selection's pairs are the nearest at q0 (Section V-B); along the
+  // plan another obstacle sphere may come closer. Adds to nlp, as new
+  // pairs, every robot sphere and nearest obstacle sphere that x's poses
+  // bring closer than d_s and that eq. (23) does not prune; returns how many.
+  int AddUnselectedPairs(const fusion::NearestObstacles& obstacles, const Eigen::VectorXd& x,
+                         NmpcInput& nlp) const;
 
   const robot::Model& model_;
   NmpcControllerOptions options_;

@@ -87,7 +87,7 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
   }
   if (const YAML::Node n = root["ipopt"]) {
     yaml.CheckKeys(n, "ipopt", {"max_iterations", "tolerance", "hessian", "mu_strategy", "mu_init",
-                                "bound_push", "fast_steps"});
+                                "bound_push", "fast_steps", "mumps_scaling", "reuse_structure", "mu_oracle", "cold_mu_init"});
     IpoptOptions& o = config.nmpc.ipopt;
     if (n["max_iterations"]) o.max_iterations = yaml.Integer(n["max_iterations"], "max_iterations");
     if (n["tolerance"]) o.tolerance = yaml.Positive(n["tolerance"], "tolerance");
@@ -103,9 +103,18 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
         yaml.Fail(n["mu_strategy"], "mu_strategy", "expected adaptive or monotone");
       }
     }
+    if (n["mu_oracle"]) {
+      o.mu_oracle = yaml.String(n["mu_oracle"], "mu_oracle");
+      if (o.mu_oracle != "quality-function" && o.mu_oracle != "probing" && o.mu_oracle != "loqo") {
+        yaml.Fail(n["mu_oracle"], "mu_oracle", "expected quality-function, probing or loqo");
+      }
+    }
     if (n["mu_init"]) o.mu_init = yaml.Positive(n["mu_init"], "mu_init");
+    if (n["cold_mu_init"]) o.cold_mu_init = yaml.Positive(n["cold_mu_init"], "cold_mu_init");
     if (n["bound_push"]) o.bound_push = yaml.Positive(n["bound_push"], "bound_push");
     if (n["fast_steps"]) o.fast_steps = yaml.Bool(n["fast_steps"], "fast_steps");
+    if (n["mumps_scaling"]) o.mumps_scaling = yaml.Integer(n["mumps_scaling"], "mumps_scaling");
+    if (n["reuse_structure"]) o.reuse_structure = yaml.Bool(n["reuse_structure"], "reuse_structure");
   }
   if (const YAML::Node n = root["potential_field"]) {
     yaml.CheckKeys(n, "potential_field", {"k_position", "k_orientation", "damping", "k_home", "eta", "rho0_m"});

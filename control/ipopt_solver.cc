@@ -28,16 +28,42 @@ double Finite(double v) {
 
 class NmpcTnlp : public Ipopt::TNLP {
  public:
-  NmpcTnlp(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s)
-      : problem_(problem), x0_(x0), budget_s_(budget_s), start_(Clock::now()) {
-    problem_.JacobianStructure(jac_rows_, jac_cols_);
-    problem_.HessianStructure(hess_rows_, hess_cols_);
+  /// Prepares a solve of `problem` from x0; returns whether the NLP has the
+  /// previous solve's structure (the same problem, sizes, sparsity and
+  /// fixed variables), so that Ipopt may reuse its symbolic factorisation.
+  bool Prepare(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s) {
+    std::vector<int> jac_rows, jac_cols, hess_rows, hess_cols;
+    problem.JacobianStructure(jac_rows, jac_cols);
+    problem.HessianStructure(hess_rows, hess_cols);
+    Eigen::VectorXd lo, hi;
+    problem.VariableBounds(lo, hi);
+    std::vector<bool> fixed(lo.size());
+    for (int i = 0; i < lo.size(); ++i) fixed[i] = lo[i] == hi[i];  // Ipopt removes these
+    const bool same = problem_ == &problem && problem.num_constraints() == m_ && jac_rows == jac_rows_ &&
+                      jac_cols == jac_cols_ && hess_rows == hess_rows_ && hess_cols == hess_cols_ &&
+                      fixed == fixed_;
+    problem_ = &problem;
+    m_ = problem.num_constraints();
+    jac_rows_ = std::move(jac_rows);
+    jac_cols_ = std::move(jac_cols);
+    hess_rows_ = std::move(hess_rows);
+    hess_cols_ = std::move(hess_cols);
+    fixed_ = std::move(fixed);
+    x0_ = x0;
+    x_.resize(0);
+    budget_s_ = budget_s;
+    start_ = Clock::now();
+    iterations_ = 0;
+    out_of_time_ = false;
+    status_ = Ipopt::UNASSIGNED;
+    objective_ = 0.0;
+    return same;
   }
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
                     IndexStyleEnum& style) override {
-    n = problem_.num_variables();
-    m = problem_.num_constraints();
+    n = problem_->num_variables();
+    m = problem_->num_constraints();
     nnz_jac = static_cast<Ipopt::Index>(jac_rows_.size());
     nnz_h = static_cast<Ipopt::Index>(hess_rows_.size());
     style = C_STYLE;
@@ -47,12 +73,12 @@ class NmpcTnlp : public Ipopt::TNLP {
   bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
                        Ipopt::Number* g_l, Ipopt::Number* g_u) override {
     Eigen::VectorXd lo, hi;
-    problem_.VariableBounds(lo, hi);
+    problem_->VariableBounds(lo, hi);
     for (int i = 0; i < n; ++i) {
       x_l[i] = Finite(lo[i]);
       x_u[i] = Finite(hi[i]);
     }
-    problem_.ConstraintBounds(lo, hi);
+    problem_->ConstraintBounds(lo, hi);
     for (int i = 0; i < m; ++i) {
       g_l[i] = Finite(lo[i]);
       g_u[i] = Finite(hi[i]);
@@ -67,18 +93,18 @@ class NmpcTnlp : public Ipopt::TNLP {
   }
 
   bool eval_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number& f) override {
-    f = problem_.Objective(Eigen::Map<const Eigen::VectorXd>(x, n));
+    f = problem_->Objective(Eigen::Map<const Eigen::VectorXd>(x, n));
     return std::isfinite(f);
   }
 
   bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number* grad) override {
-    problem_.Gradient(Eigen::Map<const Eigen::VectorXd>(x, n), grad_);
+    problem_->Gradient(Eigen::Map<const Eigen::VectorXd>(x, n), grad_);
     Eigen::Map<Eigen::VectorXd>(grad, n) = grad_;
     return grad_.allFinite();
   }
 
   bool eval_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Number* g) override {
-    problem_.Constraints(Eigen::Map<const Eigen::VectorXd>(x, n), g_);
+    problem_->Constraints(Eigen::Map<const Eigen::VectorXd>(x, n), g_);
     Eigen::Map<Eigen::VectorXd>(g, m) = g_;
     return g_.allFinite();
   }
@@ -92,7 +118,7 @@ class NmpcTnlp : public Ipopt::TNLP {
       }
       return true;
     }
-    problem_.JacobianValues(Eigen::Map<const Eigen::VectorXd>(x, n), values_);
+    problem_->JacobianValues(Eigen::Map<const Eigen::VectorXd>(x, n), values_);
     std::copy(values_.begin(), values_.end(), values);
     return true;
   }
@@ -107,7 +133,7 @@ class NmpcTnlp : public Ipopt::TNLP {
       }
       return true;
     }
-    problem_.HessianValues(Eigen::Map<const Eigen::VectorXd>(x, n), sigma,
+    problem_->HessianValues(Eigen::Map<const Eigen::VectorXd>(x, n), sigma,
                            Eigen::Map<const Eigen::VectorXd>(lambda, m), values_);
     std::copy(values_.begin(), values_.end(), values);
     return true;
@@ -135,9 +161,11 @@ class NmpcTnlp : public Ipopt::TNLP {
     objective_ = obj;
   }
 
-  NmpcProblem& problem_;
+  NmpcProblem* problem_ = nullptr;
+  int m_ = -1;
+  std::vector<bool> fixed_;
   Eigen::VectorXd x0_, x_, grad_, g_;
-  double budget_s_;
+  double budget_s_ = 0.0;
   Clock::time_point start_;
   std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
   std::vector<double> values_;
@@ -152,6 +180,11 @@ class NmpcTnlp : public Ipopt::TNLP {
 struct IpoptSolver::Impl {
   IpoptOptions options;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  /// One TNLP for every solve: Ipopt re-solves the same TNLP object with
+  /// its algorithm objects and MUMPS's symbolic analysis kept
+  /// (ReOptimizeTNLP, warm_start_same_structure) while the structure stays.
+  Ipopt::SmartPtr<NmpcTnlp> tnlp = new NmpcTnlp;
+  bool solved_once = false;
 };
 
 namespace {
@@ -182,9 +215,14 @@ IpoptSolver::IpoptSolver(const IpoptOptions& options) : impl_(new Impl) {
   o.SetIntegerValue("max_iter", options.max_iterations);
   o.SetNumericValue("tol", options.tolerance);
   o.SetStringValue("mu_strategy", options.mu_strategy);
+  o.SetStringValue("mu_oracle", options.mu_oracle);
   o.SetNumericValue("mu_init", options.mu_init);
   o.SetNumericValue("bound_push", options.bound_push);
   o.SetNumericValue("bound_frac", options.bound_push);
+  // Ipopt's MUMPS interface scales every KKT matrix (ICNTL(8) = 77,
+  // automatic); Vigil's KKT systems are already well scaled (Qe, Qv and
+  // the metre-sized distances), and skipping it is ~15% of a step.
+  o.SetIntegerValue("mumps_scaling", options.mumps_scaling);
   if (options.fast_steps) {
     o.SetStringValue("fast_step_computation", "yes");
     o.SetIntegerValue("min_refinement_steps", 0);
@@ -207,11 +245,17 @@ const IpoptOptions& IpoptSolver::options() const { return impl_->options; }
 
 IpoptSolver::~IpoptSolver() { delete impl_; }
 
-SolveResult IpoptSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s) {
+SolveResult IpoptSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s, bool warm_start) {
   const auto start = Clock::now();
-  Ipopt::SmartPtr<NmpcTnlp> tnlp =
-      new NmpcTnlp(problem, x0, budget_s < 0 ? impl_->options.wall_budget_s : budget_s);
-  const Ipopt::ApplicationReturnStatus status = impl_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(tnlp)));
+  NmpcTnlp* tnlp = GetRawPtr(impl_->tnlp);
+  const bool same = tnlp->Prepare(problem, x0, budget_s < 0 ? impl_->options.wall_budget_s : budget_s) &&
+                    impl_->solved_once && impl_->options.reuse_structure;
+  impl_->app->Options()->SetStringValue("warm_start_same_structure", same ? "yes" : "no");
+  impl_->app->Options()->SetNumericValue("mu_init", warm_start ? impl_->options.mu_init : impl_->options.cold_mu_init);
+  const Ipopt::SmartPtr<Ipopt::TNLP> as_tnlp(tnlp);
+  const Ipopt::ApplicationReturnStatus status =
+      same ? impl_->app->ReOptimizeTNLP(as_tnlp) : impl_->app->OptimizeTNLP(as_tnlp);
+  impl_->solved_once = true;
   SolveResult result;
   result.status = static_cast<int>(status);
   result.converged = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;

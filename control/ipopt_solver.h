@@ -25,17 +25,29 @@ struct IpoptOptions {
   double wall_budget_s = 0.08;
   /// "exact" or "limited-memory" (BFGS).
   std::string hessian = "exact";
-  /// "adaptive" or "monotone".
-  std::string mu_strategy = "adaptive";
-  /// The barrier parameter's start (Ipopt's default 0.1). A warm start sits
-  /// near the solution; a small μ keeps Ipopt from pushing it away.
-  double mu_init = 0.1;
+  /// The barrier parameter's update, "monotone" (Fiacco-McCormick) or
+  /// "adaptive". Monotone, together with mu_init, bound_push and
+  /// fast_steps below: the warm start already sits near the solution, and
+  /// a monotone μ from 1e-3 needs no extra backsolves per iteration for an
+  /// oracle (the adaptive quality function makes several, each a MUMPS call
+  /// with its fixed cost). On `vigil bench control`'s static case 4, the
+  /// four together: 1.58× the adaptive default's speed per step in the same
+  /// process, 4.1 vs 4.3 iterations, the same error and clearance; each
+  /// alone is a variant there.
+  std::string mu_strategy = "monotone";
+  /// The adaptive strategy's oracle: "quality-function" (Ipopt's default),
+  /// "probing" or "loqo".
+  std::string mu_oracle = "quality-function";
+  /// The barrier parameter's start for a warm start (Ipopt's default 0.1).
+  double mu_init = 1e-3;
+  /// ... and for a cold start (no previous plan), far from the solution.
+  double cold_mu_init = 0.1;
   /// How far Ipopt moves a start off its bounds (bound_push, bound_frac);
-  /// Ipopt's default 0.01.
-  double bound_push = 0.01;
+  /// Ipopt's default 0.01 moves a warm start away from its active bounds.
+  double bound_push = 1e-6;
   /// fast_step_computation, no iterative refinement, no second-order
-  /// corrections (BUILD-NOTES: ~10%).
-  bool fast_steps = false;
+  /// corrections.
+  bool fast_steps = true;
   /// Keep freed memory in the process instead of returning it to the
   /// kernel (glibc mallopt: mmap threshold 32 MiB, trim threshold 128 MiB,
   /// top pad 16 MiB): MUMPS allocates and frees its work arrays on every
@@ -43,6 +55,15 @@ struct IpoptOptions {
   /// the same settings as GLIBC_TUNABLES: 10.9 → 9.4 ms median, `vigil
   /// bench control` static case 4). Process-wide, once, on the first solver.
   bool tune_malloc = true;
+  /// MUMPS's scaling of each KKT matrix (Ipopt's mumps_scaling; Ipopt's
+  /// default 77 is automatic, 0 none). 0: the same iterations on every
+  /// `vigil bench control` run and ~15% less time per step (static case 4
+  /// median 5.9 → 5.0 ms, variant mumps_scaling_77).
+  int mumps_scaling = 0;
+  /// Re-solve with Ipopt's objects and MUMPS's symbolic analysis kept while
+  /// the NLP's structure (sizes, sparsity, fixed variables) is unchanged
+  /// (ReOptimizeTNLP with warm_start_same_structure).
+  bool reuse_structure = true;
   /// Run Ipopt's second-order derivative checker on every solve and write
   /// its report (and Ipopt's log) to this file; empty: off.
   std::string derivative_test_file;
@@ -67,8 +88,10 @@ class IpoptSolver {
   IpoptSolver& operator=(const IpoptSolver&) = delete;
 
   /// Solves from the initial guess x0 (a shifted previous plan warm-starts)
-  /// within budget_s of wall time (< 0: the options' budget; 0: none).
-  SolveResult Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s = -1.0);
+  /// within budget_s of wall time (< 0: the options' budget; 0: none);
+  /// warm_start: x0 is near the solution (mu_init, else cold_mu_init).
+  SolveResult Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s = -1.0,
+                    bool warm_start = true);
 
   const IpoptOptions& options() const;
 

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -77,6 +78,33 @@ bool NmpcController::PlanStillClear(const ControllerInput& input, int first_pose
   return true;
 }
 
+int NmpcController::AddUnselectedPairs(const fusion::NearestObstacles& obstacles, const Eigen::VectorXd& x,
+                                       NmpcInput& nlp) const {
+  const int n = model_.num_dofs();
+  const NmpcSettings& s = options_.nmpc;
+  const double r_O = obstacles.radius_m();
+  int added = 0;
+  for (int k = 1; k <= s.Np; ++k) {
+    robot::ForwardKinematics(model_, check_data_, x.segment(problem_.q_index(k), n));
+    robot::ComputeSphereCentres(model_, check_data_);
+    for (int i = 0; i < model_.num_spheres(); ++i) {
+      const auto [o, d] = obstacles.Nearest(check_data_.p_WS.col(i));
+      if (o < 0 || d - model_.spheres[i].radius - r_O >= s.d_safety - 1e-4) continue;
+      const fusion::ObstacleSphere& sphere = obstacles.obstacles()[o];
+      // Case 1 prunes nothing (T_O = 0); the others keep T_O for eq. (23).
+      const double t_reach = options_.selection == ObstacleSelection::kCase1 ? 0.0 : sphere.t_reach_s;
+      if (t_reach > k * s.Ts + s.T_safety) continue;
+      const bool known = std::any_of(nlp.obstacles.begin(), nlp.obstacles.end(), [&](const ObstaclePair& p) {
+        return p.robot_sphere == i && p.p_O == sphere.p_W;
+      });
+      if (known) continue;
+      nlp.obstacles.push_back({i, sphere.p_W, r_O, t_reach});
+      ++added;
+    }
+  }
+  return added;
+}
+
 void NmpcController::Fallback(const ControllerInput& input, const Eigen::VectorXd& v_prev,
                               std::string reason, ControlCommand& command) {
   command.reason = std::move(reason);
@@ -151,7 +179,9 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
         break;
       }
     }
-    const SolveResult result = solver_.Solve(problem_, x, left_s > 0 ? left_s : 0.0);
+    // A cold start (no plan) is far from the solution: Ipopt's usual μ.
+    const bool warm = solve > 0 || plan_.size() > 0;
+    const SolveResult result = solver_.Solve(problem_, x, left_s > 0 ? left_s : 0.0, warm);
     ++command.solves;
     command.iterations += result.iterations;
     command.status = result.status;
@@ -169,8 +199,16 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
     const NmpcProblem::RowCheck check = problem_.ActivateRows(x);
     command.violated_rows = check.violated;
     if (check.violated == 0) {
-      accepted = true;
-      break;
+      const int added = input.obstacles ? AddUnselectedPairs(*input.obstacles, x, nlp) : 0;
+      if (added == 0) {
+        accepted = true;
+        break;
+      }
+      command.added_pairs += added;
+      failure = "solution comes closer than d_s to " + std::to_string(added) + " unselected obstacle pairs";
+      problem_.SetInput(nlp);
+      problem_.ActivateRows(x);
+      continue;
     }
     failure = "solution violates " + std::to_string(check.violated) + " distance rows";
     if (check.added == 0) break;  // an active row itself is violated: no re-solve helps

@@ -25,7 +25,10 @@ ipopt:
   max_iterations: 100
   tolerance: 1.0e-4
   hessian: exact
-  mu_strategy: adaptive
-  mu_init: 0.1
-  bound_push: 0.01
-  fast_steps: false
+  mu_strategy: monotone
+  mu_init: 1.0e-3
+  cold_mu_init: 0.1
+  bound_push: 1.0e-6
+  fast_steps: true
+  mumps_scaling: 0
+  reuse_structure: true

@@ -159,6 +159,35 @@ TEST(NmpcControllerTest, StaticObstacleIsAvoidedWithEveryConstraintMet) {
   EXPECT_LT(error, 0.3);
 }
 
+// Case 4 pairs each robot sphere with the obstacle sphere nearest to it at
+// q0. A cell beside the end-effector is its nearest; the cell the path runs
+// into is farther at q0 and unpaired with it: the controller must add that
+// pair when a solution comes within d_s of it, and keep d_s at every step.
+TEST(NmpcControllerTest, ObstaclesTheSelectionDidNotPairAreStillKeptAtTheSafetyDistance) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  ClosedLoop loop(model, controller);
+  const Pose7 start = loop.Pose();
+  Pose7 target = start;
+  target.head<3>() += Eigen::Vector3d(0.5, 0.0, 0.0);
+  const std::vector<Eigen::Vector3d> centres = {
+      start.head<3>() + Eigen::Vector3d(0.0, 0.0, 0.30),   // beside (above) it: nearest at q0
+      start.head<3>() + Eigen::Vector3d(0.32, 0.0, 0.0)};  // in the path, farther at q0
+  const double d_s = controller.options().nmpc.d_safety;
+  int added = 0;
+  for (int step = 0; step < 40; ++step) {
+    robot::ForwardKinematics(model, loop.data(), loop.q());
+    robot::ComputeSphereCentres(model, loop.data());
+    const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), centres);
+    const ControlCommand command = loop.Step(target, &obstacles);
+    added += command.added_pairs;
+    robot::ForwardKinematics(model, loop.data(), loop.q());
+    robot::ComputeSphereCentres(model, loop.data());
+    ASSERT_GE(MinimumClearance(model, loop.data(), obstacles), d_s - 1e-4) << "step " << step;
+  }
+  EXPECT_GT(added, 0);
+}
+
 TEST(NmpcControllerTest, SolverFailureWithoutAPlanBrakes) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   NmpcControllerOptions options = TestOptions();
