@@ -47,15 +47,17 @@ ControlScenario StaticGapScenario(const robot::Model& model) {
     return y;
   };
   // Two groups of 10 cm cells beside the platform's path, 0.3 m thick, from
-  // the floor to 1.2 m; the gap between their inner centres is 1.6 m, which
-  // leaves the platform's spheres (half-width 0.563 m) 0.15 m on either side.
+  // the floor to 1.2 m. The platform's spheres reach 0.563 m to either side:
+  // the right group's inner cells (y = −0.80) leave them 0.15 m, the left
+  // group's (y = 0.72) 0.07 m, inside the obstacle cost's range (d_s + 0.1 m)
+  // and 2 cm from the safety distance: the platform has to give way while
+  // the end-effector stays on its reference.
   std::vector<Eigen::Vector3d> cells;
   for (int ix = 0; ix < 7; ++ix) {
     for (int iy = 0; iy < 3; ++iy) {
       for (int iz = 0; iz < 12; ++iz) {
-        for (double side : {-1.0, 1.0}) {
-          cells.emplace_back(1.05 + 0.1 * ix, side * (0.80 + 0.1 * iy), 0.05 + 0.1 * iz);
-        }
+        cells.emplace_back(1.05 + 0.1 * ix, 0.72 + 0.1 * iy, 0.05 + 0.1 * iz);
+        cells.emplace_back(1.05 + 0.1 * ix, -(0.80 + 0.1 * iy), 0.05 + 0.1 * iz);
       }
     }
   }

@@ -123,6 +123,11 @@ class NmpcController : public Controller {
   void Fallback(const ControllerInput& input, const Eigen::VectorXd& v_prev, std::string reason,
                 ControlCommand& command);
   bool PlanStillClear(const ControllerInput& input, int first_pose) const;
+  // The smallest obstacle clearance along braking at a_max from (q, v) to
+  // rest (-inf where two self-collision spheres overlap; +inf with nothing
+  // near).
+  double BrakingClearance(const ControllerInput& input, Eigen::VectorXd q, Eigen::VectorXd v) const;
+  double PoseClearance(const ControllerInput& input, const Eigen::VectorXd& q) const;
   // The selection's pairs are the nearest at q0 (Section V-B); along the
   // plan another obstacle sphere may come closer. Adds to nlp, as new
   // pairs, every robot sphere and nearest obstacle sphere that x's poses

@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "control/controller.h"
 #include "robot/errors.h"
@@ -63,19 +64,39 @@ void NmpcController::Reset() {
   last_command_.setZero();
 }
 
+double NmpcController::PoseClearance(const ControllerInput& input, const Eigen::VectorXd& q) const {
+  robot::ForwardKinematics(model_, check_data_, q);
+  robot::ComputeSphereCentres(model_, check_data_);
+  for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+    if ((check_data_.p_WS.col(pair.a) - check_data_.p_WS.col(pair.b)).norm() < pair.min_distance) {
+      return -std::numeric_limits<double>::infinity();
+    }
+  }
+  return input.obstacles ? MinimumClearance(model_, check_data_, *input.obstacles)
+                         : std::numeric_limits<double>::infinity();
+}
+
 bool NmpcController::PlanStillClear(const ControllerInput& input, int first_pose) const {
   const int n = model_.num_dofs();
   for (int k = first_pose; k <= options_.nmpc.Np; ++k) {
-    robot::ForwardKinematics(model_, check_data_, plan_.segment(problem_.q_index(k), n));
-    robot::ComputeSphereCentres(model_, check_data_);
-    if (input.obstacles && MinimumClearance(model_, check_data_, *input.obstacles) <= 0.0) return false;
-    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
-      if ((check_data_.p_WS.col(pair.a) - check_data_.p_WS.col(pair.b)).norm() < pair.min_distance) {
-        return false;
-      }
-    }
+    if (PoseClearance(input, plan_.segment(problem_.q_index(k), n)) <= 0.0) return false;
   }
   return true;
+}
+
+double NmpcController::BrakingClearance(const ControllerInput& input, Eigen::VectorXd q, Eigen::VectorXd v) const {
+  // Braking takes at most max_i |v_i| / (a_max_i·Ts) steps (plus one for rounding).
+  int steps = 1;
+  for (int i = 0; i < v.size(); ++i) {
+    steps = std::max(steps, 1 + static_cast<int>(std::ceil(std::abs(v[i]) / (model_.dofs[i].a_max * Ts()))));
+  }
+  double worst = std::numeric_limits<double>::infinity();
+  for (int step = 0; step < steps && !v.isZero(); ++step) {
+    v = BrakingVelocity(model_, q, v, Ts());
+    q += Ts() * v;
+    worst = std::min(worst, PoseClearance(input, q));
+  }
+  return worst;
 }
 
 int NmpcController::AddUnselectedPairs(const fusion::NearestObstacles& obstacles, const Eigen::VectorXd& x,
@@ -110,7 +131,21 @@ void NmpcController::Fallback(const ControllerInput& input, const Eigen::VectorX
   command.reason = std::move(reason);
   const int n = model_.num_dofs();
   const int next = plan_age_ + 1;  // the plan's v(next) is this step's command
-  if (plan_.size() && next < options_.nmpc.Np && input.q.allFinite() && PlanStillClear(input, next + 1)) {
+  bool follow = plan_.size() && next < options_.nmpc.Np && input.q.allFinite() &&
+                PlanStillClear(input, next + 1);
+  if (follow) {
+    // The plan ends moving, and its horizon covers no stop: when braking
+    // from its end would hit something, braking now, if it stays clearer,
+    // is the safer of the two.
+    const int n = model_.num_dofs(), Np = options_.nmpc.Np;
+    const double after = BrakingClearance(input, plan_.segment(problem_.q_index(Np), n),
+                                          plan_.segment(problem_.v_index(Np - 1), n));
+    if (after <= 0.0 && BrakingClearance(input, input.q, v_prev) > after) {
+      follow = false;
+      command.reason += "; braking now (stopping after the previous plan would collide)";
+    }
+  }
+  if (follow) {
     command.source = CommandSource::kPreviousPlan;
     FinishCommand(model_, input.q, v_prev, plan_.segment(problem_.v_index(next), n), Ts(), command);
     plan_age_ = next;

@@ -42,8 +42,12 @@
 ///    c/s (the terminal one ×21) outweigh a centimetre of pose error, and
 ///    the end-effector drifted 7 cm before a block that was still 0.3 m
 ///    away (measured: `vigil bench control`, variant obstacle_cost_literal).
-///    The cost ends at obstacle_cost_range_m beyond d_min instead, with its
-///    value and slope going to zero there (ObstacleBarrier).
+///    The cost ends at obstacle_cost_range_m (0.1 m) beyond d_min instead,
+///    with its value and slope going to zero there (ObstacleBarrier). At
+///    0.3 m the person's conservative map in `paper_human` still pulled the
+///    end-effector 6.9 cm off (0.1 m: 0.36 cm) and `paper_static_case4`
+///    2.1 cm (0.1 m: 0.77 cm), at 0.44 vs 0.35 m and 0.41 vs 0.43 m
+///    minimum true distance (`vigil sim`).
 ///  - A distance row already violated at q0 (the robot starts inside an
 ///    obstacle's safety distance, or an obstacle appeared there) would make
 ///    the NLP infeasible; its bound becomes the distance at q0: the robot
@@ -77,7 +81,7 @@ struct NmpcSettings {
   double barrier_s_min = 1e-3;  ///< Where the barrier turns into its Taylor expansion [m²].
   /// The obstacle cost acts on pairs closer than this beyond their d_min
   /// [m]; negative: every pair at any distance, the literal eq. (20).
-  double obstacle_cost_range_m = 0.3;
+  double obstacle_cost_range_m = 0.1;
   /// A candidate distance row enters the NLP once its clearance (distance
   /// minus the bound's distance) is below this at an iterate [m];
   /// negative: every candidate row, the literal formulation.

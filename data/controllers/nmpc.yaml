@@ -16,7 +16,7 @@ nmpc:
   d_safety: 0.05
   T_safety: 0.2
   barrier_s_min: 0.001
-  obstacle_cost_range_m: 0.3
+  obstacle_cost_range_m: 0.1
   row_activation_m: 0.02
   obstacle_selection: case4
   budget_fraction: 0.8

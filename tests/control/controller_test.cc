@@ -255,6 +255,49 @@ TEST(NmpcControllerTest, APlanThatNowHitsAnObstacleIsNotFollowed) {
   EXPECT_EQ(c.source, CommandSource::kBraking);
 }
 
+// The plan's horizon ends with the robot still moving. A wall just beyond
+// the plan's last poses leaves the rest of the plan clear, but the stop
+// after it would run into the wall: the fallback must brake now instead,
+// and braking must stay clear of the wall.
+TEST(NmpcControllerTest, TheFallbackBrakesNowWhenStoppingAfterThePlanWouldCollide) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  ClosedLoop loop(model, controller);
+  Pose7 target = loop.Pose();
+  target.head<3>() += Eigen::Vector3d(2.0, 0.0, 0.0);  // far ahead: the plan ends at speed
+  for (int step = 0; step < 8; ++step) ASSERT_FALSE(loop.Step(target).is_fallback());
+  const int n = model.num_dofs(), Np = controller.horizon();
+  const Eigen::VectorXd plan = controller.plan();
+  ASSERT_GT(plan.segment(controller.problem().v_index(Np - 1), n).head<2>().norm(), 0.1);
+  // The foremost sphere surface over the plan's remaining poses.
+  robot::Data data(model);
+  double front = -std::numeric_limits<double>::infinity();
+  for (int k = 2; k <= Np; ++k) {
+    robot::ForwardKinematics(model, data, plan.segment(controller.problem().q_index(k), n));
+    robot::ComputeSphereCentres(model, data);
+    for (int s = 0; s < model.num_spheres(); ++s) front = std::max(front, data.p_WS(0, s) + model.spheres[s].radius);
+  }
+  const double r_O = 0.5 * std::sqrt(3.0) * 0.1;
+  std::vector<Eigen::Vector3d> wall;
+  for (double y = -1.0; y <= 1.0; y += 0.1) {
+    for (double z = 0.05; z <= 1.6; z += 0.1) wall.emplace_back(front + r_O + 0.02, y, z);
+  }
+  Pose7 broken = target;
+  broken[0] = std::numeric_limits<double>::quiet_NaN();  // the solver is never asked
+  robot::ForwardKinematics(model, loop.data(), loop.q());
+  robot::ComputeSphereCentres(model, loop.data());
+  const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), wall);
+  const ControlCommand first = loop.Step(broken, &obstacles);
+  EXPECT_EQ(first.source, CommandSource::kBraking) << first.reason;
+  for (int step = 0; step < 30; ++step) {
+    loop.Step(broken, &obstacles);
+    robot::ForwardKinematics(model, loop.data(), loop.q());
+    robot::ComputeSphereCentres(model, loop.data());
+    ASSERT_GT(MinimumClearance(model, loop.data(), obstacles), 0.0) << "step " << step;
+  }
+  EXPECT_TRUE(loop.v().isZero());
+}
+
 TEST(NmpcControllerTest, TimeoutsFollowThePlanThenBrake) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   NmpcController controller(model, TestOptions());
