@@ -24,6 +24,7 @@ struct SimArgs {
   std::string controller;
   int runs = 1;
   int steps = -1;
+  bool overlap = false;
 };
 }  // namespace
 
@@ -37,6 +38,8 @@ void RegisterSimCommand(CLI::App& app) {
   sim->add_option("--controller", args->controller, "Controller YAML instead of the scenario's");
   sim->add_option("--runs", args->runs, "Seeded runs of a random scenario")->check(CLI::Range(1, 100000));
   sim->add_option("--steps", args->steps, "Stop after this many steps")->check(CLI::Range(1, 10000000));
+  sim->add_flag("--overlap", args->overlap,
+                "Run the controller on the previous step's map, aged, while this step's frames are processed");
   sim->callback([args] {
     const pipeline::Scenario scenario = pipeline::LoadScenario(args->scenario);
     pipeline::SimOptions options;
@@ -44,6 +47,7 @@ void RegisterSimCommand(CLI::App& app) {
     options.controller_override = args->controller;
     options.runs = args->runs;
     options.max_steps = args->steps;
+    options.overlap = args->overlap;
     options.progress = isatty(STDERR_FILENO);
     const std::vector<pipeline::SimSummary> summaries = pipeline::RunSimulation(scenario, options);
     int collisions = 0;
@@ -78,16 +82,28 @@ void RegisterBenchPipelineCommand(CLI::App& bench) {
     options.max_steps = args->steps;
     options.progress = isatty(STDERR_FILENO);
     options.report = false;
+    // In sequence, then with the controller overlapping the monitoring
+    // (PipelineOptions::overlap), on the same scenario in this process.
     const pipeline::SimSummary s = pipeline::RunSimulation(scenario, options).front();
+    options.overlap = true;
+    const pipeline::SimSummary o = pipeline::RunSimulation(scenario, options).front();
     std::filesystem::remove_all(options.out);
     bench::Report report;
     report.benchmark = "pipeline";
     for (const auto& [name, st] : s.stages) report.results.push_back({name, "ms", st[0], st[1], st[2], s.steps});
-    report.metrics.push_back({"steps", double(s.steps)});
-    report.metrics.push_back({"steps_per_s_at_median", s.stages.empty() ? 0.0 : 1000.0 / s.stages.back().second[0]});
-    report.metrics.push_back({"max_position_error_m", s.max_position_error_m});
-    report.metrics.push_back({"min_distance_m", s.min_distance_m});
-    report.metrics.push_back({"fallbacks", double(s.fallbacks)});
+    for (const auto& [name, st] : o.stages) {
+      if (name == "control" || name == "total") report.results.push_back({"overlap_" + name, "ms", st[0], st[1], st[2], o.steps});
+    }
+    report.AddRatio("overlap_total", "total");
+    for (const auto& [prefix, run] : {std::pair{std::string(), &s}, std::pair{std::string("overlap_"), &o}}) {
+      report.metrics.push_back({prefix + "steps", double(run->steps)});
+      report.metrics.push_back(
+          {prefix + "steps_per_s_at_median", run->stages.empty() ? 0.0 : 1000.0 / run->stages.back().second[0]});
+      report.metrics.push_back({prefix + "max_position_error_m", run->max_position_error_m});
+      report.metrics.push_back({prefix + "min_distance_m", run->min_distance_m});
+      report.metrics.push_back({prefix + "collisions", double(run->collisions)});
+      report.metrics.push_back({prefix + "fallbacks", double(run->fallbacks)});
+    }
     if (args->json) {
       std::cout << report.ToJson().dump(2) << "\n";
     } else {

@@ -1,6 +1,11 @@
 #include "pipeline/pipeline.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <memory>
+
+#include <tbb/task_group.h>
 
 #include "robot/errors.h"
 
@@ -23,9 +28,24 @@ std::vector<std::pair<std::string, double>> StageTimings::Named() const {
   return out;
 }
 
+namespace {
+
+// Obstacle spheres `age_s` old, made safe for it: radius + speed·age (an
+// obstacle moves no faster), T_O − age (the robot may be that much closer).
+std::shared_ptr<const fusion::NearestObstacles> Aged(const fusion::NearestObstacles& map, double age_s,
+                                                     double speed_mps, double bucket_m) {
+  std::vector<fusion::ObstacleSphere> spheres = map.obstacles();
+  for (fusion::ObstacleSphere& s : spheres) s.t_reach_s = std::max(0.0f, s.t_reach_s - static_cast<float>(age_s));
+  return std::make_shared<const fusion::NearestObstacles>(std::move(spheres), map.radius_m() + speed_mps * age_s,
+                                                          bucket_m);
+}
+
+}  // namespace
+
 Pipeline::Pipeline(const robot::Model& model, const perception::SensorRig& rig,
                    const control::ControllerConfig& controller, const PipelineOptions& options)
-    : model_(model), rig_(rig) {
+    : model_(model), rig_(rig), options_(options) {
+  VIGIL_DEMAND(options.obstacle_speed_mps >= 0, "obstacle_speed_mps must be >= 0");
   robot_scene_ = std::make_unique<raycast::RobotScene>(device_, model);
   monitor_ = std::make_unique<fusion::Monitor>(model, rig, *robot_scene_, options.monitor);
   controller_ = control::MakeController(model, controller);
@@ -38,18 +58,43 @@ const StepOutput& Pipeline::Step(const std::vector<perception::DepthFrame>& fram
                                  const std::vector<Eigen::Matrix<double, 7, 1>>& y_ref) {
   const auto start = Clock::now();
   VIGIL_DEMAND(q.size() == model_.num_dofs() && v.size() == model_.num_dofs(), "q and v sized as the model");
-  // A non-finite joint state cannot place the robot's meshes: the monitor
-  // is skipped (the map stays the last one), and the controller brakes.
-  if (q.allFinite()) {
-    monitor_->Step(frames, q, t_s, out_.monitor);
-  }
-  out_.timings.monitoring = out_.monitor.timings;
-  const auto control_start = Clock::now();
   control::ControllerInput input;
   input.time_s = t_s;
   input.q = q;
   input.v = v;
   input.y_ref = y_ref;
+  const double age_s = t_s - map_t_s_;
+  if (options_.overlap && out_.monitor.nearest && q.allFinite() && age_s >= 0) {
+    // The controller on the previous map, aged (file comment of the header),
+    // while the monitor processes this step's frames.
+    const auto aged = Aged(*out_.monitor.nearest, age_s, options_.obstacle_speed_mps,
+                           4 * options_.monitor.resolution_m);
+    input.obstacles = aged.get();
+    tbb::task_group monitoring;
+    monitoring.run([&] { monitor_->Step(frames, q, t_s, next_); });
+    const auto control_start = Clock::now();
+    try {
+      out_.command = controller_->Step(input);
+    } catch (...) {
+      monitoring.wait();
+      throw;
+    }
+    out_.timings.control = MsSince(control_start);
+    monitoring.wait();
+    std::swap(out_.monitor, next_);
+    map_t_s_ = t_s;
+    out_.timings.monitoring = out_.monitor.timings;
+    out_.timings.total = MsSince(start);
+    return out_;
+  }
+  // A non-finite joint state cannot place the robot's meshes: the monitor
+  // is skipped (the map stays the last one), and the controller brakes.
+  if (q.allFinite()) {
+    monitor_->Step(frames, q, t_s, out_.monitor);
+    map_t_s_ = t_s;
+  }
+  out_.timings.monitoring = out_.monitor.timings;
+  const auto control_start = Clock::now();
   input.obstacles = out_.monitor.nearest.get();
   out_.command = controller_->Step(input);
   out_.timings.control = MsSince(control_start);

@@ -21,6 +21,16 @@
 ///
 /// The robot and rig must outlive the pipeline. One Step at a time; the
 /// stages use TBB internally (per sensor, per grid slab).
+///
+/// Overlap (PipelineOptions::overlap, off by default). The monitoring of
+/// this step's frames then runs concurrently with the controller, which
+/// works on the previous step's obstacle spheres made safe for their age
+/// dt: each grows by obstacle_speed_mps·dt (nothing in the cell moves
+/// faster) and its reachability time T_O shrinks by dt (the robot may have
+/// come closer since), so eq. (23) prunes no pair it would need. The step
+/// takes about the longer of the two instead of their sum; the command
+/// reacts to a new obstacle one step later, and StepOutput::monitor is this
+/// step's map. The first step (no previous map) runs in sequence.
 
 #include <memory>
 #include <string>
@@ -57,6 +67,12 @@ struct StepOutput {
 
 struct PipelineOptions {
   fusion::MonitorOptions monitor;
+  /// Run the controller on the previous map while this step's frames are
+  /// processed (file comment).
+  bool overlap = false;
+  /// The fastest any obstacle moves [m/s]: 1.6, the walking speed of
+  /// ISO 13855's separation distance.
+  double obstacle_speed_mps = 1.6;
 };
 
 class Pipeline {
@@ -70,6 +86,8 @@ class Pipeline {
   /// (empty values: none this step), q and v the measured joint state,
   /// y_ref the end-effector reference at t + k·Ts, k = 1 … horizon().
   /// @throws InputError for frames that do not match their sensors.
+  /// StepOutput::timings.total is the step's wall time; with overlap,
+  /// monitoring and control ran at once and overlap in it.
   const StepOutput& Step(const std::vector<perception::DepthFrame>& frames, const Eigen::VectorXd& q,
                          const Eigen::VectorXd& v, double t_s,
                          const std::vector<Eigen::Matrix<double, 7, 1>>& y_ref);
@@ -90,7 +108,10 @@ class Pipeline {
   std::unique_ptr<raycast::RobotScene> robot_scene_;
   std::unique_ptr<fusion::Monitor> monitor_;
   std::unique_ptr<control::Controller> controller_;
+  PipelineOptions options_;
   StepOutput out_;
+  fusion::MonitorResult next_;  // overlap: this step's map, filled while the controller runs
+  double map_t_s_ = 0.0;        // when out_.monitor's frames were taken
 };
 
 }  // namespace vigil::pipeline

@@ -82,6 +82,9 @@ struct SimOptions {
   /// For a world with people, run it once more without them for the
   /// report's platform-path comparison (written to out/without_people).
   bool compare_without_people = true;
+  /// The controller on the previous map while this step's frames are
+  /// processed (PipelineOptions::overlap).
+  bool overlap = false;
 };
 
 /// Per-run summary (also summary.json).

@@ -181,6 +181,20 @@ TEST_F(CliTest, SimWritesMetricsAndASummary) {
   EXPECT_TRUE(j["stages_ms"].contains("control"));
 }
 
+// With the controller on the previous map (aged: every sphere grown by
+// 1.6 m/s × Ts), the person who reaches into the path is still kept at
+// the safety distance.
+TEST_F(CliTest, SimWithOverlapKeepsThePersonAtTheSafetyDistance) {
+  const std::filesystem::path out = dir_.path() / "overlap";
+  const Output output =
+      Run(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/paper_human.yaml --overlap --steps 120 --out " + out.string());
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(testing::ReadFile(out / "summary.json"));
+  EXPECT_EQ(j["steps"], 120);
+  EXPECT_EQ(j["collisions"], 0);
+  EXPECT_GE(j["min_distance_m"].get<double>(), 0.05);  // d_s
+}
+
 TEST_F(CliTest, PaperTablePrintsARowPerRun) {
   const Output output = Run("paper-table --steps 1 --out " + (dir_.path() / "paper").string());
   ASSERT_EQ(output.exit_code, 0) << output.err;
@@ -231,9 +245,10 @@ TEST_F(CliTest, BenchPipelineReportsEveryStage) {
     EXPECT_EQ(r["n"], 3);
   }
   for (const char* stage : {"self_filter", "classification", "reachability", "fusion", "spheres", "nearest_pairs",
-                            "monitoring", "control", "total"}) {
+                            "monitoring", "control", "total", "overlap_control", "overlap_total"}) {
     EXPECT_TRUE(names.count(stage)) << stage;
   }
+  EXPECT_FALSE(j["ratios"].empty());  // sequential total / overlapped total
 }
 
 TEST_F(CliTest, ReplayOfTheRealLaserBagWritesAReport) {
