@@ -142,6 +142,10 @@ class NmpcController : public Controller {
   robot::Data data_;
   mutable robot::Data check_data_;
   Eigen::VectorXd plan_;   // the last accepted solution
+  // The last iterate of a solve that ran out of time or iterations: never
+  // commanded, only the next step's starting point when there is no plan
+  // (else a hard cold start that times out would time out on every step).
+  Eigen::VectorXd resume_;
   int plan_age_ = 0;       // steps since it was accepted
   Eigen::VectorXd last_command_;
 };

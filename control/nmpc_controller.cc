@@ -60,6 +60,7 @@ NmpcController::NmpcController(const robot::Model& model, const NmpcControllerOp
 
 void NmpcController::Reset() {
   plan_.resize(0);
+  resume_.resize(0);
   plan_age_ = 0;
   last_command_.setZero();
 }
@@ -196,10 +197,16 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
 
   // Warm start: the last plan, one step on per step since it was made.
   Eigen::VectorXd x = problem_.InitialGuess();
+  bool warm_start = false;
   if (plan_.size()) {
     x = plan_;
     for (int s = 0; s <= plan_age_; ++s) x = problem_.ShiftedPlan(x);
+    warm_start = true;
+  } else if (resume_.size() == x.size()) {
+    x = problem_.ShiftedPlan(resume_);
+    warm_start = true;
   }
+  resume_.resize(0);
   problem_.ActivateRows(x);
 
   const double budget_s = options_.budget_fraction > 0 ? options_.budget_fraction * Ts() : 0.0;
@@ -215,7 +222,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
       }
     }
     // A cold start (no plan) is far from the solution: Ipopt's usual μ.
-    const bool warm = solve > 0 || plan_.size() > 0;
+    const bool warm = solve > 0 || warm_start;
     const SolveResult result = solver_.Solve(problem_, x, left_s > 0 ? left_s : 0.0, warm);
     ++command.solves;
     command.iterations += result.iterations;
@@ -223,6 +230,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
     command.active_rows = problem_.num_self_collision_constraints() + problem_.num_obstacle_constraints();
     command.candidate_rows = problem_.num_candidate_rows();
     if (!result.converged) {
+      if (result.x.size() == x.size() && result.x.allFinite()) resume_ = result.x;
       failure = result.out_of_time ? "out of time" : "solver failed (Ipopt status " + std::to_string(result.status) + ")";
       break;
     }

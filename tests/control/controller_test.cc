@@ -298,6 +298,33 @@ TEST(NmpcControllerTest, TheFallbackBrakesNowWhenStoppingAfterThePlanWouldCollid
   EXPECT_TRUE(loop.v().isZero());
 }
 
+// A cold start that needs more iterations than one step allows: the
+// unconverged iterate is never commanded (the robot brakes, here: stays at
+// rest), but the next step resumes from it, so the controller gets going
+// within a few steps instead of braking for ever.
+TEST(NmpcControllerTest, AnUnfinishedColdStartResumesOnTheNextStep) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcControllerOptions options = TestOptions();
+  options.max_solves = 1;
+  NmpcController probe(model, options);
+  ClosedLoop probe_loop(model, probe);
+  Pose7 target = probe_loop.Pose();
+  target.head<3>() += Eigen::Vector3d(0.6, 0.4, -0.3);
+  const ControlCommand cold = probe_loop.Step(target);
+  ASSERT_EQ(cold.source, CommandSource::kController);
+  ASSERT_GE(cold.iterations, 8);  // the cold start's own count (at rest, far target)
+
+  options.ipopt.max_iterations = cold.iterations / 2;  // not enough for one cold solve
+  NmpcController controller(model, options);
+  ClosedLoop loop(model, controller);
+  const ControlCommand first = loop.Step(target);
+  EXPECT_EQ(first.source, CommandSource::kBraking) << first.reason;
+  EXPECT_TRUE(first.v.isZero());
+  int step = 1;
+  while (step < 4 && loop.Step(target).is_fallback()) ++step;
+  EXPECT_LT(step, 4) << "still braking after " << step << " steps";
+}
+
 TEST(NmpcControllerTest, TimeoutsFollowThePlanThenBrake) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   NmpcController controller(model, TestOptions());
