@@ -105,11 +105,17 @@ int NmpcController::AddUnselectedPairs(const fusion::NearestObstacles& obstacles
   const int n = model_.num_dofs();
   const NmpcSettings& s = options_.nmpc;
   const double r_O = obstacles.radius_m();
+  // Each sphere's nearest obstacle centre at q0 (data_): no obstacle is
+  // nearer to it at q(k) than that distance less how far the sphere moved.
+  std::vector<double> d0(model_.num_spheres());
+  for (int i = 0; i < model_.num_spheres(); ++i) d0[i] = obstacles.Nearest(data_.p_WS.col(i)).second;
   int added = 0;
   for (int k = 1; k <= s.Np; ++k) {
     robot::ForwardKinematics(model_, check_data_, x.segment(problem_.q_index(k), n));
     robot::ComputeSphereCentres(model_, check_data_);
     for (int i = 0; i < model_.num_spheres(); ++i) {
+      const double moved = (check_data_.p_WS.col(i) - data_.p_WS.col(i)).norm();
+      if (d0[i] - moved - model_.spheres[i].radius - r_O >= s.d_safety) continue;
       const auto [o, d] = obstacles.Nearest(check_data_.p_WS.col(i));
       if (o < 0 || d - model_.spheres[i].radius - r_O >= s.d_safety - 1e-4) continue;
       const fusion::ObstacleSphere& sphere = obstacles.obstacles()[o];
