@@ -57,12 +57,14 @@ struct IpoptOptions {
   bool tune_malloc = true;
   /// MUMPS's scaling of each KKT matrix (Ipopt's mumps_scaling; Ipopt's
   /// default 77 is automatic, 0 none). 0: the same iterations on every
-  /// `vigil bench control` run and ~15% less time per step (static case 4
-  /// median 5.9 → 5.0 ms, variant mumps_scaling_77).
+  /// `vigil bench control` run and 15–20% less time per step (variant
+  /// mumps_scaling_77: 0.80–0.86×).
   int mumps_scaling = 0;
   /// Re-solve with Ipopt's objects and MUMPS's symbolic analysis kept while
   /// the NLP's structure (sizes, sparsity, fixed variables) is unchanged
-  /// (ReOptimizeTNLP with warm_start_same_structure).
+  /// (ReOptimizeTNLP with warm_start_same_structure). Measured 0.83–1.12×
+  /// (variant no_structure_reuse): within this machine's noise, since the
+  /// setup it saves is small against Ipopt's per-iteration cost.
   bool reuse_structure = true;
   /// Run Ipopt's second-order derivative checker on every solve and write
   /// its report (and Ipopt's log) to this file; empty: off.
