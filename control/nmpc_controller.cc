@@ -144,7 +144,7 @@ void NmpcController::Fallback(const ControllerInput& input, const Eigen::VectorX
     // The plan ends moving, and its horizon covers no stop: when braking
     // from its end would hit something, braking now, if it stays clearer,
     // is the safer of the two.
-    const int n = model_.num_dofs(), Np = options_.nmpc.Np;
+    const int Np = options_.nmpc.Np;
     const double after = BrakingClearance(input, plan_.segment(problem_.q_index(Np), n),
                                           plan_.segment(problem_.v_index(Np - 1), n));
     if (after <= 0.0 && BrakingClearance(input, input.q, v_prev) > after) {
