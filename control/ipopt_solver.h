@@ -31,9 +31,10 @@ struct IpoptOptions {
   /// a monotone μ from 1e-3 needs no extra backsolves per iteration for an
   /// oracle (the adaptive quality function makes several, each a MUMPS call
   /// with its fixed cost). On `vigil bench control`'s static case 4, the
-  /// four together: 1.58× the adaptive default's speed per step in the same
-  /// process, 4.1 vs 4.3 iterations, the same error and clearance; each
-  /// alone is a variant there.
+  /// four together against Ipopt's adaptive defaults in the same process:
+  /// 1.58× per step over the whole run (4.1 vs 4.3 iterations), 1.72× over
+  /// its first 60 steps (3.53 vs 3.25 iterations), the same error and
+  /// clearance; each alone is a variant there.
   std::string mu_strategy = "monotone";
   /// The adaptive strategy's oracle: "quality-function" (Ipopt's default),
   /// "probing" or "loqo".

@@ -63,40 +63,38 @@ const StepOutput& Pipeline::Step(const std::vector<perception::DepthFrame>& fram
   input.v = v;
   input.y_ref = y_ref;
   const double age_s = t_s - map_t_s_;
-  if (options_.overlap && out_.monitor.nearest && q.allFinite() && age_s >= 0) {
+  const bool overlap = options_.overlap && out_.monitor.nearest && q.allFinite() && age_s >= 0;
+  std::shared_ptr<const fusion::NearestObstacles> aged;
+  tbb::task_group monitoring;
+  if (overlap) {
     // The controller on the previous map, aged (file comment of the header),
     // while the monitor processes this step's frames.
-    const auto aged = Aged(*out_.monitor.nearest, age_s, options_.obstacle_speed_mps,
-                           4 * options_.monitor.resolution_m);
+    aged = Aged(*out_.monitor.nearest, age_s, options_.obstacle_speed_mps, 4 * options_.monitor.resolution_m);
     input.obstacles = aged.get();
-    tbb::task_group monitoring;
     monitoring.run([&] { monitor_->Step(frames, q, t_s, next_); });
-    const auto control_start = Clock::now();
-    try {
-      out_.command = controller_->Step(input);
-    } catch (...) {
-      monitoring.wait();
-      throw;
+  } else {
+    // A non-finite joint state cannot place the robot's meshes: the monitor
+    // is skipped (the map stays the last one), and the controller brakes.
+    if (q.allFinite()) {
+      monitor_->Step(frames, q, t_s, out_.monitor);
+      map_t_s_ = t_s;
     }
-    out_.timings.control = MsSince(control_start);
+    input.obstacles = out_.monitor.nearest.get();
+  }
+  const auto control_start = Clock::now();
+  try {
+    out_.command = controller_->Step(input);
+  } catch (...) {
+    monitoring.wait();  // the monitor task still uses frames and q
+    throw;
+  }
+  out_.timings.control = MsSince(control_start);
+  if (overlap) {
     monitoring.wait();
     std::swap(out_.monitor, next_);
     map_t_s_ = t_s;
-    out_.timings.monitoring = out_.monitor.timings;
-    out_.timings.total = MsSince(start);
-    return out_;
-  }
-  // A non-finite joint state cannot place the robot's meshes: the monitor
-  // is skipped (the map stays the last one), and the controller brakes.
-  if (q.allFinite()) {
-    monitor_->Step(frames, q, t_s, out_.monitor);
-    map_t_s_ = t_s;
   }
   out_.timings.monitoring = out_.monitor.timings;
-  const auto control_start = Clock::now();
-  input.obstacles = out_.monitor.nearest.get();
-  out_.command = controller_->Step(input);
-  out_.timings.control = MsSince(control_start);
   out_.timings.total = MsSince(start);
   return out_;
 }
