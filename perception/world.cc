@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "robot/errors.h"
 #include "robot/mesh_loader.h"
@@ -13,6 +14,10 @@ namespace {
 
 constexpr double kStride_m = 1.2;     // one gait cycle
 constexpr double kFootSwing_m = 0.25;  // fore-aft foot amplitude
+constexpr double kGaitBlend_s = 0.5;   // the swing's fade in and out
+// Mean yaw rate of a turn: a person turns round (π) in about 3 s, and a hand
+// 0.85 m from the body axis stays below 1.3 m/s at the turn's peak rate.
+constexpr double kTurnRate_radps = 1.0;
 
 double SmoothStep(double x) {
   x = std::clamp(x, 0.0, 1.0);
@@ -21,17 +26,48 @@ double SmoothStep(double x) {
 
 }  // namespace
 
+double HumanMotion::HeadingAt(double t) const {
+  VIGIL_DEMAND(!path.empty(), "a person needs a path");
+  const auto segment_heading = [&](size_t i) {
+    const Eigen::Vector2d step = path[i + 1].xy - path[i].xy;
+    return step.norm() > 1e-9 ? std::optional<double>(std::atan2(step.y(), step.x())) : std::nullopt;
+  };
+  // The first walking direction; facing +x for a person who never walks.
+  double from = 0.0;
+  for (size_t i = 0; i + 1 < path.size(); ++i) {
+    if (const auto h = segment_heading(i)) {
+      from = *h;
+      break;
+    }
+  }
+  // Each walking segment starts a turn from the heading its start time
+  // finds (possibly mid-turn) towards its direction, the shorter way round,
+  // at kTurnRate_radps on average (smooth-step: 1.5× that at its peak).
+  double turn = 0.0, t0 = 0.0, duration = 0.0;
+  const auto at = [&](double time) {
+    return duration > 0 ? from + turn * SmoothStep((time - t0) / duration) : from + turn;
+  };
+  for (size_t i = 0; i + 1 < path.size() && path[i].t_s <= t; ++i) {
+    const auto h = segment_heading(i);
+    if (!h) continue;
+    const double start = at(path[i].t_s);
+    from = start;
+    turn = std::remainder(*h - start, 2 * M_PI);
+    t0 = path[i].t_s;
+    duration = std::abs(turn) / kTurnRate_radps;
+  }
+  return at(t);
+}
+
 std::vector<Capsule> HumanMotion::CapsulesAt(double t) const {
   VIGIL_DEMAND(!path.empty(), "a person needs a path");
-  // Pelvis position, heading, and distance walked.
+  // Pelvis position, distance walked and the feet's swing amplitude (0 … 1).
   Eigen::Vector2d xy = path.front().xy;
-  double heading = 0.0;
   double walked = 0.0;
-  bool moving = false;
+  double gait = 0.0;
   for (size_t i = 0; i + 1 < path.size(); ++i) {
     const Eigen::Vector2d step = path[i + 1].xy - path[i].xy;
     const double length = step.norm();
-    if (length > 1e-9) heading = std::atan2(step.y(), step.x());
     if (t >= path[i + 1].t_s) {
       walked += length;
       xy = path[i + 1].xy;
@@ -41,12 +77,16 @@ std::vector<Capsule> HumanMotion::CapsulesAt(double t) const {
       const double a = (t - path[i].t_s) / (path[i + 1].t_s - path[i].t_s);
       xy = path[i].xy + a * step;
       walked += a * length;
-      moving = length > 1e-9;
+      // The swing fades in and out over the segment's ends, so a person who
+      // starts or stops walking does not move their feet in one instant.
+      const double ramp = std::min(kGaitBlend_s, (path[i + 1].t_s - path[i].t_s) / 2);
+      gait = length > 1e-9 ? SmoothStep(std::min(t - path[i].t_s, path[i + 1].t_s - t) / ramp) : 0.0;
     }
     break;
   }
+  const double heading = HeadingAt(t);
   const double k = height_m / 1.75;
-  const double swing = moving ? kFootSwing_m * k * std::sin(2 * M_PI * walked / kStride_m) : 0.0;
+  const double swing = gait * kFootSwing_m * k * std::sin(2 * M_PI * walked / kStride_m);
   Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
   X_WB.linear() = Eigen::AngleAxisd(heading, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   X_WB.translation() << xy.x(), xy.y(), 0.0;

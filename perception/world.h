@@ -25,9 +25,11 @@ struct Capsule {
   double radius = 0.0;
 };
 
-/// A walking person. Between waypoints the pelvis moves linearly and the
-/// person faces the direction of travel; before the first and after the
-/// last waypoint they stand still. During a reach the right hand moves
+/// A walking person. Between waypoints the pelvis moves linearly; before
+/// the first and after the last waypoint they stand still. They face the
+/// direction of travel and turn towards each new one at a bounded yaw rate
+/// (HeadingAt), and their steps fade in and out: turning or stepping in one
+/// instant would move a hand or a foot faster than any person can. During a reach the right hand moves
 /// towards `target` (as far as the arm reaches), blending in and out over
 /// `blend_s`.
 struct HumanMotion {
@@ -48,6 +50,8 @@ struct HumanMotion {
   /// The body's capsules at time t: torso, head, two legs, two arms
   /// (right arm last).
   std::vector<Capsule> CapsulesAt(double t_s) const;
+  /// The direction the person faces at time t [rad], world yaw.
+  double HeadingAt(double t_s) const;
 };
 
 struct WorldObject {

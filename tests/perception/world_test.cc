@@ -46,6 +46,31 @@ TEST(HumanMotionTest, RightHandReachesTowardsTheTarget) {
   EXPECT_LT((after.p1 - rest.p1).norm(), 1e-9);
 }
 
+TEST(HumanMotionTest, TurnsAndStepsAtBoundedSpeeds) {
+  // Walks in, stands reaching, then walks back out the way they came: a
+  // half turn. Turning on the spot would swing the hand through a metre in
+  // one instant, and switching the gait on or off would move the feet by
+  // 0.2 m; every capsule end stays below 1.6 m/s (the obstacle speed Vigil
+  // assumes), and the person faces the new way once the turn is done.
+  HumanMotion h;
+  h.path = {{0.0, {0, 0}}, {2.0, {1, 0}}, {4.0, {1, 0}}, {6.0, {0, 0}}};
+  h.reaches = {{2.0, 4.5, {1.6, -0.2, 1.0}}};
+  h.blend_s = 1.0;
+  EXPECT_NEAR(h.HeadingAt(1.0), 0.0, 1e-12);
+  EXPECT_NEAR(h.HeadingAt(3.9), 0.0, 1e-12);
+  EXPECT_NEAR(std::abs(h.HeadingAt(7.5)), M_PI, 1e-9);
+  const double dt = 0.01;
+  double fastest = 0.0;
+  for (double t = 0.0; t < 8.0; t += dt) {
+    const std::vector<Capsule> a = h.CapsulesAt(t), b = h.CapsulesAt(t + dt);
+    for (size_t c = 0; c < a.size(); ++c) {
+      fastest = std::max({fastest, (b[c].p0 - a[c].p0).norm() / dt, (b[c].p1 - a[c].p1).norm() / dt});
+    }
+  }
+  EXPECT_LT(fastest, 1.6);
+  EXPECT_GT(fastest, 0.5);  // the legs and the turn do move
+}
+
 TEST(WorldTest, LoadsTheCellAndRaysHitThePerson) {
   const World world = LoadWorld(VIGIL_DATA_DIR "/worlds/cell.yaml");
   ASSERT_EQ(world.objects.size(), 6u);
