@@ -1,8 +1,12 @@
 // `vigil paper-table --out DIR`: runs the paper's Section V scenarios with
 // the NMPC (and both baselines on the static case-4 and human scenarios)
-// and prints a Markdown table beside the paper's numbers. The README's
-// table is this command's output.
+// and prints a Markdown table beside the paper's numbers; then the
+// clearance trade-off of paper_human: each controller swept over the two
+// settings that trade tracking error for clearance, so that the NMPC and
+// the potential field can be compared at equal or larger clearance. The
+// README's tables are this command's output.
 
+#include <functional>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -17,6 +21,7 @@ namespace {
 struct PaperArgs {
   std::string out = "out/paper";
   int steps = -1;
+  bool tradeoff = true;
 };
 
 std::string Cm(double m) {
@@ -29,6 +34,91 @@ std::string Num(double v, int digits) {
   s << std::fixed << std::setprecision(digits) << v;
   return s.str();
 }
+// One point of the clearance trade-off: a controller with two of its
+// settings changed from its shipped YAML.
+struct TradeoffPoint {
+  std::string controller;  ///< nmpc | potential_field
+  std::string setting;     ///< As printed.
+  std::function<void(control::ControllerConfig&)> adjust;
+  double min_distance_m = 0, max_error_m = 0;
+};
+
+std::vector<TradeoffPoint> TradeoffPoints() {
+  std::vector<TradeoffPoint> points;
+  // NMPC: c_i of eq. (21), and how far beyond d_min its cost reaches.
+  const std::vector<std::pair<double, double>> nmpc = {{0.1, 0.1},   {0.001, 0.4}, {0.003, 0.3}, {0.003, 0.4},
+                                                       {0.003, 0.7}, {0.005, 0.4}, {0.01, 0.3},  {0.01, 0.4},
+                                                       {0.01, 0.5},  {0.02, 0.4}};
+  for (const auto& [c, range] : nmpc) {
+    points.push_back({"nmpc", "c_obstacle " + Num(c, 3) + ", range " + Num(range, 1) + " m",
+                      [c, range](control::ControllerConfig& config) {
+                        config.nmpc.nmpc.c_obstacle = c;
+                        config.nmpc.nmpc.obstacle_cost_range_m = range;
+                      }});
+  }
+  // Potential field: the repulsion gain η and its influence distance ρ0.
+  const std::vector<std::pair<double, double>> field = {{0.0, 0.4},  {0.01, 0.4}, {0.02, 0.4}, {0.04, 0.4},
+                                                        {0.02, 0.5}, {0.02, 0.6}, {0.08, 0.5}};
+  for (const auto& [eta, rho0] : field) {
+    points.push_back({"potential_field", "eta " + Num(eta, 2) + ", rho0 " + Num(rho0, 1) + " m",
+                      [eta, rho0](control::ControllerConfig& config) {
+                        config.potential_field.eta = eta;
+                        config.potential_field.rho0_m = rho0;
+                      }});
+  }
+  return points;
+}
+
+// Whether the point is the controller's shipped setting.
+bool IsShipped(const TradeoffPoint& point, const control::ControllerConfig& shipped) {
+  control::ControllerConfig probe = shipped;
+  point.adjust(probe);
+  return point.controller == "nmpc"
+             ? probe.nmpc.nmpc.c_obstacle == shipped.nmpc.nmpc.c_obstacle &&
+                   probe.nmpc.nmpc.obstacle_cost_range_m == shipped.nmpc.nmpc.obstacle_cost_range_m
+             : probe.potential_field.eta == shipped.potential_field.eta &&
+                   probe.potential_field.rho0_m == shipped.potential_field.rho0_m;
+}
+
+void PrintTradeoff(const PaperArgs& args) {
+  const pipeline::Scenario scenario = pipeline::LoadScenario(DataPath("scenarios/paper_human.yaml"));
+  std::vector<TradeoffPoint> points = TradeoffPoints();
+  for (size_t i = 0; i < points.size(); ++i) {
+    pipeline::SimOptions options;
+    options.out = std::filesystem::path(args.out) / "tradeoff" / (points[i].controller + "_" + std::to_string(i));
+    options.controller_override = DataPath("controllers/" + points[i].controller + ".yaml");
+    options.adjust_controller = points[i].adjust;
+    options.max_steps = args.steps;
+    options.report = false;
+    options.compare_without_people = false;
+    const pipeline::SimSummary s = pipeline::RunSimulation(scenario, options).front();
+    points[i].min_distance_m = s.min_distance_m;
+    points[i].max_error_m = s.max_position_error_m;
+  }
+  std::cout << "\n| `paper_human` | setting | min distance | max position error | the NMPC's smallest error at "
+               "≥ this distance |\n|---|---|---|---|---|\n";
+  for (const TradeoffPoint& point : points) {
+    const control::ControllerConfig shipped =
+        control::LoadControllerConfig(DataPath("controllers/" + point.controller + ".yaml"));
+    std::string versus;
+    if (point.controller != "nmpc") {
+      const TradeoffPoint* best = nullptr;
+      for (const TradeoffPoint& other : points) {
+        if (other.controller == "nmpc" && other.min_distance_m >= point.min_distance_m &&
+            (!best || other.max_error_m < best->max_error_m)) {
+          best = &other;
+        }
+      }
+      versus = !best ? "none reaches it"
+                     : Cm(best->max_error_m) + " (" + best->setting + "): " +
+                           (best->max_error_m < point.max_error_m ? "closer" : "not closer");
+    }
+    std::cout << "| " << point.controller << " | " << point.setting << (IsShipped(point, shipped) ? " (shipped)" : "")
+              << " | " << Num(point.min_distance_m, 4) << " m | " << Cm(point.max_error_m) << " | " << versus << " |\n"
+              << std::flush;
+  }
+}
+
 }  // namespace
 
 void RegisterPaperCommand(CLI::App& app) {
@@ -37,6 +127,7 @@ void RegisterPaperCommand(CLI::App& app) {
       "paper-table", "Run the paper's Section V scenarios (NMPC and both baselines) and print the README's table");
   cmd->add_option("--out", args->out, "Folder for each run's metrics and summary");
   cmd->add_option("--steps", args->steps, "Stop every run after this many steps")->check(CLI::Range(1, 1000000));
+  cmd->add_flag("!--no-tradeoff", args->tradeoff, "Skip paper_human's clearance trade-off (17 more runs)");
   cmd->callback([args] {
     struct Row {
       std::string scenario, controller, paper;
@@ -74,6 +165,7 @@ void RegisterPaperCommand(CLI::App& app) {
     }
     std::cout << "\nPaper: < 60 ms per control step (2.8 GHz i7). Vigil's step: the whole pipeline "
                  "(self-filter to controller), one process, 2 threads, this machine.\n";
+    if (args->tradeoff) PrintTradeoff(*args);
   });
 }
 

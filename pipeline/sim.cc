@@ -70,17 +70,30 @@ std::array<double, 3> Stats(std::vector<T> v) {
   return {double(rank(0.5)), double(rank(0.99)), double(v.back())};
 }
 
+// metrics.csv's "link:sphere>object" of the closest pair; empty when nothing is near.
+std::string ClosestLabel(const robot::Model& model, const perception::World& world, const TrueClosest& c) {
+  if (c.sphere < 0) return "";
+  return model.links[model.spheres[c.sphere].link].name + ":" + std::to_string(c.sphere) + ">" +
+         world.objects[c.object].name;
+}
+
 }  // namespace
+
+TrueClosest TrueClosestPair(const robot::Model& model, const robot::Data& data, const perception::World& world,
+                            double t_s) {
+  TrueClosest closest;
+  for (int o = 0; o < static_cast<int>(world.objects.size()); ++o) {
+    for (int s = 0; s < model.num_spheres(); ++s) {
+      const double d = ObjectDistance(world.objects[o], t_s, data.p_WS.col(s)) - model.spheres[s].radius;
+      if (d < closest.distance_m) closest = {d, s, o};
+    }
+  }
+  return closest;
+}
 
 double TrueMinimumDistance(const robot::Model& model, const robot::Data& data, const perception::World& world,
                            double t_s) {
-  double d = std::numeric_limits<double>::infinity();
-  for (const perception::WorldObject& o : world.objects) {
-    for (int s = 0; s < model.num_spheres(); ++s) {
-      d = std::min(d, ObjectDistance(o, t_s, data.p_WS.col(s)) - model.spheres[s].radius);
-    }
-  }
-  return d;
+  return TrueClosestPair(model, data, world, t_s).distance_m;
 }
 
 Pose7 Scenario::Reference(const Pose7& y0, double t_s) const {
@@ -223,6 +236,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
   if (!scenario.obstacle_selection.empty()) {
     config.nmpc.selection = control::ParseObstacleSelection(scenario.obstacle_selection);
   }
+  if (options.adjust_controller) options.adjust_controller(config);
   std::filesystem::create_directories(options.out);
   std::ofstream csv(options.out / "metrics.csv");
   if (!csv) throw InputError(options.out.string() + ": cannot write metrics.csv");
@@ -286,7 +300,8 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       const double position_error = (y.head<3>() - target.head<3>()).norm();
       const double dot = std::clamp(y.tail<4>().dot(target.tail<4>()), -1.0, 1.0);
       const double orientation_error = std::acos(std::clamp(2 * dot * dot - 1, -1.0, 1.0)) * 180.0 / M_PI;
-      const double distance = TrueMinimumDistance(model, data, world, t + Ts);
+      const TrueClosest closest = TrueClosestPair(model, data, world, t + Ts);
+      const double distance = closest.distance_m;
       summary.max_position_error_m = std::max(summary.max_position_error_m, position_error);
       summary.mean_position_error_m += position_error;
       summary.max_orientation_error_deg = std::max(summary.max_orientation_error_deg, orientation_error);
@@ -303,15 +318,16 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       }
       for (size_t i = 0; i < named.size(); ++i) stage_ms[i].push_back(named[i].second);
       if (!header) {
-        csv << "run,t,position_error_m,orientation_error_deg,min_distance_m,source,ipopt_status,iterations,"
+        csv << "run,t,position_error_m,orientation_error_deg,min_distance_m,closest,source,ipopt_status,iterations,"
                "obstacle_spheres,base_x,base_y,base_yaw";
         for (const std::string& name : stage_names) csv << ',' << name << "_ms";
         csv << '\n';
         header = true;
       }
       csv << run << ',' << t + Ts << ',' << position_error << ',' << orientation_error << ',' << distance << ','
-          << control::ToString(out.command.source) << ',' << out.command.status << ',' << out.command.iterations
-          << ',' << out.monitor.obstacle_spheres.size() << ',' << q[0] << ',' << q[1] << ',' << q[2];
+          << ClosestLabel(model, world, closest) << ',' << control::ToString(out.command.source) << ','
+          << out.command.status << ',' << out.command.iterations << ',' << out.monitor.obstacle_spheres.size() << ','
+          << q[0] << ',' << q[1] << ',' << q[2];
       for (const auto& [name, ms] : named) csv << ',' << ms;
       csv << '\n';
       if (run == 0) {

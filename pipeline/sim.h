@@ -15,6 +15,8 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -74,6 +76,9 @@ perception::World RandomWorld(const Scenario& scenario, const Eigen::Vector3d& e
 struct SimOptions {
   std::filesystem::path out;  ///< Folder for metrics.csv and summary.json (created).
   std::string controller_override;  ///< A controller YAML instead of the scenario's.
+  /// Changes the loaded controller settings before the run (parameter
+  /// sweeps: `vigil paper-table`'s clearance trade-off).
+  std::function<void(control::ControllerConfig&)> adjust_controller;
   int runs = 1;                ///< Random scenarios: seeded runs seed … seed + runs − 1.
   int max_steps = -1;          ///< < 0: the whole duration.
   bool progress = false;       ///< A progress line on stderr.
@@ -106,8 +111,17 @@ struct SimSummary {
 /// report.html.
 std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions& options);
 
-/// Smallest distance from any robot sphere surface to any world object at
-/// time t (planes, i.e. the floor, and meshes excluded) [m].
+/// The closest robot sphere and world object at time t, true geometry
+/// (planes, i.e. the floor, and meshes excluded).
+struct TrueClosest {
+  double distance_m = std::numeric_limits<double>::infinity();  ///< Sphere surface to object [m].
+  int sphere = -1;  ///< Robot sphere index; −1: no object.
+  int object = -1;  ///< Index into World::objects.
+};
+TrueClosest TrueClosestPair(const robot::Model& model, const robot::Data& data, const perception::World& world,
+                            double t_s);
+
+/// TrueClosestPair's distance [m].
 double TrueMinimumDistance(const robot::Model& model, const robot::Data& data, const perception::World& world,
                            double t_s);
 
