@@ -42,12 +42,19 @@
 ///    c/s (the terminal one ×21) outweigh a centimetre of pose error, and
 ///    the end-effector drifted 7 cm before a block that was still 0.3 m
 ///    away (measured: `vigil bench control`, variant obstacle_cost_literal).
-///    The cost ends at obstacle_cost_range_m (0.1 m) beyond d_min instead,
-///    with its value and slope going to zero there (ObstacleBarrier). At
-///    0.3 m the person's conservative map in `paper_human` still pulled the
-///    end-effector 6.9 cm off (0.1 m: 0.36 cm) and `paper_static_case4`
-///    2.1 cm (0.1 m: 0.77 cm), at 0.44 vs 0.35 m and 0.41 vs 0.43 m
-///    minimum true distance (`vigil sim`).
+///    The cost ends at obstacle_cost_range_m beyond d_min instead, with
+///    its value and slope going to zero there (ObstacleBarrier).
+///  - c_i is 0.003, not the paper's 0.1, and the cost reaches 0.4 m beyond
+///    d_min: a weak push with a long reach. Where the end-effector need not
+///    move, the push moves the platform and the arm's posture away (which
+///    costs only velocity), while it pulls the end-effector off its pose in
+///    proportion to c_i. `paper_human` (`vigil sim`, minimum true distance,
+///    largest position error): c_i 0.1 ended at 0.1 m: 0.382 m, 0.36 cm;
+///    0.01 at 0.5 m: 0.420 m, 3.96 cm; 0.003 at 0.4 m: 0.388 m, 0.67 cm,
+///    the one setting of the sweep (`vigil paper-table`) that is closer
+///    than the potential field's 0.70 cm at its 0.387 m. `vigil bench
+///    control` static case 4: 2.6 → 0.2 cm largest error at 0.107 → 0.109 m
+///    clearance.
 ///  - A distance row already violated at q0 (the robot starts inside an
 ///    obstacle's safety distance, or an obstacle appeared there) would make
 ///    the NLP infeasible; its bound becomes the distance at q0: the robot
@@ -63,7 +70,8 @@
 
 namespace vigil::control {
 
-/// Weights and horizon; the defaults are the paper's Section V-A.
+/// Weights and horizon; the defaults are the paper's Section V-A, except
+/// the obstacle cost's c_i and range (file comment).
 struct NmpcSettings {
   double Ts = 0.1;  ///< Sampling time [s].
   int Np = 10;      ///< Prediction steps.
@@ -74,14 +82,14 @@ struct NmpcSettings {
   double Qe_orientation = 150.0;
   double Re_factor = 100.0;  ///< R_e = Re_factor · Q_e.
   double Rq = 0.0;
-  double c_obstacle = 0.1;  ///< c_i of eq. (21).
+  double c_obstacle = 0.003;  ///< c_i of eq. (21) (the paper: 0.1; file comment).
   double f_obstacle = 20.0;  ///< f_O of eq. (22).
   double d_safety = 0.05;    ///< d_s of eq. (18) [m].
   double T_safety = 0.2;     ///< T_safety of eq. (23) [s].
   double barrier_s_min = 1e-3;  ///< Where the barrier turns into its Taylor expansion [m²].
   /// The obstacle cost acts on pairs closer than this beyond their d_min
   /// [m]; negative: every pair at any distance, the literal eq. (20).
-  double obstacle_cost_range_m = 0.1;
+  double obstacle_cost_range_m = 0.4;
   /// A candidate distance row enters the NLP once its clearance (distance
   /// minus the bound's distance) is below this at an iterate [m];
   /// negative: every candidate row, the literal formulation.

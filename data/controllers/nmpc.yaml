@@ -11,12 +11,12 @@ nmpc:
   Qe_orientation: 150.0
   Re_factor: 100.0
   Rq: 0.0
-  c_obstacle: 0.1
+  c_obstacle: 0.003
   f_obstacle: 20.0
   d_safety: 0.05
   T_safety: 0.2
   barrier_s_min: 0.001
-  obstacle_cost_range_m: 0.1
+  obstacle_cost_range_m: 0.4
   row_activation_m: 0.02
   obstacle_selection: case4
   budget_fraction: 0.8

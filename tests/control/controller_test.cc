@@ -449,6 +449,11 @@ TEST(NmpcControllerTest, IpoptDerivativeCheckerFindsNoErrors) {
   NmpcSettings settings;
   settings.Np = 3;
   settings.row_activation_m = 0.2;  // the near rows: checking a row costs a Hessian evaluation
+  // The paper's c_i: at the default 0.003 the barrier's share of the
+  // Hessian entries is below the forward differences' noise (≈ 4e-4 here,
+  // from the terminal pose term's large gradient) and the check would
+  // judge the noise, not the barrier.
+  settings.c_obstacle = 0.1;
   NmpcProblem problem(model, settings);
   robot::Data data(model);
   robot::ForwardKinematics(model, data, model.home);
