@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 namespace vigil::fusion {
@@ -44,16 +45,10 @@ ReachabilityGrid::ReachabilityGrid(const robot::Model& model, const kernels::Vox
   blocks_.resolution_m = block_ * grid.resolution_m;
   for (int a = 0; a < 3; ++a) blocks_.dims[a] = (grid.dims[a] + block_ - 1) / block_;
   block_times_.assign(blocks_.num_cells(), std::numeric_limits<float>::infinity());
-  std::vector<int> group(model.num_links(), -1);
-  for (int s = 0; s < model.num_spheres(); ++s) {
-    const int link = model.spheres[s].link;
-    if (group[link] < 0) {
-      group[link] = static_cast<int>(link_spheres_.size());
-      link_spheres_.emplace_back();
-      link_speed_.push_back(0.0);
-    }
-    link_spheres_[group[link]].push_back(s);
-    link_speed_[group[link]] = std::max(link_speed_[group[link]], speed_[s]);
+  for (int a = 0; a < 3; ++a) coarse_dims_[a] = (blocks_.dims[a] + kCoarse - 1) / kCoarse;
+  inverse_speed_.resize(speed_.size());
+  for (size_t s = 0; s < speed_.size(); ++s) {
+    inverse_speed_[s] = speed_[s] > 0 ? 1.0 / speed_[s] : std::numeric_limits<double>::infinity();
   }
 }
 
@@ -65,51 +60,69 @@ inline double Time(double gap, double speed) {
   return speed > 0 ? gap / speed : std::numeric_limits<double>::infinity();
 }
 
+// The same with 1/V (+inf for V = 0).
+inline double TimeInv(double gap, double inverse_speed) { return gap > 0 ? gap * inverse_speed : 0.0; }
+
 }  // namespace
 
 void ReachabilityGrid::Update(const robot::Data& data) {
-  // Each link's spheres inside one bounding sphere (centre, radius).
-  const int groups = static_cast<int>(link_spheres_.size());
-  std::vector<Eigen::Vector3d> centre(groups, Eigen::Vector3d::Zero());
-  std::vector<double> radius(groups, 0.0);
-  for (int g = 0; g < groups; ++g) {
-    for (const int s : link_spheres_[g]) centre[g] += data.p_WS.col(s);
-    centre[g] /= static_cast<double>(link_spheres_[g].size());
-    for (const int s : link_spheres_[g]) {
-      radius[g] = std::max(radius[g], (data.p_WS.col(s) - centre[g]).norm() + model_.spheres[s].radius);
-    }
-  }
-  const double block_hd = blocks_.half_diagonal_m();
-  tbb::parallel_for(0, blocks_.dims[2], [&](int k) {
-    std::vector<std::pair<double, int>> bound(groups);
-    for (int j = 0; j < blocks_.dims[1]; ++j) {
-      for (int i = 0; i < blocks_.dims[0]; ++i) {
-        const Eigen::Vector3d c = blocks_.Centre(i, j, k);
-        // No sphere of a link is nearer than the link's bounding sphere, nor
-        // faster than its fastest: visit links by that lower bound and stop
-        // once it cannot beat the best time found.
-        for (int g = 0; g < groups; ++g) {
-          bound[g] = {Time((c - centre[g]).norm() - radius[g] - block_hd, link_speed_[g]), g};
-        }
-        std::sort(bound.begin(), bound.end());
-        double t = std::numeric_limits<double>::infinity();
-        for (const auto& [lower, g] : bound) {
-          if (lower >= t) break;
-          for (const int s : link_spheres_[g]) {
-            const double gap = (c - data.p_WS.col(s)).norm() - model_.spheres[s].radius - block_hd;
-            t = std::min(t, Time(gap, speed_[s]));
+  // Branch and bound over coarse groups of kCoarse³ blocks. A block centre
+  // lies within `spread` of its group's centre C, so for every block of the
+  // group sphere s's time is at least its time at |C − c_s| − spread and at
+  // most its time at |C − c_s| + spread. The smallest upper bound U bounds
+  // each block's time; a sphere whose lower bound exceeds U is never the
+  // minimum there and is skipped. The blocks' times are the same minima
+  // over all spheres as without the bound.
+  const int num_spheres = model_.num_spheres();
+  const double hd = blocks_.half_diagonal_m();
+  const double spread = (kCoarse - 1) * hd;  // |block centre − C| ≤ (kCoarse − 1)·hd
+  const double edge = blocks_.resolution_m;
+  const std::int64_t num_coarse = static_cast<std::int64_t>(coarse_dims_[0]) * coarse_dims_[1] * coarse_dims_[2];
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, num_coarse), [&](const tbb::blocked_range<std::int64_t>& r) {
+    std::vector<int> candidates;
+    candidates.reserve(num_spheres);
+    std::vector<double> distance(num_spheres);
+    for (std::int64_t g = r.begin(); g < r.end(); ++g) {
+      const int gi = static_cast<int>(g % coarse_dims_[0]);
+      const int gj = static_cast<int>((g / coarse_dims_[0]) % coarse_dims_[1]);
+      const int gk = static_cast<int>(g / (static_cast<std::int64_t>(coarse_dims_[0]) * coarse_dims_[1]));
+      const Eigen::Vector3d C =
+          blocks_.origin_W + edge * kCoarse * (Eigen::Vector3d(gi, gj, gk) + Eigen::Vector3d::Constant(0.5));
+      double upper = std::numeric_limits<double>::infinity();
+      for (int s = 0; s < num_spheres; ++s) {
+        distance[s] = (C - data.p_WS.col(s)).norm() - model_.spheres[s].radius - hd;
+        upper = std::min(upper, TimeInv(distance[s] + spread, inverse_speed_[s]));
+      }
+      candidates.clear();
+      for (int s = 0; s < num_spheres; ++s) {
+        // Kept unless clearly beyond U (rounding must not drop a minimum).
+        if (!(TimeInv(distance[s] - spread, inverse_speed_[s]) > upper + 1e-9)) candidates.push_back(s);
+      }
+      for (int k = gk * kCoarse; k < std::min((gk + 1) * kCoarse, blocks_.dims[2]); ++k) {
+        for (int j = gj * kCoarse; j < std::min((gj + 1) * kCoarse, blocks_.dims[1]); ++j) {
+          for (int i = gi * kCoarse; i < std::min((gi + 1) * kCoarse, blocks_.dims[0]); ++i) {
+            const Eigen::Vector3d c = blocks_.Centre(i, j, k);
+            double t = std::numeric_limits<double>::infinity();
+            for (const int s : candidates) {
+              const double gap = (c - data.p_WS.col(s)).norm() - model_.spheres[s].radius - hd;
+              t = std::min(t, TimeInv(gap, inverse_speed_[s]));
+            }
+            block_times_[blocks_.Index(i, j, k)] = static_cast<float>(t);
           }
         }
-        block_times_[blocks_.Index(i, j, k)] = static_cast<float>(t);
       }
     }
   });
+  if (block_ == 1) {
+    std::copy(block_times_.begin(), block_times_.end(), times_.begin());
+    return;
+  }
   // Every cell takes its block's time (a lower bound, as the block holds it).
   tbb::parallel_for(0, grid_.dims[2], [&](int k) {
     for (int j = 0; j < grid_.dims[1]; ++j) {
-      for (int i = 0; i < grid_.dims[0]; ++i) {
-        times_[grid_.Index(i, j, k)] = block_times_[blocks_.Index(i / block_, j / block_, k / block_)];
-      }
+      const float* row = &block_times_[blocks_.Index(0, j / block_, k / block_)];
+      float* out = &times_[grid_.Index(0, j, k)];
+      for (int i = 0; i < grid_.dims[0]; ++i) out[i] = row[i / block_];
     }
   });
 }

@@ -27,6 +27,7 @@
 /// (half-diagonal difference) / V_s ≈ 0.043 m / V_s of tightness (about
 /// 12 ms for the base's spheres), for an 8× cheaper update.
 
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -65,13 +66,14 @@ class ReachabilityGrid {
   kernels::VoxelGrid grid_;
   std::vector<double> speed_;
   std::vector<float> times_;
-  // Spheres grouped by link, with the group's fastest speed: a cell can
-  // skip a whole link when even its bounding sphere is too far.
-  std::vector<std::vector<int>> link_spheres_;
-  std::vector<double> link_speed_;
   int block_ = 1;                       // f: cells per evaluated block, per axis
   kernels::VoxelGrid blocks_;           // the grid of blocks
   std::vector<float> block_times_;
+  // Update's branch and bound: groups of kCoarse³ blocks share one list of
+  // the spheres that can be nearest in time.
+  static constexpr int kCoarse = 4;
+  std::array<int, 3> coarse_dims_{};
+  std::vector<double> inverse_speed_;  // 1 / V_s, +inf where V_s = 0
 };
 
 /// V_s for every sphere of the model (see the file comment).

@@ -7,42 +7,77 @@
 
 #include <tbb/parallel_for.h>
 
+#include "robot/errors.h"
+
 namespace vigil::fusion {
 
 namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
+// The camera texel's channels.
+constexpr int kObstacle = 0, kRobot = 1, kLimit = 2;
 
 // Per ray: the nearest obstacle return, the robot surface, and how far the
-// ray proves space free.
+// ray proves space free. Cameras write them as texels straight into the
+// min-mipmap's level 0; lasers into three arrays. In parallel over blocks of
+// rows; obstacle_rays is ascending, so each block finds its first point by
+// binary search and walks the points with the rays.
 void BuildChannels(const perception::Sensor& sensor, const perception::DepthFrame& frame,
                    const perception::LabelledFrame& labelled, double floor_z_m, ClassifyScratch& scratch) {
   const int n = frame.num_rays();
-  scratch.obstacle.resize(n);
-  scratch.limit.resize(n);
-  scratch.robot.resize(n);
-  const float max_range = static_cast<float>(sensor.max_range);
-  for (int i = 0; i < n; ++i) {
-    const perception::PixelLabel label = labelled.labels[i];
-    const float robot = std::isfinite(labelled.robot_values[i]) ? labelled.robot_values[i] : kInf;
-    scratch.obstacle[i] = label == perception::PixelLabel::kObstacle ? frame.values[i] : kInf;
-    scratch.robot[i] = robot;
-    const float seen = label == perception::PixelLabel::kNoReturn ? max_range : frame.values[i];
-    scratch.limit[i] = std::min(seen, robot);
+  VIGIL_DEMAND(static_cast<int>(labelled.labels.size()) == n && static_cast<int>(labelled.robot_values.size()) == n &&
+                   labelled.obstacle_rays.size() == labelled.obstacle_points_W.size(),
+               "a labelled frame sized as its frame");
+  const bool camera = sensor.type == perception::SensorType::kDepthCamera;
+  kernels::MinTexel<4>* texels = nullptr;
+  if (camera) {
+    texels = scratch.camera_min.Level0(frame.width, frame.height);
+  } else {
+    scratch.obstacle.resize(n);
+    scratch.limit.resize(n);
+    scratch.robot.resize(n);
   }
+  const float max_range = static_cast<float>(sensor.max_range);
   // Floor returns: a return below the grid's floor on a downward ray
   // occupies no cell of the grid, and all it occludes lies lower still,
   // outside the grid; it still proves the space in front of it free. As an
   // obstacle return it would only turn the cells whose footprint it shares
   // with nearer pixels into "occluded" (the min-mipmap is conservative):
-  // phantom obstacles along the platform's edges.
-  if (std::isfinite(floor_z_m)) {
-    const double sensor_z = labelled.X_WS.translation().z();
-    for (size_t p = 0; p < labelled.obstacle_points_W.size(); ++p) {
-      const double z = labelled.obstacle_points_W[p].z();
-      if (z < floor_z_m && z < sensor_z) scratch.obstacle[labelled.obstacle_rays[p]] = kInf;
+  // phantom obstacles along the platform's edges. "Below" is below both the
+  // floor and the sensor (−inf: no floor).
+  const double below = std::isfinite(floor_z_m) ? std::min(floor_z_m, labelled.X_WS.translation().z())
+                                                : -std::numeric_limits<double>::infinity();
+  const std::vector<int>& rays = labelled.obstacle_rays;
+  static constexpr float kFloorShift[2] = {0.0f, kInf};
+  const int chunk = std::max(1, frame.width) * 16;
+  tbb::parallel_for(0, (n + chunk - 1) / chunk, [&](int block) {
+    const int begin = block * chunk, end = std::min(n, begin + chunk);
+    size_t p = std::lower_bound(rays.begin(), rays.end(), begin) - rays.begin();
+    for (int i = begin; i < end; ++i) {
+      const perception::PixelLabel label = labelled.labels[i];
+      const float value = frame.values[i];
+      const float robot = std::isfinite(labelled.robot_values[i]) ? labelled.robot_values[i] : kInf;
+      float obstacle = kInf;
+      if (label == perception::PixelLabel::kObstacle) {
+        obstacle = value;
+        if (p < rays.size() && rays[p] == i) {
+          // Branch-free (a table, not a select the compiler turns into a
+          // branch): about half of a downward camera's returns are floor.
+          obstacle = value + kFloorShift[static_cast<double>(labelled.obstacle_points_W[p].z()) < below];
+          ++p;
+        }
+      }
+      const float limit = std::min(label == perception::PixelLabel::kNoReturn ? max_range : value, robot);
+      if (camera) {
+        texels[i].v = {obstacle, robot, limit, kInf};
+      } else {
+        scratch.obstacle[i] = obstacle;
+        scratch.robot[i] = robot;
+        scratch.limit[i] = limit;
+      }
     }
-  }
+  });
+  if (camera) scratch.camera_min.BuildAbove();
 }
 
 // The decision shared by cameras and lasers, from the minima over the
@@ -82,8 +117,8 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
     return CellClass::kUnseen;
   }
   const bool inside = u0 >= 0 && v0 >= 0 && u1 < cam.width && v1 < cam.height;
-  return Decide(s.obstacle_min.Query(u0, v0, u1, v1), s.robot_min.Query(u0, v0, u1, v1),
-                s.limit_min.Query(u0, v0, u1, v1), static_cast<float>(near), static_cast<float>(far),
+  const kernels::MinTexel<4> m = s.camera_min.Query(u0, v0, u1, v1);
+  return Decide(m.v[kObstacle], m.v[kRobot], m.v[kLimit], static_cast<float>(near), static_cast<float>(far),
                 static_cast<float>(sigmas * sensor.noise.Sigma(far)), inside,
                 static_cast<float>(sensor.min_range));
 }
@@ -133,11 +168,6 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   out.cells.assign(grid.num_cells(), CellClass::kUnseen);
   BuildChannels(sensor, frame, labelled, options.floor_z_m, scratch);
   const bool camera = sensor.type == perception::SensorType::kDepthCamera;
-  if (camera) {
-    scratch.obstacle_min.Build(scratch.obstacle.data(), frame.width, frame.height);
-    scratch.robot_min.Build(scratch.robot.data(), frame.width, frame.height);
-    scratch.limit_min.Build(scratch.limit.data(), frame.width, frame.height);
-  }
   const Eigen::Isometry3d X_SW = labelled.X_WS.inverse();
   const double h = grid.half_diagonal_m();
   // A plane with unit normal n meets an axis-aligned cube of edge r whose

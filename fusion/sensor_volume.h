@@ -63,7 +63,10 @@ struct ClassifyOptions {
 /// Reusable per-thread scratch for ClassifyCells.
 struct ClassifyScratch {
   std::vector<float> obstacle, limit, robot;
-  kernels::MinPyramid obstacle_min, limit_min, robot_min;
+  /// Cameras: the min-mipmap of the three channels per pixel (obstacle,
+  /// robot, limit, and an unused fourth: 16-byte texels). Lasers use the
+  /// arrays above.
+  kernels::BasicMinPyramid<kernels::MinTexel<4>> camera_min;
 };
 
 /// Classifies every cell of `grid` from one frame of `sensor` and its

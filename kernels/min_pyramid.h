@@ -7,29 +7,75 @@
 /// rectangle, so the result is never larger than the true minimum: for
 /// monitoring, a conservative answer (a superset of the pixels can only make
 /// space look less free). Header-only: no TBB, Embree or OctoMap.
+///
+/// The texel is a float (MinPyramid) or several channels taken together
+/// (MinTexel<N>, minimum per channel): one query then finds the level and
+/// reads the blocks once for all channels.
 
 #include <algorithm>
+#include <array>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 namespace vigil::kernels {
 
-class MinPyramid {
+/// N channels of one pixel, combined channel by channel.
+template <int N>
+struct alignas(N % 4 == 0 ? 16 : alignof(float)) MinTexel {
+  std::array<float, N> v;
+  static MinTexel Infinity() {
+    MinTexel t;
+    t.v.fill(std::numeric_limits<float>::infinity());
+    return t;
+  }
+};
+
+inline float Min(float a, float b) { return std::min(a, b); }
+template <int N>
+MinTexel<N> Min(const MinTexel<N>& a, const MinTexel<N>& b) {
+  MinTexel<N> m;
+  for (int c = 0; c < N; ++c) m.v[c] = std::min(a.v[c], b.v[c]);
+  return m;
+}
+
+template <typename T>
+T InfiniteTexel() {
+  if constexpr (std::is_same_v<T, float>) {
+    return std::numeric_limits<float>::infinity();
+  } else {
+    return T::Infinity();
+  }
+}
+
+template <typename T>
+class BasicMinPyramid {
  public:
   /// Builds from a row-major width × height image; reuses storage.
-  void Build(const float* image, int width, int height) {
+  void Build(const T* image, int width, int height) {
+    std::copy(image, image + static_cast<size_t>(width) * height, Level0(width, height));
+    BuildAbove();
+  }
+
+  /// Level 0 of a width × height image, to be filled in place (row-major)
+  /// before BuildAbove; reuses storage.
+  T* Level0(int width, int height) {
     if (levels_.empty() || width != width_[0] || height != height_[0]) Allocate(width, height);
-    std::copy(image, image + static_cast<size_t>(width) * height, levels_[0].begin());
+    return levels_[0].data();
+  }
+
+  /// Builds every level above level 0 from it.
+  void BuildAbove() {
     for (size_t l = 1; l < levels_.size(); ++l) {
-      const std::vector<float>& below = levels_[l - 1];
-      std::vector<float>& here = levels_[l];
+      const std::vector<T>& below = levels_[l - 1];
+      std::vector<T>& here = levels_[l];
       const int bw = width_[l - 1], bh = height_[l - 1];
       for (int v = 0; v < height_[l]; ++v) {
         const int v0 = 2 * v, v1 = std::min(2 * v + 1, bh - 1);
         for (int u = 0; u < width_[l]; ++u) {
           const int u0 = 2 * u, u1 = std::min(2 * u + 1, bw - 1);
-          here[v * width_[l] + u] = std::min(std::min(below[v0 * bw + u0], below[v0 * bw + u1]),
-                                             std::min(below[v1 * bw + u0], below[v1 * bw + u1]));
+          here[v * width_[l] + u] = Min(Min(below[v0 * bw + u0], below[v0 * bw + u1]),
+                                        Min(below[v1 * bw + u0], below[v1 * bw + u1]));
         }
       }
     }
@@ -37,12 +83,12 @@ class MinPyramid {
 
   /// A lower bound on the minimum over pixels [u0, u1] × [v0, v1]
   /// (inclusive, clipped to the image; +inf if empty).
-  float Query(int u0, int v0, int u1, int v1) const {
+  T Query(int u0, int v0, int u1, int v1) const {
     u0 = std::max(u0, 0);
     v0 = std::max(v0, 0);
     u1 = std::min(u1, width_[0] - 1);
     v1 = std::min(v1, height_[0] - 1);
-    if (u0 > u1 || v0 > v1) return std::numeric_limits<float>::infinity();
+    if (u0 > u1 || v0 > v1) return InfiniteTexel<T>();
     // The lowest level at which the rectangle spans at most kSpan blocks
     // per axis: with kSpan = 4 the blocks overhang the rectangle by less
     // than its own size on each axis (with 2 they could cover 4× its width).
@@ -50,11 +96,11 @@ class MinPyramid {
     size_t l = 0;
     while (l + 1 < levels_.size() && ((u1 >> l) - (u0 >> l) >= kSpan || (v1 >> l) - (v0 >> l) >= kSpan)) ++l;
     const int a0 = u0 >> l, a1 = u1 >> l, b0 = v0 >> l, b1 = v1 >> l;
-    const std::vector<float>& here = levels_[l];
+    const std::vector<T>& here = levels_[l];
     const int w = width_[l];
-    float m = std::numeric_limits<float>::infinity();
+    T m = InfiniteTexel<T>();
     for (int b = b0; b <= b1; ++b) {
-      for (int a = a0; a <= a1; ++a) m = std::min(m, here[b * w + a]);
+      for (int a = a0; a <= a1; ++a) m = Min(m, here[b * w + a]);
     }
     return m;
   }
@@ -78,8 +124,10 @@ class MinPyramid {
     }
   }
 
-  std::vector<std::vector<float>> levels_;
+  std::vector<std::vector<T>> levels_;
   std::vector<int> width_, height_;
 };
+
+using MinPyramid = BasicMinPyramid<float>;
 
 }  // namespace vigil::kernels

@@ -35,5 +35,31 @@ TEST(MinPyramidTest, QueryIsALowerBoundOnTheRectangleMinimum) {
   }
 }
 
+// Channels taken together answer as each channel alone would.
+TEST(MinPyramidTest, TexelChannelsMatchSingleChannelPyramids) {
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<float> value(0.5f, 5.0f);
+  const int w = 97, h = 61;
+  std::vector<MinTexel<4>> texels(w * h);
+  std::array<std::vector<float>, 4> channels;
+  for (auto& c : channels) c.resize(w * h);
+  for (int i = 0; i < w * h; ++i) {
+    for (int c = 0; c < 4; ++c) channels[c][i] = texels[i].v[c] = value(rng);
+  }
+  BasicMinPyramid<MinTexel<4>> pyramid;
+  std::copy(texels.begin(), texels.end(), pyramid.Level0(w, h));
+  pyramid.BuildAbove();
+  std::array<MinPyramid, 4> single;
+  for (int c = 0; c < 4; ++c) single[c].Build(channels[c].data(), w, h);
+  std::uniform_int_distribution<int> u(-3, w + 2), v(-3, h + 2);
+  for (int q = 0; q < 1000; ++q) {
+    int u0 = u(rng), u1 = u(rng), v0 = v(rng), v1 = v(rng);
+    if (u0 > u1) std::swap(u0, u1);
+    if (v0 > v1) std::swap(v0, v1);
+    const MinTexel<4> m = pyramid.Query(u0, v0, u1, v1);
+    for (int c = 0; c < 4; ++c) ASSERT_EQ(m.v[c], single[c].Query(u0, v0, u1, v1)) << c;
+  }
+}
+
 }  // namespace
 }  // namespace vigil::kernels
