@@ -1,6 +1,7 @@
 #include "fusion/fuse.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include <tbb/blocked_range.h>
@@ -26,42 +27,49 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
           const FusionOptions& options, ObstacleMap& out) {
   const kernels::VoxelGrid& grid = reach.grid();
   out.grid = grid;
-  out.states.assign(grid.num_cells(), CellState::kOutside);
-  out.occupied.assign(grid.num_cells(), 0);
-  std::vector<bool> fresh(volumes.size());
-  for (size_t v = 0; v < volumes.size(); ++v) fresh[v] = now_s - volumes[v].stamp_s <= options.max_age_s;
-
-  tbb::parallel_for(std::int64_t{0}, grid.num_cells(), [&](std::int64_t c) {
-    if (!(reach.time(c) <= options.close_range_s)) return;
-    bool obstacle = false, occupied = false, free = false, robot_occluded = false;
-    for (size_t v = 0; v < volumes.size(); ++v) {
-      switch (volumes[v].cells[c]) {
-        case CellClass::kOccupied:
-          obstacle = occupied = true;
-          break;
-        case CellClass::kOccludedByObstacle:
-          obstacle = true;
-          break;
-        case CellClass::kOccludedByRobot:
-          robot_occluded = true;
-          break;
-        case CellClass::kFree:
-          free = free || fresh[v];
-          break;
-        case CellClass::kUnseen:
-          break;
-      }
+  out.states.resize(grid.num_cells());
+  out.occupied.resize(grid.num_cells());
+  // Per cell, what the sensors say as bits; a stale sensor's free bit is
+  // masked off. The state is then a table lookup: branch-free per cell.
+  enum : std::uint8_t { kObstacleBit = 1, kOccupiedBit = 2, kRobotBit = 4, kFreeBit = 8 };
+  std::array<std::uint8_t, 5> bits_of{};
+  bits_of[static_cast<int>(CellClass::kUnseen)] = 0;
+  bits_of[static_cast<int>(CellClass::kFree)] = kFreeBit;
+  bits_of[static_cast<int>(CellClass::kOccupied)] = kObstacleBit | kOccupiedBit;
+  bits_of[static_cast<int>(CellClass::kOccludedByObstacle)] = kObstacleBit;
+  bits_of[static_cast<int>(CellClass::kOccludedByRobot)] = kRobotBit;
+  std::vector<std::array<std::uint8_t, 5>> sensor_bits(volumes.size(), bits_of);
+  for (size_t v = 0; v < volumes.size(); ++v) {
+    if (!(now_s - volumes[v].stamp_s <= options.max_age_s)) {
+      sensor_bits[v][static_cast<int>(CellClass::kFree)] = 0;  // stale: no longer guarantees free
     }
-    CellState state = CellState::kUnknown;
-    if (free) {
-      state = CellState::kFree;
-    } else if (obstacle || (robot_occluded && options.robot_occluded_is_obstacle) ||
-               (!robot_occluded && options.unseen_is_obstacle)) {
-      state = CellState::kObstacle;
-    }
-    out.states[c] = state;
-    out.occupied[c] = state == CellState::kObstacle && occupied;
-  });
+  }
+  std::array<CellState, 16> state_of{};
+  for (int bits = 0; bits < 16; ++bits) {
+    const bool free = bits & kFreeBit, obstacle = bits & kObstacleBit, robot_occluded = bits & kRobotBit;
+    state_of[bits] = free ? CellState::kFree
+                     : obstacle || (robot_occluded && options.robot_occluded_is_obstacle) ||
+                             (!robot_occluded && options.unseen_is_obstacle)
+                         ? CellState::kObstacle
+                         : CellState::kUnknown;
+  }
+  const std::vector<float>& times = reach.times();
+  std::vector<const CellClass*> cells(volumes.size());
+  for (size_t v = 0; v < volumes.size(); ++v) cells[v] = volumes[v].cells.data();
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, grid.num_cells(), 4096),
+                    [&](const tbb::blocked_range<std::int64_t>& r) {
+                      for (std::int64_t c = r.begin(); c < r.end(); ++c) {
+                        std::uint8_t bits = 0;
+                        for (size_t v = 0; v < volumes.size(); ++v) {
+                          bits |= sensor_bits[v][static_cast<int>(cells[v][c])];
+                        }
+                        // As CloseRangeMask decides it (double: no rounding).
+                        const bool inside = static_cast<double>(times[c]) <= options.close_range_s;
+                        const CellState state = inside ? state_of[bits & 15] : CellState::kOutside;
+                        out.states[c] = state;
+                        out.occupied[c] = state == CellState::kObstacle && (bits & kOccupiedBit);
+                      }
+                    });
 
   // The robot's own spheres: neither free nor obstacle.
   const double h = grid.half_diagonal_m();
