@@ -18,25 +18,18 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr int kObstacle = 0, kRobot = 1, kLimit = 2;
 
 // Per ray: the nearest obstacle return, the robot surface, and how far the
-// ray proves space free. Cameras write them as texels straight into the
-// min-mipmap's level 0; lasers into three arrays. In parallel over blocks of
-// rows; obstacle_rays is ascending, so each block finds its first point by
-// binary search and walks the points with the rays.
+// ray proves space free. Lasers write them into three arrays; cameras
+// straight into the min-mipmap's level 1 (minima over 2×2 pixels): at the
+// grid resolutions Vigil runs, a cell's footprint spans more than 8 pixels
+// within a camera's range (5 cm at 5 m: 9), so no query would read level 0.
+// In parallel over rows; obstacle_rays is ascending, so each row finds its
+// first point by binary search and walks the points with the rays.
 void BuildChannels(const perception::Sensor& sensor, const perception::DepthFrame& frame,
                    const perception::LabelledFrame& labelled, double floor_z_m, ClassifyScratch& scratch) {
   const int n = frame.num_rays();
   VIGIL_DEMAND(static_cast<int>(labelled.labels.size()) == n && static_cast<int>(labelled.robot_values.size()) == n &&
                    labelled.obstacle_rays.size() == labelled.obstacle_points_W.size(),
                "a labelled frame sized as its frame");
-  const bool camera = sensor.type == perception::SensorType::kDepthCamera;
-  kernels::MinTexel<4>* texels = nullptr;
-  if (camera) {
-    texels = scratch.camera_min.Level0(frame.width, frame.height);
-  } else {
-    scratch.obstacle.resize(n);
-    scratch.limit.resize(n);
-    scratch.robot.resize(n);
-  }
   const float max_range = static_cast<float>(sensor.max_range);
   // Floor returns: a return below the grid's floor on a downward ray
   // occupies no cell of the grid, and all it occludes lies lower still,
@@ -49,35 +42,56 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
                                                 : -std::numeric_limits<double>::infinity();
   const std::vector<int>& rays = labelled.obstacle_rays;
   static constexpr float kFloorShift[2] = {0.0f, kInf};
-  const int chunk = std::max(1, frame.width) * 16;
-  tbb::parallel_for(0, (n + chunk - 1) / chunk, [&](int block) {
-    const int begin = block * chunk, end = std::min(n, begin + chunk);
-    size_t p = std::lower_bound(rays.begin(), rays.end(), begin) - rays.begin();
-    for (int i = begin; i < end; ++i) {
-      const perception::PixelLabel label = labelled.labels[i];
-      const float value = frame.values[i];
-      const float robot = std::isfinite(labelled.robot_values[i]) ? labelled.robot_values[i] : kInf;
-      float obstacle = kInf;
-      if (label == perception::PixelLabel::kObstacle) {
-        obstacle = value;
-        if (p < rays.size() && rays[p] == i) {
-          // Branch-free (a table, not a select the compiler turns into a
-          // branch): about half of a downward camera's returns are floor.
-          obstacle = value + kFloorShift[static_cast<double>(labelled.obstacle_points_W[p].z()) < below];
-          ++p;
-        }
-      }
-      const float limit = std::min(label == perception::PixelLabel::kNoReturn ? max_range : value, robot);
-      if (camera) {
-        texels[i].v = {obstacle, robot, limit, kInf};
-      } else {
-        scratch.obstacle[i] = obstacle;
-        scratch.robot[i] = robot;
-        scratch.limit[i] = limit;
+  // Ray i's channels; p walks the obstacle points (at or after ray i).
+  const auto channels = [&](int i, size_t& p) {
+    const perception::PixelLabel label = labelled.labels[i];
+    const float value = frame.values[i];
+    const float robot = std::isfinite(labelled.robot_values[i]) ? labelled.robot_values[i] : kInf;
+    float obstacle = kInf;
+    if (label == perception::PixelLabel::kObstacle) {
+      obstacle = value;
+      if (p < rays.size() && rays[p] == i) {
+        // Branch-free (a table, not a select the compiler turns into a
+        // branch): about half of a downward camera's returns are floor.
+        obstacle = value + kFloorShift[static_cast<double>(labelled.obstacle_points_W[p].z()) < below];
+        ++p;
       }
     }
+    const float limit = std::min(label == perception::PixelLabel::kNoReturn ? max_range : value, robot);
+    return kernels::MinTexel<4>{{obstacle, robot, limit, kInf}};
+  };
+  const auto first_point = [&](int i) { return size_t(std::lower_bound(rays.begin(), rays.end(), i) - rays.begin()); };
+  if (sensor.type != perception::SensorType::kDepthCamera) {
+    scratch.obstacle.resize(n);
+    scratch.limit.resize(n);
+    scratch.robot.resize(n);
+    size_t p = 0;
+    for (int i = 0; i < n; ++i) {
+      const kernels::MinTexel<4> t = channels(i, p);
+      scratch.obstacle[i] = t.v[kObstacle];
+      scratch.robot[i] = t.v[kRobot];
+      scratch.limit[i] = t.v[kLimit];
+    }
+    return;
+  }
+  const int w = frame.width, h = frame.height;
+  kernels::MinTexel<4>* level1 = scratch.camera_min.Base(w, h, 1);
+  const int w1 = (w + 1) / 2, h1 = (h + 1) / 2;
+  tbb::parallel_for(0, h1, [&](int v1) {
+    // Image rows 2·v1 and 2·v1 + 1 (the last alone when h is odd).
+    const int top = 2 * v1, bottom = std::min(2 * v1 + 1, h - 1);
+    size_t p_top = first_point(top * w), p_bottom = first_point(bottom * w);
+    for (int u1 = 0; u1 < w1; ++u1) {
+      kernels::MinTexel<4> m = channels(top * w + 2 * u1, p_top);
+      if (2 * u1 + 1 < w) m = kernels::Min(m, channels(top * w + 2 * u1 + 1, p_top));
+      if (bottom != top) {
+        m = kernels::Min(m, channels(bottom * w + 2 * u1, p_bottom));
+        if (2 * u1 + 1 < w) m = kernels::Min(m, channels(bottom * w + 2 * u1 + 1, p_bottom));
+      }
+      level1[v1 * w1 + u1] = m;
+    }
   });
-  if (camera) scratch.camera_min.BuildAbove();
+  scratch.camera_min.BuildAbove();
 }
 
 // The decision shared by cameras and lasers, from the minima over the
@@ -103,10 +117,13 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
   *out_of_view = far < sensor.min_range || near > sensor.max_range || far <= 1e-3;
   if (*out_of_view || near <= 1e-3) return CellClass::kUnseen;
   // x/z and y/z over the cube [x ± h] × [y ± h] × [z ± h], which holds the cell.
-  const double ax0 = std::min((p_S.x() - h) / near, (p_S.x() - h) / far);
-  const double ax1 = std::max((p_S.x() + h) / near, (p_S.x() + h) / far);
-  const double ay0 = std::min((p_S.y() - h) / near, (p_S.y() - h) / far);
-  const double ay1 = std::max((p_S.y() + h) / near, (p_S.y() + h) / far);
+  // (Reciprocals: two divisions instead of eight. A last-bit difference
+  // cannot drop a pixel the cell covers, as the cube overhangs the cell.)
+  const double inv_near = 1.0 / near, inv_far = 1.0 / far;
+  const double ax0 = std::min((p_S.x() - h) * inv_near, (p_S.x() - h) * inv_far);
+  const double ax1 = std::max((p_S.x() + h) * inv_near, (p_S.x() + h) * inv_far);
+  const double ay0 = std::min((p_S.y() - h) * inv_near, (p_S.y() - h) * inv_far);
+  const double ay1 = std::max((p_S.y() + h) * inv_near, (p_S.y() + h) * inv_far);
   // Pixel k covers [k − ½, k + ½).
   const int u0 = static_cast<int>(std::floor(cam.fx * ax0 + cam.cx + 0.5));
   const int u1 = static_cast<int>(std::floor(cam.fx * ax1 + cam.cx + 0.5));

@@ -64,8 +64,8 @@ struct ClassifyOptions {
 struct ClassifyScratch {
   std::vector<float> obstacle, limit, robot;
   /// Cameras: the min-mipmap of the three channels per pixel (obstacle,
-  /// robot, limit, and an unused fourth: 16-byte texels). Lasers use the
-  /// arrays above.
+  /// robot, limit, and an unused fourth: 16-byte texels), from level 1 up.
+  /// Lasers use the arrays above.
   kernels::BasicMinPyramid<kernels::MinTexel<4>> camera_min;
 };
 

@@ -53,20 +53,25 @@ class BasicMinPyramid {
  public:
   /// Builds from a row-major width × height image; reuses storage.
   void Build(const T* image, int width, int height) {
-    std::copy(image, image + static_cast<size_t>(width) * height, Level0(width, height));
+    std::copy(image, image + static_cast<size_t>(width) * height, Base(width, height, 0));
     BuildAbove();
   }
 
-  /// Level 0 of a width × height image, to be filled in place (row-major)
-  /// before BuildAbove; reuses storage.
-  T* Level0(int width, int height) {
-    if (levels_.empty() || width != width_[0] || height != height_[0]) Allocate(width, height);
-    return levels_[0].data();
+  /// The pyramid of a width × height image without the levels below
+  /// `base`: returns level `base` (⌈width / 2^base⌉ wide, row-major), to be
+  /// filled in place with the minima of its 2^base × 2^base pixel blocks
+  /// before BuildAbove; reuses storage. Queries that would read a lower
+  /// level read `base` instead: more pixels, so still a lower bound.
+  T* Base(int width, int height, int base) {
+    if (levels_.empty() || width != width_[0] || height != height_[0] || base != requested_base_) {
+      Allocate(width, height, base);
+    }
+    return levels_[base_].data();
   }
 
-  /// Builds every level above level 0 from it.
+  /// Builds every level above the base from it.
   void BuildAbove() {
-    for (size_t l = 1; l < levels_.size(); ++l) {
+    for (size_t l = base_ + 1; l < levels_.size(); ++l) {
       const std::vector<T>& below = levels_[l - 1];
       std::vector<T>& here = levels_[l];
       const int bw = width_[l - 1], bh = height_[l - 1];
@@ -93,7 +98,7 @@ class BasicMinPyramid {
     // per axis: with kSpan = 4 the blocks overhang the rectangle by less
     // than its own size on each axis (with 2 they could cover 4× its width).
     constexpr int kSpan = 4;
-    size_t l = 0;
+    size_t l = base_;
     while (l + 1 < levels_.size() && ((u1 >> l) - (u0 >> l) >= kSpan || (v1 >> l) - (v0 >> l) >= kSpan)) ++l;
     const int a0 = u0 >> l, a1 = u1 >> l, b0 = v0 >> l, b1 = v1 >> l;
     const std::vector<T>& here = levels_[l];
@@ -109,7 +114,7 @@ class BasicMinPyramid {
   int height() const { return height_.empty() ? 0 : height_[0]; }
 
  private:
-  void Allocate(int width, int height) {
+  void Allocate(int width, int height, int base) {
     levels_.clear();
     width_.clear();
     height_.clear();
@@ -117,15 +122,22 @@ class BasicMinPyramid {
     while (true) {
       width_.push_back(w);
       height_.push_back(h);
-      levels_.emplace_back(static_cast<size_t>(w) * h);
       if (w == 1 && h == 1) break;
       w = (w + 1) / 2;
       h = (h + 1) / 2;
+    }
+    requested_base_ = base;
+    base_ = std::min(static_cast<size_t>(std::max(base, 0)), width_.size() - 1);
+    // Levels below the base stay empty.
+    for (size_t l = 0; l < width_.size(); ++l) {
+      levels_.emplace_back(l >= base_ ? static_cast<size_t>(width_[l]) * height_[l] : 0);
     }
   }
 
   std::vector<std::vector<T>> levels_;
   std::vector<int> width_, height_;
+  size_t base_ = 0;
+  int requested_base_ = 0;
 };
 
 using MinPyramid = BasicMinPyramid<float>;

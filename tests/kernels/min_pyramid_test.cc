@@ -47,7 +47,7 @@ TEST(MinPyramidTest, TexelChannelsMatchSingleChannelPyramids) {
     for (int c = 0; c < 4; ++c) channels[c][i] = texels[i].v[c] = value(rng);
   }
   BasicMinPyramid<MinTexel<4>> pyramid;
-  std::copy(texels.begin(), texels.end(), pyramid.Level0(w, h));
+  std::copy(texels.begin(), texels.end(), pyramid.Base(w, h, 0));
   pyramid.BuildAbove();
   std::array<MinPyramid, 4> single;
   for (int c = 0; c < 4; ++c) single[c].Build(channels[c].data(), w, h);
@@ -58,6 +58,34 @@ TEST(MinPyramidTest, TexelChannelsMatchSingleChannelPyramids) {
     if (v0 > v1) std::swap(v0, v1);
     const MinTexel<4> m = pyramid.Query(u0, v0, u1, v1);
     for (int c = 0; c < 4; ++c) ASSERT_EQ(m.v[c], single[c].Query(u0, v0, u1, v1)) << c;
+  }
+  // From level 1 up (filled with 2×2 minima): still a lower bound, and the
+  // same answer wherever a query would not have read level 0.
+  BasicMinPyramid<MinTexel<4>> coarse;
+  MinTexel<4>* level1 = coarse.Base(w, h, 1);
+  const int w1 = (w + 1) / 2, h1 = (h + 1) / 2;
+  for (int b = 0; b < h1; ++b) {
+    for (int a = 0; a < w1; ++a) {
+      MinTexel<4> m = MinTexel<4>::Infinity();
+      for (int y = 2 * b; y <= std::min(2 * b + 1, h - 1); ++y) {
+        for (int x = 2 * a; x <= std::min(2 * a + 1, w - 1); ++x) m = Min(m, texels[y * w + x]);
+      }
+      level1[b * w1 + a] = m;
+    }
+  }
+  coarse.BuildAbove();
+  for (int q = 0; q < 1000; ++q) {
+    int u0 = u(rng), u1 = u(rng), v0 = v(rng), v1 = v(rng);
+    if (u0 > u1) std::swap(u0, u1);
+    if (v0 > v1) std::swap(v0, v1);
+    const MinTexel<4> fine = pyramid.Query(u0, v0, u1, v1), m = coarse.Query(u0, v0, u1, v1);
+    for (int c = 0; c < 4; ++c) {
+      ASSERT_LE(m.v[c], fine.v[c]);
+      const int su = std::min(u1, w - 1) - std::max(u0, 0), sv = std::min(v1, h - 1) - std::max(v0, 0);
+      if (su >= 4 || sv >= 4) {
+        ASSERT_EQ(m.v[c], fine.v[c]);
+      }
+    }
   }
 }
 
