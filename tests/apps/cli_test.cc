@@ -203,6 +203,19 @@ TEST_F(CliTest, PaperTablePrintsARowPerRun) {
     EXPECT_NE(output.out.find(row), std::string::npos) << row << "\n" << output.out;
   }
   EXPECT_TRUE(std::filesystem::exists(dir_.path() / "paper" / "paper_human_nmpc" / "summary.json"));
+  // The clearance trade-off: both shipped settings are among the swept
+  // ones, and every potential-field row gets a verdict.
+  for (const char* row : {"| nmpc | c_obstacle 0.003, range 0.4 m (shipped) |",
+                          "| potential_field | eta 0.02, rho0 0.4 m (shipped) |"}) {
+    EXPECT_NE(output.out.find(row), std::string::npos) << row << "\n" << output.out;
+  }
+  size_t verdicts = 0;
+  for (size_t at = output.out.find("| potential_field | eta"); at != std::string::npos;
+       at = output.out.find("| potential_field | eta", at + 1)) {
+    const std::string line = output.out.substr(at, output.out.find('\n', at) - at);
+    verdicts += line.find("closer |") != std::string::npos || line.find("none reaches it |") != std::string::npos;
+  }
+  EXPECT_EQ(verdicts, 7u) << output.out;
 }
 
 // report.html opens offline in Debian's headless Chromium: no console
