@@ -97,9 +97,11 @@ void PrintTradeoff(const PaperArgs& args) {
   }
   std::cout << "\n| `paper_human` | setting | min distance | max position error | the NMPC's smallest error at "
                "≥ this distance |\n|---|---|---|---|---|\n";
+  const control::ControllerConfig shipped_nmpc = control::LoadControllerConfig(DataPath("controllers/nmpc.yaml"));
+  const control::ControllerConfig shipped_field =
+      control::LoadControllerConfig(DataPath("controllers/potential_field.yaml"));
   for (const TradeoffPoint& point : points) {
-    const control::ControllerConfig shipped =
-        control::LoadControllerConfig(DataPath("controllers/" + point.controller + ".yaml"));
+    const control::ControllerConfig& shipped = point.controller == "nmpc" ? shipped_nmpc : shipped_field;
     std::string versus;
     if (point.controller != "nmpc") {
       const TradeoffPoint* best = nullptr;
