@@ -6,7 +6,6 @@
 // the potential field can be compared at equal or larger clearance. The
 // README's tables are this command's output.
 
-#include <functional>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -35,49 +34,53 @@ std::string Num(double v, int digits) {
   return s.str();
 }
 // One point of the clearance trade-off: a controller with two of its
-// settings changed from its shipped YAML.
+// settings changed from its shipped YAML (the NMPC: c_i of eq. (21) and how
+// far beyond d_min its cost reaches; the potential field: the repulsion
+// gain η and its influence distance ρ0).
 struct TradeoffPoint {
   std::string controller;  ///< nmpc | potential_field
-  std::string setting;     ///< As printed.
-  std::function<void(control::ControllerConfig&)> adjust;
+  double first = 0, second = 0;
   double min_distance_m = 0, max_error_m = 0;
+
+  std::string Setting() const {
+    return controller == "nmpc" ? "c_obstacle " + Num(first, 3) + ", range " + Num(second, 1) + " m"
+                                : "eta " + Num(first, 2) + ", rho0 " + Num(second, 1) + " m";
+  }
+  void Apply(control::ControllerConfig& config) const {
+    if (controller == "nmpc") {
+      config.nmpc.nmpc.c_obstacle = first;
+      config.nmpc.nmpc.obstacle_cost_range_m = second;
+    } else {
+      config.potential_field.eta = first;
+      config.potential_field.rho0_m = second;
+    }
+  }
+  bool IsShipped(const control::ControllerConfig& shipped) const {
+    return controller == "nmpc" ? first == shipped.nmpc.nmpc.c_obstacle &&
+                                      second == shipped.nmpc.nmpc.obstacle_cost_range_m
+                                : first == shipped.potential_field.eta && second == shipped.potential_field.rho0_m;
+  }
 };
 
 std::vector<TradeoffPoint> TradeoffPoints() {
   std::vector<TradeoffPoint> points;
-  // NMPC: c_i of eq. (21), and how far beyond d_min its cost reaches.
-  const std::vector<std::pair<double, double>> nmpc = {{0.1, 0.1},   {0.001, 0.4}, {0.003, 0.3}, {0.003, 0.4},
-                                                       {0.003, 0.7}, {0.005, 0.4}, {0.01, 0.3},  {0.01, 0.4},
-                                                       {0.01, 0.5},  {0.02, 0.4}};
-  for (const auto& [c, range] : nmpc) {
-    points.push_back({"nmpc", "c_obstacle " + Num(c, 3) + ", range " + Num(range, 1) + " m",
-                      [c, range](control::ControllerConfig& config) {
-                        config.nmpc.nmpc.c_obstacle = c;
-                        config.nmpc.nmpc.obstacle_cost_range_m = range;
-                      }});
+  for (const auto& [c, range] : std::vector<std::pair<double, double>>{{0.1, 0.1},
+                                                                        {0.001, 0.4},
+                                                                        {0.003, 0.3},
+                                                                        {0.003, 0.4},
+                                                                        {0.003, 0.7},
+                                                                        {0.005, 0.4},
+                                                                        {0.01, 0.3},
+                                                                        {0.01, 0.4},
+                                                                        {0.01, 0.5},
+                                                                        {0.02, 0.4}}) {
+    points.push_back({"nmpc", c, range});
   }
-  // Potential field: the repulsion gain η and its influence distance ρ0.
-  const std::vector<std::pair<double, double>> field = {{0.0, 0.4},  {0.01, 0.4}, {0.02, 0.4}, {0.04, 0.4},
-                                                        {0.02, 0.5}, {0.02, 0.6}, {0.08, 0.5}};
-  for (const auto& [eta, rho0] : field) {
-    points.push_back({"potential_field", "eta " + Num(eta, 2) + ", rho0 " + Num(rho0, 1) + " m",
-                      [eta, rho0](control::ControllerConfig& config) {
-                        config.potential_field.eta = eta;
-                        config.potential_field.rho0_m = rho0;
-                      }});
+  for (const auto& [eta, rho0] : std::vector<std::pair<double, double>>{
+           {0.0, 0.4}, {0.01, 0.4}, {0.02, 0.4}, {0.04, 0.4}, {0.02, 0.5}, {0.02, 0.6}, {0.08, 0.5}}) {
+    points.push_back({"potential_field", eta, rho0});
   }
   return points;
-}
-
-// Whether the point is the controller's shipped setting.
-bool IsShipped(const TradeoffPoint& point, const control::ControllerConfig& shipped) {
-  control::ControllerConfig probe = shipped;
-  point.adjust(probe);
-  return point.controller == "nmpc"
-             ? probe.nmpc.nmpc.c_obstacle == shipped.nmpc.nmpc.c_obstacle &&
-                   probe.nmpc.nmpc.obstacle_cost_range_m == shipped.nmpc.nmpc.obstacle_cost_range_m
-             : probe.potential_field.eta == shipped.potential_field.eta &&
-                   probe.potential_field.rho0_m == shipped.potential_field.rho0_m;
 }
 
 void PrintTradeoff(const PaperArgs& args) {
@@ -87,7 +90,7 @@ void PrintTradeoff(const PaperArgs& args) {
     pipeline::SimOptions options;
     options.out = std::filesystem::path(args.out) / "tradeoff" / (points[i].controller + "_" + std::to_string(i));
     options.controller_override = DataPath("controllers/" + points[i].controller + ".yaml");
-    options.adjust_controller = points[i].adjust;
+    options.adjust_controller = [&point = points[i]](control::ControllerConfig& config) { point.Apply(config); };
     options.max_steps = args.steps;
     options.report = false;
     options.compare_without_people = false;
@@ -112,10 +115,10 @@ void PrintTradeoff(const PaperArgs& args) {
         }
       }
       versus = !best ? "none reaches it"
-                     : Cm(best->max_error_m) + " (" + best->setting + "): " +
+                     : Cm(best->max_error_m) + " (" + best->Setting() + "): " +
                            (best->max_error_m < point.max_error_m ? "closer" : "not closer");
     }
-    std::cout << "| " << point.controller << " | " << point.setting << (IsShipped(point, shipped) ? " (shipped)" : "")
+    std::cout << "| " << point.controller << " | " << point.Setting() << (point.IsShipped(shipped) ? " (shipped)" : "")
               << " | " << Num(point.min_distance_m, 4) << " m | " << Cm(point.max_error_m) << " | " << versus << " |\n"
               << std::flush;
   }

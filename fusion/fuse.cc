@@ -17,7 +17,7 @@ std::vector<std::uint8_t> CloseRangeMask(const ReachabilityGrid& reach, double c
   const std::vector<float>& times = reach.times();
   std::vector<std::uint8_t> mask(times.size());
   tbb::parallel_for(tbb::blocked_range<size_t>(0, times.size()), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t i = r.begin(); i < r.end(); ++i) mask[i] = times[i] <= close_range_s;
+    for (size_t i = r.begin(); i < r.end(); ++i) mask[i] = InCloseRange(times[i], close_range_s);
   });
   return mask;
 }
@@ -63,9 +63,9 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
                         for (size_t v = 0; v < volumes.size(); ++v) {
                           bits |= sensor_bits[v][static_cast<int>(cells[v][c])];
                         }
-                        // As CloseRangeMask decides it (double: no rounding).
-                        const bool inside = static_cast<double>(times[c]) <= options.close_range_s;
-                        const CellState state = inside ? state_of[bits & 15] : CellState::kOutside;
+                        const CellState state = InCloseRange(times[c], options.close_range_s)
+                                                    ? state_of[bits & 15]
+                                                    : CellState::kOutside;
                         out.states[c] = state;
                         out.occupied[c] = state == CellState::kObstacle && (bits & kOccupiedBit);
                       }

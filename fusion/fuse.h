@@ -53,8 +53,11 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
           const robot::Model& model, const robot::Data& data, double now_s,
           const FusionOptions& options, ObstacleMap& out);
 
-/// Cells within the close range (reach.time <= close_range_s), as a mask
-/// for ClassifyCells.
+/// Whether a cell of reachability time `time_s` is in the close range (in
+/// double, so the mask and Fuse decide alike).
+inline bool InCloseRange(float time_s, double close_range_s) { return static_cast<double>(time_s) <= close_range_s; }
+
+/// Cells within the close range (InCloseRange), as a mask for ClassifyCells.
 std::vector<std::uint8_t> CloseRangeMask(const ReachabilityGrid& reach, double close_range_s);
 
 }  // namespace vigil::fusion
