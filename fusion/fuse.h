@@ -49,15 +49,15 @@ struct ObstacleMap {
 
 /// Fuses the volumes (one per sensor, all over `reach.grid()`) at time
 /// now_s. `data` holds the robot's sphere centres.
+/// @param close_mask optional: CloseRangeMask(reach, options.close_range_s)
+///   when the caller already has it (it is computed otherwise).
 void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reach,
           const robot::Model& model, const robot::Data& data, double now_s,
-          const FusionOptions& options, ObstacleMap& out);
+          const FusionOptions& options, ObstacleMap& out,
+          const std::vector<std::uint8_t>* close_mask = nullptr);
 
-/// Whether a cell of reachability time `time_s` is in the close range (in
-/// double, so the mask and Fuse decide alike).
-inline bool InCloseRange(float time_s, double close_range_s) { return static_cast<double>(time_s) <= close_range_s; }
-
-/// Cells within the close range (InCloseRange), as a mask for ClassifyCells.
+/// Cells within the close range (ReachabilityGrid::CloseRange), as a mask
+/// for ClassifyCells and Fuse.
 std::vector<std::uint8_t> CloseRangeMask(const ReachabilityGrid& reach, double close_range_s);
 
 }  // namespace vigil::fusion

@@ -64,7 +64,8 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
     reach_ = std::make_unique<ReachabilityGrid>(model_, grid);
   }
   reach_->Update(data_);
-  const std::vector<std::uint8_t> close = CloseRangeMask(*reach_, options_.fusion.close_range_s);
+  reach_->CloseRange(options_.fusion.close_range_s, close_);
+  const std::vector<std::uint8_t>& close = close_;
   out.timings.reachability = MsSince(t);
 
   out.labelled.resize(num_sensors);
@@ -97,7 +98,7 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
   }
 
   t = Clock::now();
-  Fuse(out.volumes, *reach_, model_, data_, now_s, options_.fusion, out.map);
+  Fuse(out.volumes, *reach_, model_, data_, now_s, options_.fusion, out.map, &close);
   out.timings.fusion = MsSince(t);
 
   t = Clock::now();
@@ -111,15 +112,18 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
     slab_start[k + 1] = n;
   });
   for (int k = 0; k < grid.dims[2]; ++k) slab_start[k + 1] += slab_start[k];
-  out.obstacle_spheres.resize(slab_start[grid.dims[2]]);
+  std::vector<ObstacleSphere> spheres(slab_start[grid.dims[2]]);
   tbb::parallel_for(0, grid.dims[2], [&](int k) {
     std::int64_t next = slab_start[k];
-    for (std::int64_t c = k * slab; c < (k + 1) * slab; ++c) {
-      if (out.map.states[c] == CellState::kObstacle) out.obstacle_spheres[next++] = {grid.Centre(c), reach_->time(c)};
+    const CellState* state = &out.map.states[k * slab];
+    for (int j = 0; j < grid.dims[1]; ++j) {
+      for (int i = 0; i < grid.dims[0]; ++i, ++state) {
+        if (*state == CellState::kObstacle) spheres[next++] = {grid.Centre(i, j, k), reach_->time(i, j, k)};
+      }
     }
   });
   const double r_o = 0.5 * std::sqrt(3.0) * grid.resolution_m;  // Section IV-C: r_O = (√3/2)·r
-  out.nearest = std::make_shared<const NearestObstacles>(out.obstacle_spheres, r_o, 4 * grid.resolution_m);
+  out.nearest = std::make_shared<const NearestObstacles>(std::move(spheres), r_o, 4 * grid.resolution_m);
   out.timings.spheres = MsSince(t);
 
   t = Clock::now();

@@ -46,14 +46,19 @@ struct MonitorTimings {
 
 struct MonitorResult {
   ObstacleMap map;
-  std::vector<ObstacleSphere> obstacle_spheres;
-  /// The same spheres, searchable (the controller's obstacle input).
+  /// The obstacle spheres, searchable (the controller's obstacle input).
   std::shared_ptr<const NearestObstacles> nearest;
   std::vector<SpherePair> pairs;         ///< Case 4: per robot sphere.
   std::vector<LinkPair> link_pairs;      ///< Cases 1–3: per link.
   std::vector<perception::LabelledFrame> labelled;  ///< Per sensor.
   std::vector<SensorVolume> volumes;     ///< Per sensor.
   MonitorTimings timings;
+
+  /// One sphere per obstacle cell, in cell index order (pairs index it).
+  const std::vector<ObstacleSphere>& obstacle_spheres() const {
+    static const std::vector<ObstacleSphere> kNone;
+    return nearest ? nearest->obstacles() : kNone;
+  }
 };
 
 class Monitor {
@@ -85,6 +90,7 @@ class Monitor {
   perception::SelfFilter filter_;
   robot::Data data_;
   std::unique_ptr<ReachabilityGrid> reach_;
+  std::vector<std::uint8_t> close_;       // the close-range mask of the step
   std::vector<ClassifyScratch> scratch_;  // per sensor
 };
 

@@ -7,8 +7,11 @@
 namespace vigil::fusion {
 
 Eigen::Vector3i NearestObstacles::BucketOf(const Eigen::Vector3d& p) const {
-  return {static_cast<int>(std::floor(p.x() / bucket_m_)), static_cast<int>(std::floor(p.y() / bucket_m_)),
-          static_cast<int>(std::floor(p.z() / bucket_m_))};
+  // A product, not a division (one per axis and obstacle). Rounding may put
+  // a point within an ulp of a bucket face into its neighbour; the search's
+  // stopping margin allows for that (Nearest).
+  return {static_cast<int>(std::floor(p.x() * inverse_bucket_)), static_cast<int>(std::floor(p.y() * inverse_bucket_)),
+          static_cast<int>(std::floor(p.z() * inverse_bucket_))};
 }
 
 NearestObstacles::NearestObstacles(std::vector<ObstacleSphere> obstacles, double radius_m,
@@ -23,6 +26,7 @@ NearestObstacles::NearestObstacles(std::vector<ObstacleSphere> obstacles, double
   // Keep the dense bucket grid small for widely spread obstacles.
   constexpr double kMaxBuckets = 1 << 24;
   while (((hi - lo) / bucket_m_ + Eigen::Vector3d::Ones()).prod() > kMaxBuckets) bucket_m_ *= 2;
+  inverse_bucket_ = 1.0 / bucket_m_;
   lo_ = BucketOf(lo);
   hi_ = BucketOf(hi);
   dims_ = hi_ - lo_ + Eigen::Vector3i::Ones();
@@ -88,7 +92,8 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
     for (int a = 0; a < 3; ++a) {
       margin = std::min({margin, p[a] - (q[a] - r) * bucket_m_, (q[a] + r + 1) * bucket_m_ - p[a]});
     }
-    if (best >= 0 && best_sq <= margin * margin) break;
+    margin -= 1e-9 * bucket_m_;  // BucketOf's rounding at the faces
+    if (best >= 0 && margin > 0 && best_sq <= margin * margin) break;
   }
   return {best, std::sqrt(best_sq)};
 }

@@ -76,6 +76,7 @@ class NearestObstacles {
   std::vector<ObstacleSphere> obstacles_;
   double radius_m_;
   double bucket_m_;
+  double inverse_bucket_ = 0.0;  // 1 / bucket_m_
   Eigen::Vector3i lo_ = Eigen::Vector3i::Zero(), hi_ = Eigen::Vector3i::Zero();  // bucket bounds
   Eigen::Vector3i dims_ = Eigen::Vector3i::Zero();
   // Bucket b holds obstacles order_[start_[b] .. start_[b + 1]).

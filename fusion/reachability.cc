@@ -38,12 +38,14 @@ ReachabilityGrid::ReachabilityGrid(const robot::Model& model, const kernels::Vox
                                    double max_cell_m)
     : model_(model),
       grid_(grid),
-      speed_(SphereSpeedBounds(model)),
-      times_(grid.num_cells(), std::numeric_limits<float>::infinity()) {
+      speed_(SphereSpeedBounds(model)) {
   block_ = std::max(1, static_cast<int>(std::floor(max_cell_m / grid.resolution_m + 1e-9)));
   blocks_.origin_W = grid.origin_W;
   blocks_.resolution_m = block_ * grid.resolution_m;
-  for (int a = 0; a < 3; ++a) blocks_.dims[a] = (grid.dims[a] + block_ - 1) / block_;
+  for (int a = 0; a < 3; ++a) {
+    blocks_.dims[a] = (grid.dims[a] + block_ - 1) / block_;
+    for (int i = 0; i < grid.dims[a]; ++i) block_of_[a].push_back(i / block_);
+  }
   block_times_.assign(blocks_.num_cells(), std::numeric_limits<float>::infinity());
   for (int a = 0; a < 3; ++a) coarse_dims_[a] = (blocks_.dims[a] + kCoarse - 1) / kCoarse;
   inverse_speed_.resize(speed_.size());
@@ -113,16 +115,20 @@ void ReachabilityGrid::Update(const robot::Data& data) {
       }
     }
   });
-  if (block_ == 1) {
-    std::copy(block_times_.begin(), block_times_.end(), times_.begin());
-    return;
-  }
-  // Every cell takes its block's time (a lower bound, as the block holds it).
+}
+
+void ReachabilityGrid::CloseRange(double close_range_s, std::vector<std::uint8_t>& mask) const {
+  mask.resize(grid_.num_cells());
+  const int nx = grid_.dims[0];
   tbb::parallel_for(0, grid_.dims[2], [&](int k) {
     for (int j = 0; j < grid_.dims[1]; ++j) {
-      const float* row = &block_times_[blocks_.Index(0, j / block_, k / block_)];
-      float* out = &times_[grid_.Index(0, j, k)];
-      for (int i = 0; i < grid_.dims[0]; ++i) out[i] = row[i / block_];
+      std::uint8_t* out = &mask[grid_.Index(0, j, k)];
+      if (j % block_ != 0) {  // the same blocks as the row below
+        std::copy(out - nx, out, out);
+        continue;
+      }
+      const float* row = &block_times_[blocks_.Index(0, block_of_[1][j], block_of_[2][k])];
+      for (int i = 0; i < nx; ++i) out[i] = static_cast<double>(row[block_of_[0][i]]) <= close_range_s;
     }
   });
 }

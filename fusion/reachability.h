@@ -22,8 +22,8 @@
 /// times lever arms is large.
 ///
 /// Grids finer than `max_cell_m` are evaluated on blocks of f×f×f cells
-/// (f = ⌊max_cell_m / r⌋): a block contains its cells, so its time bounds
-/// each of them from below. At 5 cm with 10 cm blocks this costs at most
+/// (f = ⌊max_cell_m / r⌋), and each cell reads its block's time: a block
+/// contains its cells, so its time bounds each of them from below. At 5 cm with 10 cm blocks this costs at most
 /// (half-diagonal difference) / V_s ≈ 0.043 m / V_s of tightness (about
 /// 12 ms for the base's spheres), for an 8× cheaper update.
 
@@ -51,8 +51,15 @@ class ReachabilityGrid {
 
   const kernels::VoxelGrid& grid() const { return grid_; }
   /// Per cell (VoxelGrid linear index) [s]; +inf where nothing can move.
-  const std::vector<float>& times() const { return times_; }
-  float time(std::int64_t index) const { return times_[index]; }
+  float time(std::int64_t index) const {
+    const std::array<int, 3> c = grid_.Cell(index);
+    return time(c[0], c[1], c[2]);
+  }
+  float time(int i, int j, int k) const { return block_times_[blocks_.Index(block_of_[0][i], block_of_[1][j], block_of_[2][k])]; }
+
+  /// Per cell, whether its time is at most `close_range_s` (1) or not (0),
+  /// into `mask` (resized to the grid): one pass over the blocks' times.
+  void CloseRange(double close_range_s, std::vector<std::uint8_t>& mask) const;
 
   /// The same bound for any point (inside the grid or not) [s]
   /// (BallReachTime with radius 0).
@@ -65,10 +72,10 @@ class ReachabilityGrid {
   const robot::Model& model_;
   kernels::VoxelGrid grid_;
   std::vector<double> speed_;
-  std::vector<float> times_;
   int block_ = 1;                       // f: cells per evaluated block, per axis
   kernels::VoxelGrid blocks_;           // the grid of blocks
   std::vector<float> block_times_;
+  std::array<std::vector<int>, 3> block_of_;  // per axis: a cell coordinate's block
   // Update's branch and bound: groups of kCoarse³ blocks share one list of
   // the spheres that can be nearest in time.
   static constexpr int kCoarse = 4;

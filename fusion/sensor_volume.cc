@@ -92,6 +92,14 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     }
   });
   scratch.camera_min.BuildAbove();
+  scratch.obstacle_max.Build(scratch.camera_min, [](const kernels::MinTexel<4>& t) { return t.v[kObstacle]; });
+}
+
+// The noise margin for values in [near, far]: σ is a convex quadratic of
+// the value, so its largest value there is at an end. A cell inside a block
+// has its interval inside the block's, so its margin is never the larger.
+float Margin(const perception::Sensor& sensor, double sigmas, double near, double far) {
+  return static_cast<float>(sigmas * std::max(sensor.noise.Sigma(near), sensor.noise.Sigma(far)));
 }
 
 // The decision shared by cameras and lasers, from the minima over the
@@ -108,12 +116,22 @@ CellClass Decide(float obstacle, float robot, float limit, float near, float far
   return CellClass::kUnseen;
 }
 
+// What a camera query saw besides the class: the footprint and the depth
+// interval with its margin (valid when `valid`).
+struct CameraFootprint {
+  bool valid = false, inside = false;
+  int u0 = 0, v0 = 0, u1 = 0, v1 = 0;
+  float near = 0, far = 0, margin = 0;
+};
+
 // Both classifiers set *out_of_view when the cell lies wholly outside the
 // sensor's view (range, image, scan plane): then so does every part of it.
 CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScratch& s,
-                             const Eigen::Vector3d& p_S, double h, double sigmas, bool* out_of_view) {
+                             const Eigen::Vector3d& p_S, double h, double sigmas, bool* out_of_view,
+                             CameraFootprint* footprint) {
   const perception::PinholeIntrinsics& cam = sensor.camera;
   const double near = p_S.z() - h, far = p_S.z() + h;
+  footprint->valid = false;
   *out_of_view = far < sensor.min_range || near > sensor.max_range || far <= 1e-3;
   if (*out_of_view || near <= 1e-3) return CellClass::kUnseen;
   // x/z and y/z over the cube [x ± h] × [y ± h] × [z ± h], which holds the cell.
@@ -135,9 +153,31 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
   }
   const bool inside = u0 >= 0 && v0 >= 0 && u1 < cam.width && v1 < cam.height;
   const kernels::MinTexel<4> m = s.camera_min.Query(u0, v0, u1, v1);
-  return Decide(m.v[kObstacle], m.v[kRobot], m.v[kLimit], static_cast<float>(near), static_cast<float>(far),
-                static_cast<float>(sigmas * sensor.noise.Sigma(far)), inside,
-                static_cast<float>(sensor.min_range));
+  *footprint = {true, inside, u0, v0, u1, v1, static_cast<float>(near), static_cast<float>(far),
+                Margin(sensor, sigmas, near, far)};
+  return Decide(m.v[kObstacle], m.v[kRobot], m.v[kLimit], footprint->near, footprint->far, footprint->margin,
+                inside, static_cast<float>(sensor.min_range));
+}
+
+// Whether every cell of a block that classified kOccludedByObstacle is
+// kOccludedByObstacle too (then the block need not split). `cell_h` is a
+// cell's half diagonal. Each cell's footprint lies inside the block's and
+// spans at least fx·2h / far_block pixels per axis (fy for v); with
+// 2^(L+1) − 1 of them it holds a whole level-L texel of the min-mipmap, so
+// its obstacle minimum is at most the largest level-L minimum over the
+// block's footprint (MinMaxPyramid). Below the block's near end less its
+// margin, that minimum occludes every cell: a cell's near end is no nearer
+// and its margin no larger (Margin). The block must be inside the image
+// and the range, so that no cell is clipped or out of view.
+bool WholeBlockOccluded(const perception::Sensor& sensor, const ClassifyScratch& s, const CameraFootprint& f,
+                        double cell_h) {
+  if (!f.valid || !f.inside || f.near < sensor.min_range || f.far > sensor.max_range) return false;
+  const double pixels = std::min(sensor.camera.fx, sensor.camera.fy) * 2 * cell_h / f.far - 1e-3;
+  size_t level = s.obstacle_max.base();
+  if (pixels < (2 << level) - 1) return false;
+  while (level + 1 < s.obstacle_max.num_levels() && pixels >= (4 << level) - 1) ++level;
+  // 1 µm below the threshold: the cells' own depths round separately.
+  return s.obstacle_max.QueryMax(level, f.u0, f.v0, f.u1, f.v1) < f.near - f.margin - 1e-6f;
 }
 
 CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScratch& s,
@@ -170,8 +210,7 @@ CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScra
     limit = std::min(limit, s.limit[i]);
   }
   return Decide(obstacle, robot, limit, static_cast<float>(near), static_cast<float>(far),
-                static_cast<float>(sigmas * sensor.noise.Sigma(far)), i0 >= 0 && i1 < n,
-                static_cast<float>(sensor.min_range));
+                Margin(sensor, sigmas, near, far), i0 >= 0 && i1 < n, static_cast<float>(sensor.min_range));
 }
 
 }  // namespace
@@ -191,15 +230,19 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   // centre lies within (r/2)·(|n_x| + |n_y| + |n_z|) of it.
   const double plane_reach = 0.5 * grid.resolution_m * labelled.X_WS.linear().col(2).cwiseAbs().sum();
   const double sigmas = options.noise_sigmas;
-  const auto classify = [&](const Eigen::Vector3d& p_S, double half_diagonal, double reach, bool* out) {
-    return camera ? ClassifyCameraCell(sensor, scratch, p_S, half_diagonal, sigmas, out)
+  const auto classify = [&](const Eigen::Vector3d& p_S, double half_diagonal, double reach, bool* out,
+                            CameraFootprint* footprint) {
+    return camera ? ClassifyCameraCell(sensor, scratch, p_S, half_diagonal, sigmas, out, footprint)
                   : ClassifyLaserCell(sensor, scratch, p_S, half_diagonal, reach, sigmas, out);
   };
   // Blocks first, coarse to fine (4×4×4, then 2×2×2 cells): a block seen
   // wholly free has only free cells (for a laser: those its plane passes
   // through), and a block wholly out of view only unseen ones, since each
   // cell lies inside its blocks, so its footprint, depths and noise margin
-  // are inside theirs. Other blocks split into their eight children.
+  // are inside theirs; a camera block whose every cell is occluded by an
+  // obstacle (WholeBlockOccluded) has only such cells. Other blocks split
+  // into their eight children. The result is the per-cell one
+  // (options.blocks = false), only faster.
   constexpr int kLevels = 2;
   constexpr int kTop = 1 << kLevels;
   const double r = grid.resolution_m;
@@ -217,13 +260,25 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
     const Eigen::Vector3d centre_W = grid.origin_W + r * (Eigen::Vector3d(i0, j0, k0) +
                                                           Eigen::Vector3d::Constant(0.5 * size));
     bool out_of_view = false;
-    const CellClass c = classify(X_SW * centre_W, size * h, size * plane_reach, &out_of_view);
+    CameraFootprint footprint;
+    const CellClass c = classify(X_SW * centre_W, size * h, size * plane_reach, &out_of_view, &footprint);
     if (size == 1) {
       const std::int64_t index = grid.Index(i0, j0, k0);
       if (!cell_mask || (*cell_mask)[index]) out.cells[index] = c;
       return;
     }
     if (out_of_view) return;  // every cell stays kUnseen
+    if (c == CellClass::kOccludedByObstacle && camera && WholeBlockOccluded(sensor, scratch, footprint, h)) {
+      for (int k = k0; k < std::min(k0 + size, grid.dims[2]); ++k) {
+        for (int j = j0; j < std::min(j0 + size, grid.dims[1]); ++j) {
+          for (int i = i0; i < std::min(i0 + size, grid.dims[0]); ++i) {
+            const std::int64_t index = grid.Index(i, j, k);
+            if (!cell_mask || (*cell_mask)[index]) out.cells[index] = CellClass::kOccludedByObstacle;
+          }
+        }
+      }
+      return;
+    }
     if (c == CellClass::kFree) {
       for (int k = k0; k < std::min(k0 + size, grid.dims[2]); ++k) {
         for (int j = j0; j < std::min(j0 + size, grid.dims[1]); ++j) {
@@ -244,6 +299,14 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
       for (int dj = 0; dj < 2; ++dj)
         for (int di = 0; di < 2; ++di) settle(i0 + di * half, j0 + dj * half, k0 + dk * half, half);
   };
+  if (!options.blocks) {
+    tbb::parallel_for(0, grid.dims[2], [&](int k) {
+      for (int j = 0; j < grid.dims[1]; ++j) {
+        for (int i = 0; i < grid.dims[0]; ++i) settle(i, j, k, 1);
+      }
+    });
+    return;
+  }
   const int bx = (grid.dims[0] + kTop - 1) / kTop, by = (grid.dims[1] + kTop - 1) / kTop,
             bz = (grid.dims[2] + kTop - 1) / kTop;
   tbb::parallel_for(0, bz, [&](int kb) {

@@ -17,6 +17,9 @@
 ///    for a ray without return): beyond the far end, with the whole cell
 ///    inside the field of view and range → kFree.
 /// Anything else is kUnseen. Obstacle evidence wins over robot occlusion.
+/// The margin is the noise at the worse end of the interval (σ is not
+/// monotonic for every sensor), so a cell's margin never exceeds its
+/// block's.
 /// A superset of pixels only ever adds obstacle evidence and removes free
 /// space. A laser covers exactly the cells its scan plane passes through
 /// (one cell thick), each as if seen whole.
@@ -58,6 +61,10 @@ struct ClassifyOptions {
   /// downward rays are floor, which frees the space in front of it but
   /// occupies and occludes nothing inside the grid. −inf: none.
   double floor_z_m = -std::numeric_limits<double>::infinity();
+  /// Settle blocks of cells first where one query decides them all (the
+  /// default). false: query every cell alone — the reference the block
+  /// shortcuts reproduce exactly (tests compare the two).
+  bool blocks = true;
 };
 
 /// Reusable per-thread scratch for ClassifyCells.
@@ -67,6 +74,9 @@ struct ClassifyScratch {
   /// robot, limit, and an unused fourth: 16-byte texels), from level 1 up.
   /// Lasers use the arrays above.
   kernels::BasicMinPyramid<kernels::MinTexel<4>> camera_min;
+  /// Cameras: upper bounds on the obstacle channel's block minima, to tell
+  /// a block whose every cell is occluded (no split needed).
+  kernels::MinMaxPyramid obstacle_max;
 };
 
 /// Classifies every cell of `grid` from one frame of `sensor` and its

@@ -112,6 +112,12 @@ class BasicMinPyramid {
 
   int width() const { return width_.empty() ? 0 : width_[0]; }
   int height() const { return height_.empty() ? 0 : height_[0]; }
+  /// Level l (row-major, level_width(l) wide; empty below the base).
+  const std::vector<T>& level(size_t l) const { return levels_[l]; }
+  int level_width(size_t l) const { return width_[l]; }
+  int level_height(size_t l) const { return height_[l]; }
+  size_t num_levels() const { return levels_.size(); }
+  size_t base() const { return base_; }
 
  private:
   void Allocate(int width, int height, int base) {
@@ -141,5 +147,74 @@ class BasicMinPyramid {
 };
 
 using MinPyramid = BasicMinPyramid<float>;
+
+/// Upper bounds for "is the minimum small everywhere in this region?".
+/// For each level L of a min-mipmap (one channel), the maxima of its
+/// level-L minima over coarser blocks. QueryMax(L, rect) is at least the
+/// largest level-L minimum among the level-L texels that meet the
+/// rectangle. So when every sub-rectangle of interest inside it contains a
+/// whole level-L texel (any run of 2^(L+1) − 1 pixels per axis does), the
+/// minimum over each sub-rectangle is at most QueryMax.
+class MinMaxPyramid {
+ public:
+  /// From level pyramid.base() up; `channel(texel)` reads one float.
+  template <typename T, typename Channel>
+  void Build(const BasicMinPyramid<T>& pyramid, Channel channel) {
+    const size_t n = pyramid.num_levels();
+    base_ = pyramid.base();
+    maxima_.resize(n);
+    width_.resize(n);
+    height_.resize(n);
+    for (size_t l = 0; l < n; ++l) {
+      width_[l] = pyramid.level_width(l);
+      height_[l] = pyramid.level_height(l);
+    }
+    for (size_t L = base_; L < n; ++L) {
+      std::vector<std::vector<float>>& here = maxima_[L];
+      here.resize(n - L);
+      const std::vector<T>& minima = pyramid.level(L);
+      here[0].resize(minima.size());
+      for (size_t i = 0; i < minima.size(); ++i) here[0][i] = channel(minima[i]);
+      for (size_t l = L + 1; l < n; ++l) {
+        const std::vector<float>& below = here[l - 1 - L];
+        std::vector<float>& up = here[l - L];
+        up.resize(static_cast<size_t>(width_[l]) * height_[l]);
+        const int bw = width_[l - 1], bh = height_[l - 1];
+        for (int v = 0; v < height_[l]; ++v) {
+          const int v0 = 2 * v, v1 = std::min(2 * v + 1, bh - 1);
+          for (int u = 0; u < width_[l]; ++u) {
+            const int u0 = 2 * u, u1 = std::min(2 * u + 1, bw - 1);
+            up[v * width_[l] + u] = std::max(std::max(below[v0 * bw + u0], below[v0 * bw + u1]),
+                                             std::max(below[v1 * bw + u0], below[v1 * bw + u1]));
+          }
+        }
+      }
+    }
+  }
+
+  /// At least the largest level-L minimum over the level-L texels that meet
+  /// pixels [u0, u1] × [v0, v1] (inclusive; the rectangle must lie inside
+  /// the image and L at or above the base level).
+  float QueryMax(size_t L, int u0, int v0, int u1, int v1) const {
+    constexpr int kSpan = 4;
+    size_t l = L;
+    while (l + 1 < maxima_.size() && ((u1 >> l) - (u0 >> l) >= kSpan || (v1 >> l) - (v0 >> l) >= kSpan)) ++l;
+    const std::vector<float>& here = maxima_[L][l - L];
+    const int w = width_[l];
+    float m = -std::numeric_limits<float>::infinity();
+    for (int b = v0 >> l; b <= v1 >> l; ++b) {
+      for (int a = u0 >> l; a <= u1 >> l; ++a) m = std::max(m, here[b * w + a]);
+    }
+    return m;
+  }
+
+  size_t base() const { return base_; }
+  size_t num_levels() const { return maxima_.size(); }
+
+ private:
+  std::vector<std::vector<std::vector<float>>> maxima_;  // [L][l − L]
+  std::vector<int> width_, height_;
+  size_t base_ = 0;
+};
 
 }  // namespace vigil::kernels

@@ -150,7 +150,7 @@ ReportFrame MakeReportFrame(const robot::Model& model, const robot::Data& data, 
   const kernels::VoxelGrid& grid = monitor.map.grid;
   frame.cell_m = static_cast<float>(grid.resolution_m);
   const Eigen::Vector2d base(data.p_WS(0, 0), data.p_WS(1, 0));
-  for (const fusion::ObstacleSphere& o : monitor.obstacle_spheres) {
+  for (const fusion::ObstacleSphere& o : monitor.obstacle_spheres()) {
     if ((o.p_W.head<2>() - base).norm() > 2.5) continue;
     const Eigen::Vector3d rel = (o.p_W - grid.origin_W) / grid.resolution_m;
     const std::int64_t index = grid.Index(static_cast<int>(rel.x()), static_cast<int>(rel.y()), static_cast<int>(rel.z()));
@@ -159,7 +159,7 @@ ReportFrame MakeReportFrame(const robot::Model& model, const robot::Data& data, 
   for (const fusion::SpherePair& p : monitor.pairs) {
     if (p.obstacle < 0 || p.distance_m > 0.5) continue;
     frame.distance_lines.emplace_back(data.p_WS.col(p.robot_sphere).cast<float>(),
-                                      monitor.obstacle_spheres[p.obstacle].p_W.cast<float>());
+                                      monitor.obstacle_spheres()[p.obstacle].p_W.cast<float>());
   }
   return frame;
 }

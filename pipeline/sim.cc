@@ -326,7 +326,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       }
       csv << run << ',' << t + Ts << ',' << position_error << ',' << orientation_error << ',' << distance << ','
           << ClosestLabel(model, world, closest) << ',' << control::ToString(out.command.source) << ','
-          << out.command.status << ',' << out.command.iterations << ',' << out.monitor.obstacle_spheres.size() << ','
+          << out.command.status << ',' << out.command.iterations << ',' << out.monitor.obstacle_spheres().size() << ','
           << q[0] << ',' << q[1] << ',' << q[2];
       for (const auto& [name, ms] : named) csv << ',' << ms;
       csv << '\n';

@@ -89,5 +89,57 @@ TEST(MinPyramidTest, TexelChannelsMatchSingleChannelPyramids) {
   }
 }
 
+// MinMaxPyramid: for each level L, never below the largest level-L
+// minimum among the texels a rectangle meets; so every sub-rectangle with
+// 2^(L+1) − 1 pixels per axis has its minimum at or below it.
+TEST(MinMaxPyramidTest, BoundsTheMinimumOfEveryLargeEnoughSubRectangle) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> value(0.5f, 5.0f);
+  const int w = 203, h = 117;
+  std::vector<MinTexel<4>> texels(w * h);
+  for (MinTexel<4>& t : texels) t.v = {value(rng), value(rng), value(rng), value(rng)};
+  BasicMinPyramid<MinTexel<4>> pyramid;
+  std::copy(texels.begin(), texels.end(), pyramid.Base(w, h, 0));
+  pyramid.BuildAbove();
+  MinMaxPyramid maxima;
+  maxima.Build(pyramid, [](const MinTexel<4>& t) { return t.v[1]; });
+  ASSERT_EQ(maxima.num_levels(), pyramid.num_levels());
+  std::uniform_int_distribution<int> u(0, w - 1), v(0, h - 1);
+  long sub_rectangles = 0;
+  for (int q = 0; q < 300; ++q) {
+    int u0 = u(rng), u1 = u(rng), v0 = v(rng), v1 = v(rng);
+    if (u0 > u1) std::swap(u0, u1);
+    if (v0 > v1) std::swap(v0, v1);
+    for (size_t L = 0; L < 4; ++L) {
+      const float bound = maxima.QueryMax(L, u0, v0, u1, v1);
+      // The level-L minima of the texels the rectangle meets.
+      const int s = 1 << L;
+      for (int b = v0 / s; b <= v1 / s; ++b) {
+        for (int a = u0 / s; a <= u1 / s; ++a) {
+          float m = std::numeric_limits<float>::infinity();
+          for (int y = b * s; y < std::min((b + 1) * s, h); ++y) {
+            for (int x = a * s; x < std::min((a + 1) * s, w); ++x) m = std::min(m, texels[y * w + x].v[1]);
+          }
+          ASSERT_LE(m, bound) << "level " << L;
+        }
+      }
+      // Sub-rectangles of the smallest size that always holds a texel.
+      const int run = 2 * s - 1;
+      if (u1 - u0 + 1 < run || v1 - v0 + 1 < run) continue;
+      for (int trial = 0; trial < 5; ++trial) {
+        const int x0 = u0 + static_cast<int>(rng() % (u1 - u0 + 2 - run));
+        const int y0 = v0 + static_cast<int>(rng() % (v1 - v0 + 2 - run));
+        float m = std::numeric_limits<float>::infinity();
+        for (int y = y0; y < y0 + run; ++y) {
+          for (int x = x0; x < x0 + run; ++x) m = std::min(m, texels[y * w + x].v[1]);
+        }
+        ASSERT_LE(m, bound) << "level " << L;
+        ++sub_rectangles;
+      }
+    }
+  }
+  EXPECT_GT(sub_rectangles, 1000);
+}
+
 }  // namespace
 }  // namespace vigil::kernels
