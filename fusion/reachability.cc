@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -65,6 +69,39 @@ inline double Time(double gap, double speed) {
 // The same with 1/V (+inf for V = 0).
 inline double TimeInv(double gap, double inverse_speed) { return gap > 0 ? gap * inverse_speed : 0.0; }
 
+// min over q < n (a multiple of 4) of max(0, |p − c_q| − reach_q) · inverse_q,
+// 0 where the gap is not positive (also for NaN: conservative).
+float MinTime(const Eigen::Vector3f& p, const float* cx, const float* cy, const float* cz, const float* reach,
+              const float* inverse, int n) {
+#if defined(__SSE2__)
+  const __m128 px = _mm_set1_ps(p.x()), py = _mm_set1_ps(p.y()), pz = _mm_set1_ps(p.z());
+  __m128 t = _mm_set1_ps(std::numeric_limits<float>::infinity());
+  for (int q = 0; q < n; q += 4) {
+    const __m128 dx = _mm_sub_ps(px, _mm_loadu_ps(cx + q)), dy = _mm_sub_ps(py, _mm_loadu_ps(cy + q)),
+                 dz = _mm_sub_ps(pz, _mm_loadu_ps(cz + q));
+    const __m128 d = _mm_sqrt_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz)));
+    const __m128 gap = _mm_sub_ps(d, _mm_loadu_ps(reach + q));
+    const __m128 time = _mm_and_ps(_mm_cmpgt_ps(gap, _mm_setzero_ps()), _mm_mul_ps(gap, _mm_loadu_ps(inverse + q)));
+    t = _mm_min_ps(t, time);
+  }
+  alignas(16) float lanes[4];
+  _mm_store_ps(lanes, t);
+  return std::min(std::min(lanes[0], lanes[1]), std::min(lanes[2], lanes[3]));
+#else
+  float t = std::numeric_limits<float>::infinity();
+  for (int q = 0; q < n; ++q) {
+    const float dx = p.x() - cx[q], dy = p.y() - cy[q], dz = p.z() - cz[q];
+    const float gap = std::sqrt(dx * dx + dy * dy + dz * dz) - reach[q];
+    t = std::min(t, gap > 0 ? gap * inverse[q] : 0.0f);
+  }
+  return t;
+#endif
+}
+
+// What the float evaluation of the blocks gives away of each gap [m]: far
+// more than float rounding of distances within a grid (< 1e-6 m at 10 m).
+constexpr double kSlack_m = 1e-5;
+
 }  // namespace
 
 void ReachabilityGrid::Update(const robot::Data& data) {
@@ -81,8 +118,8 @@ void ReachabilityGrid::Update(const robot::Data& data) {
   const double edge = blocks_.resolution_m;
   const std::int64_t num_coarse = static_cast<std::int64_t>(coarse_dims_[0]) * coarse_dims_[1] * coarse_dims_[2];
   tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, num_coarse), [&](const tbb::blocked_range<std::int64_t>& r) {
-    std::vector<int> candidates;
-    candidates.reserve(num_spheres);
+    const int lanes = (num_spheres + 3) / 4 * 4;
+    std::vector<float> cx(lanes), cy(lanes), cz(lanes), reach(lanes), inverse(lanes);
     std::vector<double> distance(num_spheres);
     for (std::int64_t g = r.begin(); g < r.end(); ++g) {
       const int gi = static_cast<int>(g % coarse_dims_[0]);
@@ -95,21 +132,33 @@ void ReachabilityGrid::Update(const robot::Data& data) {
         distance[s] = (C - data.p_WS.col(s)).norm() - model_.spheres[s].radius - hd;
         upper = std::min(upper, TimeInv(distance[s] + spread, inverse_speed_[s]));
       }
-      candidates.clear();
+      // The candidates, as float arrays relative to C (a loop the compiler
+      // vectorises). Float distances are off by well under kSlack_m, which
+      // the gap gives away, so the times stay lower bounds.
+      int n = 0;
       for (int s = 0; s < num_spheres; ++s) {
         // Kept unless clearly beyond U (rounding must not drop a minimum).
-        if (!(TimeInv(distance[s] - spread, inverse_speed_[s]) > upper + 1e-9)) candidates.push_back(s);
+        if (TimeInv(distance[s] - spread, inverse_speed_[s]) > upper + 1e-9) continue;
+        const Eigen::Vector3d c = data.p_WS.col(s) - C;
+        cx[n] = static_cast<float>(c.x());
+        cy[n] = static_cast<float>(c.y());
+        cz[n] = static_cast<float>(c.z());
+        reach[n] = static_cast<float>(model_.spheres[s].radius + hd + kSlack_m);
+        inverse[n] = static_cast<float>(inverse_speed_[s]);
+        ++n;
+      }
+      // Padding to whole lanes: never nearer than +inf.
+      for (; n % 4 != 0; ++n) {
+        cx[n] = cy[n] = cz[n] = 0.0f;
+        reach[n] = -std::numeric_limits<float>::infinity();
+        inverse[n] = std::numeric_limits<float>::infinity();
       }
       for (int k = gk * kCoarse; k < std::min((gk + 1) * kCoarse, blocks_.dims[2]); ++k) {
         for (int j = gj * kCoarse; j < std::min((gj + 1) * kCoarse, blocks_.dims[1]); ++j) {
           for (int i = gi * kCoarse; i < std::min((gi + 1) * kCoarse, blocks_.dims[0]); ++i) {
-            const Eigen::Vector3d c = blocks_.Centre(i, j, k);
-            double t = std::numeric_limits<double>::infinity();
-            for (const int s : candidates) {
-              const double gap = (c - data.p_WS.col(s)).norm() - model_.spheres[s].radius - hd;
-              t = std::min(t, TimeInv(gap, inverse_speed_[s]));
-            }
-            block_times_[blocks_.Index(i, j, k)] = static_cast<float>(t);
+            const Eigen::Vector3f p = (blocks_.Centre(i, j, k) - C).cast<float>();
+            block_times_[blocks_.Index(i, j, k)] = MinTime(p, cx.data(), cy.data(), cz.data(), reach.data(),
+                                                           inverse.data(), n);
           }
         }
       }

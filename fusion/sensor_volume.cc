@@ -7,6 +7,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "perception/ray_tiles.h"
 #include "robot/errors.h"
 
 namespace vigil::fusion {
@@ -22,8 +23,8 @@ constexpr int kObstacle = 0, kRobot = 1, kLimit = 2;
 // straight into the min-mipmap's level 1 (minima over 2×2 pixels): at the
 // grid resolutions Vigil runs, a cell's footprint spans more than 8 pixels
 // within a camera's range (5 cm at 5 m: 9), so no query would read level 0.
-// In parallel over rows; obstacle_rays is ascending, so each row finds its
-// first point by binary search and walks the points with the rays.
+// Cameras in parallel over rows, each return's height from the ray basis;
+// lasers walk the self-filter's obstacle points with the rays.
 void BuildChannels(const perception::Sensor& sensor, const perception::DepthFrame& frame,
                    const perception::LabelledFrame& labelled, double floor_z_m, ClassifyScratch& scratch) {
   const int n = frame.num_rays();
@@ -40,53 +41,62 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
   // floor and the sensor (−inf: no floor).
   const double below = std::isfinite(floor_z_m) ? std::min(floor_z_m, labelled.X_WS.translation().z())
                                                 : -std::numeric_limits<double>::infinity();
-  const std::vector<int>& rays = labelled.obstacle_rays;
   static constexpr float kFloorShift[2] = {0.0f, kInf};
-  // Ray i's channels; p walks the obstacle points (at or after ray i).
-  const auto channels = [&](int i, size_t& p) {
+  // Ray i's channels; return_z() gives the world height of its return when
+  // it is an obstacle return. The floor test is branch-free (a table, not a
+  // select the compiler turns into a branch): about half of a downward
+  // camera's returns are floor.
+  const auto channels = [&](int i, auto return_z) {
     const perception::PixelLabel label = labelled.labels[i];
     const float value = frame.values[i];
     const float robot = std::isfinite(labelled.robot_values[i]) ? labelled.robot_values[i] : kInf;
     float obstacle = kInf;
     if (label == perception::PixelLabel::kObstacle) {
-      obstacle = value;
-      if (p < rays.size() && rays[p] == i) {
-        // Branch-free (a table, not a select the compiler turns into a
-        // branch): about half of a downward camera's returns are floor.
-        obstacle = value + kFloorShift[static_cast<double>(labelled.obstacle_points_W[p].z()) < below];
-        ++p;
-      }
+      obstacle = value + kFloorShift[static_cast<double>(return_z()) < below];
     }
     const float limit = std::min(label == perception::PixelLabel::kNoReturn ? max_range : value, robot);
     return kernels::MinTexel<4>{{obstacle, robot, limit, kInf}};
   };
-  const auto first_point = [&](int i) { return size_t(std::lower_bound(rays.begin(), rays.end(), i) - rays.begin()); };
   if (sensor.type != perception::SensorType::kDepthCamera) {
     scratch.obstacle.resize(n);
     scratch.limit.resize(n);
     scratch.robot.resize(n);
+    // The self-filter lists every obstacle ray, ascending, with its point.
+    const std::vector<int>& rays = labelled.obstacle_rays;
     size_t p = 0;
     for (int i = 0; i < n; ++i) {
-      const kernels::MinTexel<4> t = channels(i, p);
+      const kernels::MinTexel<4> t = channels(i, [&] {
+        while (p < rays.size() && rays[p] < i) ++p;
+        return labelled.obstacle_points_W[p].z();
+      });
       scratch.obstacle[i] = t.v[kObstacle];
       scratch.robot[i] = t.v[kRobot];
       scratch.limit[i] = t.v[kLimit];
     }
     return;
   }
+  // A camera return's height, as the self-filter computes its point:
+  // o + value · (row direction + u · du).
+  const Eigen::Isometry3f X = labelled.X_WS.cast<float>();
+  const perception::CameraRayBasis basis(sensor.camera, X.linear());
+  const float o_z = X.translation().z(), du_z = basis.du.z();
   const int w = frame.width, h = frame.height;
   kernels::MinTexel<4>* level1 = scratch.camera_min.Base(w, h, 1);
   const int w1 = (w + 1) / 2, h1 = (h + 1) / 2;
   tbb::parallel_for(0, h1, [&](int v1) {
     // Image rows 2·v1 and 2·v1 + 1 (the last alone when h is odd).
     const int top = 2 * v1, bottom = std::min(2 * v1 + 1, h - 1);
-    size_t p_top = first_point(top * w), p_bottom = first_point(bottom * w);
+    const float top_z = basis.Row(top).z(), bottom_z = basis.Row(bottom).z();
+    const auto pixel = [&](int v, float row_z, int u) {
+      return channels(v * w + u, [&] { return o_z + frame.values[v * w + u] * (row_z + static_cast<float>(u) * du_z); });
+    };
     for (int u1 = 0; u1 < w1; ++u1) {
-      kernels::MinTexel<4> m = channels(top * w + 2 * u1, p_top);
-      if (2 * u1 + 1 < w) m = kernels::Min(m, channels(top * w + 2 * u1 + 1, p_top));
+      const int u = 2 * u1;
+      kernels::MinTexel<4> m = pixel(top, top_z, u);
+      if (u + 1 < w) m = kernels::Min(m, pixel(top, top_z, u + 1));
       if (bottom != top) {
-        m = kernels::Min(m, channels(bottom * w + 2 * u1, p_bottom));
-        if (2 * u1 + 1 < w) m = kernels::Min(m, channels(bottom * w + 2 * u1 + 1, p_bottom));
+        m = kernels::Min(m, pixel(bottom, bottom_z, u));
+        if (u + 1 < w) m = kernels::Min(m, pixel(bottom, bottom_z, u + 1));
       }
       level1[v1 * w1 + u1] = m;
     }
@@ -116,6 +126,15 @@ CellClass Decide(float obstacle, float robot, float limit, float near, float far
   return CellClass::kUnseen;
 }
 
+// ⌊x⌋ as an int, x clamped to ±2^30 first (a pixel coordinate that far out
+// only needs to stay outside the image). Without SSE4.1, std::floor is a
+// long sequence; this is a truncation and a compare.
+inline int FloorToInt(double x) {
+  x = std::clamp(x, -1073741824.0, 1073741824.0);
+  const int i = static_cast<int>(x);
+  return i - (x < i);
+}
+
 // What a camera query saw besides the class: the footprint and the depth
 // interval with its margin (valid when `valid`).
 struct CameraFootprint {
@@ -143,10 +162,10 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
   const double ay0 = std::min((p_S.y() - h) * inv_near, (p_S.y() - h) * inv_far);
   const double ay1 = std::max((p_S.y() + h) * inv_near, (p_S.y() + h) * inv_far);
   // Pixel k covers [k − ½, k + ½).
-  const int u0 = static_cast<int>(std::floor(cam.fx * ax0 + cam.cx + 0.5));
-  const int u1 = static_cast<int>(std::floor(cam.fx * ax1 + cam.cx + 0.5));
-  const int v0 = static_cast<int>(std::floor(cam.fy * ay0 + cam.cy + 0.5));
-  const int v1 = static_cast<int>(std::floor(cam.fy * ay1 + cam.cy + 0.5));
+  const int u0 = FloorToInt(cam.fx * ax0 + cam.cx + 0.5);
+  const int u1 = FloorToInt(cam.fx * ax1 + cam.cx + 0.5);
+  const int v0 = FloorToInt(cam.fy * ay0 + cam.cy + 0.5);
+  const int v1 = FloorToInt(cam.fy * ay1 + cam.cy + 0.5);
   if (u1 < 0 || v1 < 0 || u0 >= cam.width || v0 >= cam.height) {
     *out_of_view = true;
     return CellClass::kUnseen;

@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <limits>
 #include <type_traits>
 #include <vector>
@@ -46,6 +47,22 @@ T InfiniteTexel() {
   } else {
     return T::Infinity();
   }
+}
+
+/// The level a rectangle query reads: the lowest in [lowest, num_levels)
+/// at which pixels [u0, u1] × [v0, v1] (non-empty) span at most kSpan = 4
+/// blocks per axis, or the top level. With 4 the blocks overhang the
+/// rectangle by less than its own size on each axis (with 2 they could
+/// cover 4× its width). No search: with s = max(u1 − u0, v1 − v0) and b its
+/// bit width, every level below b − 2 spans more (the span at l is at least
+/// ⌊s / 2^l⌋ ≥ 4) and level b − 1 spans at most ⌊s / 2^l⌋ + 1 ≤ 2, so the
+/// answer is b − 2 or b − 1 (or `lowest`, if higher).
+inline size_t SpanLevel(int u0, int v0, int u1, int v1, size_t lowest, size_t num_levels) {
+  constexpr int kSpan = 4;
+  const int bits = std::bit_width(static_cast<unsigned>(std::max(u1 - u0, v1 - v0)));
+  size_t l = std::max(lowest, static_cast<size_t>(std::max(bits - 2, 0)));
+  if (l + 1 < num_levels && ((u1 >> l) - (u0 >> l) >= kSpan || (v1 >> l) - (v0 >> l) >= kSpan)) ++l;
+  return std::min(l, num_levels - 1);
 }
 
 template <typename T>
@@ -94,12 +111,7 @@ class BasicMinPyramid {
     u1 = std::min(u1, width_[0] - 1);
     v1 = std::min(v1, height_[0] - 1);
     if (u0 > u1 || v0 > v1) return InfiniteTexel<T>();
-    // The lowest level at which the rectangle spans at most kSpan blocks
-    // per axis: with kSpan = 4 the blocks overhang the rectangle by less
-    // than its own size on each axis (with 2 they could cover 4× its width).
-    constexpr int kSpan = 4;
-    size_t l = base_;
-    while (l + 1 < levels_.size() && ((u1 >> l) - (u0 >> l) >= kSpan || (v1 >> l) - (v0 >> l) >= kSpan)) ++l;
+    const size_t l = SpanLevel(u0, v0, u1, v1, base_, levels_.size());
     const int a0 = u0 >> l, a1 = u1 >> l, b0 = v0 >> l, b1 = v1 >> l;
     const std::vector<T>& here = levels_[l];
     const int w = width_[l];
@@ -196,9 +208,7 @@ class MinMaxPyramid {
   /// pixels [u0, u1] × [v0, v1] (inclusive; the rectangle must lie inside
   /// the image and L at or above the base level).
   float QueryMax(size_t L, int u0, int v0, int u1, int v1) const {
-    constexpr int kSpan = 4;
-    size_t l = L;
-    while (l + 1 < maxima_.size() && ((u1 >> l) - (u0 >> l) >= kSpan || (v1 >> l) - (v0 >> l) >= kSpan)) ++l;
+    const size_t l = SpanLevel(u0, v0, u1, v1, L, maxima_.size());
     const std::vector<float>& here = maxima_[L][l - L];
     const int w = width_[l];
     float m = -std::numeric_limits<float>::infinity();

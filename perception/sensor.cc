@@ -15,11 +15,6 @@ int ScanGeometry::num_beams() const {
   return static_cast<int>(std::lround((angle_max - angle_min) / angle_increment)) + 1;
 }
 
-double NoiseModel::Sigma(double value) const {
-  const double dz = value - sigma_offset;
-  return sigma_base + sigma_quadratic * dz * dz;
-}
-
 int Sensor::num_rays() const { return width() * height(); }
 
 int Sensor::width() const {

@@ -52,7 +52,10 @@ struct NoiseModel {
   double sigma_quadratic = 0.0;
   double sigma_offset = 0.0;
   double dropout = 0.0;  ///< Probability that a return is lost.
-  double Sigma(double value) const;
+  double Sigma(double value) const {
+    const double dz = value - sigma_offset;
+    return sigma_base + sigma_quadratic * dz * dz;
+  }
 };
 
 struct Sensor {

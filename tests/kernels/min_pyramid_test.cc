@@ -89,6 +89,22 @@ TEST(MinPyramidTest, TexelChannelsMatchSingleChannelPyramids) {
   }
 }
 
+// SpanLevel computes what the search it replaces found.
+TEST(MinPyramidTest, SpanLevelIsTheLowestLevelThatFits) {
+  std::mt19937 rng(4);
+  std::uniform_int_distribution<int> coordinate(0, 1000);
+  for (int q = 0; q < 100000; ++q) {
+    int u0 = coordinate(rng), u1 = coordinate(rng), v0 = coordinate(rng), v1 = coordinate(rng);
+    if (u0 > u1) std::swap(u0, u1);
+    if (v0 > v1) std::swap(v0, v1);
+    if (q % 3 == 0) u1 = u0 + static_cast<int>(rng() % 40);  // small ones too
+    const size_t lowest = rng() % 3, num_levels = 4 + rng() % 8;
+    size_t l = lowest;
+    while (l + 1 < num_levels && ((u1 >> l) - (u0 >> l) >= 4 || (v1 >> l) - (v0 >> l) >= 4)) ++l;
+    ASSERT_EQ(SpanLevel(u0, v0, u1, v1, lowest, num_levels), l) << u0 << " " << u1 << " " << v0 << " " << v1;
+  }
+}
+
 // MinMaxPyramid: for each level L, never below the largest level-L
 // minimum among the texels a rectangle meets; so every sub-rectangle with
 // 2^(L+1) − 1 pixels per axis has its minimum at or below it.
