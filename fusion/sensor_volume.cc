@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <limits>
 
 #include <tbb/parallel_for.h>
@@ -73,6 +72,8 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
       scratch.robot[i] = t.v[kRobot];
       scratch.limit[i] = t.v[kLimit];
     }
+    scratch.laser_obstacle.Build(scratch.obstacle.data(), n, 1);
+    scratch.obstacle_max.Build(scratch.laser_obstacle, [](float v) { return v; });
     return;
   }
   // A camera return's height, as the self-filter computes its point:
@@ -135,9 +136,10 @@ inline int FloorToInt(double x) {
   return i - (x < i);
 }
 
-// What a camera query saw besides the class: the footprint and the depth
-// interval with its margin (valid when `valid`).
-struct CameraFootprint {
+// What a query saw besides the class: the footprint (pixels; for a laser,
+// beams u0..u1 and v0 = v1 = 0) and the value interval with its margin
+// (valid when `valid`).
+struct Footprint {
   bool valid = false, inside = false;
   int u0 = 0, v0 = 0, u1 = 0, v1 = 0;
   float near = 0, far = 0, margin = 0;
@@ -147,7 +149,7 @@ struct CameraFootprint {
 // sensor's view (range, image, scan plane): then so does every part of it.
 CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScratch& s,
                              const Eigen::Vector3d& p_S, double h, double sigmas, bool* out_of_view,
-                             CameraFootprint* footprint) {
+                             Footprint* footprint) {
   const perception::PinholeIntrinsics& cam = sensor.camera;
   const double near = p_S.z() - h, far = p_S.z() + h;
   footprint->valid = false;
@@ -188,10 +190,18 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
 // margin, that minimum occludes every cell: a cell's near end is no nearer
 // and its margin no larger (Margin). The block must be inside the image
 // and the range, so that no cell is clipped or out of view.
-bool WholeBlockOccluded(const perception::Sensor& sensor, const ClassifyScratch& s, const CameraFootprint& f,
+//
+// A laser likewise: a cell's beams lie inside its block's, and a cell no
+// farther than far_block spans at least 2·asin(h / far_block) / increment
+// beams (its disk of radius h seen from the scanner); the obstacle channel
+// is a one-row min-mipmap.
+bool WholeBlockOccluded(const perception::Sensor& sensor, const ClassifyScratch& s, const Footprint& f,
                         double cell_h) {
   if (!f.valid || !f.inside || f.near < sensor.min_range || f.far > sensor.max_range) return false;
-  const double pixels = std::min(sensor.camera.fx, sensor.camera.fy) * 2 * cell_h / f.far - 1e-3;
+  const double pixels = (sensor.type == perception::SensorType::kDepthCamera
+                             ? std::min(sensor.camera.fx, sensor.camera.fy) * 2 * cell_h / f.far
+                             : 2 * std::asin(std::min(1.0, cell_h / f.far)) / sensor.scan.angle_increment) -
+                        1e-3;
   size_t level = s.obstacle_max.base();
   if (pixels < (2 << level) - 1) return false;
   while (level + 1 < s.obstacle_max.num_levels() && pixels >= (4 << level) - 1) ++level;
@@ -201,7 +211,8 @@ bool WholeBlockOccluded(const perception::Sensor& sensor, const ClassifyScratch&
 
 CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScratch& s,
                             const Eigen::Vector3d& p_S, double h, double plane_reach, double sigmas,
-                            bool* out_of_view) {
+                            bool* out_of_view, Footprint* footprint) {
+  footprint->valid = false;
   // The scan plane is z_S = 0; it meets the (world-aligned) cell iff the
   // centre is within plane_reach of it.
   *out_of_view = std::abs(p_S.z()) > plane_reach;
@@ -228,8 +239,10 @@ CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScra
     robot = std::min(robot, s.robot[i]);
     limit = std::min(limit, s.limit[i]);
   }
-  return Decide(obstacle, robot, limit, static_cast<float>(near), static_cast<float>(far),
-                Margin(sensor, sigmas, near, far), i0 >= 0 && i1 < n, static_cast<float>(sensor.min_range));
+  *footprint = {true, i0 >= 0 && i1 < n, i0, 0, i1, 0, static_cast<float>(near), static_cast<float>(far),
+                Margin(sensor, sigmas, near, far)};
+  return Decide(obstacle, robot, limit, footprint->near, footprint->far, footprint->margin, footprint->inside,
+                static_cast<float>(sensor.min_range));
 }
 
 }  // namespace
@@ -250,16 +263,16 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   const double plane_reach = 0.5 * grid.resolution_m * labelled.X_WS.linear().col(2).cwiseAbs().sum();
   const double sigmas = options.noise_sigmas;
   const auto classify = [&](const Eigen::Vector3d& p_S, double half_diagonal, double reach, bool* out,
-                            CameraFootprint* footprint) {
+                            Footprint* footprint) {
     return camera ? ClassifyCameraCell(sensor, scratch, p_S, half_diagonal, sigmas, out, footprint)
-                  : ClassifyLaserCell(sensor, scratch, p_S, half_diagonal, reach, sigmas, out);
+                  : ClassifyLaserCell(sensor, scratch, p_S, half_diagonal, reach, sigmas, out, footprint);
   };
   // Blocks first, coarse to fine (4×4×4, then 2×2×2 cells): a block seen
   // wholly free has only free cells (for a laser: those its plane passes
   // through), and a block wholly out of view only unseen ones, since each
   // cell lies inside its blocks, so its footprint, depths and noise margin
-  // are inside theirs; a camera block whose every cell is occluded by an
-  // obstacle (WholeBlockOccluded) has only such cells. Other blocks split
+  // are inside theirs; a block whose every cell is occluded by an obstacle
+  // (WholeBlockOccluded) has only such cells. Other blocks split
   // into their eight children. The result is the per-cell one
   // (options.blocks = false), only faster.
   constexpr int kLevels = 2;
@@ -273,65 +286,75 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
           if ((*cell_mask)[grid.Index(i, j, k)]) return true;
     return false;
   };
-  // Settles every cell of the block [i0, i0 + size)³ (clipped to the grid).
-  const std::function<void(int, int, int, int)> settle = [&](int i0, int j0, int k0, int size) {
+  // A step of one cell along each grid axis, in the sensor frame: children
+  // and cells are placed from their block's centre by additions.
+  const Eigen::Matrix3d step_S = X_SW.linear() * r;
+  // Settles every cell of the block [i0, i0 + size)³ (clipped to the grid)
+  // centred at p_S (sensor frame).
+  const auto settle = [&](const auto& self, int i0, int j0, int k0, int size, const Eigen::Vector3d& p_S) -> void {
     if (i0 >= grid.dims[0] || j0 >= grid.dims[1] || k0 >= grid.dims[2]) return;
-    const Eigen::Vector3d centre_W = grid.origin_W + r * (Eigen::Vector3d(i0, j0, k0) +
-                                                          Eigen::Vector3d::Constant(0.5 * size));
+    if (size == 1 && cell_mask && !(*cell_mask)[grid.Index(i0, j0, k0)]) return;  // stays kUnseen
     bool out_of_view = false;
-    CameraFootprint footprint;
-    const CellClass c = classify(X_SW * centre_W, size * h, size * plane_reach, &out_of_view, &footprint);
+    Footprint footprint;
+    const CellClass c = classify(p_S, size * h, size * plane_reach, &out_of_view, &footprint);
     if (size == 1) {
-      const std::int64_t index = grid.Index(i0, j0, k0);
-      if (!cell_mask || (*cell_mask)[index]) out.cells[index] = c;
+      out.cells[grid.Index(i0, j0, k0)] = c;
       return;
     }
-    if (out_of_view) return;  // every cell stays kUnseen
-    if (c == CellClass::kOccludedByObstacle && camera && WholeBlockOccluded(sensor, scratch, footprint, h)) {
+    // Every cell stays kUnseen; the mask is read only for blocks in view
+    // (a laser's plane misses most blocks).
+    if (out_of_view || (size == kTop && !masked_in(i0, j0, k0, size))) return;
+    const bool occluded =
+        c == CellClass::kOccludedByObstacle && WholeBlockOccluded(sensor, scratch, footprint, h);
+    if (occluded || c == CellClass::kFree) {
+      // A laser sees only the cells its plane passes through: those whose
+      // centre's z_S (from the block's, by steps) is within plane_reach.
+      const double o = 0.5 - 0.5 * size;
+      const Eigen::Vector3d dz = step_S.row(2).transpose();
       for (int k = k0; k < std::min(k0 + size, grid.dims[2]); ++k) {
+        const double z_k = p_S.z() + dz.z() * (k - k0 + o);
         for (int j = j0; j < std::min(j0 + size, grid.dims[1]); ++j) {
-          for (int i = i0; i < std::min(i0 + size, grid.dims[0]); ++i) {
-            const std::int64_t index = grid.Index(i, j, k);
-            if (!cell_mask || (*cell_mask)[index]) out.cells[index] = CellClass::kOccludedByObstacle;
-          }
-        }
-      }
-      return;
-    }
-    if (c == CellClass::kFree) {
-      for (int k = k0; k < std::min(k0 + size, grid.dims[2]); ++k) {
-        for (int j = j0; j < std::min(j0 + size, grid.dims[1]); ++j) {
+          const double z_kj = z_k + dz.y() * (j - j0 + o);
           for (int i = i0; i < std::min(i0 + size, grid.dims[0]); ++i) {
             const std::int64_t index = grid.Index(i, j, k);
             if (cell_mask && !(*cell_mask)[index]) continue;
-            // A laser sees only the cells its plane passes through.
-            if (camera || std::abs((X_SW * grid.Centre(i, j, k)).z()) <= plane_reach) {
-              out.cells[index] = CellClass::kFree;
-            }
+            if (camera || std::abs(z_kj + dz.x() * (i - i0 + o)) <= plane_reach) out.cells[index] = c;
           }
         }
       }
       return;
     }
     const int half = size / 2;
-    for (int dk = 0; dk < 2; ++dk)
-      for (int dj = 0; dj < 2; ++dj)
-        for (int di = 0; di < 2; ++di) settle(i0 + di * half, j0 + dj * half, k0 + dk * half, half);
+    for (int dk = 0; dk < 2; ++dk) {
+      for (int dj = 0; dj < 2; ++dj) {
+        for (int di = 0; di < 2; ++di) {
+          // The child's centre: its half-size offset from the block's.
+          const Eigen::Vector3d child = p_S + step_S * (0.25 * size * Eigen::Vector3d(2 * di - 1, 2 * dj - 1, 2 * dk - 1));
+          self(self, i0 + di * half, j0 + dj * half, k0 + dk * half, half, child);
+        }
+      }
+    }
   };
   if (!options.blocks) {
     tbb::parallel_for(0, grid.dims[2], [&](int k) {
       for (int j = 0; j < grid.dims[1]; ++j) {
-        for (int i = 0; i < grid.dims[0]; ++i) settle(i, j, k, 1);
+        for (int i = 0; i < grid.dims[0]; ++i) settle(settle, i, j, k, 1, X_SW * grid.Centre(i, j, k));
       }
     });
     return;
   }
   const int bx = (grid.dims[0] + kTop - 1) / kTop, by = (grid.dims[1] + kTop - 1) / kTop,
             bz = (grid.dims[2] + kTop - 1) / kTop;
+  const Eigen::Vector3d step_x = step_S.col(0) * kTop;  // from one top block to the next along x
   tbb::parallel_for(0, bz, [&](int kb) {
     for (int jb = 0; jb < by; ++jb) {
-      for (int ib = 0; ib < bx; ++ib) {
-        if (masked_in(ib * kTop, jb * kTop, kb * kTop, kTop)) settle(ib * kTop, jb * kTop, kb * kTop, kTop);
+      Eigen::Vector3d p_S = X_SW * (grid.origin_W + r * (Eigen::Vector3d(0, jb, kb) * kTop +
+                                                         Eigen::Vector3d::Constant(0.5 * kTop)));
+      for (int ib = 0; ib < bx; ++ib, p_S += step_x) {
+        // A laser's plane misses most blocks: the same test as the
+        // classifier's, before any call.
+        if (!camera && std::abs(p_S.z()) > kTop * plane_reach) continue;
+        settle(settle, ib * kTop, jb * kTop, kb * kTop, kTop, p_S);
       }
     }
   });

@@ -74,8 +74,11 @@ struct ClassifyScratch {
   /// robot, limit, and an unused fourth: 16-byte texels), from level 1 up.
   /// Lasers use the arrays above.
   kernels::BasicMinPyramid<kernels::MinTexel<4>> camera_min;
-  /// Cameras: upper bounds on the obstacle channel's block minima, to tell
-  /// a block whose every cell is occluded (no split needed).
+  /// Lasers: the obstacle channel as a one-row min-mipmap.
+  kernels::MinPyramid laser_obstacle;
+  /// Upper bounds on the obstacle channel's block minima (cameras: of
+  /// camera_min; lasers: of laser_obstacle), to tell a block whose every
+  /// cell is occluded (no split needed).
   kernels::MinMaxPyramid obstacle_max;
 };
 

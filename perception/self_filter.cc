@@ -147,9 +147,18 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
   std::vector<int> row_cast(rows, 0);
   tbb::parallel_for(0, rows, [&](int row) {
     const auto [begin, end] = row_range(row);
-    for (int i = begin; i < end; ++i) {
-      out.labels[i] = sensor.IsReturn(frame.values[i]) ? PixelLabel::kObstacle : PixelLabel::kNoReturn;
-      out.robot_values[i] = kNoReturn;
+    {
+      // Sensor::IsReturn on locals (byte stores would otherwise make the
+      // compiler reload the range per pixel, and not vectorise).
+      const float lo = static_cast<float>(sensor.min_range), hi = static_cast<float>(sensor.max_range);
+      const float* __restrict values = frame.values.data();
+      PixelLabel* __restrict labels = out.labels.data();
+      float* __restrict robot_values = out.robot_values.data();
+      for (int i = begin; i < end; ++i) {
+        static_assert(static_cast<int>(PixelLabel::kObstacle) == 1 && static_cast<int>(PixelLabel::kNoReturn) == 0);
+        labels[i] = static_cast<PixelLabel>((values[i] >= lo) & (values[i] <= hi));  // false for NaN
+        robot_values[i] = kNoReturn;
+      }
     }
     for (int tile = row * per_row; tile < (row + 1) * per_row; ++tile) {
       if (!robot_tiles[tile]) continue;
@@ -204,12 +213,19 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
       }
       return;
     }
-    for (int v = begin / frame.width; v < end / frame.width; ++v) {
+    // Branch-free: every pixel writes at k, and only obstacles advance it.
+    // Obstacle and other pixels alternate unpredictably at every edge and
+    // dropout. A row stops once it has all its obstacles, so it never writes
+    // into the next row's part.
+    Eigen::Vector3f* points = out.obstacle_points_W.data();
+    int* rays = out.obstacle_rays.data();
+    const int row_end = row_obstacles[row + 1];
+    for (int v = begin / frame.width; v < end / frame.width && k < row_end; ++v) {
       const Eigen::Vector3f d_row = basis.Row(v);
-      for (int u = 0, i = v * frame.width; u < frame.width; ++u, ++i) {
-        if (out.labels[i] != PixelLabel::kObstacle) continue;
-        out.obstacle_points_W[k] = o + frame.values[i] * (d_row + static_cast<float>(u) * basis.du);
-        out.obstacle_rays[k++] = i;
+      for (int u = 0, i = v * frame.width; u < frame.width && k < row_end; ++u, ++i) {
+        points[k] = o + frame.values[i] * (d_row + static_cast<float>(u) * basis.du);
+        rays[k] = i;
+        k += out.labels[i] == PixelLabel::kObstacle;
       }
     }
   });

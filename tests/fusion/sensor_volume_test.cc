@@ -140,6 +140,7 @@ TEST_F(SensorVolumeTest, BlocksMatchThePerCellReference) {
       const auto count = [&](CellClass c) { return std::count(fast.cells.begin(), fast.cells.end(), c); };
       EXPECT_GT(count(CellClass::kFree), 100);
       EXPECT_GT(count(CellClass::kOccupied), 10);
+      EXPECT_GT(count(CellClass::kOccludedByObstacle), 100);  // behind the wall, table, person
       if (sensor.type == perception::SensorType::kDepthCamera) {
         EXPECT_GT(count(CellClass::kOccludedByObstacle), 1000);
         EXPECT_GT(count(CellClass::kUnseen), 1000);
