@@ -128,7 +128,7 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
 
   t = Clock::now();
   out.pairs = out.nearest->PerSphere(model_, data_);
-  out.link_pairs = out.nearest->PerLink(model_, data_);
+  out.link_pairs = LinkPairsOf(model_, out.pairs);  // PerLink, without searching again
   out.timings.nearest_pairs = MsSince(t);
   out.timings.total = MsSince(start);
 }

@@ -125,8 +125,12 @@ std::vector<SpherePair> NearestObstacles::PerSphere(const robot::Model& model,
 
 std::vector<LinkPair> NearestObstacles::PerLink(const robot::Model& model,
                                                 const robot::Data& data) const {
+  return LinkPairsOf(model, PerSphere(model, data));
+}
+
+std::vector<LinkPair> LinkPairsOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere) {
   std::vector<LinkPair> by_link(model.num_links());
-  for (const SpherePair& p : PerSphere(model, data)) {
+  for (const SpherePair& p : per_sphere) {
     LinkPair& best = by_link[model.spheres[p.robot_sphere].link];
     best.link = model.spheres[p.robot_sphere].link;
     if (p.obstacle >= 0 && p.distance_m < best.distance_m) {

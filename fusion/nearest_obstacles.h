@@ -84,4 +84,8 @@ class NearestObstacles {
   std::vector<int> order_;
 };
 
+/// Cases 1–2 from the case-4 pairs (PerSphere): per link that has spheres,
+/// its sphere's pair of smallest distance (what PerLink computes).
+std::vector<LinkPair> LinkPairsOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere);
+
 }  // namespace vigil::fusion

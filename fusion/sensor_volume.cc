@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "perception/ray_tiles.h"
@@ -84,22 +85,47 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
   const int w = frame.width, h = frame.height;
   kernels::MinTexel<4>* level1 = scratch.camera_min.Base(w, h, 1);
   const int w1 = (w + 1) / 2, h1 = (h + 1) / 2;
-  tbb::parallel_for(0, h1, [&](int v1) {
-    // Image rows 2·v1 and 2·v1 + 1 (the last alone when h is odd).
-    const int top = 2 * v1, bottom = std::min(2 * v1 + 1, h - 1);
-    const float top_z = basis.Row(top).z(), bottom_z = basis.Row(bottom).z();
-    const auto pixel = [&](int v, float row_z, int u) {
-      return channels(v * w + u, [&] { return o_z + frame.values[v * w + u] * (row_z + static_cast<float>(u) * du_z); });
-    };
-    for (int u1 = 0; u1 < w1; ++u1) {
-      const int u = 2 * u1;
-      kernels::MinTexel<4> m = pixel(top, top_z, u);
-      if (u + 1 < w) m = kernels::Min(m, pixel(top, top_z, u + 1));
-      if (bottom != top) {
-        m = kernels::Min(m, pixel(bottom, bottom_z, u));
-        if (u + 1 < w) m = kernels::Min(m, pixel(bottom, bottom_z, u + 1));
+  // The floor test in float: z < below_f exactly when (double) z < below.
+  float below_f = static_cast<float>(below);
+  if (static_cast<double>(below_f) < below) below_f = std::nextafter(below_f, kInf);
+  const float* values = frame.values.data();
+  const perception::PixelLabel* labels = labelled.labels.data();
+  const float* robot_values = labelled.robot_values.data();
+  // One image row's channels, as channels() would give them, in three
+  // arrays (entry w: +inf, for an odd width): a loop of selects that the
+  // compiler vectorises.
+  const auto row_channels = [&](int v, float* __restrict obstacle, float* __restrict robot, float* __restrict limit) {
+    const float row_z = basis.Row(v).z();
+    const float* __restrict value = values + static_cast<size_t>(v) * w;
+    const perception::PixelLabel* __restrict label = labels + static_cast<size_t>(v) * w;
+    const float* __restrict robot_value = robot_values + static_cast<size_t>(v) * w;
+    const float inf = kInf, range = max_range, floor_below = below_f, z0 = o_z, dz = du_z;
+    for (int u = 0; u < w; ++u) {
+      const float m = value[u];
+      const float r = std::abs(robot_value[u]) < inf ? robot_value[u] : inf;  // NaN: no robot
+      const bool is_floor = z0 + m * (row_z + static_cast<float>(u) * dz) < floor_below;
+      obstacle[u] = (label[u] == perception::PixelLabel::kObstacle) & !is_floor ? m : inf;
+      robot[u] = r;
+      limit[u] = std::min(label[u] == perception::PixelLabel::kNoReturn ? range : m, r);
+    }
+    obstacle[w] = robot[w] = limit[w] = inf;
+  };
+  tbb::parallel_for(tbb::blocked_range<int>(0, h1, 8), [&](const tbb::blocked_range<int>& range) {
+    std::vector<float> rows(6 * static_cast<size_t>(w + 1));
+    float* const top[3] = {&rows[0], &rows[w + 1], &rows[2 * (w + 1)]};
+    float* const bottom[3] = {&rows[3 * (w + 1)], &rows[4 * (w + 1)], &rows[5 * (w + 1)]};
+    for (int v1 = range.begin(); v1 < range.end(); ++v1) {
+      // Image rows 2·v1 and 2·v1 + 1 (the first twice when h is odd).
+      row_channels(2 * v1, top[kObstacle], top[kRobot], top[kLimit]);
+      row_channels(std::min(2 * v1 + 1, h - 1), bottom[kObstacle], bottom[kRobot], bottom[kLimit]);
+      kernels::MinTexel<4>* out = level1 + static_cast<size_t>(v1) * w1;
+      for (int u1 = 0; u1 < w1; ++u1) {
+        const int u = 2 * u1;
+        for (const int c : {kObstacle, kRobot, kLimit}) {
+          out[u1].v[c] = std::min(std::min(top[c][u], top[c][u + 1]), std::min(bottom[c][u], bottom[c][u + 1]));
+        }
+        out[u1].v[3] = kInf;
       }
-      level1[v1 * w1 + u1] = m;
     }
   });
   scratch.camera_min.BuildAbove();
