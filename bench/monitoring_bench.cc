@@ -77,6 +77,10 @@ Report RunMonitoringBench(const MonitoringBenchOptions& options) {
       const std::string name = std::string(stage) == "total" ? "end_to_end" : stage;
       report.results.push_back(Summarise(tag + name, "ms", samples[stage]));
     }
+    // The reference casts rays to the obstacle returns: list them (untimed).
+    for (size_t s = 0; s < result.labelled.size(); ++s) {
+      perception::ListObstacleReturns(rig.sensors[s], set.frames[s], result.labelled[s]);
+    }
     report.results.push_back(TimeEach(tag + "reference_octomap_rays", "ms", 0, options.reference_iterations,
                                       [&](int) { ReferencePipeline(rig, result, result.map.grid); }));
     report.AddRatio(tag + "end_to_end", tag + "reference_octomap_rays");

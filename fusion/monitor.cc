@@ -25,7 +25,11 @@ Monitor::Monitor(const robot::Model& model, const perception::SensorRig& rig,
       rig_(rig),
       robot_(robot),
       options_(options),
-      filter_(model, rig, options.self_filter),
+      filter_(model, rig, [&] {
+        perception::SelfFilterOptions filter = options.self_filter;
+        filter.obstacle_points = options.obstacle_points;
+        return filter;
+      }()),
       data_(model),
       scratch_(rig.sensors.size()) {
   if (!(options.resolution_m > 0) || !(options.size_m.minCoeff() > 0)) {

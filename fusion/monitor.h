@@ -28,6 +28,10 @@ struct MonitorOptions {
   FusionOptions fusion;
   ClassifyOptions classify;
   perception::SelfFilterOptions self_filter;
+  /// List each frame's obstacle returns as points in MonitorResult::labelled
+  /// (overrides self_filter.obstacle_points). The monitoring does not need
+  /// them; perception::ListObstacleReturns lists them afterwards too.
+  bool obstacle_points = false;
 };
 
 /// Per-stage wall times of one step [ms].

@@ -23,13 +23,12 @@ constexpr int kObstacle = 0, kRobot = 1, kLimit = 2;
 // straight into the min-mipmap's level 1 (minima over 2×2 pixels): at the
 // grid resolutions Vigil runs, a cell's footprint spans more than 8 pixels
 // within a camera's range (5 cm at 5 m: 9), so no query would read level 0.
-// Cameras in parallel over rows, each return's height from the ray basis;
-// lasers walk the self-filter's obstacle points with the rays.
+// Each return's height from its ray (so the obstacle points need not be
+// listed); cameras in parallel over rows.
 void BuildChannels(const perception::Sensor& sensor, const perception::DepthFrame& frame,
                    const perception::LabelledFrame& labelled, double floor_z_m, ClassifyScratch& scratch) {
   const int n = frame.num_rays();
-  VIGIL_DEMAND(static_cast<int>(labelled.labels.size()) == n && static_cast<int>(labelled.robot_values.size()) == n &&
-                   labelled.obstacle_rays.size() == labelled.obstacle_points_W.size(),
+  VIGIL_DEMAND(static_cast<int>(labelled.labels.size()) == n && static_cast<int>(labelled.robot_values.size()) == n,
                "a labelled frame sized as its frame");
   const float max_range = static_cast<float>(sensor.max_range);
   // Floor returns: a return below the grid's floor on a downward ray
@@ -61,13 +60,11 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     scratch.obstacle.resize(n);
     scratch.limit.resize(n);
     scratch.robot.resize(n);
-    // The self-filter lists every obstacle ray, ascending, with its point.
-    const std::vector<int>& rays = labelled.obstacle_rays;
-    size_t p = 0;
+    // A return's height, as ListObstacleReturns computes its point.
+    const Eigen::Isometry3f X = labelled.X_WS.cast<float>();
     for (int i = 0; i < n; ++i) {
       const kernels::MinTexel<4> t = channels(i, [&] {
-        while (p < rays.size() && rays[p] < i) ++p;
-        return labelled.obstacle_points_W[p].z();
+        return (X.translation() + frame.values[i] * (X.linear() * sensor.RayDirection(i).cast<float>())).z();
       });
       scratch.obstacle[i] = t.v[kObstacle];
       scratch.robot[i] = t.v[kRobot];

@@ -120,8 +120,6 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
   out.height = frame.height;
   out.labels.resize(n);
   out.robot_values.resize(n);
-  out.obstacle_rays.resize(n);
-  out.obstacle_points_W.resize(n);
 
   const RayTiles tiles(sensor);
   const std::vector<std::uint8_t> robot_tiles = RobotTiles(frame.sensor, X_WS, robot, data);
@@ -132,10 +130,9 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
     return link_padding_[link] + sigmas * static_cast<float>(sensor.noise.Sigma(value));
   };
 
-  // Pass 1, per row of tiles: every ray is obstacle or no-return unless its
-  // tile may hold the robot; those tiles are traced and relabelled. Then the
-  // row's obstacles are counted, and pass 2 writes each row's obstacle
-  // points at its offset. Rows are contiguous in memory (row-major images).
+  // Per row of tiles: every ray is obstacle or no-return unless its tile
+  // may hold the robot; those tiles are traced and relabelled. Then
+  // ListObstacleReturns, if asked for.
   const int rows = tiles.tiles_y();
   const int per_row = tiles.tiles_x();
   const int row_height = sensor.type == SensorType::kDepthCamera ? RayTiles::kTile : 1;
@@ -143,7 +140,6 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
     const int begin = row * row_height * frame.width;
     return std::pair<int, int>(begin, std::min(n, begin + row_height * frame.width));
   };
-  std::vector<int> row_obstacles(rows + 1, 0);
   std::vector<int> row_cast(rows, 0);
   tbb::parallel_for(0, rows, [&](int row) {
     const auto [begin, end] = row_range(row);
@@ -190,21 +186,45 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
         }
       }
     }
+  });
+  out.num_robot_rays_cast = std::accumulate(row_cast.begin(), row_cast.end(), 0);
+  if (options_.obstacle_points) {
+    ListObstacleReturns(sensor, frame, out);
+  } else {
+    out.obstacle_points_W.clear();
+    out.obstacle_rays.clear();
+  }
+}
+
+void ListObstacleReturns(const Sensor& sensor, const DepthFrame& frame, LabelledFrame& out) {
+  const int n = sensor.num_rays();
+  VIGIL_DEMAND(static_cast<int>(out.labels.size()) == n && static_cast<int>(frame.values.size()) == n,
+               "a labelled frame sized as its sensor");
+  out.obstacle_rays.resize(n);
+  out.obstacle_points_W.resize(n);
+  // In parallel over bands of rows: count each band's obstacles, then each
+  // band writes its points at its offset (rows are contiguous in memory).
+  const int band = sensor.type == SensorType::kDepthCamera ? RayTiles::kTile * frame.width : n;
+  const int bands = (n + band - 1) / band;
+  const auto band_range = [&](int b) { return std::pair<int, int>(b * band, std::min(n, (b + 1) * band)); };
+  std::vector<int> band_obstacles(bands + 1, 0);
+  tbb::parallel_for(0, bands, [&](int b) {
+    const auto [begin, end] = band_range(b);
     int obstacles = 0;
     for (int i = begin; i < end; ++i) obstacles += out.labels[i] == PixelLabel::kObstacle;
-    row_obstacles[row + 1] = obstacles;
+    band_obstacles[b + 1] = obstacles;
   });
-  std::partial_sum(row_obstacles.begin(), row_obstacles.end(), row_obstacles.begin());
-  out.num_robot_rays_cast = std::accumulate(row_cast.begin(), row_cast.end(), 0);
+  std::partial_sum(band_obstacles.begin(), band_obstacles.end(), band_obstacles.begin());
 
   // p_W = o + value · R_WS · dir_S(i).
+  const Eigen::Isometry3f X = out.X_WS.cast<float>();
   const Eigen::Vector3f o = X.translation();
   const Eigen::Matrix3f R = X.linear();
   const bool camera = sensor.type == SensorType::kDepthCamera;
   const CameraRayBasis basis = camera ? CameraRayBasis(sensor.camera, R) : CameraRayBasis();
-  tbb::parallel_for(0, rows, [&](int row) {
-    const auto [begin, end] = row_range(row);
-    int k = row_obstacles[row];
+  tbb::parallel_for(0, bands, [&](int b) {
+    const auto [begin, end] = band_range(b);
+    int k = band_obstacles[b];
     if (!camera) {
       for (int i = begin; i < end; ++i) {
         if (out.labels[i] != PixelLabel::kObstacle) continue;
@@ -219,7 +239,7 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
     // into the next row's part.
     Eigen::Vector3f* points = out.obstacle_points_W.data();
     int* rays = out.obstacle_rays.data();
-    const int row_end = row_obstacles[row + 1];
+    const int row_end = band_obstacles[b + 1];
     for (int v = begin / frame.width; v < end / frame.width && k < row_end; ++v) {
       const Eigen::Vector3f d_row = basis.Row(v);
       for (int u = 0, i = v * frame.width; u < frame.width && k < row_end; ++u, ++i) {
@@ -229,7 +249,7 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
       }
     }
   });
-  const int total = row_obstacles[rows];
+  const int total = band_obstacles[bands];
   out.obstacle_rays.resize(total);
   out.obstacle_points_W.resize(total);
 }

@@ -40,6 +40,9 @@ struct SelfFilterOptions {
   double padding_m = 0.02;                       ///< Along the ray, every link.
   std::map<std::string, double> link_padding_m;  ///< Overrides per link.
   double padding_sigmas = 3.0;                   ///< Plus this many noise σ.
+  /// Also list the obstacle returns as world points (ListObstacleReturns).
+  /// The monitoring itself does not need them; off, they stay empty.
+  bool obstacle_points = true;
 };
 
 /// One frame after the self-filter.
@@ -55,7 +58,8 @@ struct LabelledFrame {
   /// to max_range for rays without a return. Finite entries are the
   /// robot-shadow rays: beyond them space is occluded by the robot.
   std::vector<float> robot_values;
-  /// Obstacle returns in the world frame, and the ray each came from.
+  /// Obstacle returns in the world frame, and the ray each came from,
+  /// ascending (empty unless listed: ListObstacleReturns).
   std::vector<Eigen::Vector3f> obstacle_points_W;
   std::vector<int> obstacle_rays;
   int num_robot_rays_cast = 0;  ///< Rays traced against the robot.
@@ -92,5 +96,10 @@ class SelfFilter {
   std::vector<float> link_padding_;  // per link
   float max_padding_ = 0.0f;
 };
+
+/// Lists the obstacle returns of `labelled` (a frame of `sensor` after the
+/// self-filter) as world points o + value · R_WS · dir_S(i), with their
+/// rays, ascending. SelfFilter::Apply calls it unless told not to.
+void ListObstacleReturns(const Sensor& sensor, const DepthFrame& frame, LabelledFrame& labelled);
 
 }  // namespace vigil::perception

@@ -35,7 +35,9 @@ class OctreeTest : public ::testing::Test {
       frames_->push_back(perception::SimulateFrame(*rig_, s, X_WS, scene, robot, 6.0, 9).frame);
       origins_->push_back(X_WS.translation());
     }
-    Monitor monitor(*model_, *rig_, robot, MonitorOptions{});
+    MonitorOptions options;
+    options.obstacle_points = true;  // fed to OctoMap below
+    Monitor monitor(*model_, *rig_, robot, options);
     result_ = new MonitorResult();
     monitor.Step(*frames_, model_->home, 6.0, *result_);
   }
@@ -60,6 +62,7 @@ TEST_F(OctreeTest, EveryCellOctoMapMarksOccupiedIsObstacle) {
   octomap::OcTree tree(map.grid.resolution_m);
   for (size_t s = 0; s < result_->labelled.size(); ++s) {
     octomap::Pointcloud cloud;
+    ASSERT_FALSE(result_->labelled[s].obstacle_points_W.empty());
     for (const Eigen::Vector3f& p : result_->labelled[s].obstacle_points_W) cloud.push_back(p.x(), p.y(), p.z());
     const Eigen::Vector3d& o = (*origins_)[s];
     tree.insertPointCloud(cloud, octomap::point3d(o.x(), o.y(), o.z()), rig_->sensors[s].max_range);
