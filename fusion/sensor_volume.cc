@@ -166,13 +166,24 @@ struct Footprint {
   bool valid = false, inside = false;
   int u0 = 0, v0 = 0, u1 = 0, v1 = 0;
   float near = 0, far = 0, margin = 0;
+  /// Neither an obstacle nor the robot within the interval, and the rays
+  /// free beyond it: only the view (image or scan edges, min_range) can
+  /// keep the block from being free. Then each part of it is free where it
+  /// is seen whole and unseen elsewhere, whatever its own minima (they are
+  /// no smaller, its interval and margin no larger): its queries are skipped.
+  bool clear = false;
 };
+
+// The Footprint's `clear`: Decide's three tests on the minima all pass.
+bool IsClear(float obstacle, float robot, float limit, const Footprint& f) {
+  return obstacle > f.far + f.margin && !(robot < f.far + f.margin) && limit > f.far + f.margin;
+}
 
 // Both classifiers set *out_of_view when the cell lies wholly outside the
 // sensor's view (range, image, scan plane): then so does every part of it.
 CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScratch& s,
-                             const Eigen::Vector3d& p_S, double h, double sigmas, bool* out_of_view,
-                             Footprint* footprint) {
+                             const Eigen::Vector3d& p_S, double h, double sigmas, bool known_clear,
+                             bool* out_of_view, Footprint* footprint) {
   const perception::PinholeIntrinsics& cam = sensor.camera;
   const double near = p_S.z() - h, far = p_S.z() + h;
   footprint->valid = false;
@@ -196,9 +207,11 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
     return CellClass::kUnseen;
   }
   const bool inside = u0 >= 0 && v0 >= 0 && u1 < cam.width && v1 < cam.height;
-  const kernels::MinTexel<4> m = s.camera_min.Query(u0, v0, u1, v1);
+  // Inside a clear block, no query: the minima cannot decide (Footprint).
+  const kernels::MinTexel<4> m = known_clear ? kernels::MinTexel<4>::Infinity() : s.camera_min.Query(u0, v0, u1, v1);
   *footprint = {true, inside, u0, v0, u1, v1, static_cast<float>(near), static_cast<float>(far),
                 Margin(sensor, sigmas, near, far)};
+  footprint->clear = IsClear(m.v[kObstacle], m.v[kRobot], m.v[kLimit], *footprint);
   return Decide(m.v[kObstacle], m.v[kRobot], m.v[kLimit], footprint->near, footprint->far, footprint->margin,
                 inside, static_cast<float>(sensor.min_range));
 }
@@ -234,7 +247,7 @@ bool WholeBlockOccluded(const perception::Sensor& sensor, const ClassifyScratch&
 
 CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScratch& s,
                             const Eigen::Vector3d& p_S, double h, double plane_reach, double sigmas,
-                            bool* out_of_view, Footprint* footprint) {
+                            bool known_clear, bool* out_of_view, Footprint* footprint) {
   footprint->valid = false;
   // The scan plane is z_S = 0; it meets the (world-aligned) cell iff the
   // centre is within plane_reach of it.
@@ -257,13 +270,14 @@ CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScra
     return CellClass::kUnseen;
   }
   float obstacle = kInf, robot = kInf, limit = kInf;
-  for (int i = std::max(i0, 0); i <= std::min(i1, n - 1); ++i) {
+  for (int i = std::max(i0, 0); i <= std::min(i1, n - 1) && !known_clear; ++i) {
     obstacle = std::min(obstacle, s.obstacle[i]);
     robot = std::min(robot, s.robot[i]);
     limit = std::min(limit, s.limit[i]);
   }
   *footprint = {true, i0 >= 0 && i1 < n, i0, 0, i1, 0, static_cast<float>(near), static_cast<float>(far),
                 Margin(sensor, sigmas, near, far)};
+  footprint->clear = IsClear(obstacle, robot, limit, *footprint);
   return Decide(obstacle, robot, limit, footprint->near, footprint->far, footprint->margin, footprint->inside,
                 static_cast<float>(sensor.min_range));
 }
@@ -285,17 +299,19 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   // centre lies within (r/2)·(|n_x| + |n_y| + |n_z|) of it.
   const double plane_reach = 0.5 * grid.resolution_m * labelled.X_WS.linear().col(2).cwiseAbs().sum();
   const double sigmas = options.noise_sigmas;
-  const auto classify = [&](const Eigen::Vector3d& p_S, double half_diagonal, double reach, bool* out,
-                            Footprint* footprint) {
-    return camera ? ClassifyCameraCell(sensor, scratch, p_S, half_diagonal, sigmas, out, footprint)
-                  : ClassifyLaserCell(sensor, scratch, p_S, half_diagonal, reach, sigmas, out, footprint);
+  const auto classify = [&](const Eigen::Vector3d& p_S, double half_diagonal, double reach, bool known_clear,
+                            bool* out, Footprint* footprint) {
+    return camera ? ClassifyCameraCell(sensor, scratch, p_S, half_diagonal, sigmas, known_clear, out, footprint)
+                  : ClassifyLaserCell(sensor, scratch, p_S, half_diagonal, reach, sigmas, known_clear, out,
+                                      footprint);
   };
   // Blocks first, coarse to fine (4×4×4, then 2×2×2 cells): a block seen
   // wholly free has only free cells (for a laser: those its plane passes
   // through), and a block wholly out of view only unseen ones, since each
   // cell lies inside its blocks, so its footprint, depths and noise margin
   // are inside theirs; a block whose every cell is occluded by an obstacle
-  // (WholeBlockOccluded) has only such cells. Other blocks split
+  // (WholeBlockOccluded) has only such cells; in a block that only the view
+  // keeps from being free (Footprint::clear), no part needs a query. Other blocks split
   // into their eight children. The result is the per-cell one
   // (options.blocks = false), only faster.
   constexpr int kLevels = 2;
@@ -314,12 +330,14 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   const Eigen::Matrix3d step_S = X_SW.linear() * r;
   // Settles every cell of the block [i0, i0 + size)³ (clipped to the grid)
   // centred at p_S (sensor frame).
-  const auto settle = [&](const auto& self, int i0, int j0, int k0, int size, const Eigen::Vector3d& p_S) -> void {
+  // known_clear: the block lies in a clear block (Footprint::clear).
+  const auto settle = [&](const auto& self, int i0, int j0, int k0, int size, const Eigen::Vector3d& p_S,
+                          bool known_clear) -> void {
     if (i0 >= grid.dims[0] || j0 >= grid.dims[1] || k0 >= grid.dims[2]) return;
     if (size == 1 && cell_mask && !(*cell_mask)[grid.Index(i0, j0, k0)]) return;  // stays kUnseen
     bool out_of_view = false;
     Footprint footprint;
-    const CellClass c = classify(p_S, size * h, size * plane_reach, &out_of_view, &footprint);
+    const CellClass c = classify(p_S, size * h, size * plane_reach, known_clear, &out_of_view, &footprint);
     if (size == 1) {
       out.cells[grid.Index(i0, j0, k0)] = c;
       return;
@@ -353,7 +371,7 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
         for (int di = 0; di < 2; ++di) {
           // The child's centre: its half-size offset from the block's.
           const Eigen::Vector3d child = p_S + step_S * (0.25 * size * Eigen::Vector3d(2 * di - 1, 2 * dj - 1, 2 * dk - 1));
-          self(self, i0 + di * half, j0 + dj * half, k0 + dk * half, half, child);
+          self(self, i0 + di * half, j0 + dj * half, k0 + dk * half, half, child, known_clear || footprint.clear);
         }
       }
     }
@@ -361,7 +379,7 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   if (!options.blocks) {
     tbb::parallel_for(0, grid.dims[2], [&](int k) {
       for (int j = 0; j < grid.dims[1]; ++j) {
-        for (int i = 0; i < grid.dims[0]; ++i) settle(settle, i, j, k, 1, X_SW * grid.Centre(i, j, k));
+        for (int i = 0; i < grid.dims[0]; ++i) settle(settle, i, j, k, 1, X_SW * grid.Centre(i, j, k), false);
       }
     });
     return;
@@ -377,7 +395,7 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
         // A laser's plane misses most blocks: the same test as the
         // classifier's, before any call.
         if (!camera && std::abs(p_S.z()) > kTop * plane_reach) continue;
-        settle(settle, ib * kTop, jb * kTop, kb * kTop, kTop, p_S);
+        settle(settle, ib * kTop, jb * kTop, kb * kTop, kTop, p_S, false);
       }
     }
   });

@@ -113,37 +113,44 @@ TEST_F(SensorVolumeTest, ConsistentWithTheRays) {
   }
 }
 
-// The block shortcuts (wholly free, out of view, occluded) change nothing:
-// every sensor at 10 and 5 cm classifies each cell as the per-cell
-// reference does, with every class present.
+// The block shortcuts (wholly free, out of view, occluded, clear) change
+// nothing: every sensor at 10 and 5 cm classifies each cell as the per-cell
+// reference does, with every class present; also with ranges cut to 3 m, so
+// that rays without a return bound free space inside the grid.
 TEST_F(SensorVolumeTest, BlocksMatchThePerCellReference) {
-  const perception::SelfFilter filter(*model_, *rig_);
-  ClassifyScratch scratch;
-  for (const double resolution : {0.1, 0.05}) {
-    const kernels::VoxelGrid grid = kernels::VoxelGrid::Centred({0, 0, 1.25}, {6, 6, 2.5}, resolution);
-    for (int s = 0; s < static_cast<int>(rig_->sensors.size()); ++s) {
-      SCOPED_TRACE(rig_->sensors[s].name + " at " + std::to_string(resolution));
-      const perception::Sensor& sensor = rig_->sensors[s];
-      const Eigen::Isometry3d X_WS = perception::SensorPose(sensor, data_);
-      const perception::SimulatedFrame sim = perception::SimulateFrame(*rig_, s, X_WS, scene_, robot_, 6.0, 5);
-      perception::LabelledFrame labelled;
-      filter.Apply(sim.frame, X_WS, robot_, data_, labelled);
-      ClassifyOptions per_cell;
-      per_cell.blocks = false;
-      SensorVolume fast, reference;
-      ClassifyCells(sensor, sim.frame, labelled, grid, nullptr, {}, scratch, fast);
-      ClassifyCells(sensor, sim.frame, labelled, grid, nullptr, per_cell, scratch, reference);
-      ASSERT_EQ(fast.cells.size(), reference.cells.size());
-      long differ = 0;
-      for (size_t c = 0; c < fast.cells.size(); ++c) differ += fast.cells[c] != reference.cells[c];
-      EXPECT_EQ(differ, 0);
-      const auto count = [&](CellClass c) { return std::count(fast.cells.begin(), fast.cells.end(), c); };
-      EXPECT_GT(count(CellClass::kFree), 100);
-      EXPECT_GT(count(CellClass::kOccupied), 10);
-      EXPECT_GT(count(CellClass::kOccludedByObstacle), 100);  // behind the wall, table, person
-      if (sensor.type == perception::SensorType::kDepthCamera) {
-        EXPECT_GT(count(CellClass::kOccludedByObstacle), 1000);
-        EXPECT_GT(count(CellClass::kUnseen), 1000);
+  perception::SensorRig short_rig = *rig_;
+  for (perception::Sensor& sensor : short_rig.sensors) sensor.max_range = std::min(sensor.max_range, 3.0);
+  for (const perception::SensorRig* rig : {rig_, &short_rig}) {
+    const perception::SelfFilter filter(*model_, *rig);
+    ClassifyScratch scratch;
+    for (const double resolution : {0.1, 0.05}) {
+      const kernels::VoxelGrid grid = kernels::VoxelGrid::Centred({0, 0, 1.25}, {6, 6, 2.5}, resolution);
+      for (int s = 0; s < static_cast<int>(rig->sensors.size()); ++s) {
+        const perception::Sensor& sensor = rig->sensors[s];
+        SCOPED_TRACE(sensor.name + " at " + std::to_string(resolution) + ", range " + std::to_string(sensor.max_range));
+        const Eigen::Isometry3d X_WS = perception::SensorPose(sensor, data_);
+        const perception::SimulatedFrame sim = perception::SimulateFrame(*rig, s, X_WS, scene_, robot_, 6.0, 5);
+        perception::LabelledFrame labelled;
+        filter.Apply(sim.frame, X_WS, robot_, data_, labelled);
+        ClassifyOptions options;
+        options.floor_z_m = grid.origin_W.z();  // as the monitor runs it: floor returns free, never occupy
+        ClassifyOptions per_cell = options;
+        per_cell.blocks = false;
+        SensorVolume fast, reference;
+        ClassifyCells(sensor, sim.frame, labelled, grid, nullptr, options, scratch, fast);
+        ClassifyCells(sensor, sim.frame, labelled, grid, nullptr, per_cell, scratch, reference);
+        ASSERT_EQ(fast.cells.size(), reference.cells.size());
+        long differ = 0;
+        for (size_t c = 0; c < fast.cells.size(); ++c) differ += fast.cells[c] != reference.cells[c];
+        EXPECT_EQ(differ, 0);
+        const auto count = [&](CellClass c) { return std::count(fast.cells.begin(), fast.cells.end(), c); };
+        EXPECT_GT(count(CellClass::kFree), 100);
+        EXPECT_GT(count(CellClass::kOccupied), 10);
+        EXPECT_GT(count(CellClass::kOccludedByObstacle), 100);  // behind the wall, table, person
+        if (sensor.type == perception::SensorType::kDepthCamera) {
+          EXPECT_GT(count(CellClass::kOccludedByObstacle), 1000);
+          EXPECT_GT(count(CellClass::kUnseen), 1000);
+        }
       }
     }
   }
