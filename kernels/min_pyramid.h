@@ -8,6 +8,10 @@
 /// monitoring, a conservative answer (a superset of the pixels can only make
 /// space look less free). Header-only: no TBB, Embree or OctoMap.
 ///
+/// Above the base level each level also keeps the minima of its overlapping
+/// 2×2 windows, so that a query of 2–4 × 2–4 blocks reads four windows
+/// instead of up to sixteen blocks (the same blocks, the same minimum).
+///
 /// The texel is a float (MinPyramid) or several channels taken together
 /// (MinTexel<N>, minimum per channel): one query then finds the level and
 /// reads the blocks once for all channels.
@@ -101,6 +105,20 @@ class BasicMinPyramid {
         }
       }
     }
+    // Above the base: the minima of overlapping 2×2 windows (window (u, v)
+    // covers texels u..u+1 × v..v+1, clamped at the edges).
+    for (size_t l = base_ + 1; l < levels_.size(); ++l) {
+      const std::vector<T>& here = levels_[l];
+      std::vector<T>& window = windows_[l];
+      const int w = width_[l], h = height_[l];
+      for (int v = 0; v < h; ++v) {
+        const int v1 = std::min(v + 1, h - 1);
+        for (int u = 0; u < w; ++u) {
+          const int u1 = std::min(u + 1, w - 1);
+          window[v * w + u] = Min(Min(here[v * w + u], here[v * w + u1]), Min(here[v1 * w + u], here[v1 * w + u1]));
+        }
+      }
+    }
   }
 
   /// A lower bound on the minimum over pixels [u0, u1] × [v0, v1]
@@ -113,8 +131,14 @@ class BasicMinPyramid {
     if (u0 > u1 || v0 > v1) return InfiniteTexel<T>();
     const size_t l = SpanLevel(u0, v0, u1, v1, base_, levels_.size());
     const int a0 = u0 >> l, a1 = u1 >> l, b0 = v0 >> l, b1 = v1 >> l;
-    const std::vector<T>& here = levels_[l];
     const int w = width_[l];
+    if (l > base_ && a0 < a1 && b0 < b1 && a1 - a0 < 4 && b1 - b0 < 4) {
+      // Four overlapping 2×2 windows cover exactly the 2–4 × 2–4 texels.
+      const std::vector<T>& window = windows_[l];
+      return Min(Min(window[b0 * w + a0], window[b0 * w + a1 - 1]),
+                 Min(window[(b1 - 1) * w + a0], window[(b1 - 1) * w + a1 - 1]));
+    }
+    const std::vector<T>& here = levels_[l];
     T m = InfiniteTexel<T>();
     for (int b = b0; b <= b1; ++b) {
       for (int a = a0; a <= a1; ++a) m = Min(m, here[b * w + a]);
@@ -146,13 +170,16 @@ class BasicMinPyramid {
     }
     requested_base_ = base;
     base_ = std::min(static_cast<size_t>(std::max(base, 0)), width_.size() - 1);
-    // Levels below the base stay empty.
+    // Levels below the base stay empty; windows exist above it.
+    windows_.clear();
     for (size_t l = 0; l < width_.size(); ++l) {
       levels_.emplace_back(l >= base_ ? static_cast<size_t>(width_[l]) * height_[l] : 0);
+      windows_.emplace_back(l > base_ ? static_cast<size_t>(width_[l]) * height_[l] : 0);
     }
   }
 
   std::vector<std::vector<T>> levels_;
+  std::vector<std::vector<T>> windows_;  // per level above the base: 2×2 window minima
   std::vector<int> width_, height_;
   size_t base_ = 0;
   int requested_base_ = 0;

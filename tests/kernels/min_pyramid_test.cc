@@ -1,6 +1,7 @@
 #include "kernels/min_pyramid.h"
 
 #include <random>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -85,6 +86,36 @@ TEST(MinPyramidTest, TexelChannelsMatchSingleChannelPyramids) {
       if (su >= 4 || sv >= 4) {
         ASSERT_EQ(m.v[c], fine.v[c]);
       }
+    }
+  }
+}
+
+// A query is exactly the minimum over the blocks of the level it picks,
+// whether it reads them one by one or as overlapping 2×2 windows.
+TEST(MinPyramidTest, QueryIsTheMinimumOverItsLevelsBlocks) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> value(0.5f, 5.0f);
+  for (const auto& [w, h, base] : {std::tuple{640, 480, 1}, std::tuple{97, 61, 0}, std::tuple{33, 200, 1}}) {
+    MinPyramid pyramid;
+    float* level = pyramid.Base(w, h, base);
+    const int bw = pyramid.level_width(base), bh = pyramid.level_height(base);
+    for (int i = 0; i < bw * bh; ++i) level[i] = value(rng);
+    pyramid.BuildAbove();
+    std::uniform_int_distribution<int> u(0, w - 1), v(0, h - 1);
+    for (int q = 0; q < 5000; ++q) {
+      int u0 = u(rng), u1 = u(rng), v0 = v(rng), v1 = v(rng);
+      if (u0 > u1) std::swap(u0, u1);
+      if (v0 > v1) std::swap(v0, v1);
+      if (q % 2 == 0) {  // footprint-sized
+        u1 = std::min(u0 + static_cast<int>(rng() % 48), w - 1);
+        v1 = std::min(v0 + static_cast<int>(rng() % 48), h - 1);
+      }
+      const size_t l = SpanLevel(u0, v0, u1, v1, pyramid.base(), pyramid.num_levels());
+      float m = std::numeric_limits<float>::infinity();
+      for (int b = v0 >> l; b <= v1 >> l; ++b) {
+        for (int a = u0 >> l; a <= u1 >> l; ++a) m = std::min(m, pyramid.level(l)[b * pyramid.level_width(l) + a]);
+      }
+      ASSERT_EQ(pyramid.Query(u0, v0, u1, v1), m) << u0 << " " << u1 << " " << v0 << " " << v1 << " level " << l;
     }
   }
 }
