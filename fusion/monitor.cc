@@ -1,5 +1,6 @@
 #include "fusion/monitor.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -111,8 +112,10 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
   std::vector<std::int64_t> slab_start(grid.dims[2] + 1, 0);
   const std::int64_t slab = static_cast<std::int64_t>(grid.dims[0]) * grid.dims[1];
   tbb::parallel_for(0, grid.dims[2], [&](int k) {
-    std::int64_t n = 0;
-    for (std::int64_t c = k * slab; c < (k + 1) * slab; ++c) n += out.map.states[c] == CellState::kObstacle;
+    // Bytes compared into an int: a loop the compiler vectorises.
+    const auto* state = reinterpret_cast<const std::uint8_t*>(out.map.states.data()) + k * slab;
+    int n = 0;
+    for (std::int64_t c = 0; c < slab; ++c) n += state[c] == static_cast<std::uint8_t>(CellState::kObstacle);
     slab_start[k + 1] = n;
   });
   for (int k = 0; k < grid.dims[2]; ++k) slab_start[k + 1] += slab_start[k];
@@ -120,9 +123,15 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
   tbb::parallel_for(0, grid.dims[2], [&](int k) {
     std::int64_t next = slab_start[k];
     const CellState* state = &out.map.states[k * slab];
-    for (int j = 0; j < grid.dims[1]; ++j) {
-      for (int i = 0; i < grid.dims[0]; ++i, ++state) {
-        if (*state == CellState::kObstacle) spheres[next++] = {grid.Centre(i, j, k), reach_->time(i, j, k)};
+    const double r = grid.resolution_m, x0 = grid.origin_W.x() + 0.5 * r;
+    const double z = grid.origin_W.z() + (k + 0.5) * r;
+    for (int j = 0; j < grid.dims[1]; ++j, state += grid.dims[0]) {
+      const double y = grid.origin_W.y() + (j + 0.5) * r;
+      // Skip to each obstacle cell of the row (about one in ten).
+      for (const CellState* at = std::find(state, state + grid.dims[0], CellState::kObstacle);
+           at != state + grid.dims[0]; at = std::find(at + 1, state + grid.dims[0], CellState::kObstacle)) {
+        const int i = static_cast<int>(at - state);
+        spheres[next++] = {Eigen::Vector3d(x0 + i * r, y, z), reach_->time(i, j, k)};
       }
     }
   });
