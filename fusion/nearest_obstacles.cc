@@ -4,25 +4,16 @@
 #include <cmath>
 #include <limits>
 
+#include "kernels/voxel_grid.h"
+
 namespace vigil::fusion {
-
-namespace {
-
-// ⌊x⌋ as an int for |x| < 2^30 (bucket coordinates): a truncation and a
-// compare, where std::floor is a long sequence without SSE4.1.
-inline int FloorToInt(double x) {
-  x = std::clamp(x, -1073741824.0, 1073741824.0);
-  const int i = static_cast<int>(x);
-  return i - (x < i);
-}
-
-}  // namespace
 
 inline Eigen::Vector3i NearestObstacles::BucketOf(const Eigen::Vector3d& p) const {
   // A product, not a division (one per axis and obstacle). Rounding may put
   // a point within an ulp of a bucket face into its neighbour; the search's
   // stopping margin allows for that (Nearest).
-  return {FloorToInt(p.x() * inverse_bucket_), FloorToInt(p.y() * inverse_bucket_), FloorToInt(p.z() * inverse_bucket_)};
+  return {kernels::FloorToInt(p.x() * inverse_bucket_), kernels::FloorToInt(p.y() * inverse_bucket_),
+          kernels::FloorToInt(p.z() * inverse_bucket_)};
 }
 
 NearestObstacles::NearestObstacles(std::vector<ObstacleSphere> obstacles, double radius_m,

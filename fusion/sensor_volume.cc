@@ -150,15 +150,6 @@ CellClass Decide(float obstacle, float robot, float limit, float near, float far
   return CellClass::kUnseen;
 }
 
-// ⌊x⌋ as an int, x clamped to ±2^30 first (a pixel coordinate that far out
-// only needs to stay outside the image). Without SSE4.1, std::floor is a
-// long sequence; this is a truncation and a compare.
-inline int FloorToInt(double x) {
-  x = std::clamp(x, -1073741824.0, 1073741824.0);
-  const int i = static_cast<int>(x);
-  return i - (x < i);
-}
-
 // What a query saw besides the class: the footprint (pixels; for a laser,
 // beams u0..u1 and v0 = v1 = 0) and the value interval with its margin
 // (valid when `valid`).
@@ -198,10 +189,10 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
   const double ay0 = std::min((p_S.y() - h) * inv_near, (p_S.y() - h) * inv_far);
   const double ay1 = std::max((p_S.y() + h) * inv_near, (p_S.y() + h) * inv_far);
   // Pixel k covers [k − ½, k + ½).
-  const int u0 = FloorToInt(cam.fx * ax0 + cam.cx + 0.5);
-  const int u1 = FloorToInt(cam.fx * ax1 + cam.cx + 0.5);
-  const int v0 = FloorToInt(cam.fy * ay0 + cam.cy + 0.5);
-  const int v1 = FloorToInt(cam.fy * ay1 + cam.cy + 0.5);
+  const int u0 = kernels::FloorToInt(cam.fx * ax0 + cam.cx + 0.5);
+  const int u1 = kernels::FloorToInt(cam.fx * ax1 + cam.cx + 0.5);
+  const int v0 = kernels::FloorToInt(cam.fy * ay0 + cam.cy + 0.5);
+  const int v1 = kernels::FloorToInt(cam.fy * ay1 + cam.cy + 0.5);
   if (u1 < 0 || v1 < 0 || u0 >= cam.width || v0 >= cam.height) {
     *out_of_view = true;
     return CellClass::kUnseen;

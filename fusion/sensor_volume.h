@@ -24,7 +24,10 @@
 /// space. A laser covers exactly the cells its scan plane passes through
 /// (one cell thick), each as if seen whole.
 ///
-/// The cost is O(cells), independent of the number of rays.
+/// The cost is O(cells), independent of the number of rays. Blocks of
+/// cells are decided first where one answer holds for every cell (wholly
+/// free, out of view, occluded, or clear: see sensor_volume.cc); the result
+/// is the per-cell one (ClassifyOptions::blocks = false), only faster.
 
 #include <cstdint>
 #include <limits>

@@ -13,6 +13,15 @@
 
 namespace vigil::kernels {
 
+/// ⌊x⌋ as an int, x clamped to ±2^30 first (a pixel or bucket coordinate
+/// that far out only needs to stay far out). Without SSE4.1, std::floor is
+/// a long sequence; this is a truncation and a compare.
+inline int FloorToInt(double x) {
+  x = x < -1073741824.0 ? -1073741824.0 : x > 1073741824.0 ? 1073741824.0 : x;
+  const int i = static_cast<int>(x);
+  return i - (x < i);
+}
+
 /// Cells of edge resolution_m; cell (i, j, k) spans
 /// origin_W + [i, i+1)·r × [j, j+1)·r × [k, k+1)·r. Linear index
 /// i + nx·(j + ny·k).

@@ -1,5 +1,8 @@
 #include "kernels/voxel_grid.h"
 
+#include <cmath>
+#include <random>
+
 #include <gtest/gtest.h>
 
 namespace vigil::kernels {
@@ -22,6 +25,23 @@ TEST(VoxelGridTest, CentredGridIndexingRoundTrips) {
   EXPECT_NEAR(g.half_diagonal_m(), 0.0866025, 1e-6);
   // 5 cm: dims round up to whole cells.
   EXPECT_EQ(VoxelGrid::Centred({0, 0, 0}, {1.01, 1, 1}, 0.05).dims[0], 21);
+}
+
+// FloorToInt is std::floor for every value an int holds, integers and
+// values a hair below them included; beyond ±2^30 it clamps.
+TEST(VoxelGridTest, FloorToIntIsFloor) {
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<double> value(-5000.0, 5000.0);
+  for (int q = 0; q < 100000; ++q) {
+    const double x = q % 3 == 0 ? std::round(value(rng)) : value(rng);
+    for (const double y : {x, std::nextafter(x, -1e300), std::nextafter(x, 1e300)}) {
+      ASSERT_EQ(FloorToInt(y), static_cast<int>(std::floor(y))) << y;
+    }
+  }
+  EXPECT_EQ(FloorToInt(-0.0), 0);
+  EXPECT_EQ(FloorToInt(-1e-300), -1);
+  EXPECT_EQ(FloorToInt(1e300), 1 << 30);
+  EXPECT_EQ(FloorToInt(-1e300), -(1 << 30));
 }
 
 }  // namespace
