@@ -68,6 +68,8 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
   tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, (num_cells + kChunk - 1) / kChunk),
                     [&](const tbb::blocked_range<std::int64_t>& r) {
     alignas(64) std::uint8_t bits[kChunk];
+    // Copies: read through the lambda's captures, they keep the state loop
+    // below from vectorising.
     const std::uint8_t robot_is_obstacle = robot_obstacle, unseen_is_obstacle = unseen_obstacle;
     for (std::int64_t chunk = r.begin(); chunk < r.end(); ++chunk) {
       const std::int64_t begin = chunk * kChunk;
@@ -85,8 +87,8 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
         // kUnknown; outside the close range (close[c] = 0) → kOutside.
         const std::uint8_t b = bits[c];
         const std::uint8_t free = (b >> 3) & 1, robot = (b >> 2) & 1;
-        const std::uint8_t obstacle = ((b & kObstacleBit) | (robot & robot_is_obstacle) | ((robot ^ 1) & unseen_is_obstacle)) &
-                                       (free ^ 1);
+        const std::uint8_t obstacle =
+            ((b & kObstacleBit) | (robot & robot_is_obstacle) | ((robot ^ 1) & unseen_is_obstacle)) & (free ^ 1);
         const std::uint8_t in = close[c];  // 0 or 1
         state[c] = static_cast<std::uint8_t>(1 + free + 2 * obstacle) & static_cast<std::uint8_t>(-in);
         occupied[c] = (b >> 1) & obstacle & in;  // the occupied bit comes with the obstacle bit

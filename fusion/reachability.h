@@ -55,7 +55,9 @@ class ReachabilityGrid {
     const std::array<int, 3> c = grid_.Cell(index);
     return time(c[0], c[1], c[2]);
   }
-  float time(int i, int j, int k) const { return block_times_[blocks_.Index(block_of_[0][i], block_of_[1][j], block_of_[2][k])]; }
+  float time(int i, int j, int k) const {
+    return block_times_[blocks_.Index(block_of_[0][i], block_of_[1][j], block_of_[2][k])];
+  }
 
   /// Per cell, whether its time is at most `close_range_s` (1) or not (0),
   /// into `mask` (resized to the grid): one pass over the blocks' times.

@@ -302,8 +302,8 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   // cell lies inside its blocks, so its footprint, depths and noise margin
   // are inside theirs; a block whose every cell is occluded by an obstacle
   // (WholeBlockOccluded) has only such cells; in a block that only the view
-  // keeps from being free (Footprint::clear), no part needs a query. Other blocks split
-  // into their eight children. The result is the per-cell one
+  // keeps from being free (Footprint::clear), no part needs a query. Other
+  // blocks split into their eight children. The result is the per-cell one
   // (options.blocks = false), only faster.
   constexpr int kLevels = 2;
   constexpr int kTop = 1 << kLevels;
@@ -320,8 +320,8 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   // and cells are placed from their block's centre by additions.
   const Eigen::Matrix3d step_S = X_SW.linear() * r;
   // Settles every cell of the block [i0, i0 + size)³ (clipped to the grid)
-  // centred at p_S (sensor frame).
-  // known_clear: the block lies in a clear block (Footprint::clear).
+  // centred at p_S (sensor frame); known_clear: it lies in a clear block
+  // (Footprint::clear).
   const auto settle = [&](const auto& self, int i0, int j0, int k0, int size, const Eigen::Vector3d& p_S,
                           bool known_clear) -> void {
     if (i0 >= grid.dims[0] || j0 >= grid.dims[1] || k0 >= grid.dims[2]) return;
@@ -361,8 +361,10 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
       for (int dj = 0; dj < 2; ++dj) {
         for (int di = 0; di < 2; ++di) {
           // The child's centre: its half-size offset from the block's.
-          const Eigen::Vector3d child = p_S + step_S * (0.25 * size * Eigen::Vector3d(2 * di - 1, 2 * dj - 1, 2 * dk - 1));
-          self(self, i0 + di * half, j0 + dj * half, k0 + dk * half, half, child, known_clear || footprint.clear);
+          const Eigen::Vector3d child =
+              p_S + step_S * (0.25 * size * Eigen::Vector3d(2 * di - 1, 2 * dj - 1, 2 * dk - 1));
+          self(self, i0 + di * half, j0 + dj * half, k0 + dk * half, half, child,
+               known_clear || footprint.clear);
         }
       }
     }
