@@ -18,6 +18,18 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 // The camera texel's channels.
 constexpr int kObstacle = 0, kRobot = 1, kLimit = 2;
 
+// One ray's channels from its label, value and robot value (NaN: no
+// robot): the obstacle return unless it is floor, the robot surface, and
+// how far the ray proves space free. Selects only, so that loops over rays
+// vectorise.
+inline void RayChannels(perception::PixelLabel label, float value, float robot_value, bool floor, float max_range,
+                        float& obstacle, float& robot, float& limit) {
+  const float r = std::abs(robot_value) < kInf ? robot_value : kInf;
+  obstacle = (label == perception::PixelLabel::kObstacle) & !floor ? value : kInf;
+  robot = r;
+  limit = std::min(label == perception::PixelLabel::kNoReturn ? max_range : value, r);
+}
+
 // Per ray: the nearest obstacle return, the robot surface, and how far the
 // ray proves space free. Lasers write them into three arrays; cameras
 // straight into the min-mipmap's level 1 (minima over 2×2 pixels): at the
@@ -40,22 +52,9 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
   // floor and the sensor (−inf: no floor).
   const double below = std::isfinite(floor_z_m) ? std::min(floor_z_m, labelled.X_WS.translation().z())
                                                 : -std::numeric_limits<double>::infinity();
-  static constexpr float kFloorShift[2] = {0.0f, kInf};
-  // Ray i's channels; return_z() gives the world height of its return when
-  // it is an obstacle return. The floor test is branch-free (a table, not a
-  // select the compiler turns into a branch): about half of a downward
-  // camera's returns are floor.
-  const auto channels = [&](int i, auto return_z) {
-    const perception::PixelLabel label = labelled.labels[i];
-    const float value = frame.values[i];
-    const float robot = std::isfinite(labelled.robot_values[i]) ? labelled.robot_values[i] : kInf;
-    float obstacle = kInf;
-    if (label == perception::PixelLabel::kObstacle) {
-      obstacle = value + kFloorShift[static_cast<double>(return_z()) < below];
-    }
-    const float limit = std::min(label == perception::PixelLabel::kNoReturn ? max_range : value, robot);
-    return kernels::MinTexel<4>{{obstacle, robot, limit, kInf}};
-  };
+  // The floor test in float: z < below_f exactly when (double) z < below.
+  float below_f = static_cast<float>(below);
+  if (static_cast<double>(below_f) < below) below_f = std::nextafter(below_f, kInf);
   if (sensor.type != perception::SensorType::kDepthCamera) {
     scratch.obstacle.resize(n);
     scratch.limit.resize(n);
@@ -63,12 +62,9 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     // A return's height, as ListObstacleReturns computes its point.
     const Eigen::Isometry3f X = labelled.X_WS.cast<float>();
     for (int i = 0; i < n; ++i) {
-      const kernels::MinTexel<4> t = channels(i, [&] {
-        return (X.translation() + frame.values[i] * (X.linear() * sensor.RayDirection(i).cast<float>())).z();
-      });
-      scratch.obstacle[i] = t.v[kObstacle];
-      scratch.robot[i] = t.v[kRobot];
-      scratch.limit[i] = t.v[kLimit];
+      const float z = (X.translation() + frame.values[i] * (X.linear() * sensor.RayDirection(i).cast<float>())).z();
+      RayChannels(labelled.labels[i], frame.values[i], labelled.robot_values[i], z < below_f, max_range,
+                  scratch.obstacle[i], scratch.robot[i], scratch.limit[i]);
     }
     scratch.laser_obstacle.Build(scratch.obstacle.data(), n, 1);
     scratch.obstacle_max.Build(scratch.laser_obstacle, [](float v) { return v; });
@@ -82,30 +78,22 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
   const int w = frame.width, h = frame.height;
   kernels::MinTexel<4>* level1 = scratch.camera_min.Base(w, h, 1);
   const int w1 = (w + 1) / 2, h1 = (h + 1) / 2;
-  // The floor test in float: z < below_f exactly when (double) z < below.
-  float below_f = static_cast<float>(below);
-  if (static_cast<double>(below_f) < below) below_f = std::nextafter(below_f, kInf);
   const float* values = frame.values.data();
   const perception::PixelLabel* labels = labelled.labels.data();
   const float* robot_values = labelled.robot_values.data();
-  // One image row's channels, as channels() would give them, in three
-  // arrays (entry w: +inf, for an odd width): a loop of selects that the
-  // compiler vectorises.
+  // One image row's channels in three arrays (entry w: +inf, for an odd
+  // width): a loop of selects that the compiler vectorises.
   const auto row_channels = [&](int v, float* __restrict obstacle, float* __restrict robot, float* __restrict limit) {
     const float row_z = basis.Row(v).z();
     const float* __restrict value = values + static_cast<size_t>(v) * w;
     const perception::PixelLabel* __restrict label = labels + static_cast<size_t>(v) * w;
     const float* __restrict robot_value = robot_values + static_cast<size_t>(v) * w;
-    const float inf = kInf, range = max_range, floor_below = below_f, z0 = o_z, dz = du_z;
+    const float range = max_range, floor_below = below_f, z0 = o_z, dz = du_z;
     for (int u = 0; u < w; ++u) {
-      const float m = value[u];
-      const float r = std::abs(robot_value[u]) < inf ? robot_value[u] : inf;  // NaN: no robot
-      const bool is_floor = z0 + m * (row_z + static_cast<float>(u) * dz) < floor_below;
-      obstacle[u] = (label[u] == perception::PixelLabel::kObstacle) & !is_floor ? m : inf;
-      robot[u] = r;
-      limit[u] = std::min(label[u] == perception::PixelLabel::kNoReturn ? range : m, r);
+      const bool floor = z0 + value[u] * (row_z + static_cast<float>(u) * dz) < floor_below;
+      RayChannels(label[u], value[u], robot_value[u], floor, range, obstacle[u], robot[u], limit[u]);
     }
-    obstacle[w] = robot[w] = limit[w] = inf;
+    obstacle[w] = robot[w] = limit[w] = kInf;
   };
   tbb::parallel_for(tbb::blocked_range<int>(0, h1, 8), [&](const tbb::blocked_range<int>& range) {
     std::vector<float> rows(6 * static_cast<size_t>(w + 1));
