@@ -101,6 +101,7 @@ void RunInspect(const InspectArgs& args) {
     depth["zero"] = s.zero;
     depth["negative"] = s.negative;
     depth["out_of_range"] = s.out_of_range;
+    depth["below_min_range"] = s.below_min_range;
     if (s.valid_rays > 0) {
       depth["min_m"] = s.min_value;
       depth["max_m"] = s.max_value;

@@ -91,6 +91,7 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
     ts = Clock::now();
     ClassifyOptions classify = options_.classify;
     classify.floor_z_m = grid.origin_W.z();  // the grid's lowest face
+    if (!std::isfinite(classify.floor_plane_z_m)) classify.floor_plane_z_m = rig_.floor_z_m;
     ClassifyCells(rig_.sensors[s], frames[s], out.labelled[s], grid, &close, classify, scratch_[s], volume);
     classify_ms[s] = MsSince(ts);
   });

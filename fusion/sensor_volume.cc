@@ -20,14 +20,34 @@ constexpr int kObstacle = 0, kRobot = 1, kLimit = 2;
 
 // One ray's channels from its label, value and robot value (NaN: no
 // robot): the obstacle return unless it is floor, the robot surface, and
-// how far the ray proves space free. Selects only, so that loops over rays
-// vectorise.
-inline void RayChannels(perception::PixelLabel label, float value, float robot_value, bool floor, float max_range,
-                        float& obstacle, float& robot, float& limit) {
+// how far the ray proves space free. `no_return_limit` is how far a ray
+// without a return proves space free: 0 (it proves nothing), or max_range
+// for a scanner configured free_to_max_range. A blocked ray (a reading
+// inside min_range) is an obstacle at the lens: it occludes its whole ray
+// and frees nothing. `free_scale` is 0 for a blinded sensor (no free
+// space at all), else 1. Selects only, so that loops over rays vectorise.
+inline void RayChannels(perception::PixelLabel label, float value, float robot_value, bool floor,
+                        float no_return_limit, float free_scale, float& obstacle, float& robot, float& limit) {
+  using perception::PixelLabel;
   const float r = std::abs(robot_value) < kInf ? robot_value : kInf;
-  obstacle = (label == perception::PixelLabel::kObstacle) & !floor ? value : kInf;
+  const bool blocked = label == PixelLabel::kBlocked;
+  obstacle = (label == PixelLabel::kObstacle) & !floor ? value : (blocked ? 0.0f : kInf);
   robot = r;
-  limit = std::min(label == perception::PixelLabel::kNoReturn ? max_range : value, r);
+  limit = free_scale * std::min(label == PixelLabel::kNoReturn ? no_return_limit : (blocked ? 0.0f : value), r);
+}
+
+// A ray without a return between two rays with returns, in a row of an
+// image or a scan, takes the nearer of their free limits: an obstacle
+// spanning at least two rays across (ClassifyOptions) would have returned
+// on one of them. Any other ray without a return keeps 0: it proves
+// nothing. Leaves a free_to_max_range scanner's rays as they are.
+inline void FillIsolatedDropouts(const perception::PixelLabel* label, int n, float* limit) {
+  // In place: a filled ray's right neighbour has no return (or it would
+  // not matter), so its own limit 0 fed the fill, and reading the filled
+  // value gives the same minimum as the original.
+  for (int u = 1; u + 1 < n; ++u) {
+    if (label[u] == perception::PixelLabel::kNoReturn) limit[u] = std::min(limit[u - 1], limit[u + 1]);
+  }
 }
 
 // Per ray: the nearest obstacle return, the robot surface, and how far the
@@ -38,11 +58,24 @@ inline void RayChannels(perception::PixelLabel label, float value, float robot_v
 // Each return's height from its ray (so the obstacle points need not be
 // listed); cameras in parallel over rows.
 void BuildChannels(const perception::Sensor& sensor, const perception::DepthFrame& frame,
-                   const perception::LabelledFrame& labelled, double floor_z_m, ClassifyScratch& scratch) {
+                   const perception::LabelledFrame& labelled, const ClassifyOptions& options, bool blinded,
+                   ClassifyScratch& scratch) {
   const int n = frame.num_rays();
   VIGIL_DEMAND(static_cast<int>(labelled.labels.size()) == n && static_cast<int>(labelled.robot_values.size()) == n,
                "a labelled frame sized as its frame");
-  const float max_range = static_cast<float>(sensor.max_range);
+  const double floor_z_m = options.floor_z_m;
+  const float no_return_limit =
+      sensor.no_return == perception::NoReturn::kFreeToMaxRange ? static_cast<float>(sensor.max_range) : 0.0f;
+  const float free_scale = blinded ? 0.0f : 1.0f;
+  // The floor plane: a return whose height lies within its noise margin
+  // of the plane is floor. The margin is noise_sigmas · σ(value) along the
+  // ray, projected on the vertical: |d_z| · k · (a + b·(value − c)²) with d
+  // the ray's world direction per unit value (−inf plane: none).
+  const bool has_plane = std::isfinite(options.floor_plane_z_m);
+  const float plane_z = has_plane ? static_cast<float>(options.floor_plane_z_m) : -kInf;
+  const float ks = static_cast<float>(options.noise_sigmas);
+  const float sa = static_cast<float>(sensor.noise.sigma_base), sb = static_cast<float>(sensor.noise.sigma_quadratic),
+              sc = static_cast<float>(sensor.noise.sigma_offset);
   // Floor returns: a return below the grid's floor on a downward ray
   // occupies no cell of the grid, and all it occludes lies lower still,
   // outside the grid; it still proves the space in front of it free. As an
@@ -62,10 +95,15 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     // A return's height, as ListObstacleReturns computes its point.
     const Eigen::Isometry3f X = labelled.X_WS.cast<float>();
     for (int i = 0; i < n; ++i) {
-      const float z = (X.translation() + frame.values[i] * (X.linear() * sensor.RayDirection(i).cast<float>())).z();
-      RayChannels(labelled.labels[i], frame.values[i], labelled.robot_values[i], z < below_f, max_range,
+      const float v = frame.values[i];
+      const float d_z = (X.linear() * sensor.RayDirection(i).cast<float>()).z();
+      const float z = X.translation().z() + v * d_z;
+      const float sigma = sa + sb * (v - sc) * (v - sc);
+      const bool floor = (z < below_f) | (z < plane_z + ks * sigma * std::abs(d_z));
+      RayChannels(labelled.labels[i], v, labelled.robot_values[i], floor, no_return_limit, free_scale,
                   scratch.obstacle[i], scratch.robot[i], scratch.limit[i]);
     }
+    if (no_return_limit == 0.0f) FillIsolatedDropouts(labelled.labels.data(), n, scratch.limit.data());
     scratch.laser_obstacle.Build(scratch.obstacle.data(), n, 1);
     scratch.obstacle_max.Build(scratch.laser_obstacle, [](float v) { return v; });
     return;
@@ -88,11 +126,17 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     const float* __restrict value = values + static_cast<size_t>(v) * w;
     const perception::PixelLabel* __restrict label = labels + static_cast<size_t>(v) * w;
     const float* __restrict robot_value = robot_values + static_cast<size_t>(v) * w;
-    const float range = max_range, floor_below = below_f, z0 = o_z, dz = du_z;
+    const float no_return = no_return_limit, scale = free_scale, floor_below = below_f, z0 = o_z, dz = du_z;
+    const float pz = plane_z, k = ks, a = sa, b = sb, c = sc;
     for (int u = 0; u < w; ++u) {
-      const bool floor = z0 + value[u] * (row_z + static_cast<float>(u) * dz) < floor_below;
-      RayChannels(label[u], value[u], robot_value[u], floor, range, obstacle[u], robot[u], limit[u]);
+      const float v = value[u];
+      const float d_z = row_z + static_cast<float>(u) * dz;
+      const float z = z0 + v * d_z;
+      const float sigma = a + b * (v - c) * (v - c);
+      const bool floor = (z < floor_below) | (z < pz + k * sigma * std::abs(d_z));
+      RayChannels(label[u], v, robot_value[u], floor, no_return, scale, obstacle[u], robot[u], limit[u]);
     }
+    if (no_return == 0.0f) FillIsolatedDropouts(label, w, limit);
     obstacle[w] = robot[w] = limit[w] = kInf;
   };
   tbb::parallel_for(tbb::blocked_range<int>(0, h1, 8), [&](const tbb::blocked_range<int>& range) {
@@ -227,6 +271,7 @@ bool WholeBlockOccluded(const perception::Sensor& sensor, const ClassifyScratch&
 CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScratch& s,
                             const Eigen::Vector3d& p_S, double h, double plane_reach, double sigmas,
                             bool known_clear, bool* out_of_view, Footprint* footprint) {
+  // plane_reach: the cell's half extent along the scan plane's normal.
   footprint->valid = false;
   // The scan plane is z_S = 0; it meets the (world-aligned) cell iff the
   // centre is within plane_reach of it.
@@ -257,8 +302,15 @@ CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScra
   *footprint = {true, i0 >= 0 && i1 < n, i0, 0, i1, 0, static_cast<float>(near), static_cast<float>(far),
                 Margin(sensor, sigmas, near, far)};
   footprint->clear = IsClear(obstacle, robot, limit, *footprint);
-  return Decide(obstacle, robot, limit, footprint->near, footprint->far, footprint->margin, footprint->inside,
-                static_cast<float>(sensor.min_range));
+  // A planar beam sees the cell whole only where its vertical footprint,
+  // from its divergence at the cell's near end, covers the cell's whole
+  // height about the plane. A block that passes, passes for each of its
+  // cells: a cell's extent along the normal lies inside the block's, and
+  // its near end is no nearer.
+  const double beam_half = near * std::tan(0.5 * sensor.beam_divergence_rad);
+  const bool whole_height = std::abs(p_S.z()) + plane_reach <= beam_half;
+  return Decide(obstacle, robot, limit, footprint->near, footprint->far, footprint->margin,
+                footprint->inside && whole_height, static_cast<float>(sensor.min_range));
 }
 
 }  // namespace
@@ -270,7 +322,18 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   out.sensor = labelled.sensor;
   out.stamp_s = labelled.stamp_s;
   out.cells.assign(grid.num_cells(), CellClass::kUnseen);
-  BuildChannels(sensor, frame, labelled, options.floor_z_m, scratch);
+  // Blinded: most rays blocked or without a return (a covered or dazzled
+  // sensor). Its frame then frees nothing; its obstacles still count.
+  {
+    const bool silence_is_free = sensor.no_return == perception::NoReturn::kFreeToMaxRange;
+    long silent = 0;
+    for (const perception::PixelLabel l : labelled.labels) {
+      silent += (l == perception::PixelLabel::kBlocked) | (!silence_is_free & (l == perception::PixelLabel::kNoReturn));
+    }
+    out.silent_fraction = labelled.labels.empty() ? 1.0 : static_cast<double>(silent) / labelled.labels.size();
+    out.blinded = out.silent_fraction > options.blinded_fraction;
+  }
+  BuildChannels(sensor, frame, labelled, options, out.blinded, scratch);
   const bool camera = sensor.type == perception::SensorType::kDepthCamera;
   const Eigen::Isometry3d X_SW = labelled.X_WS.inverse();
   const double h = grid.half_diagonal_m();

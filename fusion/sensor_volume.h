@@ -13,16 +13,27 @@
 ///  - the nearest obstacle return: within the interval → kOccupied; nearer
 ///    → kOccludedByObstacle;
 ///  - the nearest robot surface: nearer than the far end → kOccludedByRobot;
-///  - the nearest "free limit" (the return, the robot surface, or max_range
-///    for a ray without return): beyond the far end, with the whole cell
-///    inside the field of view and range → kFree.
+///  - the nearest "free limit" (the return or the robot surface; a ray
+///    without a return proves nothing, unless its scanner is configured
+///    free_to_max_range; a blocked ray, nearer than min_range, proves
+///    nothing and is an obstacle at the lens): beyond the far end, with the
+///    whole cell inside the field of view and range (for a planar scanner,
+///    inside its beam's vertical footprint: never at 5 or 10 cm without
+///    divergence) → kFree.
 /// Anything else is kUnseen. Obstacle evidence wins over robot occlusion.
+/// Assumption: an obstacle spans at least two rays across in a sensor that
+/// frees space around it (2·z/fx: 1.9 cm at 5 m for a Kinect). So a lone
+/// ray without a return between two returns in its row (a random dropout)
+/// takes the nearer of their free limits; every other no-return ray keeps
+/// its cells from being free.
 /// The margin is the noise at the worse end of the interval (σ is not
 /// monotonic for every sensor), so a cell's margin never exceeds its
 /// block's.
 /// A superset of pixels only ever adds obstacle evidence and removes free
-/// space. A laser covers exactly the cells its scan plane passes through
-/// (one cell thick), each as if seen whole.
+/// space. A laser covers the cells its scan plane passes through (one cell
+/// thick): their obstacles and occlusion; it frees only cells its beam
+/// covers in height. A frame whose rays are mostly blocked or silent is
+/// blinded and frees nothing.
 ///
 /// The cost is O(cells), independent of the number of rays. Blocks of
 /// cells are decided first where one answer holds for every cell (wholly
@@ -54,6 +65,12 @@ struct SensorVolume {
   int sensor = -1;
   double stamp_s = 0.0;
   std::vector<CellClass> cells;  ///< Per VoxelGrid linear index.
+  /// Rays blocked (inside min_range) or without a return, over all rays
+  /// (no-returns of a free_to_max_range scanner do not count).
+  double silent_fraction = 0.0;
+  /// silent_fraction > ClassifyOptions::blinded_fraction: the frame frees
+  /// no cell (a covered camera, a dazzled scanner).
+  bool blinded = false;
 };
 
 struct ClassifyOptions {
@@ -64,6 +81,13 @@ struct ClassifyOptions {
   /// downward rays are floor, which frees the space in front of it but
   /// occupies and occludes nothing inside the grid. −inf: none.
   double floor_z_m = -std::numeric_limits<double>::infinity();
+  /// The floor plane (world z) [m]: returns within their noise margin of it
+  /// (noise_sigmas · σ(value), projected on the vertical) are floor too.
+  /// −inf: none. Monitor takes it from the rig.
+  double floor_plane_z_m = -std::numeric_limits<double>::infinity();
+  /// A frame with more than this fraction of blocked or no-return rays is
+  /// blinded and frees nothing.
+  double blinded_fraction = 0.5;
   /// Settle blocks of cells first where one query decides them all (the
   /// default). false: query every cell alone — the reference the block
   /// shortcuts reproduce exactly (tests compare the two).

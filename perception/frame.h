@@ -11,7 +11,8 @@ namespace vigil::perception {
 /// One measurement of one sensor, in the sensor's ray model
 /// (perception/sensor.h): values[i] is ray i's depth [m] (camera, row-major)
 /// or range [m] (laser). NaN means no return; readers map a sensor's own
-/// "no return" codes (0, inf, out of range) to NaN and count them.
+/// "no return" codes (0, inf, beyond max_range) to NaN and count them. A
+/// positive value nearer than min_range is kept: it blocks its ray.
 struct DepthFrame {
   int sensor = -1;      ///< Index in the SensorRig.
   double stamp_s = 0.0;  ///< Acquisition time [s].

@@ -55,6 +55,10 @@ bool RecordingReader::Accept(DepthFrame& frame) {
     } else if (v < 0.0f) {
       ++s.negative;
       v = kNoReturn;
+    } else if (sensor.IsBlocked(v)) {
+      // Kept: a reading nearer than min_range blocks its ray (the
+      // self-filter labels it kBlocked unless the robot explains it).
+      ++s.below_min_range;
     } else if (!sensor.IsReturn(v)) {
       ++s.out_of_range;
       v = kNoReturn;

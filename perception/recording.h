@@ -58,7 +58,8 @@ struct StreamStats {
   long nan_or_inf = 0;        ///< Rays that were NaN or inf.
   long zero = 0;              ///< Rays that were exactly 0 ("no return" in 16UC1).
   long negative = 0;          ///< Rays below 0.
-  long out_of_range = 0;      ///< Finite, positive, outside [min_range, max_range].
+  long below_min_range = 0;   ///< Positive, nearer than min_range: kept, "blocked".
+  long out_of_range = 0;      ///< Finite, beyond max_range: no return.
   double min_value = 0.0, max_value = 0.0, sum_value = 0.0;  ///< Over valid rays [m].
   double latest_stamp_s = -std::numeric_limits<double>::infinity();  ///< Of any message read.
 };

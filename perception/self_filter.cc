@@ -151,8 +151,12 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
       PixelLabel* __restrict labels = out.labels.data();
       float* __restrict robot_values = out.robot_values.data();
       for (int i = begin; i < end; ++i) {
-        static_assert(static_cast<int>(PixelLabel::kObstacle) == 1 && static_cast<int>(PixelLabel::kNoReturn) == 0);
-        labels[i] = static_cast<PixelLabel>((values[i] >= lo) & (values[i] <= hi));  // false for NaN
+        static_assert(static_cast<int>(PixelLabel::kObstacle) == 1 && static_cast<int>(PixelLabel::kNoReturn) == 0 &&
+                      static_cast<int>(PixelLabel::kBlocked) == 4);
+        // Return → 1, a positive reading nearer than min_range → 4, else 0
+        // (comparisons are false for NaN).
+        const float v = values[i];
+        labels[i] = static_cast<PixelLabel>(((v >= lo) & (v <= hi)) | (((v > 0.0f) & (v < lo)) << 2));
         robot_values[i] = kNoReturn;
       }
     }
@@ -177,6 +181,12 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
         const float m = frame.values[i];
         const float r = packet.tfar[lane];
         out.robot_values[i] = r;
+        // A reading inside min_range where the robot itself is that near
+        // (an arm link passing close to the lens) is the robot.
+        if (sensor.IsBlocked(m) && r <= static_cast<float>(sensor.min_range) + max_padding_) {
+          out.labels[i] = PixelLabel::kRobot;
+          continue;
+        }
         if (!sensor.IsReturn(m)) continue;
         const float pad = padding(robot.LinkOfInstance(packet.inst_id[lane]), m);
         if (std::abs(m - r) <= pad) {

@@ -10,7 +10,10 @@
 ///  - kRobotShadow: the ray passes through the robot before its measured
 ///                  value (the robot hides what lies behind it);
 ///  - kObstacle:    any other return;
-///  - kNoReturn:    no return.
+///  - kNoReturn:    no return (NaN, inf, 0, beyond max_range);
+///  - kBlocked:     a reading nearer than min_range that the robot does not
+///                  explain: the sensor may be covered, or something sits
+///                  within its min range (the whole ray may be obstructed).
 /// Padding along the ray is padding_m (per link, default for all) plus
 /// padding_sigmas × the sensor's noise σ at the measured value; the model can
 /// also be inflated per link with raycast::RobotSceneOptions::scale.
@@ -34,7 +37,7 @@
 
 namespace vigil::perception {
 
-enum class PixelLabel : std::uint8_t { kNoReturn = 0, kObstacle = 1, kRobot = 2, kRobotShadow = 3 };
+enum class PixelLabel : std::uint8_t { kNoReturn = 0, kObstacle = 1, kRobot = 2, kRobotShadow = 3, kBlocked = 4 };
 
 struct SelfFilterOptions {
   double padding_m = 0.02;                       ///< Along the ray, every link.

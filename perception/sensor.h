@@ -12,8 +12,12 @@
 ///  - laser: S has x forward and z up; beam i at angle
 ///    θ_i = angle_min + i·angle_increment about z has the unit dir_S =
 ///    (cos θ_i, sin θ_i, 0), so the value is the range [m].
-/// A value outside [min_range, max_range], NaN or inf is "no return".
+/// A value that is NaN, inf, 0 or beyond max_range is "no return": it proves
+/// nothing about the space along its ray. A positive value nearer than
+/// min_range is "blocked": something (a cover, an object) sits within the
+/// sensor's min range, so the whole ray may be obstructed.
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -58,6 +62,14 @@ struct NoiseModel {
   }
 };
 
+/// What a ray without a return says about the space along it.
+enum class NoReturn {
+  kUnknown,          ///< Nothing (the default; every depth camera).
+  /// Free up to max_range: only for laser scanners, and meant for
+  /// safety-rated ones, which report a return from any object in range.
+  kFreeToMaxRange,
+};
+
 struct Sensor {
   std::string name;
   std::string topic;  ///< In ROS bags: the topic it publishes on (optional).
@@ -71,6 +83,12 @@ struct Sensor {
   double min_range = 0.0;    ///< [m]
   double max_range = 0.0;    ///< [m]
   NoiseModel noise;
+  NoReturn no_return = NoReturn::kUnknown;
+  /// Lasers: the beam's vertical divergence, full angle [rad]. A beam frees
+  /// a cell only where its vertical footprint (range · 2·tan(½·divergence))
+  /// covers the cell's whole height: never for a 2D scanner (0) and 5 or
+  /// 10 cm cells. Its obstacles and occlusion count regardless.
+  double beam_divergence_rad = 0.0;
 
   int num_rays() const;
   /// Image width and height; a scan is num_beams × 1.
@@ -83,6 +101,8 @@ struct Sensor {
     return value >= static_cast<float>(min_range) &&
            value <= static_cast<float>(max_range);  // false for NaN
   }
+  /// Is value a reading nearer than min_range ("blocked")?
+  bool IsBlocked(float value) const { return value > 0.0f && value < static_cast<float>(min_range); }
 };
 
 /// Pose of the sensor in the world: X_WS = X_WM · X_MS, with X_WM the mount
@@ -99,6 +119,9 @@ bool InFieldOfView(const Sensor& sensor, const Eigen::Isometry3d& X_WS,
 /// The sensors of a robot and its cell, built once and used const.
 struct SensorRig {
   std::vector<Sensor> sensors;
+  /// The floor plane z = floor_z_m (world) when the rig names one (−inf:
+  /// none): returns within their noise margin of it are floor, not obstacle.
+  double floor_z_m = -std::numeric_limits<double>::infinity();
   int Find(std::string_view name) const;  ///< Index, or -1.
 };
 

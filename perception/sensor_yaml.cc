@@ -16,13 +16,14 @@ Sensor ReadSensor(const YamlReader& yaml, const YAML::Node& node, const robot::M
     sensor.type = SensorType::kDepthCamera;
     yaml.CheckKeys(node, where,
                    {"name", "type", "mount", "xyz", "rpy", "optical_frame", "width", "height",
-                    "fx", "fy", "cx", "cy", "depth_scale", "min_range", "max_range", "noise",
+                    "fx", "fy", "cx", "cy", "depth_scale", "min_range", "max_range", "noise", "no_return",
                     "topic"});
   } else if (type == "laser_scanner") {
     sensor.type = SensorType::kLaserScanner;
     yaml.CheckKeys(node, where,
                    {"name", "type", "mount", "xyz", "rpy", "angle_min", "angle_max",
-                    "angle_increment", "min_range", "max_range", "noise", "topic"});
+                    "angle_increment", "min_range", "max_range", "noise", "topic", "no_return",
+                    "beam_divergence"});
   } else {
     yaml.Fail(node["type"], where + ".type",
               "expected depth_camera or laser_scanner, found '" + type + "'");
@@ -89,6 +90,30 @@ Sensor ReadSensor(const YamlReader& yaml, const YAML::Node& node, const robot::M
       yaml.Fail(noise["dropout"], where + ".noise.dropout", "a probability is in [0, 1]");
     }
   }
+  if (node["no_return"]) {
+    const std::string no_return = yaml.String(node["no_return"], where + ".no_return");
+    if (no_return == "unknown") {
+      sensor.no_return = NoReturn::kUnknown;
+    } else if (no_return == "free_to_max_range") {
+      // Only a safety-rated scanner's silence means "nothing in range"; a
+      // camera's no-return pixel may be a black, shiny or too-near surface.
+      if (sensor.type != SensorType::kLaserScanner) {
+        yaml.Fail(node["no_return"], where + ".no_return",
+                  "free_to_max_range is for (safety-rated) laser scanners only; a camera's missing pixel proves "
+                  "nothing");
+      }
+      sensor.no_return = NoReturn::kFreeToMaxRange;
+    } else {
+      yaml.Fail(node["no_return"], where + ".no_return",
+                "expected unknown or free_to_max_range, found '" + no_return + "'");
+    }
+  }
+  if (node["beam_divergence"]) {
+    sensor.beam_divergence_rad = yaml.Number(node["beam_divergence"], where + ".beam_divergence");
+    if (!(sensor.beam_divergence_rad >= 0 && sensor.beam_divergence_rad < 3.0)) {
+      yaml.Fail(node["beam_divergence"], where + ".beam_divergence", "expected an angle in [0, 3) rad");
+    }
+  }
   return sensor;
 }
 
@@ -111,7 +136,13 @@ SensorRig ReadSensorRig(const YamlReader& yaml, const YAML::Node& list,
 SensorRig LoadSensorRig(const std::filesystem::path& file, const robot::Model& model) {
   const YamlReader yaml(file);
   const YAML::Node root = yaml.Load();
-  return ReadSensorRig(yaml, yaml.Required(root, "sensors"), &model);
+  SensorRig rig = ReadSensorRig(yaml, yaml.Required(root, "sensors"), &model);
+  if (root.IsMap()) yaml.CheckKeys(root, "the rig", {"sensors", "floor"});
+  if (const YAML::Node floor = root["floor"]) {
+    yaml.CheckKeys(floor, "floor", {"z"});
+    rig.floor_z_m = yaml.Number(yaml.Required(floor, "z"), "floor.z");
+  }
+  return rig;
 }
 
 }  // namespace vigil::perception

@@ -62,14 +62,16 @@ SimulatedFrame SimulateFrame(const SensorRig& rig, int s, const Eigen::Isometry3
       const float value = robot_first ? robot_hits.tfar[lane] : world_hits.tfar[lane];
       const int i = rays[lane];
       out.truth[i] = robot_first ? kTruthRobot : world.ObjectOfGeometry(world_hits.geom_id[lane]);
-      if (!sensor.IsReturn(value)) continue;
+      // A surface inside min_range is reported at its value: the sensor is
+      // blocked (as a scanner or a ToF camera reports a too-near target).
+      if (!sensor.IsReturn(value) && !sensor.IsBlocked(value)) continue;
       out.true_values[i] = value;
       float measured = value;
       if (options.noise) {
         if (uniform(rng) < sensor.noise.dropout) continue;
         measured += static_cast<float>(sensor.noise.Sigma(value)) * gauss(rng);
       }
-      if (sensor.IsReturn(measured)) out.frame.values[i] = measured;
+      if (sensor.IsReturn(measured) || sensor.IsBlocked(measured)) out.frame.values[i] = measured;
     }
   });
   return out;

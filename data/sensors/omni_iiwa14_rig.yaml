@@ -2,6 +2,9 @@
 # depth cameras observing the space around the arm, and two planar laser
 # scanners at opposite base corners monitoring a plane all around the
 # platform near the floor. Format: data/sensors/README.md.
+# The cell's floor plane (world z): returns within their noise margin of it
+# are floor, not obstacle.
+floor: {z: 0.0}
 sensors:
   # Kinect v1: 640x480, fx = fy = 525 px (the PCL data's fitted intrinsics),
   # 0.4-5 m, depth in millimetres. Both on a mast behind the arm, 1.6 m above

@@ -119,7 +119,10 @@ TEST(MonitorTest, NoFalseFreeCellsOverNoisyFramesOfSeveralScenes) {
   EXPECT_GT(tally.true_obstacle, 10000);
   EXPECT_GE(tally.reported_obstacle, tally.true_obstacle / 2);
   EXPECT_GT(tally.robot_pairs, 0);
-  EXPECT_GT(tally.free, tally.reported_obstacle);  // the sensors do clear space
+  // The sensors do clear space (133 826 free cells when written; more than
+  // the obstacle cells before rays without a return and planar scans
+  // stopped freeing any).
+  EXPECT_GT(tally.free, tally.true_obstacle / 4);
   std::printf("frames %ld, true obstacle cells %ld, reported obstacle cells %ld, free cells %ld, false free %ld\n",
               tally.frames, tally.true_obstacle, tally.reported_obstacle, tally.free, tally.false_free);
 }

@@ -63,8 +63,18 @@ TEST_F(OctreeTest, EveryCellOctoMapMarksOccupiedIsObstacle) {
   for (size_t s = 0; s < result_->labelled.size(); ++s) {
     octomap::Pointcloud cloud;
     ASSERT_FALSE(result_->labelled[s].obstacle_points_W.empty());
-    for (const Eigen::Vector3f& p : result_->labelled[s].obstacle_points_W) cloud.push_back(p.x(), p.y(), p.z());
     const Eigen::Vector3d& o = (*origins_)[s];
+    const perception::Sensor& sensor = rig_->sensors[s];
+    const perception::LabelledFrame& labelled = result_->labelled[s];
+    for (size_t k = 0; k < labelled.obstacle_points_W.size(); ++k) {
+      const Eigen::Vector3f& p = labelled.obstacle_points_W[k];
+      // The rig's floor plane z = 0: a return within 3 σ of it along its
+      // ray, projected on the vertical, is floor (both are fed the same
+      // obstacles).
+      const double value = (*frames_)[s].values[labelled.obstacle_rays[k]];
+      if (p.z() < 3 * sensor.noise.Sigma(value) * std::abs(p.z() - o.z()) / value) continue;
+      cloud.push_back(p.x(), p.y(), p.z());
+    }
     tree.insertPointCloud(cloud, octomap::point3d(o.x(), o.y(), o.z()), rig_->sensors[s].max_range);
   }
   long checked = 0;
@@ -80,7 +90,7 @@ TEST_F(OctreeTest, EveryCellOctoMapMarksOccupiedIsObstacle) {
     ASSERT_LT((map.grid.Centre(c) - Eigen::Vector3d(p.x(), p.y(), p.z())).norm(), 1e-4);
     ASSERT_EQ(map.states[c], CellState::kObstacle) << "at " << p;
   }
-  EXPECT_GT(checked, 1000);  // 1569 when written
+  EXPECT_GT(checked, 500);  // 911 when floor returns were left out (1569 with them)
 }
 
 TEST_F(OctreeTest, WritesFilesOctovisOpens) {

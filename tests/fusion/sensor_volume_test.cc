@@ -98,8 +98,21 @@ TEST_F(SensorVolumeTest, ConsistentWithTheRays) {
               value = q.head<2>().norm();
             }
             ++samples;
+            // A ray without a return proves nothing, unless it is a lone
+            // dropout between two returns in its row: then the nearer of
+            // theirs bounds it (sensor_volume.h's two-ray assumption).
+            // Catches: freeing along no-return rays (the covered camera
+            // fused FREE), or filling dropouts next to another dropout.
             const float m = sim.frame.values[ray];
-            const float limit = std::isnan(m) ? static_cast<float>(sensor.max_range) : m;
+            const int row_start = ray - ray % sensor.width();
+            float limit = m;
+            if (std::isnan(m)) {
+              const bool lone = ray > row_start && ray + 1 < row_start + sensor.width() &&
+                                !std::isnan(sim.frame.values[ray - 1]) && !std::isnan(sim.frame.values[ray + 1]);
+              ASSERT_TRUE(lone) << "free cell " << c << " seen along a ray without a return";
+              limit = std::min(sim.frame.values[ray - 1], sim.frame.values[ray + 1]);
+            }
+            ASSERT_FALSE(sensor.IsBlocked(limit)) << "free cell " << c << " seen along a blocked ray";
             ASSERT_GT(limit, value) << "free cell " << c << " sample " << q_W.transpose();
             ASSERT_FALSE(std::isfinite(labelled.robot_values[ray]) && labelled.robot_values[ray] <= value);
           }
@@ -107,8 +120,15 @@ TEST_F(SensorVolumeTest, ConsistentWithTheRays) {
       }
     }
     if (sensor.type == perception::SensorType::kDepthCamera) {
-      EXPECT_GT(free_cells, 1000);
-      EXPECT_GT(samples, 27000);
+      // Not vacuous (581 and 15 687 for kinect_right when written; before
+      // no-return rays stopped freeing space, 27 000 samples).
+      EXPECT_GT(free_cells, 300);
+      EXPECT_GT(samples, 8000);
+    } else {
+      // A planar scan without beam divergence frees no 10 cm cell (a low
+      // box under the plane would be fused free). Catches: dropping the
+      // beam's height test in ClassifyLaserCell.
+      EXPECT_EQ(free_cells, 0);
     }
   }
 }
@@ -120,7 +140,16 @@ TEST_F(SensorVolumeTest, ConsistentWithTheRays) {
 TEST_F(SensorVolumeTest, BlocksMatchThePerCellReference) {
   perception::SensorRig short_rig = *rig_;
   for (perception::Sensor& sensor : short_rig.sensors) sensor.max_range = std::min(sensor.max_range, 3.0);
-  for (const perception::SensorRig* rig : {rig_, &short_rig}) {
+  // Safety-rated scanners whose beams diverge 0.2 rad (a 10 cm cell seen
+  // whole in height from about 0.5 m) and whose silence means free, so
+  // that the lasers' free paths are compared too (laser_front, half of
+  // whose beams see nothing within 10 m, is blinded otherwise).
+  perception::SensorRig diverging_rig = *rig_;
+  for (perception::Sensor& sensor : diverging_rig.sensors) {
+    sensor.beam_divergence_rad = 0.2;
+    if (sensor.type == perception::SensorType::kLaserScanner) sensor.no_return = perception::NoReturn::kFreeToMaxRange;
+  }
+  for (const perception::SensorRig* rig : {rig_, &short_rig, &diverging_rig}) {
     const perception::SelfFilter filter(*model_, *rig);
     ClassifyScratch scratch;
     for (const double resolution : {0.1, 0.05}) {
@@ -144,7 +173,12 @@ TEST_F(SensorVolumeTest, BlocksMatchThePerCellReference) {
         for (size_t c = 0; c < fast.cells.size(); ++c) differ += fast.cells[c] != reference.cells[c];
         EXPECT_EQ(differ, 0);
         const auto count = [&](CellClass c) { return std::count(fast.cells.begin(), fast.cells.end(), c); };
-        EXPECT_GT(count(CellClass::kFree), 100);
+        const bool planar = sensor.type == perception::SensorType::kLaserScanner && sensor.beam_divergence_rad == 0;
+        if (planar) {
+          EXPECT_EQ(count(CellClass::kFree), 0);
+        } else {
+          EXPECT_GT(count(CellClass::kFree), 100);
+        }
         EXPECT_GT(count(CellClass::kOccupied), 10);
         EXPECT_GT(count(CellClass::kOccludedByObstacle), 100);  // behind the wall, table, person
         if (sensor.type == perception::SensorType::kDepthCamera) {
