@@ -1,5 +1,6 @@
 # The `vigil` subcommands (vigil::apps) and the executable that runs them.
 add_library(vigil_apps
+  audit_command.cc
   bench_commands.cc
   common.cc
   inspect_command.cc

@@ -18,6 +18,7 @@ void RegisterSimCommand(CLI::App& app);
 /// `vigil bench pipeline`, added to the `bench` subcommand.
 void RegisterBenchPipelineCommand(CLI::App& bench);
 void RegisterPaperCommand(CLI::App& app);
+void RegisterAuditCommand(CLI::App& app);
 
 /// A file of the embedded default data, e.g. DataPath("worlds/cell.yaml").
 std::string DataPath(const std::string& relative);

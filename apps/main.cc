@@ -48,6 +48,7 @@ int main(int argc, char** argv) {
   vigil::apps::RegisterSimCommand(app);
   vigil::apps::RegisterPaperCommand(app);
   vigil::apps::RegisterBenchCommands(app);
+  vigil::apps::RegisterAuditCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

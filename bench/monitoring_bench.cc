@@ -88,15 +88,9 @@ Report RunMonitoringBench(const MonitoringBenchOptions& options) {
     // Conservativeness against the world's true geometry.
     const kernels::VoxelGrid& grid = result.map.grid;
     long false_free = 0, truth = 0;
-    std::vector<std::uint8_t> true_cell(grid.num_cells(), 0);
-    for (const perception::WorldObject& object : world.objects) {
-      for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
-        if (true_cell[c] || result.map.states[c] == fusion::CellState::kOutside) continue;
-        true_cell[c] = perception::CellIntersects(grid, c, object, options.source.time_s);
-      }
-    }
+    const std::vector<std::uint8_t> true_cell = perception::TrueObstacleCells(grid, world, options.source.time_s);
     for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
-      if (!true_cell[c]) continue;
+      if (!true_cell[c] || result.map.states[c] == fusion::CellState::kOutside) continue;
       ++truth;
       false_free += result.map.states[c] == fusion::CellState::kFree;
     }

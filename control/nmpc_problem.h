@@ -102,6 +102,8 @@ struct ObstaclePair {
   Eigen::Vector3d p_O = Eigen::Vector3d::Zero();  ///< Obstacle centre, world [m].
   double r_O = 0.0;                               ///< [m]
   double t_reach_s = 0.0;                         ///< T_O for eq. (23).
+  /// T_A − t: the obstacle can be in its cell no sooner [s] (fusion/fuse.h).
+  double t_arrive_s = 0.0;
 };
 
 /// What changes every control step.

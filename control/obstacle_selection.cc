@@ -36,7 +36,8 @@ std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const rob
   const double r_O = obstacles.radius_m();
   const auto add = [&](int sphere, int o, bool keep_t_reach) {
     const fusion::ObstacleSphere& obstacle = obstacles.obstacles()[o];
-    pairs.push_back({sphere, obstacle.p_W, r_O, keep_t_reach ? double(obstacle.t_reach_s) : 0.0});
+    pairs.push_back({sphere, obstacle.p_W, r_O, keep_t_reach ? double(obstacle.t_reach_s) : 0.0,
+                     double(obstacle.t_arrive_s)});
   };
   switch (selection) {
     case ObstacleSelection::kCase1:

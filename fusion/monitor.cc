@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "robot/errors.h"
@@ -104,35 +105,65 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
   }
 
   t = Clock::now();
-  Fuse(out.volumes, *reach_, model_, data_, now_s, options_.fusion, out.map, &close);
+  Fuse(out.volumes, *reach_, model_, data_, now_s, options_.fusion, field_, out.map, &close);
   out.timings.fusion = MsSince(t);
 
   t = Clock::now();
-  // Obstacle cells in index order: count per z slab, then fill each slab's
-  // part in parallel.
-  std::vector<std::int64_t> slab_start(grid.dims[2] + 1, 0);
+  // The controller's obstacle spheres: every monitored cell where an
+  // obstacle can be within the horizon (obstacle, unknown, or free with
+  // T_A − t ≤ sphere_horizon_s), in index order: count per z slab, then
+  // fill each slab's part in parallel. A cell whose six neighbours are all
+  // such cells with T_A = t, as it is, adds nothing: any point outside
+  // their boxes is nearer to one of them, so no nearest pair changes
+  // (robot sphere centres lie in kRobot cells).
   const std::int64_t slab = static_cast<std::int64_t>(grid.dims[0]) * grid.dims[1];
+  const bool evidence_only = options_.spheres == ObstacleSpheres::kEvidence;
+  emit_.resize(grid.num_cells());
+  {
+    const auto* state = reinterpret_cast<const std::uint8_t*>(out.map.states.data());
+    const float* arrival = out.map.arrival_s.data();
+    const float horizon = static_cast<float>(options_.sphere_horizon_s);
+    std::uint8_t* __restrict emit = emit_.data();
+    // Bit 0: a sphere; bit 1: a sphere with T_A = t.
+    tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, grid.num_cells(), 1 << 14),
+                      [&](const tbb::blocked_range<std::int64_t>& r) {
+      for (std::int64_t c = r.begin(); c < r.end(); ++c) {
+        const std::uint8_t s = state[c];
+        const bool now = s == static_cast<std::uint8_t>(CellState::kObstacle) ||
+                         (s == static_cast<std::uint8_t>(CellState::kUnknown) && !evidence_only);
+        const bool soon = s == static_cast<std::uint8_t>(CellState::kFree) && arrival[c] <= horizon && !evidence_only;
+        emit[c] = static_cast<std::uint8_t>((now | soon) | ((now | (soon & (arrival[c] == 0.0f))) << 1));
+      }
+    });
+  }
+  const auto interior = [&](int i, int j, int k, std::int64_t c) {
+    if (i == 0 || j == 0 || k == 0 || i + 1 == grid.dims[0] || j + 1 == grid.dims[1] || k + 1 == grid.dims[2]) {
+      return false;
+    }
+    const std::uint8_t* e = emit_.data();
+    return (e[c] & e[c - 1] & e[c + 1] & e[c - grid.dims[0]] & e[c + grid.dims[0]] & e[c - slab] & e[c + slab] & 2) != 0;
+  };
+  std::vector<std::int64_t> slab_start(grid.dims[2] + 1, 0);
   tbb::parallel_for(0, grid.dims[2], [&](int k) {
-    // Bytes compared into an int: a loop the compiler vectorises.
-    const auto* state = reinterpret_cast<const std::uint8_t*>(out.map.states.data()) + k * slab;
-    int n = 0;
-    for (std::int64_t c = 0; c < slab; ++c) n += state[c] == static_cast<std::uint8_t>(CellState::kObstacle);
+    std::int64_t n = 0;
+    for (int j = 0; j < grid.dims[1]; ++j) {
+      for (int i = 0; i < grid.dims[0]; ++i) {
+        const std::int64_t c = grid.Index(i, j, k);
+        n += (emit_[c] & 1) && !interior(i, j, k, c);
+      }
+    }
     slab_start[k + 1] = n;
   });
   for (int k = 0; k < grid.dims[2]; ++k) slab_start[k + 1] += slab_start[k];
   std::vector<ObstacleSphere> spheres(slab_start[grid.dims[2]]);
   tbb::parallel_for(0, grid.dims[2], [&](int k) {
     std::int64_t next = slab_start[k];
-    const CellState* state = &out.map.states[k * slab];
-    const double r = grid.resolution_m, x0 = grid.origin_W.x() + 0.5 * r;
-    const double z = grid.origin_W.z() + (k + 0.5) * r;
-    for (int j = 0; j < grid.dims[1]; ++j, state += grid.dims[0]) {
-      const double y = grid.origin_W.y() + (j + 0.5) * r;
-      // Skip to each obstacle cell of the row (about one in ten).
-      for (const CellState* at = std::find(state, state + grid.dims[0], CellState::kObstacle);
-           at != state + grid.dims[0]; at = std::find(at + 1, state + grid.dims[0], CellState::kObstacle)) {
-        const int i = static_cast<int>(at - state);
-        spheres[next++] = {Eigen::Vector3d(x0 + i * r, y, z), reach_->time(i, j, k)};
+    for (int j = 0; j < grid.dims[1]; ++j) {
+      for (int i = 0; i < grid.dims[0]; ++i) {
+        const std::int64_t c = grid.Index(i, j, k);
+        if (!(emit_[c] & 1) || interior(i, j, k, c)) continue;
+        spheres[next++] = {grid.Centre(i, j, k), reach_->time(i, j, k),
+                           evidence_only ? 0.0f : out.map.arrival_s[c]};
       }
     }
   });

@@ -110,6 +110,7 @@ std::vector<SpherePair> NearestObstacles::PerSphere(const robot::Model& model,
     out[s].obstacle = o;
     out[s].distance_m = d - model.spheres[s].radius - radius_m_;
     out[s].t_reach_s = obstacles_[o].t_reach_s;
+    out[s].t_arrive_s = obstacles_[o].t_arrive_s;
   }
   return out;
 }
@@ -129,6 +130,7 @@ std::vector<LinkPair> LinkPairsOf(const robot::Model& model, const std::vector<S
       best.obstacle = p.obstacle;
       best.distance_m = p.distance_m;
       best.t_reach_s = p.t_reach_s;
+      best.t_arrive_s = p.t_arrive_s;
     }
   }
   std::vector<LinkPair> out;
@@ -150,6 +152,7 @@ std::vector<SpherePair> NearestObstacles::PerLinkForAllSpheres(const robot::Mode
     out[s].obstacle = o;
     out[s].distance_m = (obstacles_[o].p_W - data.p_WS.col(s)).norm() - model.spheres[s].radius - radius_m_;
     out[s].t_reach_s = obstacles_[o].t_reach_s;
+    out[s].t_arrive_s = obstacles_[o].t_arrive_s;
   }
   return out;
 }

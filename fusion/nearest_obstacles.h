@@ -27,6 +27,9 @@ namespace vigil::fusion {
 struct ObstacleSphere {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  ///< Centre (the cell centre).
   float t_reach_s = 0.0f;  ///< T_O: the reachability time of its cell [s].
+  /// T_A − t: how soon an obstacle can be in its cell [s] (0: it may be
+  /// there now; fusion/fuse.h).
+  float t_arrive_s = 0.0f;
 };
 
 /// A robot sphere and its nearest obstacle sphere.
@@ -37,6 +40,7 @@ struct SpherePair {
   /// (negative when they overlap).
   double distance_m = std::numeric_limits<double>::infinity();
   float t_reach_s = std::numeric_limits<float>::infinity();  ///< The obstacle's T_O.
+  float t_arrive_s = 0.0f;  ///< The obstacle's T_A − t.
 };
 
 /// A link and the obstacle sphere nearest to any of its spheres.
@@ -46,6 +50,7 @@ struct LinkPair {
   int obstacle = -1;
   double distance_m = std::numeric_limits<double>::infinity();
   float t_reach_s = std::numeric_limits<float>::infinity();
+  float t_arrive_s = 0.0f;
 };
 
 class NearestObstacles {

@@ -50,4 +50,26 @@ void WriteOctree(const ObstacleMap& map, const std::filesystem::path& file) {
   if (!ok) throw InputError(file.string() + ": cannot write the octree");
 }
 
+void WriteCoverageOctree(const kernels::VoxelGrid& grid, const std::vector<std::uint8_t>& coverage,
+                         const std::filesystem::path& file) {
+  if (file.extension() != ".ot") throw InputError(file.string() + ": a coverage octree is a ColorOcTree (.ot)");
+  octomap::ColorOcTree tree(grid.resolution_m);
+  for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
+    if (coverage[c] == kNotMonitored) continue;
+    const Eigen::Vector3d p = grid.Centre(c);
+    auto* node = tree.updateNode(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                                  static_cast<float>(p.z())),
+                                 true);
+    if (coverage[c] == 0) {
+      node->setColor(220, 30, 30);
+    } else if (coverage[c] == 1) {
+      node->setColor(240, 200, 40);
+    } else {
+      node->setColor(40, 170, 60);
+    }
+  }
+  if (tree.size() > 0) tree.updateInnerOccupancy();  // OctoMap crashes on an empty tree
+  if (!tree.write(file.string())) throw InputError(file.string() + ": cannot write the octree");
+}
+
 }  // namespace vigil::fusion

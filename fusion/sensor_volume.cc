@@ -50,6 +50,21 @@ inline void FillIsolatedDropouts(const perception::PixelLabel* label, int n, flo
   }
 }
 
+// A return that is not floor between two floor returns in its row is a
+// floor outlier (one in 3.5 million at 5 σ, hundreds of cells of phantom
+// obstacle a minute): an obstacle spanning at least two rays across
+// would not leave both neighbours on the floor. `floor` holds per ray 1 for
+// a floor return, and becomes the flags RayChannels reads.
+inline void FloorOutliers(const perception::PixelLabel* label, int n, std::uint8_t* floor) {
+  std::uint8_t previous = 0;  // ray u − 1's flag before this pass
+  for (int u = 0; u < n; ++u) {
+    const std::uint8_t here = floor[u];
+    const std::uint8_t next = u + 1 < n ? floor[u + 1] : 0;
+    floor[u] = here | (previous & next & (label[u] == perception::PixelLabel::kObstacle));
+    previous = here;
+  }
+}
+
 // Per ray: the nearest obstacle return, the robot surface, and how far the
 // ray proves space free. Lasers write them into three arrays; cameras
 // straight into the min-mipmap's level 1 (minima over 2×2 pixels): at the
@@ -73,7 +88,7 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
   // the ray's world direction per unit value (−inf plane: none).
   const bool has_plane = std::isfinite(options.floor_plane_z_m);
   const float plane_z = has_plane ? static_cast<float>(options.floor_plane_z_m) : -kInf;
-  const float ks = static_cast<float>(options.noise_sigmas);
+  const float ks = static_cast<float>(options.floor_sigmas);
   const float sa = static_cast<float>(sensor.noise.sigma_base), sb = static_cast<float>(sensor.noise.sigma_quadratic),
               sc = static_cast<float>(sensor.noise.sigma_offset);
   // Floor returns: a return below the grid's floor on a downward ray
@@ -94,14 +109,19 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     scratch.robot.resize(n);
     // A return's height, as ListObstacleReturns computes its point.
     const Eigen::Isometry3f X = labelled.X_WS.cast<float>();
+    std::vector<std::uint8_t> floor(n);
     for (int i = 0; i < n; ++i) {
       const float v = frame.values[i];
       const float d_z = (X.linear() * sensor.RayDirection(i).cast<float>()).z();
       const float z = X.translation().z() + v * d_z;
       const float sigma = sa + sb * (v - sc) * (v - sc);
-      const bool floor = (z < below_f) | (z < plane_z + ks * sigma * std::abs(d_z));
-      RayChannels(labelled.labels[i], v, labelled.robot_values[i], floor, no_return_limit, free_scale,
-                  scratch.obstacle[i], scratch.robot[i], scratch.limit[i]);
+      floor[i] = (labelled.labels[i] == perception::PixelLabel::kObstacle) &
+                 ((z < below_f) | (z < plane_z + ks * sigma * std::abs(d_z)));
+    }
+    FloorOutliers(labelled.labels.data(), n, floor.data());
+    for (int i = 0; i < n; ++i) {
+      RayChannels(labelled.labels[i], frame.values[i], labelled.robot_values[i], floor[i], no_return_limit,
+                  free_scale, scratch.obstacle[i], scratch.robot[i], scratch.limit[i]);
     }
     if (no_return_limit == 0.0f) FillIsolatedDropouts(labelled.labels.data(), n, scratch.limit.data());
     scratch.laser_obstacle.Build(scratch.obstacle.data(), n, 1);
@@ -121,7 +141,8 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
   const float* robot_values = labelled.robot_values.data();
   // One image row's channels in three arrays (entry w: +inf, for an odd
   // width): a loop of selects that the compiler vectorises.
-  const auto row_channels = [&](int v, float* __restrict obstacle, float* __restrict robot, float* __restrict limit) {
+  const auto row_channels = [&](int v, float* __restrict obstacle, float* __restrict robot, float* __restrict limit,
+                                std::uint8_t* __restrict floor) {
     const float row_z = basis.Row(v).z();
     const float* __restrict value = values + static_cast<size_t>(v) * w;
     const perception::PixelLabel* __restrict label = labels + static_cast<size_t>(v) * w;
@@ -133,20 +154,25 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
       const float d_z = row_z + static_cast<float>(u) * dz;
       const float z = z0 + v * d_z;
       const float sigma = a + b * (v - c) * (v - c);
-      const bool floor = (z < floor_below) | (z < pz + k * sigma * std::abs(d_z));
-      RayChannels(label[u], v, robot_value[u], floor, no_return, scale, obstacle[u], robot[u], limit[u]);
+      floor[u] = (label[u] == perception::PixelLabel::kObstacle) &
+                 ((z < floor_below) | (z < pz + k * sigma * std::abs(d_z)));
+    }
+    FloorOutliers(label, w, floor);
+    for (int u = 0; u < w; ++u) {
+      RayChannels(label[u], value[u], robot_value[u], floor[u], no_return, scale, obstacle[u], robot[u], limit[u]);
     }
     if (no_return == 0.0f) FillIsolatedDropouts(label, w, limit);
     obstacle[w] = robot[w] = limit[w] = kInf;
   };
   tbb::parallel_for(tbb::blocked_range<int>(0, h1, 8), [&](const tbb::blocked_range<int>& range) {
     std::vector<float> rows(6 * static_cast<size_t>(w + 1));
+    std::vector<std::uint8_t> floor(w);
     float* const top[3] = {&rows[0], &rows[w + 1], &rows[2 * (w + 1)]};
     float* const bottom[3] = {&rows[3 * (w + 1)], &rows[4 * (w + 1)], &rows[5 * (w + 1)]};
     for (int v1 = range.begin(); v1 < range.end(); ++v1) {
       // Image rows 2·v1 and 2·v1 + 1 (the first twice when h is odd).
-      row_channels(2 * v1, top[kObstacle], top[kRobot], top[kLimit]);
-      row_channels(std::min(2 * v1 + 1, h - 1), bottom[kObstacle], bottom[kRobot], bottom[kLimit]);
+      row_channels(2 * v1, top[kObstacle], top[kRobot], top[kLimit], floor.data());
+      row_channels(std::min(2 * v1 + 1, h - 1), bottom[kObstacle], bottom[kRobot], bottom[kLimit], floor.data());
       kernels::MinTexel<4>* out = level1 + static_cast<size_t>(v1) * w1;
       for (int u1 = 0; u1 < w1; ++u1) {
         const int u = 2 * u1;
@@ -210,7 +236,9 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
   const perception::PinholeIntrinsics& cam = sensor.camera;
   const double near = p_S.z() - h, far = p_S.z() + h;
   footprint->valid = false;
-  *out_of_view = far < sensor.min_range || near > sensor.max_range || far <= 1e-3;
+  // Cells inside min_range are in view: a blocked ray (a reading nearer
+  // than min_range) makes them obstacles; they are never free.
+  *out_of_view = near > sensor.max_range || far <= 1e-3;
   if (*out_of_view || near <= 1e-3) return CellClass::kUnseen;
   // x/z and y/z over the cube [x ± h] × [y ± h] × [z ± h], which holds the cell.
   // (Reciprocals: two divisions instead of eight. A last-bit difference
@@ -280,7 +308,7 @@ CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScra
   const double rho = p_S.head<2>().norm();
   if (rho <= h) return CellClass::kUnseen;  // the cell holds the scanner
   const double near = rho - h, far = rho + h;
-  *out_of_view = far < sensor.min_range || near > sensor.max_range;
+  *out_of_view = near > sensor.max_range;  // inside min_range: as for cameras
   if (*out_of_view) return CellClass::kUnseen;
   const perception::ScanGeometry& scan = sensor.scan;
   const double bearing = std::atan2(p_S.y(), p_S.x());

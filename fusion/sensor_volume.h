@@ -82,9 +82,15 @@ struct ClassifyOptions {
   /// occupies and occludes nothing inside the grid. −inf: none.
   double floor_z_m = -std::numeric_limits<double>::infinity();
   /// The floor plane (world z) [m]: returns within their noise margin of it
-  /// (noise_sigmas · σ(value), projected on the vertical) are floor too.
+  /// (floor_sigmas · σ(value), projected on the vertical) are floor too.
   /// −inf: none. Monitor takes it from the rig.
   double floor_plane_z_m = -std::numeric_limits<double>::infinity();
+  /// The floor test is per return, with no minimum over a footprint to
+  /// absorb outliers: at 3 σ one return in 740 of a flat floor would be an
+  /// obstacle (hundreds per frame set). 5 σ: one in 3.5 million. Objects
+  /// lower than that (7.5 cm at 5 m for a Kinect) are floor; the grid's
+  /// floor clearance normally lies above it anyway.
+  double floor_sigmas = 5.0;
   /// A frame with more than this fraction of blocked or no-return rays is
   /// blinded and frees nothing.
   double blinded_fraction = 0.5;

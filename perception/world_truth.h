@@ -130,4 +130,28 @@ inline bool CellIntersects(const kernels::VoxelGrid& g, std::int64_t index,
   return false;
 }
 
+/// Per cell of `g`, 1 where some object of `world` meets it at time t (the
+/// floor and other planes left out: they are not obstacles), else 0.
+inline std::vector<std::uint8_t> TrueObstacleCells(const kernels::VoxelGrid& g, const World& world, double t_s) {
+  std::vector<std::uint8_t> hit(g.num_cells(), 0);
+  for (const WorldObject& object : world.objects) {
+    if (object.kind == WorldObject::Kind::kPlane) continue;
+    const Aabb bounds = ObjectBounds(object, t_s);
+    int lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::isfinite(bounds.lo[a]) ? std::max(0, g.Coordinate(bounds.lo[a], a)) : 0;
+      hi[a] = std::isfinite(bounds.hi[a]) ? std::min(g.dims[a] - 1, g.Coordinate(bounds.hi[a], a)) : g.dims[a] - 1;
+    }
+    for (int k = lo[2]; k <= hi[2]; ++k) {
+      for (int j = lo[1]; j <= hi[1]; ++j) {
+        for (int i = lo[0]; i <= hi[0]; ++i) {
+          const std::int64_t c = g.Index(i, j, k);
+          if (!hit[c] && CellIntersects(g, c, object, t_s)) hit[c] = 1;
+        }
+      }
+    }
+  }
+  return hit;
+}
+
 }  // namespace vigil::perception

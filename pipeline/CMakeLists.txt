@@ -2,6 +2,7 @@
 # in order and timed (pipeline.h), and the closed-loop simulation behind
 # `vigil sim`.
 add_library(vigil_pipeline
+  audit.cc
   pipeline.cc
   report.cc
   sim.cc

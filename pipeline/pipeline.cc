@@ -34,7 +34,10 @@ namespace {
 std::shared_ptr<const fusion::NearestObstacles> Aged(const fusion::NearestObstacles& map, double age_s,
                                                      double speed_mps, double bucket_m) {
   std::vector<fusion::ObstacleSphere> spheres = map.obstacles();
-  for (fusion::ObstacleSphere& s : spheres) s.t_reach_s = std::max(0.0f, s.t_reach_s - static_cast<float>(age_s));
+  for (fusion::ObstacleSphere& s : spheres) {
+    s.t_reach_s = std::max(0.0f, s.t_reach_s - static_cast<float>(age_s));
+    s.t_arrive_s = std::max(0.0f, s.t_arrive_s - static_cast<float>(age_s));
+  }
   return std::make_shared<const fusion::NearestObstacles>(std::move(spheres), map.radius_m() + speed_mps * age_s,
                                                           bucket_m);
 }
@@ -44,10 +47,15 @@ std::shared_ptr<const fusion::NearestObstacles> Aged(const fusion::NearestObstac
 Pipeline::Pipeline(const robot::Model& model, const perception::SensorRig& rig,
                    const control::ControllerConfig& controller, const PipelineOptions& options)
     : model_(model), rig_(rig), options_(options) {
-  VIGIL_DEMAND(options.obstacle_speed_mps >= 0, "obstacle_speed_mps must be >= 0");
+  VIGIL_DEMAND(options.obstacle_speed_mps > 0, "obstacle_speed_mps must be > 0");
   robot_scene_ = std::make_unique<raycast::RobotScene>(device_, model);
-  monitor_ = std::make_unique<fusion::Monitor>(model, rig, *robot_scene_, options.monitor);
   controller_ = control::MakeController(model, controller);
+  // One obstacle speed for the field and the aged spheres; spheres over the
+  // controller's whole horizon (plus T_safety's default 0.2 s).
+  fusion::MonitorOptions monitor = options.monitor;
+  monitor.fusion.obstacle_speed_mps = options.obstacle_speed_mps;
+  monitor.sphere_horizon_s = std::max(monitor.sphere_horizon_s, controller_->horizon() * controller_->Ts() + 0.2);
+  monitor_ = std::make_unique<fusion::Monitor>(model, rig, *robot_scene_, monitor);
 }
 
 Pipeline::~Pipeline() = default;

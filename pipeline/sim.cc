@@ -157,7 +157,8 @@ Scenario LoadScenario(const std::filesystem::path& file) {
   const YamlReader yaml(file);
   const YAML::Node root = yaml.Load();
   yaml.CheckKeys(root, "scenario", {"name", "robot", "rig", "world", "controller", "duration", "seed", "noise",
-                                    "resolution", "floor_clearance", "reference", "random", "obstacle_selection"});
+                                    "resolution", "floor_clearance", "reference", "random", "obstacle_selection",
+                                    "obstacle_spheres"});
   Scenario s;
   s.file = file;
   s.name = root["name"] ? yaml.String(root["name"], "name") : file.stem().string();
@@ -183,6 +184,12 @@ Scenario LoadScenario(const std::filesystem::path& file) {
       control::ParseObstacleSelection(s.obstacle_selection);
     } catch (const InputError&) {
       yaml.Fail(root["obstacle_selection"], "obstacle_selection", "expected case1, case2, case3 or case4");
+    }
+  }
+  if (root["obstacle_spheres"]) {
+    s.obstacle_spheres = yaml.String(root["obstacle_spheres"], "obstacle_spheres");
+    if (s.obstacle_spheres != "arrival" && s.obstacle_spheres != "evidence") {
+      yaml.Fail(root["obstacle_spheres"], "obstacle_spheres", "expected arrival or evidence");
     }
   }
   if (s.world.empty() && !s.random.enabled) yaml.Fail(root, "world", "give a world file or a random: block");
@@ -258,6 +265,8 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     PipelineOptions pipeline_options;
     pipeline_options.monitor.resolution_m = scenario.resolution_m;
     pipeline_options.monitor.floor_z_m = scenario.floor_clearance_m;
+    pipeline_options.monitor.spheres =
+        scenario.obstacle_spheres == "arrival" ? fusion::ObstacleSpheres::kArrival : fusion::ObstacleSpheres::kEvidence;
     pipeline_options.overlap = options.overlap;
     Pipeline pipeline(model, rig, config, pipeline_options);
     perception::WorldScene scene(pipeline.device(), world);
@@ -271,6 +280,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     SimSummary summary;
     summary.scenario = scenario.name;
     summary.controller = config.type;
+    summary.obstacle_spheres = scenario.obstacle_spheres;
     summary.min_distance_m = std::numeric_limits<double>::infinity();
     std::vector<std::vector<double>> stage_ms;
     std::vector<std::string> stage_names;
@@ -309,6 +319,8 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       summary.min_distance_m = std::min(summary.min_distance_m, distance);
       summary.collisions += distance < 0;
       summary.fallbacks += out.command.is_fallback();
+      for (const int s : out.monitor.map.blinded_sensors) ++summary.blinded_steps[rig.sensors[s].name];
+      for (const int s : out.monitor.map.stale_sensors) ++summary.stale_steps[rig.sensors[s].name];
       summary.base_path.emplace_back(q[0], q[1]);
       ++summary.steps;
       const auto named = out.timings.Named();
@@ -387,6 +399,11 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     r["min_distance_m"] = s.min_distance_m;
     r["collisions"] = s.collisions;
     r["fallbacks"] = s.fallbacks;
+    r["obstacle_spheres"] = s.obstacle_spheres;
+    r["blinded_sensors"] = nlohmann::ordered_json::object();
+    for (const auto& [name, n] : s.blinded_steps) r["blinded_sensors"][name] = n;
+    r["stale_sensors"] = nlohmann::ordered_json::object();
+    for (const auto& [name, n] : s.stale_steps) r["stale_sensors"][name] = n;
     for (const auto& [name, st] : s.stages) r["stages_ms"][name] = {{"median", st[0]}, {"p99", st[1]}, {"max", st[2]}};
     return r;
   };

@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <functional>
 #include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,11 @@ struct Scenario {
   /// The monitored grid starts this high above the floor [m]: the floor's
   /// own measurements would otherwise be obstacles under the platform.
   double floor_clearance_m = 0.1;
+  /// Which cells the controller gets as obstacle spheres (MonitorOptions::
+  /// spheres): "arrival" (unknown space too) or "evidence" (the default
+  /// here: the shipped rig does not see the platform's surroundings, so
+  /// with "arrival" the robot would not move; see the README).
+  std::string obstacle_spheres = "evidence";
   std::vector<ReferenceWaypoint> reference;
   Eigen::Vector3d wave_amplitude_m = Eigen::Vector3d::Zero();
   double wave_period_s = 10.0;
@@ -101,6 +107,10 @@ struct SimSummary {
   double min_distance_m = 0;  ///< Robot spheres to world objects, true geometry.
   int collisions = 0;         ///< Steps with a true distance below zero.
   int fallbacks = 0;
+  std::string obstacle_spheres;  ///< "arrival" or "evidence" (Scenario::obstacle_spheres).
+  /// Per sensor name: steps whose frame was blinded (freed nothing) or
+  /// dropped for its age.
+  std::map<std::string, int> blinded_steps, stale_steps;
   std::vector<Eigen::Vector2d> base_path;  ///< The platform's x, y after each step.
   /// Per stage: median, p99, max [ms].
   std::vector<std::pair<std::string, std::array<double, 3>>> stages;

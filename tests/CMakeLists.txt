@@ -71,6 +71,10 @@ vigil_add_test(control_test
     control/obstacle_selection_test.cc
   LIBS vigil::control)
 
+vigil_add_test(pipeline_test
+  SOURCES pipeline/audit_test.cc
+  LIBS vigil::pipeline vigil::perception vigil::robot)
+
 vigil_add_test(bench_test
   SOURCES bench/harness_test.cc
   LIBS vigil::bench)

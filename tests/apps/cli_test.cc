@@ -394,9 +394,39 @@ TEST_F(CliTest, BadJointValuesGiveOneLine) {
   ExpectOneLineError("robot fk --q 0,0,", {"--q", "ends with a comma"});
 }
 
+// vigil audit: the JSON fields, the coverage octree, and the exit code 3
+// when a cell fails (a map of obstacle evidence only hides the person the
+// arm shadows; pipeline/audit_test.cc checks the counts themselves).
+TEST_F(CliTest, AuditReportsItsCountsAndFailsOnInvisibleCells) {
+  const std::filesystem::path out = dir_.path() / "audit";
+  const Output ok = Run(std::string("audit ") + VIGIL_DATA_DIR "/worlds/cell.yaml --t0 6 --steps 2 --json --out " +
+                        out.string());
+  ASSERT_EQ(ok.exit_code, 0) << ok.err << ok.out;
+  const json j = json::parse(ok.out);
+  for (const char* field : {"false_free_cells", "invisible_obstacle_cells", "true_obstacle_cells",
+                            "reported_obstacle_cells", "coverage", "blinded_sensors", "steps"}) {
+    EXPECT_TRUE(j.contains(field)) << field;
+  }
+  EXPECT_EQ(j["false_free_cells"], 0);
+  EXPECT_EQ(j["invisible_obstacle_cells"], 0);
+  EXPECT_GT(j["true_obstacle_cells"].get<int>(), 1000);
+  EXPECT_GT(j["coverage"]["seen_by_1"].get<int>(), j["coverage"]["seen_by_2"].get<int>());
+  EXPECT_EQ(j["steps"], 2);
+  EXPECT_TRUE(std::filesystem::exists(out / "coverage.ot"));
+  EXPECT_TRUE(std::filesystem::exists(out / "map.ot"));
+  const std::string shadow = dir_.Write("shadow.yaml", "objects:\n  - {name: floor, plane: {normal: [0, 0, 1]}}\n"
+                                                       "  - {name: p, human: {path: [{t: 0, xy: [1.05, 0.0]}]}}\n");
+  const Output failing = Run("audit " + shadow + " --steps 1 --spheres evidence");
+  EXPECT_EQ(failing.exit_code, 3) << failing.err;
+  EXPECT_NE(failing.out.find("invisible obstacle cells"), std::string::npos);
+}
+
 TEST_F(CliTest, BadArgumentsGiveOneLine) {
   ExpectOneLineError("", {"vigil: a command is required", "robot", "bench"});
   ExpectOneLineError("robot teleport", {"vigil robot: unknown command 'teleport'", "check, fk"});
+  ExpectOneLineError(std::string("audit ") + VIGIL_DATA_DIR "/worlds/cell.yaml --blind nosuch", {"--blind", "nosuch"});
+  ExpectOneLineError(std::string("audit ") + VIGIL_DATA_DIR "/worlds/cell.yaml --stale kinect_left",
+                     {"--stale", "SENSOR:SECONDS"});
   ExpectOneLineError("robot fk --base tracked --urdf x.urdf --ee a", {"--base", "tracked"});
   ExpectOneLineError("robot fk --ee iiwa_link_7", {"--ee", "only with --urdf"});
   ExpectOneLineError("robot fk --base omni", {"--base", "only with --urdf"});

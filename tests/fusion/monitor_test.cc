@@ -68,27 +68,14 @@ void RunScene(const robot::Model& model, const perception::SensorRig& rig,
     const kernels::VoxelGrid& grid = result.map.grid;
     tally.reported_obstacle += result.map.Count(CellState::kObstacle);
     tally.free += result.map.Count(CellState::kFree);
-    for (const perception::WorldObject& object : world.objects) {
-      const perception::Aabb bounds = perception::ObjectBounds(object, t);
-      int lo[3], hi[3];
-      for (int a = 0; a < 3; ++a) {
-        lo[a] = std::isfinite(bounds.lo[a]) ? std::max(0, grid.Coordinate(bounds.lo[a], a)) : 0;
-        hi[a] = std::isfinite(bounds.hi[a]) ? std::min(grid.dims[a] - 1, grid.Coordinate(bounds.hi[a], a))
-                                            : grid.dims[a] - 1;
-      }
-      for (int k = lo[2]; k <= hi[2]; ++k)
-      for (int j = lo[1]; j <= hi[1]; ++j)
-      for (int i = lo[0]; i <= hi[0]; ++i) {
-        const std::int64_t c = grid.Index(i, j, k);
-        const CellState state = result.map.states[c];
-        if (state == CellState::kOutside) continue;
-        if (!perception::CellIntersects(grid, c, object, t)) continue;
-        ++tally.true_obstacle;
-        if (state == CellState::kFree) {
-          ++tally.false_free;
-          ADD_FAILURE() << "false free: cell " << c << " at " << grid.Centre(c).transpose() << " meets '"
-                        << object.name << "' at t = " << t;
-        }
+    const std::vector<std::uint8_t> truth = perception::TrueObstacleCells(grid, world, t);
+    for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
+      const CellState state = result.map.states[c];
+      if (!truth[c] || state == CellState::kOutside) continue;
+      ++tally.true_obstacle;
+      if (state == CellState::kFree) {
+        ++tally.false_free;
+        ADD_FAILURE() << "false free: cell " << c << " at " << grid.Centre(c).transpose() << " at t = " << t;
       }
     }
     for (const SpherePair& p : result.pairs) tally.robot_pairs += p.obstacle >= 0;

@@ -1,5 +1,7 @@
 #include "fusion/octree_export.h"
 
+#include <map>
+
 #include <gtest/gtest.h>
 #include <octomap/ColorOcTree.h>
 #include <octomap/OcTree.h>
@@ -66,13 +68,26 @@ TEST_F(OctreeTest, EveryCellOctoMapMarksOccupiedIsObstacle) {
     const Eigen::Vector3d& o = (*origins_)[s];
     const perception::Sensor& sensor = rig_->sensors[s];
     const perception::LabelledFrame& labelled = result_->labelled[s];
+    // The rig's floor plane z = 0: a return within 5 σ of it along its ray,
+    // projected on the vertical, is floor, and so is a lone non-floor return
+    // between two floor returns in its row (sensor_volume.cc). Both are fed
+    // the same obstacles.
+    std::map<int, bool> floor;  // obstacle ray → floor return
     for (size_t k = 0; k < labelled.obstacle_points_W.size(); ++k) {
       const Eigen::Vector3f& p = labelled.obstacle_points_W[k];
-      // The rig's floor plane z = 0: a return within 3 σ of it along its
-      // ray, projected on the vertical, is floor (both are fed the same
-      // obstacles).
       const double value = (*frames_)[s].values[labelled.obstacle_rays[k]];
-      if (p.z() < 3 * sensor.noise.Sigma(value) * std::abs(p.z() - o.z()) / value) continue;
+      floor[labelled.obstacle_rays[k]] = p.z() < 5 * sensor.noise.Sigma(value) * std::abs(p.z() - o.z()) / value;
+    }
+    const auto floor_return = [&](int ray) {
+      const auto it = floor.find(ray);
+      return it != floor.end() && it->second;
+    };
+    for (size_t k = 0; k < labelled.obstacle_points_W.size(); ++k) {
+      const int ray = labelled.obstacle_rays[k];
+      const int u = ray % sensor.width();
+      const bool lone = u > 0 && u + 1 < sensor.width() && floor_return(ray - 1) && floor_return(ray + 1);
+      if (floor_return(ray) || lone) continue;
+      const Eigen::Vector3f& p = labelled.obstacle_points_W[k];
       cloud.push_back(p.x(), p.y(), p.z());
     }
     tree.insertPointCloud(cloud, octomap::point3d(o.x(), o.y(), o.z()), rig_->sensors[s].max_range);
