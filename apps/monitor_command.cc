@@ -4,6 +4,8 @@
 // counts and per-stage timings.
 
 #include <algorithm>
+#include <deque>
+#include <optional>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -14,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "perception/joint_track.h"
 #include "bench/harness.h"
 #include "fusion/monitor.h"
 #include "fusion/octree_export.h"
@@ -74,7 +77,6 @@ void RunMonitor(const MonitorArgs& args) {
   fusion::Monitor monitor(model, rig, robot, monitor_options);
 
   std::vector<perception::DepthFrame> frames(rig.sensors.size());
-  Eigen::VectorXd q = model.home;
   std::map<std::string, long> unknown_joints;
   fusion::MonitorResult result;
   perception::RecordedMessage message;
@@ -99,21 +101,21 @@ void RunMonitor(const MonitorArgs& args) {
   report.title = "Vigil replay: " + args.recording;
   report.distance_label = "Minimum robot-obstacle sphere distance (from the map)";
   robot::Data data(model);
-  while (reader->Next(message)) {
-    if (message.kind == perception::RecordedMessage::Kind::kJointState) {
-      for (size_t i = 0; i < message.joints.names.size(); ++i) {
-        const int d = model.FindDof(message.joints.names[i]);
-        if (d < 0) {
-          ++unknown_joints[message.joints.names[i]];
-        } else {
-          q[d] = message.joints.positions[i];
-        }
-      }
-      continue;
-    }
-    const double now = message.frame.stamp_s;
-    frames[message.frame.sensor] = std::move(message.frame);
-    monitor.Step(frames, q, now, result);
+  // Frames wait for the joint state after their stamp, and are filtered
+  // and placed with the joint state interpolated there (equal stamps: that
+  // joint state). Frames after the last joint state, or while more than
+  // kMaxPending wait, take the latest joint state: counted.
+  perception::JointTrack track(model);
+  std::deque<perception::DepthFrame> pending;
+  constexpr size_t kMaxPending = 64;
+  long held_frames = 0;
+  std::vector<Eigen::VectorXd> frame_q(rig.sensors.size());
+  const auto process = [&](perception::DepthFrame frame, const Eigen::VectorXd& q) {
+    const double now = frame.stamp_s;
+    const int sensor = frame.sensor;
+    frames[sensor] = std::move(frame);
+    frame_q[sensor] = q;
+    monitor.Step(frames, q, now, result, &frame_q);
     ++steps;
     obstacle_cells.push_back(static_cast<double>(result.map.Count(fusion::CellState::kObstacle)));
     free_cells.push_back(static_cast<double>(result.map.Count(fusion::CellState::kFree)));
@@ -162,7 +164,45 @@ void RunMonitor(const MonitorArgs& args) {
       name << "frame_" << std::setw(6) << std::setfill('0') << steps << ".ot";
       fusion::WriteOctree(result.map, fs::path(args.out) / name.str());
     }
+  };
+  // Processes the waiting frames the joint states cover, in stamp order;
+  // with `all`, every one (the latest joint state for the rest).
+  const auto flush = [&](bool all) {
+    std::stable_sort(pending.begin(), pending.end(),
+                     [](const perception::DepthFrame& a, const perception::DepthFrame& b) { return a.stamp_s < b.stamp_s; });
+    while (!pending.empty()) {
+      std::optional<Eigen::VectorXd> q = track.At(pending.front().stamp_s);
+      const auto latest = track.Latest();
+      if (!q && latest && pending.front().stamp_s < latest->first) q = track.At(latest->first);  // older than kept
+      if (!q) {
+        if (!all && pending.size() <= kMaxPending) break;
+        q = latest ? latest->second : model.home;
+        ++held_frames;
+      }
+      perception::DepthFrame frame = std::move(pending.front());
+      pending.pop_front();
+      process(std::move(frame), *q);
+    }
+  };
+  Eigen::VectorXd q_joints = model.home;
+  while (reader->Next(message)) {
+    if (message.kind == perception::RecordedMessage::Kind::kJointState) {
+      for (size_t i = 0; i < message.joints.names.size(); ++i) {
+        const int d = model.FindDof(message.joints.names[i]);
+        if (d < 0) {
+          ++unknown_joints[message.joints.names[i]];
+        } else {
+          q_joints[d] = message.joints.positions[i];
+        }
+      }
+      track.Add(message.joints.stamp_s, q_joints);
+      flush(false);
+      continue;
+    }
+    pending.push_back(std::move(message.frame));
+    flush(false);
   }
+  flush(true);
   if (steps == 0) throw InputError(args.recording + ": no usable frames to monitor");
   fusion::WriteOctree(result.map, fs::path(args.out) / "last.ot");
   fusion::WriteOctree(result.map, fs::path(args.out) / "last.bt");
@@ -182,6 +222,9 @@ void RunMonitor(const MonitorArgs& args) {
                                   {"messages", st.messages}, {"skipped", skipped}});
   }
   summary["joint_states"] = reader->stats().joint_states.frames;
+  // Frames placed with the latest joint state for want of one after their
+  // stamp (the rest: interpolated at their stamps).
+  summary["frames_with_held_joint_state"] = held_frames;
   summary["unknown_joint_names"] = unknown_joints;
   summary["obstacle_cells"] = Stats(obstacle_cells);
   summary["obstacle_cells"]["last"] = obstacle_cells.back();

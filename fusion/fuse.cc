@@ -385,6 +385,18 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
         }
       }
     });
+    // A block reaching past the grid's high sides or top holds space outside
+    // the grid, where an obstacle may be: a seed (else its distance would be
+    // measured to the block grid's sides, up to f − 1 cells too far).
+    tbb::parallel_for(0, blocks.dims[2], [&](int kb) {
+      for (int jb = 0; jb < blocks.dims[1]; ++jb) {
+        for (int ib = 0; ib < blocks.dims[0]; ++ib) {
+          if ((ib + 1) * f > grid.dims[0] || (jb + 1) * f > grid.dims[1] || (kb + 1) * f > grid.dims[2]) {
+            seeds[blocks.Index(ib, jb, kb)] = 1;
+          }
+        }
+      }
+    });
     std::vector<float> block_distance;
     BoxDistanceToSeeds(blocks, seeds, /*open_sides=*/true, block_distance);
     distance.resize(num_cells);

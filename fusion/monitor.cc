@@ -56,7 +56,7 @@ kernels::VoxelGrid Monitor::GridAround(const robot::Data& data) const {
 }
 
 void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eigen::VectorXd& q,
-                   double now_s, MonitorResult& out) {
+                   double now_s, MonitorResult& out, const std::vector<Eigen::VectorXd>* frame_q) {
   const auto start = Clock::now();
   const int num_sensors = static_cast<int>(rig_.sensors.size());
   VIGIL_DEMAND(static_cast<int>(frames.size()) == num_sensors, "one frame slot per sensor");
@@ -77,25 +77,82 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
   out.labelled.resize(num_sensors);
   out.volumes.resize(num_sensors);
   std::vector<double> filter_ms(num_sensors, 0.0), classify_ms(num_sensors, 0.0);
-  tbb::parallel_for(0, num_sensors, [&](int s) {
-    SensorVolume& volume = out.volumes[s];
-    if (frames[s].values.empty()) {
-      volume.sensor = s;
-      volume.stamp_s = -std::numeric_limits<double>::infinity();
-      volume.cells.assign(grid.num_cells(), CellClass::kUnseen);
-      return;
+  // Which sensors' frames were taken at another joint state than q: each is
+  // filtered and placed with its own (eq. the robot where the frame saw it).
+  if (frame_q) VIGIL_DEMAND(static_cast<int>(frame_q->size()) == num_sensors, "one frame joint state per sensor");
+  const auto own_q = [&](int s) {
+    return frame_q && (*frame_q)[s].size() > 0 && (*frame_q)[s] != q;
+  };
+  const bool per_frame = frame_q && [&] {
+    for (int s = 0; s < num_sensors; ++s) {
+      if (!frames[s].values.empty() && own_q(s)) return true;
     }
-    const Eigen::Isometry3d X_WS = perception::SensorPose(rig_.sensors[s], data_);
+    return false;
+  }();
+  if (frame_q) {
+    for (int s = 0; s < num_sensors; ++s) {
+      if ((*frame_q)[s].size() > 0 && ((*frame_q)[s].size() != model_.num_dofs() || !(*frame_q)[s].allFinite())) {
+        throw InputError("monitor: sensor '" + rig_.sensors[s].name + "': its frame's joint state is not " +
+                         std::to_string(model_.num_dofs()) + " finite values");
+      }
+    }
+  }
+  const auto classify = [&](int s) {
     auto ts = Clock::now();
-    filter_.Apply(frames[s], X_WS, robot_, data_, out.labelled[s]);
-    filter_ms[s] = MsSince(ts);
-    ts = Clock::now();
-    ClassifyOptions classify = options_.classify;
-    classify.floor_z_m = grid.origin_W.z();  // the grid's lowest face
-    if (!std::isfinite(classify.floor_plane_z_m)) classify.floor_plane_z_m = rig_.floor_z_m;
-    ClassifyCells(rig_.sensors[s], frames[s], out.labelled[s], grid, &close, classify, scratch_[s], volume);
+    ClassifyOptions options = options_.classify;
+    options.floor_z_m = grid.origin_W.z();  // the grid's lowest face
+    if (!std::isfinite(options.floor_plane_z_m)) options.floor_plane_z_m = rig_.floor_z_m;
+    ClassifyCells(rig_.sensors[s], frames[s], out.labelled[s], grid, &close, options, scratch_[s], out.volumes[s]);
     classify_ms[s] = MsSince(ts);
-  });
+  };
+  const auto empty = [&](int s) {
+    if (!frames[s].values.empty()) return false;
+    SensorVolume& volume = out.volumes[s];
+    volume.sensor = s;
+    volume.stamp_s = -std::numeric_limits<double>::infinity();
+    volume.cells.assign(grid.num_cells(), CellClass::kUnseen);
+    return true;
+  };
+  if (!per_frame) {
+    // Every frame at q: each sensor's filter and classification in one task.
+    tbb::parallel_for(0, num_sensors, [&](int s) {
+      if (empty(s)) return;
+      const Eigen::Isometry3d X_WS = perception::SensorPose(rig_.sensors[s], data_);
+      auto ts = Clock::now();
+      filter_.Apply(frames[s], X_WS, robot_, data_, out.labelled[s]);
+      filter_ms[s] = MsSince(ts);
+      classify(s);
+    });
+  } else {
+    // Frames at their own joint states: the robot's one Embree scene is moved
+    // to each in turn for the self-filter (sensors sharing a joint state run
+    // together), then every frame is classified in parallel.
+    std::vector<int> pending;
+    for (int s = 0; s < num_sensors; ++s) {
+      if (!empty(s)) pending.push_back(s);
+    }
+    robot::Data frame_data(model_);
+    while (!pending.empty()) {
+      const Eigen::VectorXd q_s = own_q(pending.front()) ? (*frame_q)[pending.front()] : q;
+      std::vector<int> group, rest;
+      for (const int s : pending) ((own_q(s) ? (*frame_q)[s] : q) == q_s ? group : rest).push_back(s);
+      robot::ForwardKinematics(model_, frame_data, q_s);
+      robot::ComputeSphereCentres(model_, frame_data);
+      robot_.Update(frame_data);
+      tbb::parallel_for(0, static_cast<int>(group.size()), [&](int g) {
+        const int s = group[g];
+        const Eigen::Isometry3d X_WS = perception::SensorPose(rig_.sensors[s], frame_data);
+        auto ts = Clock::now();
+        filter_.Apply(frames[s], X_WS, robot_, frame_data, out.labelled[s]);
+        filter_ms[s] = MsSince(ts);
+      });
+      pending = std::move(rest);
+    }
+    robot_.Update(data_);  // back at q, as Step leaves it
+    tbb::parallel_for(0, num_sensors, [&](int s) {
+      if (!frames[s].values.empty()) classify(s);
+    });
+  }
   // Sensors run concurrently: report the summed work of each stage.
   out.timings.self_filter = 0;
   out.timings.classification = 0;

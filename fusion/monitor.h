@@ -94,11 +94,17 @@ class Monitor {
   kernels::VoxelGrid GridAround(const robot::Data& data) const;
 
   /// One step: `frames` holds the latest frame of each sensor (index =
-  /// sensor; frames[s].sensor == s), `q` the joint state, `now_s` the time.
-  /// Sensors without a frame (values empty) contribute nothing.
-  /// @throws InputError for a frame that does not match its sensor.
+  /// sensor; frames[s].sensor == s), `q` the joint state at now_s, `now_s`
+  /// the time. Sensors without a frame (values empty) contribute nothing.
+  /// `frame_q` (optional, one per sensor; empty entries: q) is the joint
+  /// state at each frame's stamp: the frame is filtered and placed with it
+  /// (a mounted camera's frame taken 40 ms ago, while the base drove, saw
+  /// the world from where the robot was then). The robot's volume, the
+  /// reachability grid and the pairs use q.
+  /// @throws InputError for a frame that does not match its sensor, or a
+  ///   frame joint state of the wrong size.
   void Step(const std::vector<perception::DepthFrame>& frames, const Eigen::VectorXd& q,
-            double now_s, MonitorResult& out);
+            double now_s, MonitorResult& out, const std::vector<Eigen::VectorXd>* frame_q = nullptr);
 
   const robot::Data& data() const { return data_; }
   const ReachabilityGrid* reachability() const { return reach_.get(); }

@@ -13,6 +13,7 @@ add_library(vigil_perception
   pcd_reader.cc
   ray_tiles.cc
   recording.cc
+  joint_track.cc
   self_filter.cc
   sensor.cc
   sensor_yaml.cc

@@ -58,19 +58,22 @@ AuditResult RunAudit(const robot::Model& model, const perception::SensorRig& rig
     throw InputError("audit: the joint state needs " + std::to_string(model.num_dofs()) + " finite values");
   }
   // The base's x and y joints, which base_velocity moves (omni bases).
-  int base_x = -1, base_y = -1;
+  int base_x = -1, base_y = -1, base_yaw = -1;
   for (int d = 0; d < model.num_dofs(); ++d) {
     if (model.dofs[d].name.find("base_x") != std::string::npos) base_x = d;
     if (model.dofs[d].name.find("base_y") != std::string::npos) base_y = d;
+    if (model.dofs[d].name.find("base_yaw") != std::string::npos) base_yaw = d;
   }
-  if (!options.base_velocity_mps.isZero() && (base_x < 0 || base_y < 0)) {
-    throw InputError("audit: --base-velocity needs a robot with base_x and base_y joints");
+  if ((!options.base_velocity_mps.isZero() || options.base_yaw_rate_rps != 0) &&
+      (base_x < 0 || base_y < 0 || base_yaw < 0)) {
+    throw InputError("audit: --base-velocity needs a robot with base_x, base_y and base_yaw joints");
   }
   const auto q_at = [&](double t) {
     Eigen::VectorXd q = q0;
-    if (base_x >= 0 && base_y >= 0) {
+    if (base_x >= 0 && base_y >= 0 && base_yaw >= 0) {
       q[base_x] += options.base_velocity_mps.x() * (t - options.t0_s);
       q[base_y] += options.base_velocity_mps.y() * (t - options.t0_s);
+      q[base_yaw] += options.base_yaw_rate_rps * (t - options.t0_s);
     }
     return q;
   };
@@ -114,7 +117,11 @@ AuditResult RunAudit(const robot::Model& model, const perception::SensorRig& rig
       }
     }
     scene.SetTime(t);
-    monitor.Step(frames, q_at(t), t, result);
+    // Each frame placed with the joint state at its stamp (the monitor's
+    // stamp rule), unless the audit is told to check the wrong placement.
+    const std::vector<Eigen::VectorXd> frame_q(num_sensors, options.place_at_step_time ? Eigen::VectorXd()
+                                                                                       : q_at(stamp));
+    monitor.Step(frames, q_at(t), t, result, &frame_q);
     const fusion::ObstacleMap& map = result.map;
     const kernels::VoxelGrid& grid = map.grid;
     ++audit.steps;

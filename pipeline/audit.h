@@ -47,11 +47,15 @@ struct AuditOptions {
   /// Platform velocity in the world frame [m/s] (x, y): the base joints
   /// move by it each step (a robot driving past the world).
   Eigen::Vector2d base_velocity_mps = Eigen::Vector2d::Zero();
+  double base_yaw_rate_rps = 0.0;  ///< And turns at this rate [rad/s].
   /// Covered sensors: the fraction of rows (from the top) without a return.
   std::map<std::string, double> blind;
   /// Sensors that send nothing from this world time on.
   std::map<std::string, double> stale_after_s;
   double latency_s = 0.0;  ///< Frames are this much older than the joint state.
+  /// Place every frame with the joint state at the step's time instead of
+  /// its stamp (the wrong rule, to show what it costs; tests).
+  bool place_at_step_time = false;
   double dropout = 0.0;    ///< Extra probability that a ray loses its return.
   bool noise = true;
   std::uint64_t seed = 1;

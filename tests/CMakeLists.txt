@@ -37,6 +37,7 @@ target_link_libraries(vigil_test_bag_writer PRIVATE RosbagStorage::RosbagStorage
 
 vigil_add_test(perception_test
   SOURCES
+    perception/joint_track_test.cc
     perception/recording_test.cc
     perception/self_filter_test.cc
     perception/sensor_test.cc

@@ -6,6 +6,7 @@
 
 #include "perception/sensor_yaml.h"
 #include "perception/simulator.h"
+#include "robot/errors.h"
 #include "robot/loader.h"
 #include "perception/world_truth.h"
 #include "tests/test_utils.h"
@@ -80,6 +81,70 @@ void RunScene(const robot::Model& model, const perception::SensorRig& rig,
     }
     for (const SpherePair& p : result.pairs) tally.robot_pairs += p.obstacle >= 0;
   }
+}
+
+// A frame is filtered and placed with the joint state at its stamp: the
+// cameras' frames were taken with the arm 0.3 rad further round on joints
+// 1 and 2 than the joint state at the step (0.2 s at 1.5 rad/s). With
+// their own joint states, the self-filter finds the arm where it was seen;
+// with the step's (the landed rule: the latest joint state), it misses
+// much of it, as on the real xArm7 recording (recall 0.86 → 0.35).
+// Catches: Monitor::Step ignoring the frames' joint states.
+TEST(MonitorTest, FramesAreFilteredAtTheirOwnJointState) {
+  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT);
+  const perception::SensorRig rig =
+      perception::LoadSensorRig(VIGIL_DATA_DIR "/sensors/omni_iiwa14_rig.yaml", model);
+  const raycast::Device device;
+  raycast::RobotScene robot(device, model);
+  const testing::TempDir dir;
+  perception::WorldScene scene(device, perception::LoadWorld(dir.Write("w.yaml",
+      "objects:\n  - {name: floor, plane: {normal: [0, 0, 1]}}\n")));
+  Eigen::VectorXd q_then = model.home;
+  q_then[4] += 0.6;  // iiwa_joint_2: the arm leans forward into the cameras' view
+  Eigen::VectorXd q_now = q_then;
+  q_now[3] += 0.3;
+  q_now[4] += 0.3;
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, q_then);
+  robot.Update(data);
+  std::vector<perception::DepthFrame> frames(rig.sensors.size());
+  std::vector<std::vector<std::int32_t>> truth(rig.sensors.size());
+  for (int s = 0; s < static_cast<int>(rig.sensors.size()); ++s) {
+    perception::SimulatedFrame sim =
+        perception::SimulateFrame(rig, s, perception::SensorPose(rig.sensors[s], data), scene, robot, 1.0, 1);
+    frames[s] = std::move(sim.frame);
+    truth[s] = std::move(sim.truth);
+  }
+  Monitor monitor(model, rig, robot, MonitorOptions{});
+  MonitorResult result;
+  const auto recall = [&]() {
+    long robot_rays = 0, found = 0;
+    for (size_t s = 0; s < rig.sensors.size(); ++s) {
+      for (size_t i = 0; i < truth[s].size(); ++i) {
+        if (truth[s][i] != perception::kTruthRobot || std::isnan(frames[s].values[i])) continue;
+        ++robot_rays;
+        const perception::PixelLabel l = result.labelled[s].labels[i];
+        found += l == perception::PixelLabel::kRobot || l == perception::PixelLabel::kRobotShadow;
+      }
+    }
+    EXPECT_GT(robot_rays, 5000);
+    return static_cast<double>(found) / std::max(1L, robot_rays);
+  };
+  const std::vector<Eigen::VectorXd> frame_q(rig.sensors.size(), q_then);
+  monitor.Step(frames, q_now, 1.0, result, &frame_q);
+  const double right = recall();
+  for (size_t s = 0; s < rig.sensors.size(); ++s) {
+    EXPECT_TRUE(result.labelled[s].X_WS.isApprox(perception::SensorPose(rig.sensors[s], data)));
+  }
+  monitor.Step(frames, q_now, 1.0, result);
+  const double wrong = recall();
+  EXPECT_GT(right, 0.95);
+  EXPECT_LT(wrong, right - 0.2);
+  std::printf("self-filter recall of the arm: %.3f with the frames' joint states, %.3f with the step's\n", right,
+              wrong);
+  // A frame joint state of the wrong size is an error, not a guess.
+  const std::vector<Eigen::VectorXd> bad(rig.sensors.size(), Eigen::VectorXd::Zero(3));
+  EXPECT_THROW(monitor.Step(frames, q_now, 1.0, result, &bad), InputError);
 }
 
 TEST(MonitorTest, NoFalseFreeCellsOverNoisyFramesOfSeveralScenes) {

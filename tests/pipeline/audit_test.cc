@@ -167,6 +167,28 @@ TEST_F(AuditTest, APersonInTheRobotsShadowIsVisible) {
   EXPECT_EQ(r.invisible_obstacle_cells, 0);
 }
 
+// (f) The platform drives at 1 m/s and turns at 1 rad/s; every frame is
+// 40 ms older than the joint state, and is placed with the joint state at
+// its stamp. (Placed with the step's joint state instead, this world shows
+// no false-free cell either: an old frame's free space is eroded by
+// v_h·age, which covers the platform's own motion. The stamp rule's
+// mutation check is MonitorTest.FramesAreFilteredAtTheirOwnJointState.)
+TEST_F(AuditTest, FramesArePlacedWithTheJointStateAtTheirStamp) {
+  const perception::World world = World(
+      std::string(kPerson) + "  - {name: crate, box: {size: [0.4, 0.4, 1.0]}, xyz: [2.4, -0.6, 0.5]}\n"
+                             "  - {name: pillar, capsule: {p0: [0, 0, 0], p1: [0, 0, 2.0], radius: 0.1}, "
+                             "xyz: [1.2, 2.0, 0]}\n");
+  AuditOptions options;
+  options.steps = 12;
+  options.base_velocity_mps << 1.0, 0.0;
+  options.base_yaw_rate_rps = 1.0;
+  options.latency_s = 0.04;
+  const AuditResult r = Audit(world, options);
+  EXPECT_GT(r.true_obstacle_cells, 50);
+  EXPECT_EQ(r.false_free_cells, 0);
+  EXPECT_EQ(r.invisible_obstacle_cells, 0);
+}
+
 // (g) Only the floor: its returns, noisy upwards, are floor, not obstacles
 // (the landed code filled the grid's bottom layer: 1 788 obstacle cells in
 // a world of floor and a ball). The grid starts at the floor here, so the

@@ -1,0 +1,47 @@
+#include "perception/joint_track.h"
+
+#include <cmath>
+#include <numbers>
+
+namespace vigil::perception {
+
+JointTrack::JointTrack(const robot::Model& model, double keep_s) : model_(model), keep_s_(keep_s) {}
+
+bool JointTrack::Add(double stamp_s, const Eigen::VectorXd& q) {
+  if (!std::isfinite(stamp_s) || q.size() != model_.num_dofs()) return false;
+  if (!samples_.empty() && stamp_s < samples_.back().first) return false;
+  if (!samples_.empty() && stamp_s == samples_.back().first) {
+    samples_.back().second = q;  // the later message of one stamp wins
+  } else {
+    samples_.emplace_back(stamp_s, q);
+  }
+  while (samples_.size() > 2 && samples_.front().first < stamp_s - keep_s_) samples_.pop_front();
+  return true;
+}
+
+std::optional<Eigen::VectorXd> JointTrack::At(double t_s) const {
+  if (samples_.empty() || !(t_s >= samples_.front().first) || t_s > samples_.back().first) return std::nullopt;
+  // The first sample at or after t_s.
+  size_t b = 0;
+  while (samples_[b].first < t_s) ++b;
+  if (samples_[b].first == t_s || b == 0) return samples_[b].second;
+  const auto& [t0, q0] = samples_[b - 1];
+  const auto& [t1, q1] = samples_[b];
+  const double a = (t_s - t0) / (t1 - t0);
+  Eigen::VectorXd q = q0;
+  for (int d = 0; d < q.size(); ++d) {
+    double delta = q1[d] - q0[d];
+    const robot::Dof& dof = model_.dofs[d];
+    const bool continuous = dof.type == robot::DofType::kRevolute && !std::isfinite(dof.q_min) && !std::isfinite(dof.q_max);
+    if (continuous) delta = std::remainder(delta, 2 * std::numbers::pi);
+    q[d] = q0[d] + a * delta;
+  }
+  return q;
+}
+
+std::optional<std::pair<double, Eigen::VectorXd>> JointTrack::Latest() const {
+  if (samples_.empty()) return std::nullopt;
+  return samples_.back();
+}
+
+}  // namespace vigil::perception

@@ -1,0 +1,42 @@
+#pragma once
+/// @file
+/// The joint state at any time of a recording: frames are filtered and
+/// placed with the joint state interpolated at their own stamps, not with
+/// the latest one (a frame and a joint state of equal stamps: that joint
+/// state). Linear in every joint between the two samples around the time;
+/// continuous joints (no limits) take the shorter way round.
+
+#include <deque>
+#include <optional>
+#include <utility>
+
+#include <Eigen/Core>
+
+#include "robot/model.h"
+
+namespace vigil::perception {
+
+class JointTrack {
+ public:
+  /// @param keep_s samples older than the newest by more than this are dropped.
+  explicit JointTrack(const robot::Model& model, double keep_s = 5.0);
+
+  /// Adds the joint state q at stamp_s (stamps must not go back: an older
+  /// sample is ignored and false returned).
+  bool Add(double stamp_s, const Eigen::VectorXd& q);
+
+  /// The joint state at t_s: interpolated between the samples around it,
+  /// or the sample at t_s; nullopt when t_s lies after the newest sample
+  /// (wait for the next one) or before the oldest kept.
+  std::optional<Eigen::VectorXd> At(double t_s) const;
+
+  /// The newest sample (nullopt before the first).
+  std::optional<std::pair<double, Eigen::VectorXd>> Latest() const;
+
+ private:
+  const robot::Model& model_;
+  double keep_s_;
+  std::deque<std::pair<double, Eigen::VectorXd>> samples_;
+};
+
+}  // namespace vigil::perception
