@@ -12,27 +12,33 @@
 
 namespace vigil::fusion {
 
+namespace {
+
+// A bound on the distance from joint d's axis (through its frame origin)
+// to any point of sphere s, in any configuration: the fixed offsets between
+// the joint frames down to the sphere's link, the prismatic travel in
+// between, and |centre| + radius (triangle inequality).
+double ReachFromJoint(const robot::Model& model, int s, int d) {
+  const robot::Sphere& sphere = model.spheres[s];
+  double reach = sphere.p_LC.norm() + sphere.radius;
+  for (int l = sphere.link; l != model.dofs[d].link; l = model.links[l].parent) {
+    const robot::Link& link = model.links[l];
+    reach += link.p_PJ.norm();
+    if (link.dof >= 0 && model.dofs[link.dof].type == robot::DofType::kPrismatic) {
+      reach += std::max(std::abs(model.dofs[link.dof].q_min), std::abs(model.dofs[link.dof].q_max));
+    }
+  }
+  return reach;
+}
+
+}  // namespace
+
 std::vector<double> SphereSpeedBounds(const robot::Model& model) {
   std::vector<double> speed(model.num_spheres(), 0.0);
   for (int s = 0; s < model.num_spheres(); ++s) {
-    const robot::Sphere& sphere = model.spheres[s];
-    for (const int d : model.links[sphere.link].support) {
+    for (const int d : model.links[model.spheres[s].link].support) {
       const robot::Dof& dof = model.dofs[d];
-      if (dof.type == robot::DofType::kPrismatic) {
-        speed[s] += dof.v_max;
-        continue;
-      }
-      // Distance bound from joint d's axis (through its frame origin) to any
-      // point of the sphere, in any configuration.
-      double reach = sphere.p_LC.norm() + sphere.radius;
-      for (int l = sphere.link; l != dof.link; l = model.links[l].parent) {
-        const robot::Link& link = model.links[l];
-        reach += link.p_PJ.norm();
-        if (link.dof >= 0 && model.dofs[link.dof].type == robot::DofType::kPrismatic) {
-          reach += std::max(std::abs(model.dofs[link.dof].q_min), std::abs(model.dofs[link.dof].q_max));
-        }
-      }
-      speed[s] += dof.v_max * reach;
+      speed[s] += dof.type == robot::DofType::kPrismatic ? dof.v_max : dof.v_max * ReachFromJoint(model, s, d);
     }
   }
   return speed;
@@ -55,6 +61,14 @@ ReachabilityGrid::ReachabilityGrid(const robot::Model& model, const kernels::Vox
   inverse_speed_.resize(speed_.size());
   for (size_t s = 0; s < speed_.size(); ++s) {
     inverse_speed_[s] = speed_[s] > 0 ? 1.0 / speed_[s] : std::numeric_limits<double>::infinity();
+  }
+  // A planar base: x and y prismatic along the world axes, then yaw about
+  // world z (robot/model.h). Every sphere stays within ReachFromJoint(yaw)
+  // of the yaw axis, and the axis moves at most √(v_x² + v_y²).
+  if (robot::HasPlanarBase(model.base) && model.num_dofs() >= 3) {
+    base_yaw_dof_ = 2;
+    for (int s = 0; s < model.num_spheres(); ++s) base_reach_ = std::max(base_reach_, ReachFromJoint(model, s, 2));
+    base_speed_ = std::hypot(model.dofs[0].v_max, model.dofs[1].v_max);
   }
 }
 
@@ -163,6 +177,34 @@ void ReachabilityGrid::Update(const robot::Data& data) {
         }
       }
     }
+  });
+  if (base_yaw_dof_ < 0) return;
+  // The base's bound, a second lower bound: no robot point is farther than
+  // base_reach_ from the yaw axis, which moves at most base_speed_, so a
+  // block at horizontal distance ρ from the axis (less its horizontal half
+  // diagonal) is reached no sooner than (ρ − base_reach_) / base_speed_.
+  // min_s max(a_s, b_s) ≥ max(min_s a_s, min_s b_s): the larger of the two
+  // bounds is a lower bound too. (The arm's lever-arm sum alone reached the
+  // whole 6 × 6 m grid within 0.5 s.)
+  const Eigen::Vector3d axis = data.p_WL[model_.dofs[base_yaw_dof_].link];
+  const double half = 0.5 * std::sqrt(2.0) * blocks_.resolution_m;
+  const double inverse_base = base_speed_ > 0 ? 1.0 / base_speed_ : std::numeric_limits<double>::infinity();
+  // One column of blocks shares ρ: the bound per (i, j), then every layer.
+  const int nx = blocks_.dims[0], ny = blocks_.dims[1];
+  std::vector<float> column(static_cast<size_t>(nx) * ny);
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      const Eigen::Vector3d c = blocks_.Centre(i, j, 0);
+      const double rho = std::hypot(c.x() - axis.x(), c.y() - axis.y());
+      // Float, and 10 µm less, as the sphere bound (a lower bound still).
+      column[i + static_cast<size_t>(nx) * j] =
+          static_cast<float>(TimeInv(rho - half - base_reach_ - 1e-5, inverse_base));
+    }
+  }
+  tbb::parallel_for(0, blocks_.dims[2], [&](int k) {
+    float* __restrict t = &block_times_[blocks_.Index(0, 0, k)];
+    const float* __restrict b = column.data();
+    for (size_t c = 0; c < column.size(); ++c) t[c] = std::max(t[c], b[c]);
   });
 }
 

@@ -19,7 +19,12 @@
 /// V_s does not depend on the configuration, so the bound holds along any
 /// motion within the limits (tests/fusion/reachability_test.cc samples
 /// such motions). It is loose for far cells: the arm's sum of joint speeds
-/// times lever arms is large.
+/// times lever arms is large (the whole 6 × 6 × 2.5 m grid within 0.5 s).
+/// A planar base adds a second bound, and each cell takes the larger: no
+/// robot point is farther than R from the base's yaw axis (the same
+/// triangle inequality from the yaw joint), and the axis moves no faster
+/// than √(v_x² + v_y²), so T_min ≥ (ρ − R − horizontal half diagonal) / that
+/// speed, ρ the horizontal distance from the axis.
 ///
 /// Grids finer than `max_cell_m` are evaluated on blocks of f×f×f cells
 /// (f = ⌊max_cell_m / r⌋), and each cell reads its block's time: a block
@@ -83,6 +88,11 @@ class ReachabilityGrid {
   static constexpr int kCoarse = 4;
   std::array<int, 3> coarse_dims_{};
   std::vector<double> inverse_speed_;  // 1 / V_s, +inf where V_s = 0
+  // A planar base: the yaw dof, the farthest any robot point gets from its
+  // axis [m], and the fastest the axis moves [m/s] (Update's second bound).
+  int base_yaw_dof_ = -1;
+  double base_reach_ = 0.0;
+  double base_speed_ = 0.0;
 };
 
 /// V_s for every sphere of the model (see the file comment).

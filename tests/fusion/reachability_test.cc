@@ -125,6 +125,56 @@ TEST(ReachabilityGridTest, AdversarialSweepStaysWithinTheBound) {
   EXPECT_GT(largest_share, 0.4) << largest_share;
 }
 
+// The base's bound: driving diagonally at full speed (√2 m/s) with the arm
+// stretched along the way and turning, every touched cell's bound holds;
+// and the close range prunes (the arm's lever-arm sum alone put the whole
+// 6 × 6 × 2.5 m grid within 0.5 s). Catches: an axis speed below
+// √(v_x² + v_y²), or a reach that leaves out a link's offset.
+TEST(ReachabilityGridTest, TheBaseBoundHoldsAndPrunes) {
+  const robot::Model model = DefaultRobotWithoutMeshes();
+  const kernels::VoxelGrid grid = kernels::VoxelGrid::Centred({0, 0, 1.25}, {6, 6, 2.5}, 0.1);
+  ReachabilityGrid reach(model, grid);
+  robot::Data start(model), moving(model);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(model.num_dofs());
+  q[2] = M_PI / 4;  // facing the diagonal
+  q[4] = 1.5;       // the arm along it
+  robot::ForwardKinematics(model, start, q);
+  robot::ComputeSphereCentres(model, start);
+  reach.Update(start);
+  long within_half = 0, within_one = 0, positive = 0, checks = 0;
+  for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
+    within_half += reach.time(c) <= 0.5f;
+    within_one += reach.time(c) <= 1.0f;
+  }
+  std::printf("cells within 0.5 s: %.1f%%, within 1 s: %.1f%% of the grid\n", 100.0 * within_half / grid.num_cells(),
+              100.0 * within_one / grid.num_cells());
+  EXPECT_LT(within_one, grid.num_cells() * 9 / 10);
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(model.num_dofs());
+  v[0] = model.dofs[0].v_max;
+  v[1] = model.dofs[1].v_max;
+  v[3] = model.dofs[3].v_max * 0.2;  // a slow turn of joint 1, the tip sweeping ahead
+  for (int step = 1; step <= 20; ++step) {
+    const double t = 0.1 * step;
+    robot::ForwardKinematics(model, moving, q + t * v);
+    robot::ComputeSphereCentres(model, moving);
+    for (int s = 0; s < model.num_spheres(); ++s) {
+      const Eigen::Vector3d c = moving.p_WS.col(s);
+      const double r = model.spheres[s].radius;
+      for (int k = std::max(0, grid.Coordinate(c.z() - r, 2)); k <= std::min(grid.dims[2] - 1, grid.Coordinate(c.z() + r, 2)); ++k)
+        for (int j = std::max(0, grid.Coordinate(c.y() - r, 1)); j <= std::min(grid.dims[1] - 1, grid.Coordinate(c.y() + r, 1)); ++j)
+          for (int i = std::max(0, grid.Coordinate(c.x() - r, 0)); i <= std::min(grid.dims[0] - 1, grid.Coordinate(c.x() + r, 0)); ++i) {
+            if (BoxDistance(grid, i, j, k, c) > r) continue;
+            const float bound = reach.time(grid.Index(i, j, k));
+            ++checks;
+            positive += bound > 0.3f;
+            ASSERT_LE(bound, t + 1e-6) << "sphere " << s << " t " << t;
+          }
+    }
+  }
+  EXPECT_GT(checks, 1000);
+  EXPECT_GT(positive, 100);  // not vacuous
+}
+
 TEST(ReachabilityGridTest, TimesGrowWithDistanceAndCoverTheRobot) {
   const robot::Model model = DefaultRobotWithoutMeshes();
   const kernels::VoxelGrid grid = kernels::VoxelGrid::Centred({0, 0, 1.25}, {6, 6, 2.5}, 0.1);
