@@ -1,6 +1,7 @@
 #include "bench/monitoring_bench.h"
 
 #include <octomap/OcTree.h>
+#include <tbb/parallel_for.h>
 #include <tbb/global_control.h>
 
 #include "fusion/monitor.h"
@@ -10,29 +11,77 @@ namespace vigil::bench {
 
 namespace {
 
-// The reference: per sensor, OctoMap key rays from the sensor to each
-// obstacle return (free), the return's key (occupied), and the ray continued
-// to max_range (occluded); fused as Vigil fuses. Returns the obstacle count.
+// Clips the segment a → b to the box [lo, hi] (slab method); false when it
+// misses the box.
+bool ClipSegment(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, Eigen::Vector3d& a, Eigen::Vector3d& b) {
+  double t0 = 0.0, t1 = 1.0;
+  const Eigen::Vector3d d = b - a;
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(d[k]) < 1e-12) {
+      if (a[k] < lo[k] || a[k] > hi[k]) return false;
+      continue;
+    }
+    double u0 = (lo[k] - a[k]) / d[k], u1 = (hi[k] - a[k]) / d[k];
+    if (u0 > u1) std::swap(u0, u1);
+    t0 = std::max(t0, u0);
+    t1 = std::min(t1, u1);
+    if (t0 > t1) return false;
+  }
+  const Eigen::Vector3d a0 = a;
+  a = a0 + t0 * d;
+  b = a0 + t1 * d;
+  return true;
+}
+
+// The reference, built as OctoMap's users build it: per sensor, one key ray
+// per end cell (insertPointCloud's discretize), rays clipped to the grid,
+// the end cell occupied and the ray continued past it to the grid's
+// boundary as occluded; the sensors in parallel on the same threads as
+// Vigil; then a cell is obstacle when some sensor blocks it and no other
+// sensor's rays pass through it. It does less than Vigil: no noise margin,
+// no rays without a return or inside min_range, no robot occlusion, no
+// planar-scan rule, no time (T_A), no close range; it reuses Vigil's
+// self-filtered obstacle returns. Returns the obstacle cells in the grid.
 long ReferencePipeline(const perception::SensorRig& rig, const fusion::MonitorResult& result,
                        const kernels::VoxelGrid& grid) {
-  octomap::OcTree tree(grid.resolution_m);  // only for its key arithmetic
   const int n = static_cast<int>(result.labelled.size());
+  const double r = grid.resolution_m;
+  const Eigen::Vector3d lo = grid.origin_W;
+  const Eigen::Vector3d hi = lo + r * Eigen::Vector3d(grid.dims[0], grid.dims[1], grid.dims[2]);
+  // Slightly inside, so that clipped end points fall in boundary cells.
+  const Eigen::Vector3d lo_in = lo + Eigen::Vector3d::Constant(1e-6), hi_in = hi - Eigen::Vector3d::Constant(1e-6);
   std::vector<octomap::KeySet> free(n), blocked(n);
-  octomap::KeyRay ray;
-  for (int s = 0; s < n; ++s) {
+  tbb::parallel_for(0, n, [&](int s) {
+    octomap::OcTree tree(r);  // only for its key arithmetic
     const perception::LabelledFrame& frame = result.labelled[s];
     const Eigen::Vector3d o = frame.X_WS.translation();
-    const octomap::point3d origin(o.x(), o.y(), o.z());
-    const double max_range = rig.sensors[s].max_range;
+    octomap::KeySet ends;
     for (const Eigen::Vector3f& p : frame.obstacle_points_W) {
-      const octomap::point3d end(p.x(), p.y(), p.z());
-      if (tree.computeRayKeys(origin, end, ray)) free[s].insert(ray.begin(), ray.end());
       octomap::OcTreeKey key;
-      if (tree.coordToKeyChecked(end, key)) blocked[s].insert(key);
-      const octomap::point3d far = origin + (end - origin).normalized() * static_cast<float>(max_range);
-      if (tree.computeRayKeys(end, far, ray)) blocked[s].insert(ray.begin(), ray.end());
+      if (tree.coordToKeyChecked(octomap::point3d(p.x(), p.y(), p.z()), key)) ends.insert(key);
     }
-  }
+    (void)rig;
+    octomap::KeyRay ray;
+    for (const octomap::OcTreeKey& key : ends) {
+      const octomap::point3d e = tree.keyToCoord(key);
+      const Eigen::Vector3d end(e.x(), e.y(), e.z());
+      Eigen::Vector3d a = o, b = end;
+      if (ClipSegment(lo_in, hi_in, a, b) &&
+          tree.computeRayKeys(octomap::point3d(a.x(), a.y(), a.z()), octomap::point3d(b.x(), b.y(), b.z()), ray)) {
+        free[s].insert(ray.begin(), ray.end());
+      }
+      // The end cell and the ray past it, to the grid's boundary.
+      const Eigen::Vector3d beyond = end + (end - o).normalized() * (hi - lo).norm();
+      Eigen::Vector3d c = end, d = beyond;
+      if (ClipSegment(lo_in, hi_in, c, d)) {
+        blocked[s].insert(key);
+        if (tree.computeRayKeys(octomap::point3d(c.x(), c.y(), c.z()), octomap::point3d(d.x(), d.y(), d.z()), ray)) {
+          blocked[s].insert(ray.begin(), ray.end());
+        }
+      }
+    }
+  });
+  octomap::OcTree tree(r);
   octomap::KeySet obstacle;
   for (int s = 0; s < n; ++s) {
     for (const octomap::OcTreeKey& key : blocked[s]) {
