@@ -253,6 +253,7 @@ TEST_F(AuditTest, ANoisySparseScannerNeverFreesTheSurfaceItMeasures) {
   options.steps = 40;
   options.monitor.floor_z_m = 0.1;
   options.monitor.size_m << 9, 9, 2.5;  // the wall inside the grid
+  options.monitor.fusion.close_range_s = 3.0;  // and monitored (the base's reach bound puts it 1.4 s away)
   const AuditResult r = RunAudit(*model_, rig, world, options);
   EXPECT_GT(r.true_obstacle_cells, 100);
   EXPECT_EQ(r.false_free_cells, 0);
