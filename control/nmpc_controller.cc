@@ -121,7 +121,7 @@ int NmpcController::AddUnselectedPairs(const fusion::NearestObstacles& obstacles
       const fusion::ObstacleSphere& sphere = obstacles.obstacles()[o];
       // Case 1 prunes nothing (T_O = 0); the others keep T_O for eq. (23).
       const double t_reach = options_.selection == ObstacleSelection::kCase1 ? 0.0 : sphere.t_reach_s;
-      if (t_reach > k * s.Ts + s.T_safety || sphere.t_arrive_s > k * s.Ts + s.T_safety) continue;
+      if (!ObstacleRowActive(t_reach, sphere.t_arrive_s, k, s)) continue;
       const bool known = std::any_of(nlp.obstacles.begin(), nlp.obstacles.end(), [&](const ObstaclePair& p) {
         return p.robot_sphere == i && p.p_O == sphere.p_W;
       });

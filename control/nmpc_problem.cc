@@ -92,11 +92,7 @@ void NmpcProblem::SetInput(const NmpcInput& input) {
   for (int k = 1; k <= settings_.Np; ++k) {
     for (int p = 0; p < static_cast<int>(input_.obstacles.size()); ++p) {
       const ObstaclePair& pair = input_.obstacles[p];
-      // Eq. (23): a pair constrains step k only if its obstacle is reachable
-      // by then, and (with time in the map) only if an obstacle can be in
-      // its cell by then: T_A − t ≤ k·Ts + T_safety.
-      if (pair.t_reach_s > k * settings_.Ts + settings_.T_safety) continue;
-      if (pair.t_arrive_s > k * settings_.Ts + settings_.T_safety) continue;
+      if (!ObstacleRowActive(pair.t_reach_s, pair.t_arrive_s, k, settings_)) continue;  // eq. (23)
       const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;  // (18)
       candidates_.push_back({k, p, -1, std::min(d_min * d_min, obstacle_now[p]), false});  // (19)
     }

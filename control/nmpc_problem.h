@@ -106,6 +106,15 @@ struct ObstaclePair {
   double t_arrive_s = 0.0;
 };
 
+/// Whether an obstacle with reachability time T_O = t_reach_s and arrival
+/// time T_A − t = t_arrive_s constrains prediction step k: eq. (23), the
+/// robot can reach it by then (T_O ≤ k·Ts + T_safety), and with time in the
+/// map, an obstacle can be in its cell by then (T_A − t ≤ k·Ts + T_safety).
+inline bool ObstacleRowActive(double t_reach_s, double t_arrive_s, int k, const NmpcSettings& s) {
+  const double by = k * s.Ts + s.T_safety;
+  return !(t_reach_s > by) && !(t_arrive_s > by);  // NaN: active (the safe side)
+}
+
 /// What changes every control step.
 struct NmpcInput {
   Eigen::VectorXd q0;  ///< Measured joint positions.

@@ -33,7 +33,7 @@ using SensorBits = std::uint16_t;
 // parallel over lines.
 template <typename Body>
 void ForEachLine(const kernels::VoxelGrid& grid, int axis, const Body& body) {
-  const std::int64_t nx = grid.dims[0], ny = grid.dims[1], nz = grid.dims[2];
+  const std::int64_t nx = grid.dims[0], ny = grid.dims[1];
   const std::int64_t strides[3] = {1, nx, nx * ny};
   const int a = axis == 0 ? 1 : 0, b = axis == 2 ? 1 : 2;  // the two other axes
   const std::int64_t na = grid.dims[a], nb = grid.dims[b];
@@ -44,7 +44,6 @@ void ForEachLine(const kernels::VoxelGrid& grid, int axis, const Body& body) {
       body(ia * strides[a] + ib * strides[b], strides[axis], grid.dims[axis]);
     }
   });
-  (void)nz;
 }
 
 // Box erosion of a 0/1 mask by `radius` cells (a cube of 2·radius + 1),
@@ -69,14 +68,16 @@ void ErodeBox(const kernels::VoxelGrid& grid, int radius, std::vector<std::uint8
 }
 
 // Moves `field` onto `grid` at time now_s: cells new to the grid start at
-// 0 (unknown), and every arrival time is re-based to now_s.
-void MoveField(const kernels::VoxelGrid& grid, double now_s, ArrivalField& field) {
+// 0 (unknown), and every arrival time is re-based to now_s. Returns true
+// when the field starts anew (none yet, another resolution, or time gone
+// backwards): everything unknown.
+bool MoveField(const kernels::VoxelGrid& grid, double now_s, ArrivalField& field) {
   const bool same_resolution = !field.empty() && field.grid.resolution_m == grid.resolution_m;
   if (!same_resolution || !(now_s >= field.time_s)) {
     field.grid = grid;
     field.time_s = now_s;
     field.arrival_s.assign(grid.num_cells(), 0.0f);
-    return;
+    return true;
   }
   if (field.grid.origin_W != grid.origin_W || field.grid.dims != grid.dims) {
     std::array<int, 3> offset;  // cell (i, j, k) of grid is cell (i, j, k) + offset of the old one
@@ -97,10 +98,11 @@ void MoveField(const kernels::VoxelGrid& grid, double now_s, ArrivalField& field
   }
   const float dt = static_cast<float>(now_s - field.time_s);
   field.time_s = now_s;
-  if (dt == 0.0f) return;
+  if (dt == 0.0f) return false;
   float* __restrict a = field.arrival_s.data();
   const std::int64_t n = grid.num_cells();
   for (std::int64_t c = 0; c < n; ++c) a[c] = std::max(0.0f, a[c] - dt);
+  return false;
 }
 
 // Cells the robot's sphere model touches.
@@ -246,11 +248,9 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
     reach.CloseRange(options.close_range_s, own_mask);
     close_mask = &own_mask;
   }
-  // Whether the field starts now (no history): then, if the options allow,
-  // what only the robot hides is taken as free (the start-up check).
-  const bool starting = field.empty() || field.grid.resolution_m != grid.resolution_m || !(now_s >= field.time_s);
-  const bool shadow_clear = starting && options.robot_shadow_clear_at_start;
-  MoveField(grid, now_s, field);
+  // When the field starts now (no history) and the options allow, what only
+  // the robot hides is taken as free (the start-up check).
+  const bool shadow_clear = MoveField(grid, now_s, field) && options.robot_shadow_clear_at_start;
 
   // The sensors that take part: a frame within max_age_s. Each frees cells
   // only where no sensor with a strictly newer frame sees an obstacle

@@ -65,6 +65,19 @@ inline void FloorOutliers(const perception::PixelLabel* label, int n, std::uint8
   }
 }
 
+// The floor test of one return: an obstacle return below `below` (the
+// grid's floor and the sensor), or within k · σ(value) of the floor plane,
+// projected on the vertical (|d_z|, d the ray's world direction per unit
+// value; σ = a + b·(value − c)²). Plain floats, so that loops over rays
+// vectorise.
+struct FloorTest {
+  float below, plane_z, k, a, b, c;
+  bool operator()(perception::PixelLabel label, float value, float z, float d_z) const {
+    const float sigma = a + b * (value - c) * (value - c);
+    return (label == perception::PixelLabel::kObstacle) & ((z < below) | (z < plane_z + k * sigma * std::abs(d_z)));
+  }
+};
+
 // Per ray: the nearest obstacle return, the robot surface, and how far the
 // ray proves space free. Lasers write them into three arrays; cameras
 // straight into the min-mipmap's level 1 (minima over 2×2 pixels): at the
@@ -82,15 +95,6 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
   const float no_return_limit =
       sensor.no_return == perception::NoReturn::kFreeToMaxRange ? static_cast<float>(sensor.max_range) : 0.0f;
   const float free_scale = blinded ? 0.0f : 1.0f;
-  // The floor plane: a return whose height lies within its noise margin
-  // of the plane is floor. The margin is noise_sigmas · σ(value) along the
-  // ray, projected on the vertical: |d_z| · k · (a + b·(value − c)²) with d
-  // the ray's world direction per unit value (−inf plane: none).
-  const bool has_plane = std::isfinite(options.floor_plane_z_m);
-  const float plane_z = has_plane ? static_cast<float>(options.floor_plane_z_m) : -kInf;
-  const float ks = static_cast<float>(options.floor_sigmas);
-  const float sa = static_cast<float>(sensor.noise.sigma_base), sb = static_cast<float>(sensor.noise.sigma_quadratic),
-              sc = static_cast<float>(sensor.noise.sigma_offset);
   // Floor returns: a return below the grid's floor on a downward ray
   // occupies no cell of the grid, and all it occludes lies lower still,
   // outside the grid; it still proves the space in front of it free. As an
@@ -103,6 +107,13 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
   // The floor test in float: z < below_f exactly when (double) z < below.
   float below_f = static_cast<float>(below);
   if (static_cast<double>(below_f) < below) below_f = std::nextafter(below_f, kInf);
+  // And the floor plane: a return within floor_sigmas · σ of it (FloorTest;
+  // −inf plane: none).
+  const FloorTest floor_test{below_f,
+                             std::isfinite(options.floor_plane_z_m) ? static_cast<float>(options.floor_plane_z_m) : -kInf,
+                             static_cast<float>(options.floor_sigmas), static_cast<float>(sensor.noise.sigma_base),
+                             static_cast<float>(sensor.noise.sigma_quadratic),
+                             static_cast<float>(sensor.noise.sigma_offset)};
   if (sensor.type != perception::SensorType::kDepthCamera) {
     scratch.obstacle.resize(n);
     scratch.limit.resize(n);
@@ -113,10 +124,7 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     for (int i = 0; i < n; ++i) {
       const float v = frame.values[i];
       const float d_z = (X.linear() * sensor.RayDirection(i).cast<float>()).z();
-      const float z = X.translation().z() + v * d_z;
-      const float sigma = sa + sb * (v - sc) * (v - sc);
-      floor[i] = (labelled.labels[i] == perception::PixelLabel::kObstacle) &
-                 ((z < below_f) | (z < plane_z + ks * sigma * std::abs(d_z)));
+      floor[i] = floor_test(labelled.labels[i], v, X.translation().z() + v * d_z, d_z);
     }
     FloorOutliers(labelled.labels.data(), n, floor.data());
     for (int i = 0; i < n; ++i) {
@@ -147,15 +155,14 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     const float* __restrict value = values + static_cast<size_t>(v) * w;
     const perception::PixelLabel* __restrict label = labels + static_cast<size_t>(v) * w;
     const float* __restrict robot_value = robot_values + static_cast<size_t>(v) * w;
-    const float no_return = no_return_limit, scale = free_scale, floor_below = below_f, z0 = o_z, dz = du_z;
-    const float pz = plane_z, k = ks, a = sa, b = sb, c = sc;
+    // Copies: read through the lambda's captures, they keep the loops from
+    // vectorising.
+    const float no_return = no_return_limit, scale = free_scale, z0 = o_z, dz = du_z;
+    const FloorTest test = floor_test;
     for (int u = 0; u < w; ++u) {
       const float v = value[u];
       const float d_z = row_z + static_cast<float>(u) * dz;
-      const float z = z0 + v * d_z;
-      const float sigma = a + b * (v - c) * (v - c);
-      floor[u] = (label[u] == perception::PixelLabel::kObstacle) &
-                 ((z < floor_below) | (z < pz + k * sigma * std::abs(d_z)));
+      floor[u] = test(label[u], v, z0 + v * d_z, d_z);
     }
     FloorOutliers(label, w, floor);
     for (int u = 0; u < w; ++u) {

@@ -1,6 +1,7 @@
 #include "fusion/reachability.h"
 
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -17,6 +18,24 @@ double BoxDistance(const kernels::VoxelGrid& g, int i, int j, int k, const Eigen
   const Eigen::Vector3d lo = g.origin_W + g.resolution_m * Eigen::Vector3d(i, j, k);
   const Eigen::Vector3d hi = lo + Eigen::Vector3d::Constant(g.resolution_m);
   return (p - p.cwiseMax(lo).cwiseMin(hi)).norm();
+}
+
+// The cells of `g` a sphere (centre c, radius r) touches.
+std::vector<std::int64_t> TouchedCells(const kernels::VoxelGrid& g, const Eigen::Vector3d& c, double r) {
+  int lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::max(0, g.Coordinate(c[a] - r, a));
+    hi[a] = std::min(g.dims[a] - 1, g.Coordinate(c[a] + r, a));
+  }
+  std::vector<std::int64_t> cells;
+  for (int k = lo[2]; k <= hi[2]; ++k) {
+    for (int j = lo[1]; j <= hi[1]; ++j) {
+      for (int i = lo[0]; i <= hi[0]; ++i) {
+        if (BoxDistance(g, i, j, k, c) <= r) cells.push_back(g.Index(i, j, k));
+      }
+    }
+  }
+  return cells;
 }
 
 // Random motions within the velocity and joint limits: wherever a robot
@@ -54,21 +73,11 @@ TEST(ReachabilityGridTest, ConservativeAlongSampledMotions) {
       for (int s = 0; s < model.num_spheres(); ++s) {
         const Eigen::Vector3d c = moving.p_WS.col(s);
         const double r = model.spheres[s].radius;
-        int lo[3], hi[3];
-        for (int a = 0; a < 3; ++a) {
-          lo[a] = std::max(0, grid.Coordinate(c[a] - r, a));
-          hi[a] = std::min(grid.dims[a] - 1, grid.Coordinate(c[a] + r, a));
-        }
-        for (int k = lo[2]; k <= hi[2]; ++k) {
-          for (int j = lo[1]; j <= hi[1]; ++j) {
-            for (int i = lo[0]; i <= hi[0]; ++i) {
-              if (BoxDistance(grid, i, j, k, c) > r) continue;
-              const float bound = reach.time(grid.Index(i, j, k));
-              ++checks;
-              positive += bound > 0;
-              ASSERT_LE(bound, t + 1e-6) << "trial " << trial << " sphere " << s << " t " << t;
-            }
-          }
+        for (const std::int64_t cell : TouchedCells(grid, c, r)) {
+          const float bound = reach.time(cell);
+          ++checks;
+          positive += bound > 0;
+          ASSERT_LE(bound, t + 1e-6) << "trial " << trial << " sphere " << s << " t " << t;
         }
         // The point bound, at the sphere's farthest surface point from its start.
         const Eigen::Vector3d away = c + r * (c - start.p_WS.col(s)).normalized();
@@ -107,17 +116,10 @@ TEST(ReachabilityGridTest, AdversarialSweepStaysWithinTheBound) {
     robot::ForwardKinematics(model, moving, q + t * v);
     robot::ComputeSphereCentres(model, moving);
     for (int s = 0; s < model.num_spheres(); ++s) {
-      const Eigen::Vector3d c = moving.p_WS.col(s);
-      const double r = model.spheres[s].radius;
-      for (int k = grid.Coordinate(c.z() - r, 2); k <= grid.Coordinate(c.z() + r, 2); ++k) {
-        for (int j = grid.Coordinate(c.y() - r, 1); j <= grid.Coordinate(c.y() + r, 1); ++j) {
-          for (int i = grid.Coordinate(c.x() - r, 0); i <= grid.Coordinate(c.x() + r, 0); ++i) {
-            if (!grid.Contains(i, j, k) || BoxDistance(grid, i, j, k, c) > r) continue;
-            const float bound = reach.time(grid.Index(i, j, k));
-            ASSERT_LE(bound, t + 1e-6) << "sphere " << s << " t " << t;
-            largest_share = std::max(largest_share, bound / t);
-          }
-        }
+      for (const std::int64_t cell : TouchedCells(grid, moving.p_WS.col(s), model.spheres[s].radius)) {
+        const float bound = reach.time(cell);
+        ASSERT_LE(bound, t + 1e-6) << "sphere " << s << " t " << t;
+        largest_share = std::max(largest_share, bound / t);
       }
     }
   }
@@ -158,17 +160,12 @@ TEST(ReachabilityGridTest, TheBaseBoundHoldsAndPrunes) {
     robot::ForwardKinematics(model, moving, q + t * v);
     robot::ComputeSphereCentres(model, moving);
     for (int s = 0; s < model.num_spheres(); ++s) {
-      const Eigen::Vector3d c = moving.p_WS.col(s);
-      const double r = model.spheres[s].radius;
-      for (int k = std::max(0, grid.Coordinate(c.z() - r, 2)); k <= std::min(grid.dims[2] - 1, grid.Coordinate(c.z() + r, 2)); ++k)
-        for (int j = std::max(0, grid.Coordinate(c.y() - r, 1)); j <= std::min(grid.dims[1] - 1, grid.Coordinate(c.y() + r, 1)); ++j)
-          for (int i = std::max(0, grid.Coordinate(c.x() - r, 0)); i <= std::min(grid.dims[0] - 1, grid.Coordinate(c.x() + r, 0)); ++i) {
-            if (BoxDistance(grid, i, j, k, c) > r) continue;
-            const float bound = reach.time(grid.Index(i, j, k));
-            ++checks;
-            positive += bound > 0.3f;
-            ASSERT_LE(bound, t + 1e-6) << "sphere " << s << " t " << t;
-          }
+      for (const std::int64_t cell : TouchedCells(grid, moving.p_WS.col(s), model.spheres[s].radius)) {
+        const float bound = reach.time(cell);
+        ++checks;
+        positive += bound > 0.3f;
+        ASSERT_LE(bound, t + 1e-6) << "sphere " << s << " t " << t;
+      }
     }
   }
   EXPECT_GT(checks, 1000);
