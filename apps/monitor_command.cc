@@ -103,8 +103,9 @@ void RunMonitor(const MonitorArgs& args) {
   robot::Data data(model);
   // Frames wait for the joint state after their stamp, and are filtered
   // and placed with the joint state interpolated there (equal stamps: that
-  // joint state). Frames after the last joint state, or while more than
-  // kMaxPending wait, take the latest joint state: counted.
+  // joint state). Frames the joint states do not bracket (before the first
+  // or the oldest kept, after the last, or while more than kMaxPending
+  // wait) take the nearest one in time: counted.
   perception::JointTrack track(model);
   std::deque<perception::DepthFrame> pending;
   constexpr size_t kMaxPending = 64;
@@ -171,12 +172,14 @@ void RunMonitor(const MonitorArgs& args) {
     std::stable_sort(pending.begin(), pending.end(),
                      [](const perception::DepthFrame& a, const perception::DepthFrame& b) { return a.stamp_s < b.stamp_s; });
     while (!pending.empty()) {
-      std::optional<Eigen::VectorXd> q = track.At(pending.front().stamp_s);
-      const auto latest = track.Latest();
-      if (!q && latest && pending.front().stamp_s < latest->first) q = track.At(latest->first);  // older than kept
+      const double stamp = pending.front().stamp_s;
+      std::optional<Eigen::VectorXd> q = track.At(stamp);
       if (!q) {
-        if (!all && pending.size() <= kMaxPending) break;
-        q = latest ? latest->second : model.home;
+        const auto latest = track.Latest();
+        const bool later = !latest || stamp > latest->first;  // a joint state may still come
+        if (later && !all && pending.size() <= kMaxPending) break;
+        q = track.Nearest(stamp);
+        if (!q) q = model.home;
         ++held_frames;
       }
       perception::DepthFrame frame = std::move(pending.front());
@@ -222,8 +225,8 @@ void RunMonitor(const MonitorArgs& args) {
                                   {"messages", st.messages}, {"skipped", skipped}});
   }
   summary["joint_states"] = reader->stats().joint_states.frames;
-  // Frames placed with the latest joint state for want of one after their
-  // stamp (the rest: interpolated at their stamps).
+  // Frames placed with the nearest joint state in time for want of two
+  // around their stamp (the rest: interpolated at their stamps).
   summary["frames_with_held_joint_state"] = held_frames;
   summary["unknown_joint_names"] = unknown_joints;
   summary["obstacle_cells"] = Stats(obstacle_cells);

@@ -79,17 +79,9 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
   std::vector<double> filter_ms(num_sensors, 0.0), classify_ms(num_sensors, 0.0);
   // Which sensors' frames were taken at another joint state than q: each is
   // filtered and placed with its own (eq. the robot where the frame saw it).
-  if (frame_q) VIGIL_DEMAND(static_cast<int>(frame_q->size()) == num_sensors, "one frame joint state per sensor");
-  const auto own_q = [&](int s) {
-    return frame_q && (*frame_q)[s].size() > 0 && (*frame_q)[s] != q;
-  };
-  const bool per_frame = frame_q && [&] {
-    for (int s = 0; s < num_sensors; ++s) {
-      if (!frames[s].values.empty() && own_q(s)) return true;
-    }
-    return false;
-  }();
+  // (Checked first: comparing vectors of other sizes is undefined.)
   if (frame_q) {
+    VIGIL_DEMAND(static_cast<int>(frame_q->size()) == num_sensors, "one frame joint state per sensor");
     for (int s = 0; s < num_sensors; ++s) {
       if ((*frame_q)[s].size() > 0 && ((*frame_q)[s].size() != model_.num_dofs() || !(*frame_q)[s].allFinite())) {
         throw InputError("monitor: sensor '" + rig_.sensors[s].name + "': its frame's joint state is not " +
@@ -97,6 +89,11 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
       }
     }
   }
+  const auto own_q = [&](int s) {
+    return frame_q && (*frame_q)[s].size() > 0 && (*frame_q)[s] != q;
+  };
+  bool per_frame = false;
+  for (int s = 0; s < num_sensors; ++s) per_frame |= !frames[s].values.empty() && own_q(s);
   const auto classify = [&](int s) {
     auto ts = Clock::now();
     ClassifyOptions options = options_.classify;

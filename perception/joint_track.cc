@@ -39,6 +39,11 @@ std::optional<Eigen::VectorXd> JointTrack::At(double t_s) const {
   return q;
 }
 
+std::optional<Eigen::VectorXd> JointTrack::Nearest(double t_s) const {
+  if (samples_.empty()) return std::nullopt;
+  return t_s < samples_.front().first ? samples_.front().second : samples_.back().second;
+}
+
 std::optional<std::pair<double, Eigen::VectorXd>> JointTrack::Latest() const {
   if (samples_.empty()) return std::nullopt;
   return samples_.back();

@@ -30,6 +30,11 @@ class JointTrack {
   /// (wait for the next one) or before the oldest kept.
   std::optional<Eigen::VectorXd> At(double t_s) const;
 
+  /// The kept sample nearest in time to t_s (the oldest before it, the
+  /// newest after it), for a frame the samples do not bracket; nullopt
+  /// before the first sample.
+  std::optional<Eigen::VectorXd> Nearest(double t_s) const;
+
   /// The newest sample (nullopt before the first).
   std::optional<std::pair<double, Eigen::VectorXd>> Latest() const;
 
