@@ -153,6 +153,20 @@ TEST_F(RigTest, BadSensorsNameTheFieldAndLine) {
   VIGIL_EXPECT_THROWS_MESSAGE(LoadText(camera + camera), InputError, "'cam' is used twice");
   VIGIL_EXPECT_THROWS_MESSAGE(LoadText(Replace(camera, "width: 64", "width: -64")), InputError,
                               "width and height must be positive");
+  // A camera's missing pixel proves nothing: free_to_max_range is refused.
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadText(Replace(camera, "max_range: 4", "max_range: 4, no_return: free_to_max_range")),
+                              InputError, "no_return", "laser scanners only");
+  const std::string laser =
+      "  - {name: scan, type: laser_scanner, mount: base_link, angle_min: -1, angle_max: 1, angle_increment: 0.01, "
+      "min_range: 0.05, max_range: 10}\n";
+  EXPECT_EQ(LoadText(Replace(laser, "max_range: 10", "max_range: 10, no_return: free_to_max_range")).sensors[0].no_return,
+            NoReturn::kFreeToMaxRange);
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadText(Replace(laser, "max_range: 10", "max_range: 10, no_return: sometimes")),
+                              InputError, "no_return", "expected unknown or free_to_max_range");
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadText(Replace(laser, "max_range: 10", "max_range: 10, beam_divergence: -0.1")),
+                              InputError, "beam_divergence", "[0, 3)");
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadSensorRig(dir_.Write("floored.yaml", "floor: {height: 0}\nsensors:\n" + laser), model_),
+                              InputError, "floor", "height");
 }
 
 }  // namespace
