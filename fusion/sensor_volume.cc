@@ -133,7 +133,9 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     }
     if (no_return_limit == 0.0f) FillIsolatedDropouts(labelled.labels.data(), n, scratch.limit.data());
     scratch.laser_obstacle.Build(scratch.obstacle.data(), n, 1);
+    scratch.laser_limit.Build(scratch.limit.data(), n, 1);
     scratch.obstacle_max.Build(scratch.laser_obstacle, [](float v) { return v; });
+    scratch.limit_max.Build(scratch.laser_limit, [](float v) { return v; });
     return;
   }
   // A camera return's height, as the self-filter computes its point:
@@ -192,6 +194,7 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
   });
   scratch.camera_min.BuildAbove();
   scratch.obstacle_max.Build(scratch.camera_min, [](const kernels::MinTexel<4>& t) { return t.v[kObstacle]; });
+  scratch.limit_max.Build(scratch.camera_min, [](const kernels::MinTexel<4>& t) { return t.v[kLimit]; });
 }
 
 // The noise margin for values in [near, far]: σ is a convex quadratic of
@@ -246,7 +249,18 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
   // Cells inside min_range are in view: a blocked ray (a reading nearer
   // than min_range) makes them obstacles; they are never free.
   *out_of_view = near > sensor.max_range || far <= 1e-3;
-  if (*out_of_view || near <= 1e-3) return CellClass::kUnseen;
+  if (*out_of_view) return CellClass::kUnseen;
+  if (near <= 1e-3) {
+    // The cube reaches the lens plane: no footprint. Out of view when its
+    // bounding sphere lies wholly outside one of the four planes through
+    // the lens that bound the view (u = −½, u = width − ½, likewise v):
+    // together they are the view's cone, z ≥ 0.
+    const double x = p_S.x(), y = p_S.y(), z = p_S.z();
+    const double l = cam.cx + 0.5, rt = cam.width - 0.5 - cam.cx, t = cam.cy + 0.5, b = cam.height - 0.5 - cam.cy;
+    *out_of_view = cam.fx * x + l * z < -h * std::hypot(cam.fx, l) || -cam.fx * x + rt * z < -h * std::hypot(cam.fx, rt) ||
+                   cam.fy * y + t * z < -h * std::hypot(cam.fy, t) || -cam.fy * y + b * z < -h * std::hypot(cam.fy, b);
+    return CellClass::kUnseen;
+  }
   // x/z and y/z over the cube [x ± h] × [y ± h] × [z ± h], which holds the cell.
   // (Reciprocals: two divisions instead of eight. A last-bit difference
   // cannot drop a pixel the cell covers, as the cube overhangs the cell.)
@@ -274,33 +288,68 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
                 inside, static_cast<float>(sensor.min_range));
 }
 
-// Whether every cell of a block that classified kOccludedByObstacle is
-// kOccludedByObstacle too (then the block need not split). `cell_h` is a
-// cell's half diagonal. Each cell's footprint lies inside the block's and
-// spans at least fx·2h / far_block pixels per axis (fy for v); with
-// 2^(L+1) − 1 of them it holds a whole level-L texel of the min-mipmap, so
-// its obstacle minimum is at most the largest level-L minimum over the
-// block's footprint (MinMaxPyramid). Below the block's near end less its
-// margin, that minimum occludes every cell: a cell's near end is no nearer
-// and its margin no larger (Margin). The block must be inside the image
-// and the range, so that no cell is clipped or out of view.
-//
-// A laser likewise: a cell's beams lie inside its block's, and a cell no
-// farther than far_block spans at least 2·asin(h / far_block) / increment
-// beams (its disk of radius h seen from the scanner); the obstacle channel
-// is a one-row min-mipmap.
-bool WholeBlockOccluded(const perception::Sensor& sensor, const ClassifyScratch& s, const Footprint& f,
-                        double cell_h) {
-  if (!f.valid || !f.inside || f.near < sensor.min_range || f.far > sensor.max_range) return false;
+// The min-mipmap level L whose texels every cell of a block holds whole
+// (-1: none), so that over the part of the block's footprint `rect` the
+// largest level-L minimum bounds each cell's own minimum from above
+// (MinMaxPyramid). `cell_h` is a cell's half diagonal. Each cell's
+// footprint lies inside the block's and spans at least fx·2h / far_block
+// pixels per axis (fy for v); with 2^(L+1) − 1 of them it holds a whole
+// level-L texel. A laser likewise: a cell's beams lie inside its block's,
+// and a cell no farther than far_block spans at least
+// 2·asin(h / far_block) / increment beams (its disk of radius h seen from
+// the scanner).
+int WholeTexelLevel(const perception::Sensor& sensor, const kernels::MinMaxPyramid& pyramid, const Footprint& f,
+                    double cell_h) {
   const double pixels = (sensor.type == perception::SensorType::kDepthCamera
                              ? std::min(sensor.camera.fx, sensor.camera.fy) * 2 * cell_h / f.far
                              : 2 * std::asin(std::min(1.0, cell_h / f.far)) / sensor.scan.angle_increment) -
                         1e-3;
-  size_t level = s.obstacle_max.base();
-  if (pixels < (2 << level) - 1) return false;
-  while (level + 1 < s.obstacle_max.num_levels() && pixels >= (4 << level) - 1) ++level;
+  size_t level = pyramid.base();
+  if (pixels < (2 << level) - 1) return -1;
+  while (level + 1 < pyramid.num_levels() && pixels >= (4 << level) - 1) ++level;
+  return static_cast<int>(level);
+}
+
+// Whether every cell of a block that classified kOccludedByObstacle is
+// kOccludedByObstacle too (then the block need not split): the largest
+// level-L obstacle minimum over its footprint (WholeTexelLevel) lies below
+// the block's near end less its margin, so it occludes every cell: a
+// cell's near end is no nearer and its margin no larger (Margin). The
+// block must be inside the image and the range, so that no cell is clipped
+// or out of view.
+bool WholeBlockOccluded(const perception::Sensor& sensor, const ClassifyScratch& s, const Footprint& f,
+                        double cell_h) {
+  if (!f.valid || !f.inside || f.near < sensor.min_range || f.far > sensor.max_range) return false;
+  const int level = WholeTexelLevel(sensor, s.obstacle_max, f, cell_h);
   // 1 µm below the threshold: the cells' own depths round separately.
-  return s.obstacle_max.QueryMax(level, f.u0, f.v0, f.u1, f.v1) < f.near - f.margin - 1e-6f;
+  return level >= 0 && s.obstacle_max.QueryMax(level, f.u0, f.v0, f.u1, f.v1) < f.near - f.margin - 1e-6f;
+}
+
+// Whether every cell of a block that classified kUnseen is kUnseen too
+// (then the block need not split). Its minima over the footprint showed
+// no obstacle and no robot within its interval and margin, and a cell's
+// are no smaller, its interval and margin no larger, so no cell is
+// occupied, occluded or robot-occluded. No cell is free either when the
+// largest level-L limit minimum over the footprint (WholeTexelLevel) is no
+// farther than the block's near end: a cell's limit is then no farther
+// than its own far end. Cells not wholly inside the image (or the scan)
+// are never free; the others hold their texel inside the footprint's part
+// within the image, which is where the query looks. This is what keeps
+// the rays without a return (limit 0) from splitting every block they
+// cross down to single cells.
+bool WholeBlockUnseen(const perception::Sensor& sensor, const ClassifyScratch& s, const Footprint& f,
+                      double cell_h) {
+  if (!f.valid) return false;
+  // A planar scanner without divergence frees nothing (ClassifyLaserCell).
+  if (sensor.type != perception::SensorType::kDepthCamera && !(sensor.beam_divergence_rad > 0)) return true;
+  const int level = WholeTexelLevel(sensor, s.limit_max, f, cell_h);
+  if (level < 0) return false;
+  const bool camera = sensor.type == perception::SensorType::kDepthCamera;
+  const int width = camera ? sensor.camera.width : sensor.num_rays(), height = camera ? sensor.camera.height : 1;
+  const int u0 = std::max(f.u0, 0), v0 = std::max(f.v0, 0), u1 = std::min(f.u1, width - 1),
+            v1 = std::min(f.v1, height - 1);
+  if (u0 > u1 || v0 > v1) return true;  // nothing of it in view: out of view
+  return s.limit_max.QueryMax(level, u0, v0, u1, v1) <= f.near;
 }
 
 CellClass ClassifyLaserCell(const perception::Sensor& sensor, const ClassifyScratch& s,
@@ -422,6 +471,10 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
     // Every cell stays kUnseen; the mask is read only for blocks in view
     // (a laser's plane misses most blocks).
     if (out_of_view || (size == kTop && !masked_in(i0, j0, k0, size))) return;
+    if (c == CellClass::kUnseen && !footprint.clear &&
+        WholeBlockUnseen(sensor, scratch, footprint, h)) {
+      return;  // every cell stays kUnseen
+    }
     const bool occluded =
         c == CellClass::kOccludedByObstacle && WholeBlockOccluded(sensor, scratch, footprint, h);
     if (occluded || c == CellClass::kFree) {

@@ -107,12 +107,13 @@ struct ClassifyScratch {
   /// robot, limit, and an unused fourth: 16-byte texels), from level 1 up.
   /// Lasers use the arrays above.
   kernels::BasicMinPyramid<kernels::MinTexel<4>> camera_min;
-  /// Lasers: the obstacle channel as a one-row min-mipmap.
-  kernels::MinPyramid laser_obstacle;
-  /// Upper bounds on the obstacle channel's block minima (cameras: of
-  /// camera_min; lasers: of laser_obstacle), to tell a block whose every
-  /// cell is occluded (no split needed).
-  kernels::MinMaxPyramid obstacle_max;
+  /// Lasers: the obstacle and limit channels as one-row min-mipmaps.
+  kernels::MinPyramid laser_obstacle, laser_limit;
+  /// Upper bounds on the obstacle and limit channels' block minima
+  /// (cameras: of camera_min; lasers: of laser_obstacle and laser_limit),
+  /// to tell a block whose every cell is occluded, or whose every cell is
+  /// unseen (no split needed).
+  kernels::MinMaxPyramid obstacle_max, limit_max;
 };
 
 /// Classifies every cell of `grid` from one frame of `sensor` and its

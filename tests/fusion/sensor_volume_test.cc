@@ -136,7 +136,12 @@ TEST_F(SensorVolumeTest, ConsistentWithTheRays) {
 // The block shortcuts (wholly free, out of view, occluded, clear) change
 // nothing: every sensor at 10 and 5 cm classifies each cell as the per-cell
 // reference does, with every class present; also with ranges cut to 3 m, so
-// that rays without a return bound free space inside the grid.
+// that rays without a return bound free space inside the grid; and holes
+// without a return at full range. Mutations that fail it: WholeBlockUnseen
+// comparing the limit with the block's far end + 0.5 m instead of its near
+// end; the lens-plane view test in ClassifyCameraCell without its −h·‖n‖
+// slack. (Comparing with the far end itself, or reading the next coarser
+// level, differs on no cell of these frames: not caught.)
 TEST_F(SensorVolumeTest, BlocksMatchThePerCellReference) {
   perception::SensorRig short_rig = *rig_;
   for (perception::Sensor& sensor : short_rig.sensors) sensor.max_range = std::min(sensor.max_range, 3.0);
@@ -158,7 +163,16 @@ TEST_F(SensorVolumeTest, BlocksMatchThePerCellReference) {
         const perception::Sensor& sensor = rig->sensors[s];
         SCOPED_TRACE(sensor.name + " at " + std::to_string(resolution) + ", range " + std::to_string(sensor.max_range));
         const Eigen::Isometry3d X_WS = perception::SensorPose(sensor, data_);
-        const perception::SimulatedFrame sim = perception::SimulateFrame(*rig, s, X_WS, scene_, robot_, 6.0, 5);
+        perception::SimulatedFrame sim = perception::SimulateFrame(*rig, s, X_WS, scene_, robot_, 6.0, 5);
+        if (rig == rig_) {
+          // Holes without a return in the full range's frames: a patch of a
+          // twentieth of the rays (a dazzled part of the image), and every
+          // 61st ray, so that blocks see rays without a return beside
+          // returns (the whole-block-unseen rule, WholeBlockUnseen).
+          const int n = sim.frame.num_rays();
+          for (int i = n / 3; i < n / 3 + n / 20; ++i) sim.frame.values[i] = std::numeric_limits<float>::quiet_NaN();
+          for (int i = 0; i < n; i += 61) sim.frame.values[i] = 0.0f;
+        }
         perception::LabelledFrame labelled;
         filter.Apply(sim.frame, X_WS, robot_, data_, labelled);
         ClassifyOptions options;
