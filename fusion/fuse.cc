@@ -100,8 +100,10 @@ bool MoveField(const kernels::VoxelGrid& grid, double now_s, ArrivalField& field
   field.time_s = now_s;
   if (dt == 0.0f) return false;
   float* __restrict a = field.arrival_s.data();
-  const std::int64_t n = grid.num_cells();
-  for (std::int64_t c = 0; c < n; ++c) a[c] = std::max(0.0f, a[c] - dt);
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, grid.num_cells(), 1 << 15),
+                    [&](const tbb::blocked_range<std::int64_t>& r) {
+    for (std::int64_t c = r.begin(); c < r.end(); ++c) a[c] = std::max(0.0f, a[c] - dt);
+  });
   return false;
 }
 
@@ -284,17 +286,27 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
     }
   }
 
-  // Per cell: proven free now (`known`), obstacle evidence not overridden
-  // (`obstacle`), and per stale sensor its valid free cells (eroded below).
-  std::vector<std::uint8_t> known(num_cells), obstacle(num_cells);
+  // The robot's volume proves free too, and so does the previous field,
+  // unless an obstacle is seen there now.
+  std::vector<std::uint8_t> robot;
+  MarkRobot(model, data, grid, options.robot_margin_m, robot);
+  // Per cell, one byte: proven free now (kKnown), obstacle evidence not
+  // overridden (kObstacle), the robot's and no obstacle (kRobotHere), in the
+  // close range (kClose); and per stale sensor its valid free cells (eroded
+  // below, then merged).
+  constexpr std::uint8_t kKnown = 1, kObstacle = 2, kRobotHere = 4, kClose = 8;
+  std::vector<std::uint8_t> code(num_cells);
   std::vector<std::vector<std::uint8_t>> stale_free(used.size());
   for (size_t s = 0; s < used.size(); ++s) {
     if (used[s].erode > 0) stale_free[s].resize(num_cells);
   }
+  const float* __restrict previous = field.arrival_s.data();
+  const std::uint8_t* __restrict close = close_mask->data();
   constexpr std::int64_t kChunk = 4096;
   tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, (num_cells + kChunk - 1) / kChunk),
                     [&](const tbb::blocked_range<std::int64_t>& r) {
     alignas(64) SensorBits obstacle_bits[kChunk], free_bits[kChunk], overridden[kChunk], robot_bits[kChunk];
+    alignas(64) std::uint8_t known[kChunk], obstacle[kChunk];
     for (std::int64_t chunk = r.begin(); chunk < r.end(); ++chunk) {
       const std::int64_t begin = chunk * kChunk;
       const int n = static_cast<int>(std::min(kChunk, num_cells - begin));
@@ -314,8 +326,7 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
                   static_cast<std::uint8_t>(CellClass::kOccludedByRobot), bit, robot_bits);
         }
       }
-      std::uint8_t* __restrict k_out = known.data() + begin;
-      std::fill(k_out, k_out + n, 0);
+      std::fill(known, known + n, 0);
       for (size_t s = 0; s < used.size(); ++s) {
         const SensorBits newer = used[s].newer;
         const SensorBits bit = static_cast<SensorBits>(1u << s);
@@ -326,68 +337,79 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
           if (stale) {
             stale[c] = valid;
           } else {
-            k_out[c] |= valid;
+            known[c] |= valid;
           }
         }
       }
-      std::uint8_t* __restrict o_out = obstacle.data() + begin;
+      for (int c = 0; c < n; ++c) obstacle[c] = (obstacle_bits[c] != 0) & (overridden[c] == 0);
+      // Measured (not only occluded): some sensor sees it occupied, in the
+      // close range.
       std::uint8_t* __restrict occupied = out.occupied.data() + begin;
-      for (int c = 0; c < n; ++c) o_out[c] = (obstacle_bits[c] != 0) & (overridden[c] == 0);
-      // Start-up: hidden by the robot, and no obstacle seen.
-      for (int c = 0; c < n; ++c) k_out[c] |= (robot_bits[c] != 0) & (obstacle_bits[c] == 0);
-      // Measured (not only occluded): some sensor sees it occupied.
       for (int c = 0; c < n; ++c) occupied[c] = 0;
       for (size_t s = 0; s < used.size(); ++s) {
         const auto* cells = reinterpret_cast<const std::uint8_t*>(used[s].volume->cells.data()) + begin;
-        for (int c = 0; c < n; ++c) occupied[c] |= (cells[c] == static_cast<std::uint8_t>(CellClass::kOccupied)) & o_out[c];
+        for (int c = 0; c < n; ++c) occupied[c] |= (cells[c] == static_cast<std::uint8_t>(CellClass::kOccupied)) & obstacle[c];
+      }
+      const std::uint8_t* __restrict in = close + begin;
+      const std::uint8_t* __restrict robot_p = robot.data() + begin;
+      const float* __restrict previous_p = previous + begin;
+      std::uint8_t* __restrict code_p = code.data() + begin;
+      for (int c = 0; c < n; ++c) {
+        occupied[c] &= in[c];
+        // Start-up: hidden by the robot, and no obstacle seen.
+        const std::uint8_t hidden = (robot_bits[c] != 0) & (obstacle_bits[c] == 0);
+        const std::uint8_t o = obstacle[c];
+        const std::uint8_t k = (known[c] | hidden | robot_p[c] | (previous_p[c] > 0.0f)) & (o ^ 1);
+        code_p[c] = static_cast<std::uint8_t>(k | (o << 1) | ((robot_p[c] & (o ^ 1)) << 2) | (in[c] != 0 ? kClose : 0));
       }
     }
   });
   for (size_t s = 0; s < used.size(); ++s) {
     if (used[s].erode == 0) continue;
     ErodeBox(grid, used[s].erode, stale_free[s]);
-    for (std::int64_t c = 0; c < num_cells; ++c) known[c] |= stale_free[s][c];
-  }
-  // The robot's volume and the previous field prove free too, unless an
-  // obstacle is seen there now.
-  std::vector<std::uint8_t> robot;
-  MarkRobot(model, data, grid, options.robot_margin_m, robot);
-  {
-    const float* __restrict previous = field.arrival_s.data();
-    for (std::int64_t c = 0; c < num_cells; ++c) {
-      known[c] = (known[c] | robot[c] | (previous[c] > 0.0f)) & (obstacle[c] ^ 1);
-    }
+    const std::uint8_t* __restrict valid = stale_free[s].data();
+    std::uint8_t* __restrict code_p = code.data();
+    tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, num_cells, 1 << 15),
+                      [&](const tbb::blocked_range<std::int64_t>& r) {
+      for (std::int64_t c = r.begin(); c < r.end(); ++c) code_p[c] |= valid[c] & ((code_p[c] & kObstacle) == 0);
+    });
   }
   // T_A = max(T_A_prev, t + d(c, N) / v_h) where proven free, t elsewhere.
   // On blocks of f³ cells for grids finer than field_cell_m: a block is a
   // seed when any of its cells is, and its box distance to the nearest seed
   // block bounds every one of its cells' from below (their boxes lie inside
   // theirs): conservative by up to one block, for an f³ cheaper transform.
+  // (f = 1: the cells themselves.)
   const int f = std::max(1, static_cast<int>(std::floor(options.field_cell_m / grid.resolution_m + 1e-9)));
-  std::vector<float> distance;
-  if (f == 1) {
-    std::vector<std::uint8_t> seeds(num_cells);
-    for (std::int64_t c = 0; c < num_cells; ++c) seeds[c] = known[c] ^ 1;
-    BoxDistanceToSeeds(grid, seeds, /*open_sides=*/true, distance);
-  } else {
-    kernels::VoxelGrid blocks = grid;
-    blocks.resolution_m = f * grid.resolution_m;
-    for (int a = 0; a < 3; ++a) blocks.dims[a] = (grid.dims[a] + f - 1) / f;
-    std::vector<int> block_of(grid.dims[0]);  // a cell's block along x (no division per cell)
-    for (int i = 0; i < grid.dims[0]; ++i) block_of[i] = i / f;
-    std::vector<std::uint8_t> seeds(blocks.num_cells(), 0);
-    tbb::parallel_for(0, blocks.dims[2], [&](int kb) {
-      for (int k = kb * f; k < std::min(grid.dims[2], (kb + 1) * f); ++k) {
-        for (int j = 0; j < grid.dims[1]; ++j) {
-          const std::uint8_t* row = known.data() + grid.Index(0, j, k);
-          std::uint8_t* out = seeds.data() + blocks.Index(0, j / f, kb);
-          for (int i = 0; i < grid.dims[0]; ++i) out[block_of[i]] |= row[i] ^ 1;
+  kernels::VoxelGrid blocks = grid;
+  blocks.resolution_m = f * grid.resolution_m;
+  for (int a = 0; a < 3; ++a) blocks.dims[a] = (grid.dims[a] + f - 1) / f;
+  std::vector<int> block_of(grid.dims[0]);  // a cell's block along x (no division per cell)
+  for (int i = 0; i < grid.dims[0]; ++i) block_of[i] = i / f;
+  std::vector<std::uint8_t> seeds(blocks.num_cells(), 0);
+  tbb::parallel_for(0, blocks.dims[2], [&](int kb) {
+    std::vector<std::uint8_t> unknown(grid.dims[0]);
+    for (int k = kb * f; k < std::min(grid.dims[2], (kb + 1) * f); ++k) {
+      for (int j = 0; j < grid.dims[1]; ++j) {
+        const std::uint8_t* __restrict code_row = code.data() + grid.Index(0, j, k);
+        std::uint8_t* __restrict out = seeds.data() + blocks.Index(0, j / f, kb);
+        std::uint8_t* __restrict u = unknown.data();
+        for (int i = 0; i < grid.dims[0]; ++i) u[i] = (code_row[i] & kKnown) ^ 1;
+        if (f == 1) {
+          std::copy(u, u + grid.dims[0], out);
+        } else if (f == 2) {
+          for (int i = 0; i + 1 < grid.dims[0]; i += 2) out[i / 2] |= u[i] | u[i + 1];
+          if (grid.dims[0] % 2) out[grid.dims[0] / 2] |= u[grid.dims[0] - 1];
+        } else {
+          for (int i = 0; i < grid.dims[0]; ++i) out[block_of[i]] |= u[i];
         }
       }
-    });
-    // A block reaching past the grid's high sides or top holds space outside
-    // the grid, where an obstacle may be: a seed (else its distance would be
-    // measured to the block grid's sides, up to f − 1 cells too far).
+    }
+  });
+  if (f > 1) {
+    // A block reaching past the grid's high sides or top holds space
+    // outside the grid, where an obstacle may be: a seed (else its distance
+    // would be measured to the block grid's sides, up to f − 1 cells too far).
     tbb::parallel_for(0, blocks.dims[2], [&](int kb) {
       for (int jb = 0; jb < blocks.dims[1]; ++jb) {
         for (int ib = 0; ib < blocks.dims[0]; ++ib) {
@@ -397,43 +419,40 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
         }
       }
     });
-    std::vector<float> block_distance;
-    BoxDistanceToSeeds(blocks, seeds, /*open_sides=*/true, block_distance);
-    distance.resize(num_cells);
-    tbb::parallel_for(0, grid.dims[2], [&](int k) {
-      for (int j = 0; j < grid.dims[1]; ++j) {
-        const float* in = block_distance.data() + blocks.Index(0, j / f, k / f);
-        float* out = distance.data() + grid.Index(0, j, k);
-        for (int i = 0; i < grid.dims[0]; ++i) out[i] = in[block_of[i]];
-      }
-    });
   }
+  std::vector<float> distance;  // per block
+  BoxDistanceToSeeds(blocks, seeds, /*open_sides=*/true, distance);
+
   const float inverse_speed = static_cast<float>(1.0 / options.obstacle_speed_mps);
   out.arrival_s.resize(num_cells);
   float* __restrict arrival = field.arrival_s.data();
   float* __restrict arrival_out = out.arrival_s.data();
   auto* __restrict state = reinterpret_cast<std::uint8_t*>(out.states.data());
-  const std::uint8_t* __restrict close = close_mask->data();
   static_assert(static_cast<int>(CellState::kOutside) == 0 && static_cast<int>(CellState::kUnknown) == 1 &&
                 static_cast<int>(CellState::kFree) == 2 && static_cast<int>(CellState::kObstacle) == 3 &&
                 static_cast<int>(CellState::kRobot) == 4);
-  const std::uint8_t* __restrict known_p = known.data();
-  const std::uint8_t* __restrict obstacle_p = obstacle.data();
-  const std::uint8_t* __restrict robot_p = robot.data();
-  const float* __restrict distance_p = distance.data();
-  std::uint8_t* __restrict occupied_p = out.occupied.data();
-  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, num_cells, 1 << 15),
-                    [&](const tbb::blocked_range<std::int64_t>& r) {
-    for (std::int64_t c = r.begin(); c < r.end(); ++c) {
-      const std::uint8_t k = known_p[c], o = obstacle_p[c], in = close[c];
-      const float t = k ? std::max(arrival[c], distance_p[c] * inverse_speed) : 0.0f;
-      arrival[c] = t;
-      // Robot (4) unless obstacle (3); else free (2) if known; else unknown (1).
-      const std::uint8_t robot_here = robot_p[c] & (o ^ 1);
-      const std::uint8_t s = robot_here ? 4 : static_cast<std::uint8_t>(1 + k + 2 * o - k * o);
-      state[c] = in ? s : 0;
-      arrival_out[c] = in ? t : 0.0f;
-      occupied_p[c] &= in;
+  // Per row: its cells' blocks' distances, read through block_of.
+  tbb::parallel_for(tbb::blocked_range<int>(0, grid.dims[2]), [&](const tbb::blocked_range<int>& range) {
+    for (int k = range.begin(); k < range.end(); ++k) {
+      for (int j = 0; j < grid.dims[1]; ++j) {
+        const std::int64_t first = grid.Index(0, j, k);
+        const float* __restrict distance_row = distance.data() + blocks.Index(0, j / f, k / f);
+        const std::uint8_t* __restrict code_row = code.data() + first;
+        float* __restrict arrival_row = arrival + first;
+        float* __restrict arrival_out_row = arrival_out + first;
+        std::uint8_t* __restrict state_row = state + first;
+        for (int i = 0; i < grid.dims[0]; ++i) {
+          const std::uint8_t b = code_row[i];
+          const std::uint8_t kn = b & kKnown, o = (b & kObstacle) >> 1, in = b & kClose;
+          const float d = f == 1 ? distance_row[i] : distance_row[block_of[i]];
+          const float t = kn ? std::max(arrival_row[i], d * inverse_speed) : 0.0f;
+          arrival_row[i] = t;
+          // Robot (4) unless obstacle (3); else free (2) if known; else unknown (1).
+          const std::uint8_t s = (b & kRobotHere) ? 4 : static_cast<std::uint8_t>(1 + kn + 2 * o - kn * o);
+          state_row[i] = in ? s : 0;
+          arrival_out_row[i] = in ? t : 0.0f;
+        }
+      }
     }
   });
 }

@@ -190,37 +190,34 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
       }
     });
   }
-  const auto interior = [&](int i, int j, int k, std::int64_t c) {
-    if (i == 0 || j == 0 || k == 0 || i + 1 == grid.dims[0] || j + 1 == grid.dims[1] || k + 1 == grid.dims[2]) {
-      return false;
-    }
-    const std::uint8_t* e = emit_.data();
-    return (e[c] & e[c - 1] & e[c + 1] & e[c - grid.dims[0]] & e[c + grid.dims[0]] & e[c - slab] & e[c + slab] & 2) != 0;
-  };
-  std::vector<std::int64_t> slab_start(grid.dims[2] + 1, 0);
+  // One pass over z slabs, each listing its spheres in index order; then
+  // the slabs' lists end to end.
+  std::vector<std::vector<ObstacleSphere>> per_slab(grid.dims[2]);
   tbb::parallel_for(0, grid.dims[2], [&](int k) {
-    std::int64_t n = 0;
+    std::vector<ObstacleSphere>& list = per_slab[k];
+    const bool inner_k = k > 0 && k + 1 < grid.dims[2];
     for (int j = 0; j < grid.dims[1]; ++j) {
+      const std::int64_t first = grid.Index(0, j, k);
+      const std::uint8_t* e = emit_.data() + first;
+      const bool inner_jk = inner_k && j > 0 && j + 1 < grid.dims[1];
       for (int i = 0; i < grid.dims[0]; ++i) {
-        const std::int64_t c = grid.Index(i, j, k);
-        n += (emit_[c] & 1) && !interior(i, j, k, c);
-      }
-    }
-    slab_start[k + 1] = n;
-  });
-  for (int k = 0; k < grid.dims[2]; ++k) slab_start[k + 1] += slab_start[k];
-  std::vector<ObstacleSphere> spheres(slab_start[grid.dims[2]]);
-  tbb::parallel_for(0, grid.dims[2], [&](int k) {
-    std::int64_t next = slab_start[k];
-    for (int j = 0; j < grid.dims[1]; ++j) {
-      for (int i = 0; i < grid.dims[0]; ++i) {
-        const std::int64_t c = grid.Index(i, j, k);
-        if (!(emit_[c] & 1) || interior(i, j, k, c)) continue;
-        spheres[next++] = {grid.Centre(i, j, k), reach_->time(i, j, k),
-                           evidence_only ? 0.0f : out.map.arrival_s[c]};
+        if (!(e[i] & 1)) continue;
+        if (inner_jk && i > 0 && i + 1 < grid.dims[0] &&
+            (e[i] & e[i - 1] & e[i + 1] & e[i - grid.dims[0]] & e[i + grid.dims[0]] & e[i - slab] & e[i + slab] & 2)) {
+          continue;  // interior
+        }
+        list.push_back({grid.Centre(i, j, k), reach_->time(i, j, k),
+                        evidence_only ? 0.0f : out.map.arrival_s[first + i]});
       }
     }
   });
+  std::vector<ObstacleSphere> spheres;
+  {
+    size_t total = 0;
+    for (const std::vector<ObstacleSphere>& list : per_slab) total += list.size();
+    spheres.reserve(total);
+    for (const std::vector<ObstacleSphere>& list : per_slab) spheres.insert(spheres.end(), list.begin(), list.end());
+  }
   const double r_o = 0.5 * std::sqrt(3.0) * grid.resolution_m;  // Section IV-C: r_O = (√3/2)·r
   out.nearest = std::make_shared<const NearestObstacles>(std::move(spheres), r_o, 4 * grid.resolution_m);
   out.timings.spheres = MsSince(t);
