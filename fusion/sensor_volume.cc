@@ -41,28 +41,32 @@ inline void RayChannels(perception::PixelLabel label, float value, float robot_v
 // spanning at least two rays across (ClassifyOptions) would have returned
 // on one of them. Any other ray without a return keeps 0: it proves
 // nothing. Leaves a free_to_max_range scanner's rays as they are.
-inline void FillIsolatedDropouts(const perception::PixelLabel* label, int n, float* limit) {
-  // In place: a filled ray's right neighbour has no return (or it would
-  // not matter), so its own limit 0 fed the fill, and reading the filled
-  // value gives the same minimum as the original.
+inline void FillIsolatedDropouts(const perception::PixelLabel* __restrict label, int n,
+                                 const float* __restrict limit, float* __restrict out) {
+  // From the unfilled limits: a ray without a return has limit 0, so a
+  // neighbour that is itself filled would give the same minimum (0).
+  if (n <= 0) return;
+  out[0] = limit[0];
   for (int u = 1; u + 1 < n; ++u) {
-    if (label[u] == perception::PixelLabel::kNoReturn) limit[u] = std::min(limit[u - 1], limit[u + 1]);
+    const float fill = std::min(limit[u - 1], limit[u + 1]);
+    out[u] = label[u] == perception::PixelLabel::kNoReturn ? fill : limit[u];
   }
+  if (n > 1) out[n - 1] = limit[n - 1];
 }
 
 // A return that is not floor between two floor returns in its row is a
 // floor outlier (one in 3.5 million at 5 σ, hundreds of cells of phantom
 // obstacle a minute): an obstacle spanning at least two rays across
 // would not leave both neighbours on the floor. `floor` holds per ray 1 for
-// a floor return, and becomes the flags RayChannels reads.
-inline void FloorOutliers(const perception::PixelLabel* label, int n, std::uint8_t* floor) {
-  std::uint8_t previous = 0;  // ray u − 1's flag before this pass
-  for (int u = 0; u < n; ++u) {
-    const std::uint8_t here = floor[u];
-    const std::uint8_t next = u + 1 < n ? floor[u + 1] : 0;
-    floor[u] = here | (previous & next & (label[u] == perception::PixelLabel::kObstacle));
-    previous = here;
+// a floor return; `out` gets the flags RayChannels reads.
+inline void FloorOutliers(const perception::PixelLabel* __restrict label, int n, const std::uint8_t* __restrict floor,
+                          std::uint8_t* __restrict out) {
+  if (n <= 0) return;
+  out[0] = floor[0];
+  for (int u = 1; u + 1 < n; ++u) {
+    out[u] = floor[u] | (floor[u - 1] & floor[u + 1] & (label[u] == perception::PixelLabel::kObstacle));
   }
+  if (n > 1) out[n - 1] = floor[n - 1];
 }
 
 // The floor test of one return: an obstacle return below `below` (the
@@ -120,18 +124,23 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     scratch.robot.resize(n);
     // A return's height, as ListObstacleReturns computes its point.
     const Eigen::Isometry3f X = labelled.X_WS.cast<float>();
-    std::vector<std::uint8_t> floor(n);
+    std::vector<std::uint8_t> floor_return(n), floor(n);
     for (int i = 0; i < n; ++i) {
       const float v = frame.values[i];
       const float d_z = (X.linear() * sensor.RayDirection(i).cast<float>()).z();
-      floor[i] = floor_test(labelled.labels[i], v, X.translation().z() + v * d_z, d_z);
+      floor_return[i] = floor_test(labelled.labels[i], v, X.translation().z() + v * d_z, d_z);
     }
-    FloorOutliers(labelled.labels.data(), n, floor.data());
+    FloorOutliers(labelled.labels.data(), n, floor_return.data(), floor.data());
+    std::vector<float> limit(n);
     for (int i = 0; i < n; ++i) {
       RayChannels(labelled.labels[i], frame.values[i], labelled.robot_values[i], floor[i], no_return_limit,
-                  free_scale, scratch.obstacle[i], scratch.robot[i], scratch.limit[i]);
+                  free_scale, scratch.obstacle[i], scratch.robot[i], limit[i]);
     }
-    if (no_return_limit == 0.0f) FillIsolatedDropouts(labelled.labels.data(), n, scratch.limit.data());
+    if (no_return_limit == 0.0f) {
+      FillIsolatedDropouts(labelled.labels.data(), n, limit.data(), scratch.limit.data());
+    } else {
+      scratch.limit = limit;
+    }
     scratch.laser_obstacle.Build(scratch.obstacle.data(), n, 1);
     scratch.laser_limit.Build(scratch.limit.data(), n, 1);
     scratch.obstacle_max.Build(scratch.laser_obstacle, [](float v) { return v; });
@@ -152,6 +161,7 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
   // One image row's channels in three arrays (entry w: +inf, for an odd
   // width): a loop of selects that the compiler vectorises.
   const auto row_channels = [&](int v, float* __restrict obstacle, float* __restrict robot, float* __restrict limit,
+                                float* __restrict limit_unfilled, std::uint8_t* __restrict floor_return,
                                 std::uint8_t* __restrict floor) {
     const float row_z = basis.Row(v).z();
     const float* __restrict value = values + static_cast<size_t>(v) * w;
@@ -164,24 +174,27 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
     for (int u = 0; u < w; ++u) {
       const float v = value[u];
       const float d_z = row_z + static_cast<float>(u) * dz;
-      floor[u] = test(label[u], v, z0 + v * d_z, d_z);
+      floor_return[u] = test(label[u], v, z0 + v * d_z, d_z);
     }
-    FloorOutliers(label, w, floor);
+    FloorOutliers(label, w, floor_return, floor);
+    float* __restrict raw = no_return == 0.0f ? limit_unfilled : limit;
     for (int u = 0; u < w; ++u) {
-      RayChannels(label[u], value[u], robot_value[u], floor[u], no_return, scale, obstacle[u], robot[u], limit[u]);
+      RayChannels(label[u], value[u], robot_value[u], floor[u], no_return, scale, obstacle[u], robot[u], raw[u]);
     }
-    if (no_return == 0.0f) FillIsolatedDropouts(label, w, limit);
+    if (no_return == 0.0f) FillIsolatedDropouts(label, w, limit_unfilled, limit);
     obstacle[w] = robot[w] = limit[w] = kInf;
   };
   tbb::parallel_for(tbb::blocked_range<int>(0, h1, 8), [&](const tbb::blocked_range<int>& range) {
-    std::vector<float> rows(6 * static_cast<size_t>(w + 1));
-    std::vector<std::uint8_t> floor(w);
+    std::vector<float> rows(6 * static_cast<size_t>(w + 1)), limit_unfilled(w);
+    std::vector<std::uint8_t> floor_return(w), floor(w);
     float* const top[3] = {&rows[0], &rows[w + 1], &rows[2 * (w + 1)]};
     float* const bottom[3] = {&rows[3 * (w + 1)], &rows[4 * (w + 1)], &rows[5 * (w + 1)]};
     for (int v1 = range.begin(); v1 < range.end(); ++v1) {
       // Image rows 2·v1 and 2·v1 + 1 (the first twice when h is odd).
-      row_channels(2 * v1, top[kObstacle], top[kRobot], top[kLimit], floor.data());
-      row_channels(std::min(2 * v1 + 1, h - 1), bottom[kObstacle], bottom[kRobot], bottom[kLimit], floor.data());
+      row_channels(2 * v1, top[kObstacle], top[kRobot], top[kLimit], limit_unfilled.data(), floor_return.data(),
+                   floor.data());
+      row_channels(std::min(2 * v1 + 1, h - 1), bottom[kObstacle], bottom[kRobot], bottom[kLimit],
+                   limit_unfilled.data(), floor_return.data(), floor.data());
       kernels::MinTexel<4>* out = level1 + static_cast<size_t>(v1) * w1;
       for (int u1 = 0; u1 < w1; ++u1) {
         const int u = 2 * u1;
