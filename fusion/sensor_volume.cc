@@ -44,12 +44,16 @@ inline void RayChannels(perception::PixelLabel label, float value, float robot_v
 inline void FillIsolatedDropouts(const perception::PixelLabel* __restrict label, int n,
                                  const float* __restrict limit, float* __restrict out) {
   // From the unfilled limits: a ray without a return has limit 0, so a
-  // neighbour that is itself filled would give the same minimum (0).
+  // neighbour that is itself filled would give the same minimum (0), and
+  // adding the fill to it is the select (limits are finite: a loop the
+  // compiler vectorises).
   if (n <= 0) return;
   out[0] = limit[0];
-  for (int u = 1; u + 1 < n; ++u) {
-    const float fill = std::min(limit[u - 1], limit[u + 1]);
-    out[u] = label[u] == perception::PixelLabel::kNoReturn ? fill : limit[u];
+  const int last = n - 1;
+  for (int u = 1; u < last; ++u) {
+    const float a = limit[u - 1], b = limit[u + 1];
+    const float fill = b < a ? b : a;
+    out[u] = limit[u] + fill * static_cast<float>(label[u] == perception::PixelLabel::kNoReturn);
   }
   if (n > 1) out[n - 1] = limit[n - 1];
 }
@@ -196,11 +200,17 @@ void BuildChannels(const perception::Sensor& sensor, const perception::DepthFram
       row_channels(std::min(2 * v1 + 1, h - 1), bottom[kObstacle], bottom[kRobot], bottom[kLimit],
                    limit_unfilled.data(), floor_return.data(), floor.data());
       kernels::MinTexel<4>* out = level1 + static_cast<size_t>(v1) * w1;
+      // (Written out per channel, with plain selects: a loop the compiler
+      // vectorises.)
+      const auto min4 = [](float a, float b, float c, float d) {
+        const float ab = b < a ? b : a, cd = d < c ? d : c;
+        return cd < ab ? cd : ab;
+      };
       for (int u1 = 0; u1 < w1; ++u1) {
         const int u = 2 * u1;
-        for (const int c : {kObstacle, kRobot, kLimit}) {
-          out[u1].v[c] = std::min(std::min(top[c][u], top[c][u + 1]), std::min(bottom[c][u], bottom[c][u + 1]));
-        }
+        out[u1].v[kObstacle] = min4(top[kObstacle][u], top[kObstacle][u + 1], bottom[kObstacle][u], bottom[kObstacle][u + 1]);
+        out[u1].v[kRobot] = min4(top[kRobot][u], top[kRobot][u + 1], bottom[kRobot][u], bottom[kRobot][u + 1]);
+        out[u1].v[kLimit] = min4(top[kLimit][u], top[kLimit][u + 1], bottom[kLimit][u], bottom[kLimit][u + 1]);
         out[u1].v[3] = kInf;
       }
     }
