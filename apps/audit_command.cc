@@ -88,7 +88,7 @@ void RegisterAuditCommand(CLI::App& app) {
     options.t0_s = args->t0;
     options.monitor.resolution_m = args->resolution;
     options.monitor.floor_z_m = 0.1;  // as vigil sim: the grid starts 10 cm above the floor
-    options.monitor.spheres =
+    options.monitor.fusion.spheres =
         args->spheres == "evidence" ? fusion::ObstacleSpheres::kEvidence : fusion::ObstacleSpheres::kArrival;
     for (const std::string& b : args->blind) {
       const auto [name, fraction] = NameAndValue(b, "--blind", false, 1.0);

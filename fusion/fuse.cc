@@ -425,32 +425,59 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
 
   const float inverse_speed = static_cast<float>(1.0 / options.obstacle_speed_mps);
   out.arrival_s.resize(num_cells);
+  out.sphere_flags.resize(num_cells);
+  // The spheres (FusionOptions::spheres): obstacle cells now; with kArrival
+  // also unknown cells now, and free cells within the horizon (at T_A = t:
+  // now).
+  const bool arrival_spheres = options.spheres == ObstacleSpheres::kArrival;
+  const float horizon = static_cast<float>(options.sphere_horizon_s);
   float* __restrict arrival = field.arrival_s.data();
   float* __restrict arrival_out = out.arrival_s.data();
   auto* __restrict state = reinterpret_cast<std::uint8_t*>(out.states.data());
   static_assert(static_cast<int>(CellState::kOutside) == 0 && static_cast<int>(CellState::kUnknown) == 1 &&
                 static_cast<int>(CellState::kFree) == 2 && static_cast<int>(CellState::kObstacle) == 3 &&
                 static_cast<int>(CellState::kRobot) == 4);
-  // Per row: its cells' blocks' distances, read through block_of.
+  // Per row: its cells' blocks' distances (through block_of), then the
+  // cells in two loops of arithmetic selects that the compiler vectorises
+  // (the field's values are finite: outside the grid counts as a seed).
+  const std::uint8_t arrival_flag = arrival_spheres ? 1 : 0;
   tbb::parallel_for(tbb::blocked_range<int>(0, grid.dims[2]), [&](const tbb::blocked_range<int>& range) {
+    // Locals: read through the lambda's captures, they keep the loops from
+    // vectorising.
+    const int nx = grid.dims[0];
+    const int* __restrict block = block_of.data();
+    const float inv = inverse_speed, hz = horizon;
+    const std::uint8_t af = arrival_flag;
+    std::vector<float> d_row(nx);
     for (int k = range.begin(); k < range.end(); ++k) {
       for (int j = 0; j < grid.dims[1]; ++j) {
         const std::int64_t first = grid.Index(0, j, k);
         const float* __restrict distance_row = distance.data() + blocks.Index(0, j / f, k / f);
+        float* __restrict d = d_row.data();
+        for (int i = 0; i < nx; ++i) d[i] = distance_row[block[i]] * inv;
         const std::uint8_t* __restrict code_row = code.data() + first;
         float* __restrict arrival_row = arrival + first;
         float* __restrict arrival_out_row = arrival_out + first;
-        std::uint8_t* __restrict state_row = state + first;
-        for (int i = 0; i < grid.dims[0]; ++i) {
+        for (int i = 0; i < nx; ++i) {
           const std::uint8_t b = code_row[i];
-          const std::uint8_t kn = b & kKnown, o = (b & kObstacle) >> 1, in = b & kClose;
-          const float d = f == 1 ? distance_row[i] : distance_row[block_of[i]];
-          const float t = kn ? std::max(arrival_row[i], d * inverse_speed) : 0.0f;
+          const float kn = static_cast<float>(b & kKnown), in = static_cast<float>((b & kClose) >> 3);
+          const float a = arrival_row[i];
+          const float t = kn * (a < d[i] ? d[i] : a);
           arrival_row[i] = t;
+          arrival_out_row[i] = in * t;
+        }
+        std::uint8_t* __restrict state_row = state + first;
+        std::uint8_t* __restrict flags_row = out.sphere_flags.data() + first;
+        for (int i = 0; i < nx; ++i) {
+          const std::uint8_t b = code_row[i];
+          const std::uint8_t kn = b & kKnown, o = (b & kObstacle) >> 1, in = (b & kClose) >> 3,
+                             robot_here = (b & kRobotHere) >> 2;
           // Robot (4) unless obstacle (3); else free (2) if known; else unknown (1).
-          const std::uint8_t s = (b & kRobotHere) ? 4 : static_cast<std::uint8_t>(1 + kn + 2 * o - kn * o);
-          state_row[i] = in ? s : 0;
-          arrival_out_row[i] = in ? t : 0.0f;
+          const std::uint8_t s = static_cast<std::uint8_t>(robot_here * 4 + (robot_here ^ 1) * (1 + kn + 2 * o - kn * o));
+          state_row[i] = static_cast<std::uint8_t>(in * s);
+          const std::uint8_t now = in & (o | (af & (s == 1)));
+          const std::uint8_t soon = in & af & (s == 2) & (arrival_row[i] <= hz);
+          flags_row[i] = static_cast<std::uint8_t>((now | soon) | ((now | (soon & (arrival_row[i] == 0.0f))) << 1));
         }
       }
     }

@@ -57,6 +57,18 @@ enum class CellState : std::uint8_t {
   kRobot = 4,     ///< The robot's own spheres touch it.
 };
 
+/// Which cells become the controller's obstacle spheres.
+enum class ObstacleSpheres {
+  /// Every monitored cell where an obstacle can be within the horizon:
+  /// obstacle, unknown, and free cells whose T_A − t ≤ sphere_horizon_s
+  /// (below). The default: nothing unseen is invisible.
+  kArrival,
+  /// Only cells with obstacle evidence (measured or occluded), each with
+  /// T_A − t = 0: the paper's Fig. 1 map. Unknown and robot-shadow space
+  /// is then invisible to the controller; `vigil audit` counts it.
+  kEvidence,
+};
+
 struct FusionOptions {
   double close_range_s = 1.0;  ///< Monitor cells reachable within this time.
   double max_age_s = 0.5;      ///< Older frames are dropped.
@@ -78,6 +90,13 @@ struct FusionOptions {
   /// An obstacle already in the shadow at start-up is then missed until it
   /// moves out of it: the assumption the README's safety section names.
   bool robot_shadow_clear_at_start = false;
+  /// Which cells become the controller's obstacle spheres
+  /// (ObstacleMap::sphere_flags).
+  ObstacleSpheres spheres = ObstacleSpheres::kArrival;
+  /// With kArrival, free cells whose obstacle arrival time lies within this
+  /// many seconds become obstacle spheres too (the controller's horizon and
+  /// T_safety; Pipeline sets it from its controller).
+  double sphere_horizon_s = 1.2;
 };
 
 /// The field T_A that one step hands to the next: per cell of `grid`,
@@ -97,6 +116,11 @@ struct ObstacleMap {
   std::vector<std::uint8_t> occupied;  ///< Per obstacle cell: 1 if measured, 0 if only occluded.
   /// Per cell: T_A − t [s], ≥ 0 (0 for obstacle, unknown and outside cells).
   std::vector<float> arrival_s;
+  /// Per cell, the controller's obstacle spheres (FusionOptions::spheres):
+  /// bit 0 (kSphere) set for a sphere, bit 1 (kSphereNow) for one whose
+  /// obstacle may be there now (T_A = t).
+  std::vector<std::uint8_t> sphere_flags;
+  static constexpr std::uint8_t kSphere = 1, kSphereNow = 2;
   std::vector<int> stale_sensors;    ///< Sensors whose frames were dropped for age.
   std::vector<int> blinded_sensors;  ///< Sensors whose frames were blinded (free nothing).
   std::int64_t Count(CellState state) const;

@@ -163,33 +163,14 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
   out.timings.fusion = MsSince(t);
 
   t = Clock::now();
-  // The controller's obstacle spheres: every monitored cell where an
-  // obstacle can be within the horizon (obstacle, unknown, or free with
-  // T_A − t ≤ sphere_horizon_s), in index order: count per z slab, then
-  // fill each slab's part in parallel. A cell whose six neighbours are all
-  // such cells with T_A = t, as it is, adds nothing: any point outside
+  // The controller's obstacle spheres: the cells the fusion flags
+  // (FusionOptions::spheres), in index order. A cell whose six neighbours
+  // are all spheres with T_A = t, as it is, adds nothing: any point outside
   // their boxes is nearer to one of them, so no nearest pair changes
   // (robot sphere centres lie in kRobot cells).
   const std::int64_t slab = static_cast<std::int64_t>(grid.dims[0]) * grid.dims[1];
-  const bool evidence_only = options_.spheres == ObstacleSpheres::kEvidence;
-  emit_.resize(grid.num_cells());
-  {
-    const auto* state = reinterpret_cast<const std::uint8_t*>(out.map.states.data());
-    const float* arrival = out.map.arrival_s.data();
-    const float horizon = static_cast<float>(options_.sphere_horizon_s);
-    std::uint8_t* __restrict emit = emit_.data();
-    // Bit 0: a sphere; bit 1: a sphere with T_A = t.
-    tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, grid.num_cells(), 1 << 14),
-                      [&](const tbb::blocked_range<std::int64_t>& r) {
-      for (std::int64_t c = r.begin(); c < r.end(); ++c) {
-        const std::uint8_t s = state[c];
-        const bool now = s == static_cast<std::uint8_t>(CellState::kObstacle) ||
-                         (s == static_cast<std::uint8_t>(CellState::kUnknown) && !evidence_only);
-        const bool soon = s == static_cast<std::uint8_t>(CellState::kFree) && arrival[c] <= horizon && !evidence_only;
-        emit[c] = static_cast<std::uint8_t>((now | soon) | ((now | (soon & (arrival[c] == 0.0f))) << 1));
-      }
-    });
-  }
+  const bool evidence_only = options_.fusion.spheres == ObstacleSpheres::kEvidence;
+  const std::uint8_t* flags = out.map.sphere_flags.data();
   // One pass over z slabs, each listing its spheres in index order; then
   // the slabs' lists end to end.
   std::vector<std::vector<ObstacleSphere>> per_slab(grid.dims[2]);
@@ -198,7 +179,7 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
     const bool inner_k = k > 0 && k + 1 < grid.dims[2];
     for (int j = 0; j < grid.dims[1]; ++j) {
       const std::int64_t first = grid.Index(0, j, k);
-      const std::uint8_t* e = emit_.data() + first;
+      const std::uint8_t* e = flags + first;
       const bool inner_jk = inner_k && j > 0 && j + 1 < grid.dims[1];
       for (int i = 0; i < grid.dims[0]; ++i) {
         if (!(e[i] & 1)) continue;

@@ -21,18 +21,6 @@
 
 namespace vigil::fusion {
 
-/// Which cells become the controller's obstacle spheres.
-enum class ObstacleSpheres {
-  /// Every monitored cell where an obstacle can be within the horizon:
-  /// obstacle, unknown, and free cells whose T_A − t ≤ sphere_horizon_s
-  /// (fusion/fuse.h). The default: nothing unseen is invisible.
-  kArrival,
-  /// Only cells with obstacle evidence (measured or occluded), each with
-  /// T_A − t = 0: the paper's Fig. 1 map. Unknown and robot-shadow space
-  /// is then invisible to the controller; `vigil audit` counts it.
-  kEvidence,
-};
-
 struct MonitorOptions {
   double resolution_m = 0.1;                             ///< The paper's 10 cm; 5 cm works too.
   Eigen::Vector3d size_m = Eigen::Vector3d(6, 6, 2.5);  ///< The grid around the robot.
@@ -40,11 +28,6 @@ struct MonitorOptions {
   FusionOptions fusion;
   ClassifyOptions classify;
   perception::SelfFilterOptions self_filter;
-  /// Free cells whose obstacle arrival time lies within this many seconds
-  /// become obstacle spheres too (the controller's horizon and T_safety;
-  /// Pipeline sets it from its controller).
-  double sphere_horizon_s = 1.2;
-  ObstacleSpheres spheres = ObstacleSpheres::kArrival;
   /// List each frame's obstacle returns as points in MonitorResult::labelled
   /// (overrides self_filter.obstacle_points). The monitoring does not need
   /// them; perception::ListObstacleReturns lists them afterwards too.
@@ -120,7 +103,6 @@ class Monitor {
   std::vector<std::uint8_t> close_;       // the close-range mask of the step
   std::vector<ClassifyScratch> scratch_;  // per sensor
   ArrivalField field_;                    // T_A, from step to step
-  std::vector<std::uint8_t> emit_;        // per cell: a sphere (bit 0), one with T_A = now (bit 1)
 };
 
 }  // namespace vigil::fusion

@@ -16,15 +16,10 @@ namespace vigil::pipeline {
 
 namespace {
 
-// Whether the controller gets a sphere for cell c (fusion/monitor.cc's
+// Whether the controller gets a sphere for cell c (the fusion's flags;
 // rule; interior cells count as visible, see audit.h).
-bool Visible(const fusion::ObstacleMap& map, std::int64_t c, const fusion::MonitorOptions& options) {
-  using fusion::CellState;
-  const CellState s = map.states[c];
-  if (s == CellState::kObstacle) return true;
-  if (options.spheres == fusion::ObstacleSpheres::kEvidence) return false;
-  if (s == CellState::kUnknown) return true;
-  return s == CellState::kFree && map.arrival_s[c] <= options.sphere_horizon_s;
+bool Visible(const fusion::ObstacleMap& map, std::int64_t c) {
+  return (map.sphere_flags[c] & fusion::ObstacleMap::kSphere) != 0;
 }
 
 int SensorIndex(const perception::SensorRig& rig, const std::string& name, const char* option) {
@@ -142,7 +137,7 @@ AuditResult RunAudit(const robot::Model& model, const perception::SensorRig& rig
         ++false_free;
         failures.push_back(grid.Centre(c));
       }
-      if (monitored && !Visible(map, c, options.monitor)) {
+      if (monitored && !Visible(map, c)) {
         ++invisible;
         if (map.states[c] != fusion::CellState::kFree) failures.push_back(grid.Centre(c));
       }

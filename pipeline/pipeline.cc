@@ -54,7 +54,7 @@ Pipeline::Pipeline(const robot::Model& model, const perception::SensorRig& rig,
   // controller's whole horizon (plus T_safety's default 0.2 s).
   fusion::MonitorOptions monitor = options.monitor;
   monitor.fusion.obstacle_speed_mps = options.obstacle_speed_mps;
-  monitor.sphere_horizon_s = std::max(monitor.sphere_horizon_s, controller_->horizon() * controller_->Ts() + 0.2);
+  monitor.fusion.sphere_horizon_s = std::max(monitor.fusion.sphere_horizon_s, controller_->horizon() * controller_->Ts() + 0.2);
   monitor_ = std::make_unique<fusion::Monitor>(model, rig, *robot_scene_, monitor);
 }
 

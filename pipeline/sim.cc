@@ -265,7 +265,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     PipelineOptions pipeline_options;
     pipeline_options.monitor.resolution_m = scenario.resolution_m;
     pipeline_options.monitor.floor_z_m = scenario.floor_clearance_m;
-    pipeline_options.monitor.spheres =
+    pipeline_options.monitor.fusion.spheres =
         scenario.obstacle_spheres == "arrival" ? fusion::ObstacleSpheres::kArrival : fusion::ObstacleSpheres::kEvidence;
     pipeline_options.overlap = options.overlap;
     Pipeline pipeline(model, rig, config, pipeline_options);

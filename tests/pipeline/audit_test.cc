@@ -111,7 +111,7 @@ TEST_F(AuditTest, AnObjectInsideAMinRangeBlocksTheRay) {
   // carry some (the blocked readings occlude it from the lens on).
   AuditOptions options;
   options.steps = 3;
-  options.monitor.spheres = fusion::ObstacleSpheres::kEvidence;
+  options.monitor.fusion.spheres = fusion::ObstacleSpheres::kEvidence;
   const AuditResult r =
       Audit(World("  - {name: ball, sphere: {radius: 0.125}, xyz: " + Xyz(ball) + "}\n"), options);
   EXPECT_GT(r.true_obstacle_cells, 5);
@@ -225,7 +225,7 @@ TEST_F(AuditTest, TheEvidenceOnlyMapHidesTheShadowedPerson) {
   const perception::World world = World("  - {name: person, human: {path: [{t: 0, xy: [1.05, 0.0]}]}}\n");
   AuditOptions options;
   options.steps = 2;
-  options.monitor.spheres = fusion::ObstacleSpheres::kEvidence;
+  options.monitor.fusion.spheres = fusion::ObstacleSpheres::kEvidence;
   options.monitor.floor_z_m = 0.1;
   const AuditResult r = RunAudit(*model_, *rig_, world, options);
   EXPECT_EQ(r.false_free_cells, 0);
