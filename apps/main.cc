@@ -1,13 +1,16 @@
 // vigil: the command-line front end. See README.md for the commands.
 
+#include <cstdlib>
 #include <exception>
 #include <iostream>
+#include <new>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
+#include "robot/checks.h"
 #include "robot/errors.h"
 
 namespace {
@@ -42,6 +45,21 @@ int main(int argc, char** argv) {
       "vigil"};
   app.set_version_flag("--version", VIGIL_VERSION);
   app.require_subcommand(1);
+  // Resource caps (robot/checks.h), before any subcommand runs; OpenCV's own
+  // cap on decoded image pixels follows the image_pixels cap, so that an
+  // oversized image is refused before it is decoded.
+  const auto image_cap = [] {
+    setenv("OPENCV_IO_MAX_IMAGE_PIXELS", std::to_string(vigil::Limits().image_pixels).c_str(), 1);
+  };
+  image_cap();
+  app.add_option_function<std::vector<std::string>>(
+         "--limit",
+         [&](const std::vector<std::string>& assignments) {
+           for (const std::string& a : assignments) vigil::SetLimit(a);
+           image_cap();
+         },
+         "NAME=VALUE: raise or lower a resource cap, before the command (README: Limits)")
+      ->type_name("NAME=VALUE");
   vigil::apps::RegisterRobotCommands(app);
   vigil::apps::RegisterInspectCommand(app);
   vigil::apps::RegisterMonitorCommand(app);
@@ -57,6 +75,12 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const vigil::InputError& e) {
     std::cerr << "vigil: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::bad_alloc&) {
+    // Caps are checked before allocating (robot/checks.h); this is a cap
+    // raised with --limit, or a machine with less memory than the input needs.
+    std::cerr << "vigil: error: out of memory (an input larger than this machine's memory, or a cap raised with "
+                 "--limit)\n";
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "vigil: internal error: " << e.what() << "\n";

@@ -24,6 +24,7 @@
 #include "pipeline/report.h"
 #include "pipeline/sim.h"
 #include "perception/recording.h"
+#include "robot/checks.h"
 #include "robot/errors.h"
 #include "robot/loader.h"
 
@@ -57,6 +58,8 @@ ordered_json Stats(std::vector<double> values) {
 }
 
 void RunMonitor(const MonitorArgs& args) {
+  RequireInRange(args.resolution_m, 0.005, 1.0, "--resolution");
+  RequireInRange(args.close_range_s, 0.01, 60.0, "--close-range");
   const robot::Model model = robot::LoadRobot(args.robot.empty() ? DefaultRobotPath() : args.robot);
   perception::RecordingOptions options;
   options.sensor_config = args.sensors;
@@ -67,7 +70,6 @@ void RunMonitor(const MonitorArgs& args) {
   if (error || !fs::is_directory(args.out)) {
     throw InputError(args.out + ": cannot create the output folder");
   }
-  if (!(args.resolution_m > 0.005)) throw InputError("--resolution: expected a cell size above 5 mm");
 
   const raycast::Device device;
   raycast::RobotScene robot(device, model);

@@ -7,6 +7,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "robot/checks.h"
 #include "robot/errors.h"
 
 namespace vigil::fusion {
@@ -34,9 +35,18 @@ Monitor::Monitor(const robot::Model& model, const perception::SensorRig& rig,
       }()),
       data_(model),
       scratch_(rig.sensors.size()) {
-  if (!(options.resolution_m > 0) || !(options.size_m.minCoeff() > 0)) {
-    throw InputError("monitor: resolution and grid size must be positive");
-  }
+  RequirePositive(options.resolution_m, "monitor: resolution_m");
+  for (int a = 0; a < 3; ++a) RequirePositive(options.size_m[a], "monitor: size_m");
+  RequireWithinLimit((options.size_m / options.resolution_m).array().ceil().prod(), Limits().grid_cells, "grid_cells",
+                     "grid cells", "monitor: a grid of " + FormatNumber(options.size_m.x()) + " × " +
+                                       FormatNumber(options.size_m.y()) + " × " + FormatNumber(options.size_m.z()) +
+                                       " m at " + FormatNumber(options.resolution_m) + " m");
+  RequirePositive(options.fusion.close_range_s, "monitor: close_range_s");
+  RequirePositive(options.fusion.max_age_s, "monitor: max_age_s");
+  RequirePositive(options.fusion.obstacle_speed_mps, "monitor: obstacle_speed_mps");
+  RequirePositive(options.fusion.field_cell_m, "monitor: field_cell_m");
+  RequireNonNegative(options.fusion.sphere_horizon_s, "monitor: sphere_horizon_s");
+  RequireFinite(options.floor_z_m, "monitor: floor_z_m");
 }
 
 kernels::VoxelGrid Monitor::GridAround(const robot::Data& data) const {

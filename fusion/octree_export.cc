@@ -18,6 +18,10 @@ void Fill(const ObstacleMap& map, Tree& tree) {
     const Eigen::Vector3d p = grid.Centre(c);
     const octomap::point3d point(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
     auto* node = tree.updateNode(point, state == CellState::kObstacle);
+    if (!node) {
+      throw InputError("octree: cell centre (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " +
+                       std::to_string(p.z()) + ") lies outside OctoMap's key range at this resolution");
+    }
     if constexpr (std::is_same_v<Tree, octomap::ColorOcTree>) {
       if (state == CellState::kObstacle) {
         if (map.occupied[c]) {
@@ -28,7 +32,9 @@ void Fill(const ObstacleMap& map, Tree& tree) {
       }
     }
   }
-  tree.updateInnerOccupancy();
+  // A valid map may hold no obstacle and no free cell: an empty tree, which
+  // OctoMap's updateInnerOccupancy dereferences (a null root).
+  if (tree.size() > 0) tree.updateInnerOccupancy();
 }
 
 }  // namespace
@@ -60,6 +66,7 @@ void WriteCoverageOctree(const kernels::VoxelGrid& grid, const std::vector<std::
     auto* node = tree.updateNode(octomap::point3d(static_cast<float>(p.x()), static_cast<float>(p.y()),
                                                   static_cast<float>(p.z())),
                                  true);
+    if (!node) throw InputError(file.string() + ": a cell lies outside OctoMap's key range at this resolution");
     if (coverage[c] == 0) {
       node->setColor(220, 30, 30);
     } else if (coverage[c] == 1) {
@@ -68,7 +75,7 @@ void WriteCoverageOctree(const kernels::VoxelGrid& grid, const std::vector<std::
       node->setColor(40, 170, 60);
     }
   }
-  if (tree.size() > 0) tree.updateInnerOccupancy();  // OctoMap crashes on an empty tree
+  if (tree.size() > 0) tree.updateInnerOccupancy();  // as in Fill: OctoMap crashes on an empty tree
   if (!tree.write(file.string())) throw InputError(file.string() + ": cannot write the octree");
 }
 

@@ -12,6 +12,7 @@
 
 #include "perception/readers.h"
 #include "perception/sensor_yaml.h"
+#include "robot/checks.h"
 #include "robot/errors.h"
 
 namespace vigil::perception {
@@ -61,6 +62,9 @@ struct Stream {
 // malformed, to be counted when their turn comes.
 std::vector<Row> ReadRows(const fs::path& csv, size_t expected_fields,
                           std::vector<std::string>* header) {
+  RequireRegularFile(csv);
+  RequireWithinLimit(static_cast<double>(fs::file_size(csv)), Limits().message_bytes, "message_bytes", "bytes",
+                     csv.string());
   std::ifstream in(csv);
   if (!in) throw InputError(csv.string() + ": cannot open file");
   std::vector<Row> rows;

@@ -9,6 +9,7 @@
 
 #include "perception/readers.h"
 #include "perception/sensor_yaml.h"
+#include "robot/checks.h"
 #include "robot/errors.h"
 
 namespace vigil::perception {
@@ -41,7 +42,7 @@ void CheckComplete(const fs::path& file) {
   Eigen::Quaternionf orientation;
   int version = 0, data_type = 0;
   unsigned int data_index = 0;
-  if (!fs::is_regular_file(file)) throw InputError(file.string() + ": file not found");
+  RequireRegularFile(file);
   if (reader.readHeader(file.string(), header, origin, orientation, version, data_type, data_index) < 0) {
     throw InputError(file.string() + ": cannot read the PCD file (bad header)");
   }

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "perception/readers.h"
+#include "robot/checks.h"
 #include "robot/errors.h"
 
 namespace vigil::perception {
@@ -85,6 +86,7 @@ std::unique_ptr<RecordingReader> OpenRecording(const fs::path& path, const robot
     }
     return OpenFolderRecording(path, model);
   }
+  RequireRegularFile(path);  // not a FIFO or device: they would hang or stream forever
   const std::string ext = path.extension().string();
   if (ext == ".bag") return OpenBagRecording(path, model, options);
   if (ext == ".pcd") return OpenPcdRecording(path, model, options);

@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <algorithm>
+#include <cstdint>
 #include <cstring>
+#include <new>
 #include <map>
 #include <set>
 
@@ -17,6 +19,7 @@
 
 #include "perception/readers.h"
 #include "perception/sensor_yaml.h"
+#include "robot/checks.h"
 #include "robot/errors.h"
 
 namespace vigil::perception {
@@ -95,6 +98,12 @@ class BagReader : public RecordingReader {
         const rosbag::MessageInstance m = *it_;
         ++it_;
         const std::string& topic = m.getTopic();
+        if (m.size() > static_cast<std::uint64_t>(Limits().message_bytes)) {
+          // Checked before deserialising: a corrupt length must not allocate.
+          throw InputError(file_.string() + ": a message on " + topic + " declares " + std::to_string(m.size()) +
+                           " bytes, over the limit of " + std::to_string(Limits().message_bytes) +
+                           " (vigil --limit message_bytes=N <command> raises it)");
+        }
         if (joint_topics_.count(topic)) {
           const auto js = m.instantiate<sensor_msgs::JointState>();
           if (js && JointsToSample(*js, m.getTime(), out)) return true;
@@ -127,6 +136,12 @@ class BagReader : public RecordingReader {
       throw InputError(file_.string() + ": the bag is truncated or corrupt: " + e.what());
     } catch (const ros::Exception& e) {
       throw InputError(file_.string() + ": a message does not deserialise: " + e.what());
+    } catch (const std::bad_alloc&) {
+      throw InputError(file_.string() + ": a message's array length is corrupt (its allocation failed)");
+    } catch (const InputError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw InputError(file_.string() + ": a message does not deserialise: " + e.what());
     }
   }
 
@@ -139,6 +154,10 @@ class BagReader : public RecordingReader {
       const auto msg = m.instantiate<tf2_msgs::TFMessage>();
       if (!msg) continue;
       for (const auto& t : msg->transforms) {
+        const std::string where = file_.string() + ": /tf_static '" + StripSlash(t.header.frame_id) + "' → '" +
+                                  StripSlash(t.child_frame_id) + "'";
+        RequireQuaternion(t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y,
+                          t.transform.rotation.z, where);
         Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
         X.translation() << t.transform.translation.x, t.transform.translation.y,
             t.transform.translation.z;
@@ -146,6 +165,7 @@ class BagReader : public RecordingReader {
                                         t.transform.rotation.y, t.transform.rotation.z)
                          .normalized()
                          .toRotationMatrix();
+        RequirePose(X, where);
         parent_[StripSlash(t.child_frame_id)] = {StripSlash(t.header.frame_id), X};
       }
     }
@@ -172,6 +192,32 @@ class BagReader : public RecordingReader {
     sensor.X_MS = X_FS;
   }
 
+  // Whether a discovered sensor passes the sensor YAML's checks
+  // (ValidateSensor); the first failure's reason is kept for the topic's
+  // count of ignored topics.
+  bool Usable(const Sensor& sensor, const std::string& topic, const char* message) {
+    try {
+      ValidateSensor(sensor, file_.string() + ": " + topic + " (" + message + ")");
+      return true;
+    } catch (const InputError& e) {
+      rejected_.emplace(topic, e.what());
+      return false;
+    }
+  }
+  std::string Reason(const std::string& topic) const {
+    const auto r = rejected_.find(topic);
+    return r == rejected_.end() ? "" : ": " + r->second.substr(r->second.rfind(": ") + 2);
+  }
+  // Two topics must not become one sensor (/a/scan and /a_scan are both a_scan).
+  void Add(const Sensor& sensor, const std::string& topic) {
+    if (rig_.Find(sensor.name) >= 0) {
+      throw InputError(file_.string() + ": topics '" + rig_.sensors[rig_.Find(sensor.name)].topic + "' and '" + topic +
+                       "' both become sensor '" + sensor.name + "'; name the sensors in a sensor YAML (--sensors)");
+    }
+    sensor_of_topic_[topic] = static_cast<int>(rig_.sensors.size());
+    rig_.sensors.push_back(sensor);
+  }
+
   void DiscoverLaser(const std::string& topic, const robot::Model* model) {
     rosbag::View first(bag_, rosbag::TopicQuery(std::vector<std::string>{topic}));
     for (const rosbag::MessageInstance& m : first) {
@@ -189,11 +235,11 @@ class BagReader : public RecordingReader {
       sensor.max_range = scan->range_max;
       sensor.noise = {0.01, 0.0, 0.0, 0.0};
       Mount(sensor, scan->header.frame_id, model);
-      sensor_of_topic_[topic] = static_cast<int>(rig_.sensors.size());
-      rig_.sensors.push_back(sensor);
+      if (!Usable(sensor, topic, "LaserScan")) continue;
+      Add(sensor, topic);
       return;
     }
-    ++stats_.ignored_topics[topic + " (no usable LaserScan)"];
+    ++stats_.ignored_topics[topic + " (no usable LaserScan" + Reason(topic) + ")"];
   }
 
   void DiscoverCamera(const std::string& topic, const robot::Model* model) {
@@ -217,12 +263,12 @@ class BagReader : public RecordingReader {
       sensor.max_range = 10.0;
       sensor.noise = {0.0012, 0.0019, 0.4, 0.0};
       Mount(sensor, info->header.frame_id, model);  // CameraInfo's frame is the optical frame
+      if (!Usable(sensor, info_topic, "CameraInfo")) continue;
       camera_info_topics_.insert(info_topic);
-      sensor_of_topic_[topic] = static_cast<int>(rig_.sensors.size());
-      rig_.sensors.push_back(sensor);
+      Add(sensor, topic);
       return;
     }
-    ++stats_.ignored_topics[topic + " (no CameraInfo on " + info_topic + ")"];
+    ++stats_.ignored_topics[topic + " (no usable CameraInfo on " + info_topic + Reason(info_topic) + ")"];
   }
 
   bool ScanToFrame(const sensor_msgs::LaserScan& scan, const ros::Time& bag_time, int s,
@@ -298,6 +344,7 @@ class BagReader : public RecordingReader {
   }
 
   fs::path file_;
+  std::map<std::string, std::string> rejected_;  // topic → why its sensor failed ValidateSensor
   rosbag::Bag bag_;
   std::unique_ptr<rosbag::View> view_;
   rosbag::View::iterator it_;

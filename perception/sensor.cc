@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "robot/checks.h"
 #include "robot/errors.h"
 
 namespace vigil::perception {
@@ -12,7 +13,11 @@ std::string_view ToString(SensorType type) {
 
 int ScanGeometry::num_beams() const {
   if (!(angle_increment > 0)) return 0;
-  return static_cast<int>(std::lround((angle_max - angle_min) / angle_increment)) + 1;
+  const double beams = (angle_max - angle_min) / angle_increment + 1;
+  // ValidateSensor caps the count; an unchecked geometry gives 0, not an
+  // overflowed int.
+  if (!(beams >= 1 && beams < 1e9)) return 0;
+  return static_cast<int>(std::lround(beams - 1)) + 1;
 }
 
 int Sensor::num_rays() const { return width() * height(); }
@@ -73,6 +78,48 @@ Eigen::Matrix3d BodyToOptical() {
   // Columns: the optical axes in the body frame: x_O = −y_B, y_O = −z_B, z_O = x_B.
   R_BO << 0, 0, 1, -1, 0, 0, 0, -1, 0;
   return R_BO;
+}
+
+void ValidateSensor(const Sensor& sensor, const std::string& where) {
+  if (sensor.name.empty()) throw InputError(where + ": a sensor needs a name");
+  RequirePose(sensor.X_MS, where + ": mount pose");
+  RequireNonNegative(sensor.min_range, where + ": min_range");
+  RequirePositive(sensor.max_range, where + ": max_range");
+  if (!(sensor.min_range < sensor.max_range)) {
+    throw InputError(where + ": min_range " + FormatNumber(sensor.min_range) + " must be below max_range " +
+                     FormatNumber(sensor.max_range));
+  }
+  if (sensor.type == SensorType::kDepthCamera) {
+    const PinholeIntrinsics& c = sensor.camera;
+    if (c.width <= 0 || c.height <= 0) {
+      throw InputError(where + ": the image size " + std::to_string(c.width) + " × " + std::to_string(c.height) +
+                       " must be positive");
+    }
+    RequireWithinLimit(static_cast<double>(c.width) * c.height, Limits().image_pixels, "image_pixels", "pixels",
+                       where);
+    RequirePositive(c.fx, where + ": fx");
+    RequirePositive(c.fy, where + ": fy");
+    RequireFinite(c.cx, where + ": cx");
+    RequireFinite(c.cy, where + ": cy");
+    RequirePositive(c.depth_scale, where + ": depth_scale");
+  } else {
+    const ScanGeometry& s = sensor.scan;
+    RequireFinite(s.angle_min, where + ": angle_min");
+    RequireFinite(s.angle_max, where + ": angle_max");
+    RequirePositive(s.angle_increment, where + ": angle_increment");
+    if (!(s.angle_max >= s.angle_min)) throw InputError(where + ": angle_max must not be below angle_min");
+    if (s.angle_max - s.angle_min > 2 * M_PI + s.angle_increment) {
+      throw InputError(where + ": the scan spans " + FormatNumber((s.angle_max - s.angle_min) / (2 * M_PI)) +
+                       " turns; at most one");
+    }
+    RequireWithinLimit((s.angle_max - s.angle_min) / s.angle_increment + 1, Limits().scan_beams, "scan_beams", "beams",
+                       where);
+    RequireInRange(sensor.beam_divergence_rad, 0.0, 3.0, where + ": beam_divergence");
+  }
+  RequireNonNegative(sensor.noise.sigma_base, where + ": noise.sigma_base");
+  RequireNonNegative(sensor.noise.sigma_quadratic, where + ": noise.sigma_quadratic");
+  RequireFinite(sensor.noise.sigma_offset, where + ": noise.sigma_offset");
+  RequireInRange(sensor.noise.dropout, 0.0, 1.0, where + ": noise.dropout");
 }
 
 }  // namespace vigil::perception

@@ -109,6 +109,15 @@ struct Sensor {
 /// link's pose in `data` (or the identity).
 Eigen::Isometry3d SensorPose(const Sensor& sensor, const robot::Data& data);
 
+/// The checks every sensor passes, from a sensor YAML or discovered in a
+/// recording (robot/checks.h): a name; a finite mount pose; 0 ≤ min_range
+/// < max_range, finite; a camera's positive size within the image_pixels
+/// cap, positive finite fx, fy and depth_scale, finite cx, cy; a scan's
+/// finite angles, positive increment, at most one turn, beams within the
+/// scan_beams cap; a finite, non-negative noise model; divergence in
+/// [0, 3) rad. @throws InputError naming `where` and the field.
+void ValidateSensor(const Sensor& sensor, const std::string& where);
+
 /// Is the world point p_W inside sensor's field of view and range?
 /// Camera: the point projects into the image with depth in range. Laser: its
 /// range in the scan plane is within range, its bearing within the angles,

@@ -114,6 +114,7 @@ Sensor ReadSensor(const YamlReader& yaml, const YAML::Node& node, const robot::M
       yaml.Fail(node["beam_divergence"], where + ".beam_divergence", "expected an angle in [0, 3) rad");
     }
   }
+  ValidateSensor(sensor, yaml.file().string() + ": " + where);  // what the field checks above leave
   return sensor;
 }
 

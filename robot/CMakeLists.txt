@@ -1,4 +1,5 @@
 add_library(vigil_robot
+  checks.cc
   errors.cc
   kinematics.cc
   mesh_loader.cc

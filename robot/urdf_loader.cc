@@ -5,11 +5,15 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <unordered_set>
+#include <utility>
+#include <vector>
 
 #include <console_bridge/console.h>
 #include <tinyxml.h>
 #include <urdf_parser/urdf_parser.h>
 
+#include "robot/checks.h"
 #include "robot/errors.h"
 #include "robot/loader.h"
 
@@ -48,9 +52,9 @@ class CaptureConsoleErrors : public console_bridge::OutputHandler {
 };
 
 std::string ReadTextFile(const fs::path& file) {
-  if (!fs::exists(file)) {
-    throw InputError(file.string() + ": file not found");
-  }
+  RequireRegularFile(file);
+  RequireWithinLimit(static_cast<double>(fs::file_size(file)), Limits().message_bytes, "message_bytes", "bytes",
+                     file.string());
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file.string() + ": cannot open file");
   std::ostringstream text;
@@ -150,6 +154,8 @@ class UrdfModelBuilder {
       : file_(file), options_(options) {}
 
   Model Build(const urdf::ModelInterface& urdf) {
+    RequireWithinLimit(static_cast<double>(urdf.links_.size()), Limits().urdf_links, "urdf_links", "links",
+                       file_.string());
     model_.name = urdf.getName();
     model_.base = options_.base;
     int root_parent = -1;
@@ -199,25 +205,41 @@ class UrdfModelBuilder {
     return model_.num_dofs() - 1;
   }
 
-  // Depth-first, so that dofs are numbered along each path from the root.
-  void AddSubtree(const urdf::Link& ulink, int parent) {
-    if (model_.FindLink(ulink.name) >= 0) {
-      throw InputError(file_.string() + ": link name '" + ulink.name +
-                       "' clashes with a frame Vigil adds for the omni base");
+  // Depth-first, so that dofs are numbered along each path from the root;
+  // with a stack of its own (no recursion: a chain of any length).
+  void AddSubtree(const urdf::Link& root, int root_parent) {
+    std::unordered_set<std::string> added;  // the URDF's links so far
+    const int virtual_links = model_.num_links();  // the omni base's, added before
+    std::vector<std::pair<const urdf::Link*, int>> stack = {{&root, root_parent}};
+    while (!stack.empty()) {
+      const auto [ulink, parent] = stack.back();
+      stack.pop_back();
+      if (!added.insert(ulink->name).second) {
+        throw InputError(file_.string() + ": link '" + ulink->name + "' is reached twice from the root (it has two "
+                         "parents, or the joints form a loop)");
+      }
+      for (int l = 0; l < virtual_links; ++l) {
+        if (model_.links[l].name != ulink->name) continue;
+        throw InputError(file_.string() + ": link name '" + ulink->name +
+                         "' clashes with a frame Vigil adds for the omni base");
+      }
+      const int index = model_.num_links();
+      Link link;
+      link.name = ulink->name;
+      link.parent = parent;
+      if (ulink->parent_joint) {
+        AddJoint(*ulink->parent_joint, index, link);
+      } else if (HasPlanarBase(options_.base)) {
+        link.axis_J = Eigen::Vector3d::UnitZ();
+        link.dof = AddDof("base_yaw", DofType::kRevolute, index, -kInf, kInf, kInf);
+      }
+      AddCollisionGeometry(*ulink, index, link);
+      model_.links.push_back(std::move(link));
+      // Children in reverse, so that the first is taken next (preorder).
+      for (auto child = ulink->child_links.rbegin(); child != ulink->child_links.rend(); ++child) {
+        stack.emplace_back(child->get(), index);
+      }
     }
-    const int index = model_.num_links();
-    Link link;
-    link.name = ulink.name;
-    link.parent = parent;
-    if (ulink.parent_joint) {
-      AddJoint(*ulink.parent_joint, index, link);
-    } else if (HasPlanarBase(options_.base)) {
-      link.axis_J = Eigen::Vector3d::UnitZ();
-      link.dof = AddDof("base_yaw", DofType::kRevolute, index, -kInf, kInf, kInf);
-    }
-    AddCollisionGeometry(ulink, index, link);
-    model_.links.push_back(std::move(link));
-    for (const auto& child : ulink.child_links) AddSubtree(*child, index);
   }
 
   void AddJoint(const urdf::Joint& joint, int index, Link& link) {

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "robot/checks.h"
 #include "robot/errors.h"
 
 namespace vigil {
@@ -19,7 +20,9 @@ void YamlReader::Fail(const YAML::Node& node, const std::string& field,
 }
 
 YAML::Node YamlReader::Load() const {
-  if (!fs::exists(file_)) throw InputError(file_.string() + ": file not found");
+  RequireRegularFile(file_);
+  RequireWithinLimit(static_cast<double>(fs::file_size(file_)), Limits().message_bytes, "message_bytes", "bytes",
+                     file_.string());
   try {
     YAML::Node root = YAML::LoadFile(file_.string());
     if (!root.IsMap()) throw InputError(file_.string() + ": expected a YAML map at the top level");
