@@ -41,12 +41,12 @@ ordered_json StreamJson(const perception::StreamStats& s) {
 }
 
 void RunInspect(const InspectArgs& args) {
-  std::unique_ptr<robot::Model> model;
-  if (!args.robot.empty()) {
-    robot::RobotLoadOptions options;
-    options.load_meshes = false;
-    model = std::make_unique<robot::Model>(robot::LoadRobot(args.robot, options));
-  }
+  // The default robot unless another is named, as vigil monitor does: the
+  // sensors mount on its links (the README's example manifest uses base_link).
+  robot::RobotLoadOptions load;
+  load.load_meshes = false;
+  const auto model =
+      std::make_unique<robot::Model>(robot::LoadRobot(args.robot.empty() ? DefaultRobotPath() : args.robot, load));
   perception::RecordingOptions options;
   options.sensor_config = args.sensors;
   const std::unique_ptr<perception::RecordingReader> reader =
@@ -131,7 +131,7 @@ void RegisterInspectCommand(CLI::App& app) {
   CLI::App* inspect = app.add_subcommand(
       "inspect", "Summarise a recording (.bag, .pcd, or a folder with manifest.yaml) as JSON");
   inspect->add_option("recording", args->recording, "The recording")->required();
-  inspect->add_option("--robot", args->robot, "Robot YAML, to mount sensors on its links");
+  inspect->add_option("--robot", args->robot, "Robot YAML, to mount sensors on its links (default: the embedded robot)");
   inspect->add_option("--sensors", args->sensors,
                       "Sensor YAML for formats without one (bag topics, PCD intrinsics)");
   inspect->callback([args] { RunInspect(*args); });

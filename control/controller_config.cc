@@ -1,5 +1,6 @@
 #include "control/controller_config.h"
 
+#include "robot/checks.h"
 #include "robot/errors.h"
 #include "robot/yaml_reader.h"
 
@@ -41,7 +42,7 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
                 "expected nmpc, potential_field or separation_monitoring, found '" + config.type + "'");
     }
   }
-  if (root["Ts"]) config.SetTs(yaml.Positive(root["Ts"], "Ts"));
+  if (root["Ts"]) config.SetTs(yaml.NumberIn(root["Ts"], 1e-4, 1.0, "Ts"));
 
   if (const YAML::Node n = root["nmpc"]) {
     yaml.CheckKeys(n, "nmpc",
@@ -52,6 +53,10 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     if (n["Np"]) {
       s.Np = yaml.Integer(n["Np"], "Np");
       if (s.Np < 1) yaml.Fail(n["Np"], "Np", "must be >= 1");
+      if (s.Np > Limits().horizon_steps) {
+        yaml.Fail(n["Np"], "Np", "exceeds the limit of " + std::to_string(Limits().horizon_steps) +
+                                     " steps (vigil --limit horizon_steps=N <command> raises it)");
+      }
     }
     const auto non_negative = [&](const char* key, double& value) {
       if (n[key]) value = NonNegative(yaml, n[key], key);
@@ -79,7 +84,9 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
         yaml.Fail(n["obstacle_selection"], "obstacle_selection", "expected case1, case2, case3 or case4");
       }
     }
-    if (n["budget_fraction"]) config.nmpc.budget_fraction = yaml.Number(n["budget_fraction"], "budget_fraction");
+    if (n["budget_fraction"]) {
+      config.nmpc.budget_fraction = yaml.NumberIn(n["budget_fraction"], 1e-3, 1.0, "budget_fraction");
+    }
     if (n["max_solves"]) {
       config.nmpc.max_solves = yaml.Integer(n["max_solves"], "max_solves");
       if (config.nmpc.max_solves < 1) yaml.Fail(n["max_solves"], "max_solves", "must be >= 1");

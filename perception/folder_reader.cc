@@ -117,14 +117,22 @@ class FolderReader : public RecordingReader {
         stream.csv = yaml.Path(yaml.String(entry.second, "frames." + name));
         const Sensor& sensor = rig_.sensors[s];
         const size_t fields = sensor.type == SensorType::kDepthCamera ? 1 : sensor.num_rays();
-        stream.rows = ReadRows(stream.csv, fields, nullptr);
+        try {
+          stream.rows = ReadRows(stream.csv, fields, nullptr);
+        } catch (const InputError& e) {
+          throw InputError(yaml.file().string() + ": frames." + name + ": " + e.what());
+        }
         streams_.push_back(std::move(stream));
       }
     }
     if (const YAML::Node joints = root["joint_states"]) {
       Stream stream;
       stream.csv = yaml.Path(yaml.String(joints, "joint_states"));
-      stream.rows = ReadRows(stream.csv, 0, &joint_names_);
+      try {
+        stream.rows = ReadRows(stream.csv, 0, &joint_names_);
+      } catch (const InputError& e) {
+        throw InputError(yaml.file().string() + ": joint_states: " + e.what());
+      }
       if (joint_names_.empty()) {
         throw InputError(stream.csv.string() + ": expected a header row \"stamp_s,<joint names>\"");
       }

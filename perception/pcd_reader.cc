@@ -2,6 +2,8 @@
 
 #include <cstdint>
 #include <fstream>
+#include <sstream>
+#include <string>
 
 #include <pcl/console/print.h>
 #include <pcl/io/pcd_io.h>
@@ -43,17 +45,39 @@ void CheckComplete(const fs::path& file) {
   int version = 0, data_type = 0;
   unsigned int data_index = 0;
   RequireRegularFile(file);
+  {
+    // PCL's readHeader sizes its buffer from WIDTH × HEIGHT (or POINTS)
+    // before anything checks them: cap the counts the header states first
+    // (its first lines, text in every PCD encoding).
+    std::ifstream in(file, std::ios::binary);
+    std::string line;
+    for (int n = 0; n < 16 && std::getline(in, line); ++n) {
+      std::istringstream words(line);
+      std::string key;
+      words >> key;
+      if (key == "DATA") break;
+      if (key != "WIDTH" && key != "HEIGHT" && key != "POINTS") continue;
+      double count = 0;
+      if (!(words >> count)) throw InputError(file.string() + ": cannot read the PCD file (bad " + key + " line)");
+      RequireWithinLimit(count, Limits().image_pixels, "image_pixels", "points (" + key + ")", file.string());
+    }
+  }
   if (reader.readHeader(file.string(), header, origin, orientation, version, data_type, data_index) < 0) {
     throw InputError(file.string() + ": cannot read the PCD file (bad header)");
   }
   const std::uintmax_t size = fs::file_size(file);
   const std::uintmax_t points = static_cast<std::uintmax_t>(header.width) * header.height;
   if (points == 0) throw InputError(file.string() + ": cannot read the PCD file (no points in its header)");
-  int xyz = 0;
+  int x = 0, y = 0, z = 0;
   for (const pcl::PCLPointField& field : header.fields) {
-    xyz += field.name == "x" || field.name == "y" || field.name == "z";
+    x += field.name == "x";
+    y += field.name == "y";
+    z += field.name == "z";
   }
-  if (xyz != 3) throw InputError(file.string() + ": cannot read the PCD file (it has no x, y, z fields)");
+  if (x > 1 || y > 1 || z > 1) {
+    throw InputError(file.string() + ": cannot read the PCD file (its FIELDS name x, y or z twice)");
+  }
+  if (x + y + z != 3) throw InputError(file.string() + ": cannot read the PCD file (it has no x, y, z fields)");
   if (data_type == 1 && data_index + points * header.point_step > size) {
     throw InputError(file.string() + ": truncated: the header promises " + std::to_string(points) +
                      " points, the file holds fewer");

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <optional>
 
+#include "robot/checks.h"
 #include "robot/errors.h"
 #include "robot/mesh_loader.h"
 #include "robot/yaml_reader.h"
@@ -166,6 +167,11 @@ World LoadWorld(const std::filesystem::path& file) {
   yaml.CheckKeys(root, "", {"objects"});
   const YAML::Node list = yaml.Required(root, "objects");
   if (!list.IsSequence()) yaml.Fail(list, "objects", "expected a list of objects");
+  if (static_cast<std::int64_t>(list.size()) > Limits().world_objects) {
+    yaml.Fail(list, "objects", std::to_string(list.size()) + " objects exceed the limit of " +
+                                   std::to_string(Limits().world_objects) +
+                                   " (vigil --limit world_objects=N <command> raises it)");
+  }
   World world;
   for (size_t i = 0; i < list.size(); ++i) {
     const YAML::Node& node = list[i];

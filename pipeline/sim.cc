@@ -15,6 +15,7 @@
 #include "perception/simulator.h"
 #include "pipeline/pipeline.h"
 #include "pipeline/report.h"
+#include "robot/checks.h"
 #include "robot/errors.h"
 #include "robot/loader.h"
 #include "robot/yaml_reader.h"
@@ -166,16 +167,23 @@ Scenario LoadScenario(const std::filesystem::path& file) {
   s.rig = yaml.Path(yaml.String(yaml.Required(root, "rig"), "rig"));
   s.controller = yaml.Path(yaml.String(yaml.Required(root, "controller"), "controller"));
   if (root["world"]) s.world = yaml.Path(yaml.String(root["world"], "world"));
-  if (root["duration"]) s.duration_s = yaml.Positive(root["duration"], "duration");
+  if (root["duration"]) s.duration_s = yaml.NumberIn(root["duration"], 0.001, 86400.0, "duration");
   if (root["seed"]) s.seed = static_cast<std::uint64_t>(yaml.Integer(root["seed"], "seed"));
   if (root["noise"]) s.noise = yaml.Bool(root["noise"], "noise");
-  if (root["resolution"]) s.resolution_m = yaml.Positive(root["resolution"], "resolution");
-  if (root["floor_clearance"]) s.floor_clearance_m = yaml.Number(root["floor_clearance"], "floor_clearance");
+  // A cell finer than 1 cm or coarser than 1 m, or a grid starting more than
+  // 1 m from the floor, leaves the monitoring blind or out of memory.
+  if (root["resolution"]) s.resolution_m = yaml.NumberIn(root["resolution"], 0.01, 1.0, "resolution");
+  if (root["floor_clearance"]) {
+    s.floor_clearance_m = yaml.NumberIn(root["floor_clearance"], -1.0, 1.0, "floor_clearance");
+  }
   if (const YAML::Node ref = root["reference"]) ReadReference(yaml, ref, s);
   if (const YAML::Node r = root["random"]) {
     yaml.CheckKeys(r, "random", {"boxes", "person"});
     s.random.enabled = true;
-    if (r["boxes"]) s.random.boxes = yaml.Integer(r["boxes"], "boxes");
+    if (r["boxes"]) {
+      s.random.boxes = yaml.IntegerIn(r["boxes"], 0, static_cast<int>(std::min<std::int64_t>(Limits().world_objects, 1 << 30)),
+                                      "random.boxes");
+    }
     if (r["person"]) s.random.person = yaml.Bool(r["person"], "person");
   }
   if (root["obstacle_selection"]) {
@@ -274,7 +282,14 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     sim.noise = scenario.noise;
     sim.seed = scenario.seed + run;
     const double Ts = pipeline.Ts();
-    int steps = static_cast<int>(std::round(scenario.duration_s / Ts));
+    const double whole_steps = std::round(scenario.duration_s / Ts);
+    if (!(whole_steps >= 1)) {
+      throw InputError(scenario.file.string() + ": duration: " + FormatNumber(scenario.duration_s) +
+                       " s is shorter than one control step (Ts = " + FormatNumber(Ts) + " s)");
+    }
+    RequireWithinLimit(whole_steps, Limits().sim_steps, "sim_steps", "control steps",
+                       scenario.file.string() + ": duration / Ts");
+    int steps = static_cast<int>(whole_steps);
     if (options.max_steps >= 0) steps = std::min(steps, options.max_steps);
     Eigen::VectorXd q = model.home, v = Eigen::VectorXd::Zero(model.num_dofs());
     SimSummary summary;

@@ -9,6 +9,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include "robot/checks.h"
 #include "robot/errors.h"
 
 namespace vigil::robot {
@@ -113,6 +114,10 @@ CollisionMesh LoadCollisionMesh(const fs::path& file,
     for (unsigned v = 0; v < in.mNumVertices; ++v) {
       const Eigen::Vector3d p_G(in.mVertices[v].x, in.mVertices[v].y,
                                 in.mVertices[v].z);
+      if (!p_G.allFinite()) {
+        throw InputError(file.string() + ": vertex " + std::to_string(v) + " of mesh " + std::to_string(m) +
+                         " is not finite");
+      }
       mesh.vertices_L.col(v_out++) = (X_LG * scale.cwiseProduct(p_G)).cast<float>();
     }
     for (unsigned f = 0; f < in.mNumFaces; ++f) {

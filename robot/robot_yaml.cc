@@ -4,6 +4,7 @@
 #include <set>
 #include <sstream>
 
+#include "robot/checks.h"
 #include "robot/errors.h"
 #include "robot/loader.h"
 #include "robot/yaml_reader.h"
@@ -141,6 +142,10 @@ Model LoadRobot(const fs::path& robot_yaml, const RobotLoadOptions& options) {
     }
     for (const auto& item : entry.second) {
       yaml.CheckKeys(item, field, {"centre", "radius"});
+      if (static_cast<std::int64_t>(model.spheres.size()) >= Limits().spheres) {
+        yaml.Fail(item, field, "more spheres than the limit of " + std::to_string(Limits().spheres) +
+                                   " (vigil --limit spheres=N <command> raises it)");
+      }
       model.spheres.push_back({link, yaml.Vector3(yaml.Required(item, "centre"), field + ".centre"),
                                yaml.Positive(yaml.Required(item, "radius"), field + ".radius")});
     }

@@ -74,7 +74,9 @@ urdf::ModelInterfaceSharedPtr ParseUrdf(const fs::path& file) {
   }
   CaptureConsoleErrors capture;
   urdf::ModelInterfaceSharedPtr urdf = urdf::parseURDF(xml);
-  if (!urdf) {
+  // urdfdom drops a geometry it cannot parse (a NaN radius or scale) with
+  // only a console error, and goes on: any error is fatal here.
+  if (!urdf || !capture.first_error().empty()) {
     const std::string reason =
         capture.first_error().empty() ? "not a valid URDF" : capture.first_error();
     throw InputError(file.string() + ": invalid URDF: " + reason);
@@ -253,6 +255,7 @@ class UrdfModelBuilder {
                        "' is a mimic joint, which Vigil does not support");
     }
     const Eigen::Isometry3d X_PJ = ToIsometry(joint.parent_to_joint_origin_transform);
+    RequirePose(X_PJ, file_.string() + ": joint '" + joint.name + "': origin");
     link.p_PJ = X_PJ.translation();
     link.quat_PJ = Eigen::Quaterniond(X_PJ.linear());
     if (joint.type == urdf::Joint::FIXED) return;
@@ -267,9 +270,14 @@ class UrdfModelBuilder {
     double q_max = kInf;
     double v_max = kInf;
     if (joint.limits) {
+      const std::string limit = file_.string() + ": joint '" + joint.name + "': limit";
       if (joint.type != urdf::Joint::CONTINUOUS) {
-        q_min = joint.limits->lower;
-        q_max = joint.limits->upper;
+        q_min = RequireFinite(joint.limits->lower, limit + " lower");
+        q_max = RequireFinite(joint.limits->upper, limit + " upper");
+        if (q_min > q_max) throw InputError(limit + ": lower exceeds upper");
+      }
+      if (!(joint.limits->velocity >= 0) || std::isinf(joint.limits->velocity)) {
+        RequireNonNegative(joint.limits->velocity, limit + " velocity");
       }
       if (joint.limits->velocity > 0) v_max = joint.limits->velocity;
     }
@@ -290,6 +298,7 @@ class UrdfModelBuilder {
     for (const auto& collision : ulink.collision_array) {
       if (!collision || !collision->geometry) continue;
       const Eigen::Isometry3d X_LG = ToIsometry(collision->origin);
+      RequirePose(X_LG, where + ": collision origin");
       const urdf::Geometry& geometry = *collision->geometry;
       CollisionPrimitive primitive;
       primitive.X_LG = X_LG;
@@ -297,6 +306,11 @@ class UrdfModelBuilder {
         case urdf::Geometry::MESH: {
           if (!options_.load_meshes) break;
           const auto& mesh = static_cast<const urdf::Mesh&>(geometry);
+          for (const double s : {mesh.scale.x, mesh.scale.y, mesh.scale.z}) {
+            if (!(std::isfinite(s) && s != 0)) {
+              throw InputError(where + ": mesh '" + mesh.filename + "': scale components must be finite and non-zero");
+            }
+          }
           const fs::path path = ResolveResourcePath(
               mesh.filename, file_.parent_path(), options_.packages, where);
           link.meshes.push_back(LoadCollisionMesh(
@@ -307,14 +321,15 @@ class UrdfModelBuilder {
         case urdf::Geometry::BOX: {
           const auto& box = static_cast<const urdf::Box&>(geometry);
           primitive.kind = CollisionPrimitive::Kind::kBox;
-          primitive.size << box.dim.x, box.dim.y, box.dim.z;
+          primitive.size << RequirePositive(box.dim.x, where + ": box size"),
+              RequirePositive(box.dim.y, where + ": box size"), RequirePositive(box.dim.z, where + ": box size");
           link.primitives.push_back(primitive);
           break;
         }
         case urdf::Geometry::SPHERE: {
           const auto& sphere = static_cast<const urdf::Sphere&>(geometry);
           primitive.kind = CollisionPrimitive::Kind::kSphere;
-          primitive.size << sphere.radius, 0, 0;
+          primitive.size << RequirePositive(sphere.radius, where + ": sphere radius"), 0, 0;
           link.primitives.push_back(primitive);
           urdf_spheres_.push_back({index, X_LG.translation(), sphere.radius});
           break;
@@ -322,7 +337,8 @@ class UrdfModelBuilder {
         case urdf::Geometry::CYLINDER: {
           const auto& cylinder = static_cast<const urdf::Cylinder&>(geometry);
           primitive.kind = CollisionPrimitive::Kind::kCylinder;
-          primitive.size << cylinder.radius, cylinder.length, 0;
+          primitive.size << RequirePositive(cylinder.radius, where + ": cylinder radius"),
+              RequirePositive(cylinder.length, where + ": cylinder length"), 0;
           link.primitives.push_back(primitive);
           break;
         }

@@ -71,6 +71,24 @@ int YamlReader::Integer(const YAML::Node& node, const std::string& field) const 
   return value;
 }
 
+double YamlReader::NumberIn(const YAML::Node& node, double lo, double hi, const std::string& field) const {
+  const double value = Number(node, field);
+  if (!(value >= lo && value <= hi)) {
+    Fail(node, field, "expected a number in [" + FormatNumber(lo) + ", " + FormatNumber(hi) + "], found " +
+                          FormatNumber(value));
+  }
+  return value;
+}
+
+int YamlReader::IntegerIn(const YAML::Node& node, int lo, int hi, const std::string& field) const {
+  const int value = Integer(node, field);
+  if (value < lo || value > hi) {
+    Fail(node, field, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], found " +
+                          std::to_string(value));
+  }
+  return value;
+}
+
 bool YamlReader::Bool(const YAML::Node& node, const std::string& field) const {
   bool value = false;
   if (!node.IsScalar() || !YAML::convert<bool>::decode(node, value)) {
@@ -103,8 +121,12 @@ Eigen::Isometry3d YamlReader::Pose(const YAML::Node& map, const std::string& fie
 void YamlReader::CheckKeys(const YAML::Node& map, const std::string& field,
                            const std::set<std::string>& allowed) const {
   if (!map.IsMap()) Fail(map, field, "expected a map");
+  std::set<std::string> seen;
   for (const auto& entry : map) {
     const std::string key = entry.first.Scalar();
+    // yaml-cpp keeps both entries of a repeated key and looks up one of
+    // them: a silent choice.
+    if (!seen.insert(key).second) Fail(entry.first, field.empty() ? key : field + "." + key, "the key appears twice");
     if (allowed.count(key)) continue;
     std::string expected;
     for (const auto& name : allowed) expected += (expected.empty() ? "" : ", ") + name;

@@ -32,6 +32,10 @@ class YamlReader {
   double Number(const YAML::Node& node, const std::string& field) const;
   double Positive(const YAML::Node& node, const std::string& field) const;
   int Integer(const YAML::Node& node, const std::string& field) const;
+  /// A number in [lo, hi] (with the line in the message otherwise).
+  double NumberIn(const YAML::Node& node, double lo, double hi, const std::string& field) const;
+  /// An integer in [lo, hi].
+  int IntegerIn(const YAML::Node& node, int lo, int hi, const std::string& field) const;
   bool Bool(const YAML::Node& node, const std::string& field) const;
   Eigen::Vector3d Vector3(const YAML::Node& node, const std::string& field) const;
   /// Optional `xyz: [x, y, z]` and `rpy: [roll, pitch, yaw]` (URDF
