@@ -28,6 +28,7 @@ find_package(CLI11 REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(OpenCV REQUIRED core imgcodecs)
+find_package(PNG REQUIRED)  # also finds ZLIB
 find_package(PCL REQUIRED COMPONENTS common io)
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 find_package(RosbagStorage REQUIRED)

@@ -3,6 +3,7 @@
 #include <octomap/ColorOcTree.h>
 #include <octomap/OcTree.h>
 
+#include "robot/checks.h"
 #include "robot/errors.h"
 
 namespace vigil::fusion {
@@ -19,8 +20,10 @@ void Fill(const ObstacleMap& map, Tree& tree) {
     const octomap::point3d point(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
     auto* node = tree.updateNode(point, state == CellState::kObstacle);
     if (!node) {
-      throw InputError("octree: cell centre (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " +
-                       std::to_string(p.z()) + ") lies outside OctoMap's key range at this resolution");
+      throw InputError("octree: the map's cell at (" + FormatNumber(p.x()) + ", " + FormatNumber(p.y()) + ", " +
+                       FormatNumber(p.z()) + ") m lies outside OctoMap's key range (±32768 cells: ±" +
+                       FormatNumber(32768 * grid.resolution_m) + " m from the origin); the robot's joint state "
+                       "puts its base that far out");
     }
     if constexpr (std::is_same_v<Tree, octomap::ColorOcTree>) {
       if (state == CellState::kObstacle) {

@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <limits>
@@ -9,6 +10,7 @@
 #include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
+#include <png.h>
 
 #include "perception/readers.h"
 #include "perception/sensor_yaml.h"
@@ -56,6 +58,29 @@ struct Stream {
   std::vector<Row> rows;
   size_t next = 0;
 };
+
+// The size a PNG file declares in its header, read with libpng without
+// decoding the image (false: not a readable PNG header). Silent: libpng's
+// own error and warning lines would otherwise reach stderr.
+bool PngSize(const fs::path& file, std::uint32_t& width, std::uint32_t& height) {
+  FILE* f = std::fopen(file.c_str(), "rb");
+  if (!f) return false;
+  png_structp png = png_create_read_struct(
+      PNG_LIBPNG_VER_STRING, nullptr, [](png_structp p, png_const_charp) { png_longjmp(p, 1); },
+      [](png_structp, png_const_charp) {});
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  bool ok = false;
+  if (png && info && setjmp(png_jmpbuf(png)) == 0) {
+    png_init_io(png, f);
+    png_read_info(png, info);
+    width = png_get_image_width(png, info);
+    height = png_get_image_height(png, info);
+    ok = true;
+  }
+  png_destroy_read_struct(png ? &png : nullptr, info ? &info : nullptr, nullptr);
+  std::fclose(f);
+  return ok;
+}
 
 // Reads a CSV of "stamp_s,..." rows. A first line whose first field is not a
 // number is a header. Rows that are cut short or do not parse are kept as
@@ -209,6 +234,19 @@ class FolderReader : public RecordingReader {
       return true;
     }
     const fs::path image = stream.csv.parent_path() / row.fields[0];
+    if (image.extension() == ".png") {
+      // Its size before it is decoded: a 20 000 × 20 000 PNG of a few
+      // kilobytes would otherwise allocate 800 MB first.
+      std::uint32_t width = 0, height = 0;
+      if (!fs::is_regular_file(image) || !PngSize(image, width, height)) {
+        CountSkip(stream.sensor, "unreadable image");
+        return false;
+      }
+      if (static_cast<int>(width) != sensor.camera.width || static_cast<int>(height) != sensor.camera.height) {
+        CountSkip(stream.sensor, "size contradicts the intrinsics");
+        return false;
+      }
+    }
     const cv::Mat mat = fs::is_regular_file(image) ? cv::imread(image.string(), cv::IMREAD_UNCHANGED)
                                                    : cv::Mat();
     if (mat.empty()) {

@@ -9,6 +9,7 @@
 #include <map>
 #include <set>
 
+#include <console_bridge/console.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
@@ -55,6 +56,9 @@ class BagReader : public RecordingReader {
  public:
   BagReader(const fs::path& file, const robot::Model* model, const RecordingOptions& options)
       : file_(file) {
+    // rosbag_storage reports a corrupt record through console_bridge before
+    // it throws; Vigil's own line (from the exception) says it once.
+    console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE);
     try {
       bag_.open(file.string(), rosbag::bagmode::Read);
       rosbag::View all(bag_);

@@ -86,6 +86,14 @@ vigil_add_test(apps_test
 target_compile_definitions(apps_test PRIVATE VIGIL_BINARY="$<TARGET_FILE:vigil>")
 add_dependencies(apps_test vigil)
 
+# The bad-input corpus (tests/apps/bad_input_test.cc): the vigil binary on
+# hostile files and arguments, each under a memory cap and a time limit.
+vigil_add_test(bad_input_test
+  SOURCES apps/bad_input_test.cc $<TARGET_OBJECTS:vigil_test_bag_writer>
+  LIBS vigil::robot nlohmann_json::nlohmann_json RosbagStorage::RosbagStorage opencv_imgcodecs opencv_core ZLIB::ZLIB)
+target_compile_definitions(bad_input_test PRIVATE VIGIL_BINARY="$<TARGET_FILE:vigil>")
+add_dependencies(bad_input_test vigil)
+
 # The installed package: install this build into a scratch prefix, build
 # tests/consumer against it with find_package(vigil), and run it.
 add_test(NAME install_consumer

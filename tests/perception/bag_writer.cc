@@ -7,6 +7,7 @@
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
+#include <sensor_msgs/LaserScan.h>
 #include <std_msgs/String.h>
 #include <tf2_msgs/TFMessage.h>
 
@@ -93,6 +94,50 @@ void WriteTestBag(const std::string& path) {
   std_msgs::String chatter;
   chatter.data = "hello";
   bag.write("/chatter", ros::Time(1.6), chatter);
+  bag.close();
+}
+
+void WriteBadBag(const std::string& path, BadBag kind) {
+  rosbag::Bag bag(path, rosbag::bagmode::Write);
+  tf2_msgs::TFMessage tf;
+  geometry_msgs::TransformStamped t;
+  t.header.frame_id = "base_link";
+  t.child_frame_id = "sensor";
+  t.transform.translation.z = 1.0;
+  t.transform.rotation.w = 1.0;
+  if (kind == BadBag::kNanTranslation) t.transform.translation.x = std::nan("");
+  if (kind == BadBag::kHugeTranslation) t.transform.translation.x = 1e30;
+  if (kind == BadBag::kZeroQuaternion) t.transform.rotation.w = 0.0;
+  tf.transforms.push_back(t);
+  bag.write("/tf_static", ros::Time(0.5), tf);
+  const bool camera = kind == BadBag::kNanTranslation || kind == BadBag::kHugeTranslation ||
+                      kind == BadBag::kZeroQuaternion || kind == BadBag::kNanFocalLength;
+  if (camera) {
+    sensor_msgs::CameraInfo info;
+    info.header.stamp = ros::Time(0.9);
+    info.header.frame_id = "sensor";
+    info.width = 4;
+    info.height = 3;
+    info.K = {kind == BadBag::kNanFocalLength ? std::nan("") : 2.0, 0, 1.5, 0, 2.0, 1.0, 0, 0, 1};
+    bag.write("/camera/depth/camera_info", ros::Time(0.9), info);
+    sensor_msgs::Image image = Image(1.0, "16UC1", 4, 3, 2);
+    Fill16(image, 1000, false);
+    bag.write("/camera/depth/image_raw", ros::Time(1.0), image);
+  } else {
+    sensor_msgs::LaserScan scan;
+    scan.header.stamp = ros::Time(1.0);
+    scan.header.frame_id = "sensor";
+    scan.angle_min = -1.0f;
+    scan.angle_increment = 0.01f;
+    scan.range_min = 0.05f;
+    scan.range_max = 10.0f;
+    int beams = 100;
+    if (kind == BadBag::kScanOfManyTurns) beams = static_cast<int>(4.8 * 2 * M_PI / 0.01);
+    if (kind == BadBag::kRangeMinAboveMax) scan.range_min = 20.0f;
+    scan.ranges.assign(beams, 2.0f);
+    bag.write(kind == BadBag::kCollidingTopics ? "/a/scan" : "/scan", ros::Time(1.0), scan);
+    if (kind == BadBag::kCollidingTopics) bag.write("/a_scan", ros::Time(1.1), scan);
+  }
   bag.close();
 }
 

@@ -19,4 +19,16 @@ namespace vigil::testing {
 ///   t=1.6 message on /chatter (a topic no sensor reads)
 void WriteTestBag(const std::string& path);
 
+/// Bags that are each wrong in one way, for the bad-input corpus.
+enum class BadBag {
+  kNanTranslation,    ///< /tf_static translation x = NaN
+  kHugeTranslation,   ///< /tf_static translation x = 1e30
+  kZeroQuaternion,    ///< /tf_static rotation (0, 0, 0, 0)
+  kNanFocalLength,    ///< CameraInfo fx = NaN
+  kScanOfManyTurns,   ///< a LaserScan spanning 4.8 turns
+  kRangeMinAboveMax,  ///< a LaserScan with range_min > range_max
+  kCollidingTopics,   ///< /a/scan and /a_scan (both sensor a_scan)
+};
+void WriteBadBag(const std::string& path, BadBag kind);
+
 }  // namespace vigil::testing

@@ -1,0 +1,396 @@
+// The bad-input corpus: one case per class of hostile input found by the
+// reliability review (crashes, hangs, giant allocations, silent wrong
+// results, unclear messages). Each runs the `vigil` binary under a memory
+// cap and a time limit and asserts its exit code, exactly one stderr line
+// naming the file (or argument) and the problem, and that no signal ended
+// it. The inputs are written here, small, from the embedded sample data.
+
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <zlib.h>
+
+#include "tests/perception/bag_writer.h"
+#include "tests/test_utils.h"
+
+namespace vigil {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Output {
+  int exit_code = -1;
+  bool signalled = false;
+  bool timed_out = false;
+  std::string out, err;
+};
+
+// A laser-only rig and recording folder, for the manifest cases.
+constexpr const char* kLaser =
+    "  - {name: laser, type: laser_scanner, mount: base_link, xyz: [0.45, 0, 0.2], angle_min: -0.5,\n"
+    "     angle_max: 0.5, angle_increment: 0.25, min_range: 0.05, max_range: 10}\n";
+
+class BadInputTest : public ::testing::Test {
+ protected:
+  // Under 4 GB of address space and 120 s: a giant allocation fails and a
+  // hang ends (timeout's exit 124), instead of taking the machine.
+  Output Run(const std::string& args) {
+    const std::string command = "ulimit -v 4000000; timeout 120 " + std::string(VIGIL_BINARY) + " " + args + " >" +
+                                (dir_ / "stdout").string() + " 2>" + (dir_ / "stderr").string() + " </dev/null";
+    const int status = std::system(("bash -c '" + command + "'").c_str());
+    Output output;
+    output.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    // bash reports a signalled child as 128 + signal.
+    output.signalled = output.exit_code > 128 || !WIFEXITED(status);
+    output.timed_out = output.exit_code == 124;
+    output.out = testing::ReadFile(dir_ / "stdout");
+    output.err = testing::ReadFile(dir_ / "stderr");
+    return output;
+  }
+
+  void ExpectOneLineError(const std::string& args, int exit_code, const std::vector<std::string>& parts) {
+    SCOPED_TRACE("vigil " + args);
+    const Output output = Run(args);
+    EXPECT_FALSE(output.signalled) << "signal; stderr: " << output.err;
+    EXPECT_FALSE(output.timed_out) << "hang";
+    EXPECT_EQ(output.exit_code, exit_code) << output.err;
+    EXPECT_EQ(std::count(output.err.begin(), output.err.end(), '\n'), 1) << output.err;
+    EXPECT_EQ(output.err.rfind("vigil: error: ", 0), 0u) << output.err;
+    EXPECT_EQ(output.err.find("internal error"), std::string::npos) << output.err;
+    for (const std::string& part : parts) {
+      EXPECT_NE(output.err.find(part), std::string::npos) << output.err << "missing: " << part;
+    }
+  }
+
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string Write(const std::string& name, const std::string& text) const { return dir_.Write(name, text).string(); }
+
+  // A scenario that differs from data/scenarios/paper_static_case1.yaml in one line.
+  std::string Scenario(const std::string& name, const std::string& from, const std::string& to) const {
+    std::string text = testing::ReadFile(VIGIL_DATA_DIR "/scenarios/paper_static_case1.yaml");
+    const size_t at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+    // Its relative paths, made absolute.
+    for (const char* key : {"robot: ", "rig: ", "world: ", "controller: "}) {
+      const size_t k = text.find(std::string("\n") + key);
+      if (k == std::string::npos) continue;
+      const size_t v = k + 1 + std::string(key).size();
+      if (text[v] != '/') text.insert(v, std::string(VIGIL_DATA_DIR) + "/scenarios/");
+    }
+    return Write(name, text);
+  }
+
+  // A URDF of one link with this collision geometry.
+  std::string Urdf(const std::string& name, const std::string& geometry) const {
+    return Write(name, "<robot name=\"r\"><link name=\"base\"/><link name=\"tip\"><collision><geometry>" + geometry +
+                           "</geometry></collision></link><joint name=\"j\" type=\"revolute\"><parent link=\"base\"/>"
+                           "<child link=\"tip\"/><axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\" "
+                           "effort=\"1\"/></joint></robot>");
+  }
+
+  // A robot YAML around that URDF, for `vigil robot check` (which loads
+  // the meshes; fk does not).
+  std::string Robot(const std::string& urdf) const {
+    return Write(fs::path(urdf).stem().string() + ".yaml",
+                 "name: r\nurdf: " + urdf + "\nend_effector: tip\nbase: fixed\nhome: {j: 0}\n"
+                 "limits: {j: {velocity: 1, acceleration: 1}}\nspheres: {tip: [{centre: [0, 0, 0], radius: 0.1}]}\n");
+  }
+
+  testing::TempDir dir_;
+};
+
+// --- Crashes ---------------------------------------------------------------
+
+// The sample PCDs leave a map with no obstacle and no free cell: an empty
+// octree is written. Mutation: dropping the tree.size() guard in
+// fusion/octree_export.cc's Fill (OctoMap's updateInnerOccupancy on an
+// empty tree) ends in SIGSEGV.
+TEST_F(BadInputTest, AnEmptyMapWritesAnEmptyOctree) {
+  for (const char* pcd : {"five_people.pcd", "milk_cartoon_all_small_clorox.pcd"}) {
+    SCOPED_TRACE(pcd);
+    const Output output = Run(std::string("monitor ") + VIGIL_DATA_DIR "/recordings/" + pcd + " --out " + Path("m"));
+    EXPECT_FALSE(output.signalled) << output.err;
+    EXPECT_EQ(output.exit_code, 0) << output.err;
+    EXPECT_TRUE(fs::is_regular_file(dir_ / "m" / "summary.json"));
+    EXPECT_TRUE(fs::is_regular_file(dir_ / "m" / "last.bt"));
+  }
+}
+
+TEST_F(BadInputTest, MonitorArgumentsOutOfRange) {
+  const std::string bag = std::string(VIGIL_DATA_DIR) + "/recordings/hokuyo_demo.bag --out " + Path("m");
+  ExpectOneLineError("monitor " + bag + " --resolution inf", 1, {"--resolution", "inf"});
+  ExpectOneLineError("monitor " + bag + " --resolution 1e9", 1, {"--resolution", "1e+09"});
+  ExpectOneLineError("monitor " + bag + " --close-range nan", 1, {"--close-range", "nan"});
+  ExpectOneLineError("monitor " + bag + " --close-range -5", 1, {"--close-range", "-5"});
+}
+
+// /tf_static transforms are checked where they enter. Mutation: removing
+// RequirePose / RequireQuaternion in the bag reader's ReadStaticTransforms
+// lets the NaN reach Embree (an abort) and the others pass silently.
+TEST_F(BadInputTest, NonFiniteOrDegenerateStaticTransforms) {
+  const std::pair<testing::BadBag, const char*> cases[] = {
+      {testing::BadBag::kNanTranslation, "translation (nan"},
+      {testing::BadBag::kHugeTranslation, "beyond 100 km"},
+      {testing::BadBag::kZeroQuaternion, "quaternion (0, 0, 0, 0) is zero"},
+  };
+  for (const auto& [kind, part] : cases) {
+    const std::string bag = Path("tf.bag");
+    testing::WriteBadBag(bag, kind);
+    ExpectOneLineError("inspect " + bag, 1, {bag, "/tf_static 'base_link' → 'sensor'", part});
+    ExpectOneLineError("monitor " + bag + " --out " + Path("m"), 1, {bag, "/tf_static", part});
+  }
+}
+
+// 15 000 links in a chain: no recursion, no stack overflow (8 000 worked
+// with the recursive walk, 15 000 crashed).
+TEST_F(BadInputTest, ADeepUrdfChainLoads) {
+  std::string urdf = "<robot name=\"deep\"><link name=\"l0\"/>";
+  for (int i = 1; i < 15000; ++i) {
+    const std::string n = std::to_string(i), p = std::to_string(i - 1);
+    urdf += "<link name=\"l" + n + "\"/><joint name=\"j" + n + "\" type=\"fixed\"><parent link=\"l" + p +
+            "\"/><child link=\"l" + n + "\"/><origin xyz=\"0 0 0.001\"/></joint>";
+  }
+  urdf += "<link name=\"tip\"/><joint name=\"last\" type=\"revolute\"><parent link=\"l14999\"/><child link=\"tip\"/>"
+          "<axis xyz=\"0 0 1\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"1\"/></joint></robot>";
+  const std::string file = Write("deep.urdf", urdf);
+  const Output output = Run("robot fk --urdf " + file + " --ee tip --q 0.5");
+  EXPECT_FALSE(output.signalled) << output.err;
+  EXPECT_EQ(output.exit_code, 0) << output.err;
+  EXPECT_NE(output.out.find("14.99"), std::string::npos) << output.out;  // the tip at z = 14 999 · 1 mm
+}
+
+TEST_F(BadInputTest, ALinkReachedTwiceIsNamedAsSuch) {
+  const std::string file = Write(
+      "two.urdf",
+      "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/><link name=\"c\"/>"
+      "<joint name=\"ab\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>"
+      "<joint name=\"ac\" type=\"fixed\"><parent link=\"a\"/><child link=\"c\"/></joint>"
+      "<joint name=\"bc\" type=\"fixed\"><parent link=\"b\"/><child link=\"c\"/></joint></robot>");
+  const Output output = Run("robot fk --urdf " + file + " --ee c");
+  EXPECT_FALSE(output.signalled);
+  EXPECT_NE(output.exit_code, 0);
+  EXPECT_EQ(output.err.find("omni base"), std::string::npos) << output.err;
+}
+
+// --- Hangs and giant allocations -------------------------------------------
+
+// Only regular files are read. Mutation: dropping RequireRegularFile in
+// the folder reader's ReadRows makes /dev/urandom hang and /dev/zero read
+// gigabytes; in OpenRecording, a FIFO .bag blocks in open().
+TEST_F(BadInputTest, DevicesFifosAndFoldersAreNotRead) {
+  Write("urandom/manifest.yaml",
+        std::string("format: vigil-recording-1\nsensors:\n") + kLaser + "joint_states: /dev/urandom\n");
+  ExpectOneLineError("inspect " + Path("urandom"), 1, {"manifest.yaml: joint_states: /dev/urandom", "not a regular file"});
+  Write("zero/manifest.yaml", std::string("format: vigil-recording-1\nsensors:\n") + kLaser + "frames: {laser: /dev/zero}\n");
+  ExpectOneLineError("inspect " + Path("zero"), 1, {"manifest.yaml: frames.laser: /dev/zero", "not a regular file"});
+  Write("folder/manifest.yaml",
+        std::string("format: vigil-recording-1\nsensors:\n") + kLaser + "frames: {laser: " + Path("") + "}\n");
+  ExpectOneLineError("inspect " + Path("folder"), 1, {"frames.laser", "is a directory, not a file"});
+  ASSERT_EQ(mkfifo(Path("fifo.bag").c_str(), 0600), 0);
+  ExpectOneLineError("inspect " + Path("fifo.bag"), 1, {Path("fifo.bag"), "not a regular file"});
+  ASSERT_EQ(mkfifo(Path("fifo.pcd").c_str(), 0600), 0);
+  ExpectOneLineError("monitor " + Path("fifo.pcd") + " --out " + Path("m"), 1, {Path("fifo.pcd"), "not a regular file"});
+  ExpectOneLineError("sim --out " + Path("o") + " " + Path(""), 1, {"is a directory, not a file"});
+  ExpectOneLineError("sim --out " + Path("o") + " " + VIGIL_DATA_DIR, 1, {VIGIL_DATA_DIR, "is a directory, not a file"});
+}
+
+// Resource caps, checked before allocating. Mutation: removing the
+// grid_cells check in the Monitor's constructor ends these in
+// std::bad_alloc ("internal error") or an 8 GB allocation.
+TEST_F(BadInputTest, GridsBeyondTheCellCap) {
+  const std::string bag = std::string(VIGIL_DATA_DIR) + "/recordings/hokuyo_demo.bag --out " + Path("m");
+  ExpectOneLineError("monitor " + bag + " --resolution 0.0051", 1, {"grid cells exceed the limit of 20000000", "grid_cells"});
+  ExpectOneLineError("--limit grid_cells=100 monitor " + bag, 1, {"90000 grid cells exceed the limit of 100"});
+  ExpectOneLineError("--limit grid_cells=x monitor " + bag, 1, {"--limit grid_cells=x", "not a whole number"});
+  ExpectOneLineError("--limit cells=5 monitor " + bag, 1, {"unknown limit 'cells'"});
+  ExpectOneLineError("sim --out " + Path("o") + " " + Scenario("fine.yaml", "resolution: 0.1", "resolution: 0.001"), 1,
+                     {"fine.yaml", "resolution", "[0.01, 1]"});
+  // 0.01 m passes the range; its grid passes the cap at 20 M cells (6 × 6
+  // × 2.5 m: 900 000 × 10 = 9 M) unless the cap is lower.
+  ExpectOneLineError("--limit grid_cells=1000000 sim --out " + Path("o") + " " + Scenario("c.yaml", "resolution: 0.1", "resolution: 0.01"), 1,
+                     {"grid cells exceed the limit of 1000000"});
+}
+
+TEST_F(BadInputTest, CountsBeyondTheirCaps) {
+  ExpectOneLineError("sim --out " + Path("o") + " " + Scenario("boxes.yaml", "name: ", "random: {boxes: 2000000000}\nname: "), 1,
+                     {"boxes.yaml", "random.boxes", "2000000000"});
+  const std::string controller = testing::ReadFile(VIGIL_DATA_DIR "/controllers/nmpc.yaml");
+  std::string long_horizon = controller;
+  const size_t np = long_horizon.find("Np:");
+  ASSERT_NE(np, std::string::npos);
+  long_horizon.replace(np, long_horizon.find('\n', np) - np, "Np: 100000");
+  const std::string file = Write("np.yaml", long_horizon);
+  ExpectOneLineError("sim --out " + Path("o") + " " + Scenario("np_scenario.yaml", "controller: ", "controller: " + file + "\n#"), 1,
+                     {"np.yaml", "Np", "exceeds the limit of 1000"});
+}
+
+// Sensors: sizes and counts, from a sensor YAML or a recording's manifest.
+// Mutation: removing ValidateSensor's image_pixels / scan_beams checks
+// allocates 40 GB for the camera and 6 GB of beams.
+TEST_F(BadInputTest, SensorsBeyondTheirCaps) {
+  Write("cam/manifest.yaml",
+        "format: vigil-recording-1\nsensors:\n  - {name: cam, type: depth_camera, mount: world, width: 100000, "
+        "height: 100000, fx: 2, fy: 2, cx: 1.5, cy: 1.5, min_range: 0.2, max_range: 5}\n");
+  ExpectOneLineError("inspect " + Path("cam"), 1, {"manifest.yaml", "sensors[0] 'cam'", "1e+10 pixels exceed"});
+  Write("fine/manifest.yaml",
+        "format: vigil-recording-1\nsensors:\n  - {name: l, type: laser_scanner, mount: world, angle_min: -3,"
+        " angle_max: 3, angle_increment: 1e-9, min_range: 0.1, max_range: 5}\n");
+  ExpectOneLineError("inspect " + Path("fine"), 1, {"manifest.yaml", "sensors[0] 'l'", "beams exceed the limit"});
+}
+
+// PCL sizes its buffer from the header before any check. Mutation:
+// dropping CheckComplete's header scan allocates 40 GB (bad_alloc).
+TEST_F(BadInputTest, APcdHeaderPromisingTenBillionPoints) {
+  std::string pcd = testing::ReadFile(VIGIL_DATA_DIR "/recordings/five_people.pcd");
+  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
+           {"WIDTH 640", "WIDTH 100000"}, {"HEIGHT 480", "HEIGHT 100000"}, {"POINTS 307200", "POINTS 10000000000"}}) {
+    pcd.replace(pcd.find(from), from.size(), to);
+  }
+  const std::string file = Write("huge.pcd", pcd);
+  ExpectOneLineError("monitor " + file + " --out " + Path("m"), 1, {file, "points (POINTS) exceed the limit"});
+}
+
+// A NaN vertex in a collision mesh (an ASCII STL). Mutation: dropping the
+// finite check in LoadCollisionMesh lets the NaN into the sphere and BVH
+// builds.
+TEST_F(BadInputTest, ANonFiniteMeshVertex) {
+  Write("nan.stl",
+        "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex nan 0 0\nvertex 0 1 0\nendloop\nendfacet\n"
+        "endsolid s\n");
+  const std::string urdf = Urdf("mesh.urdf", "<mesh filename=\"nan.stl\"/>");
+  ExpectOneLineError("robot check " + Robot(urdf), 1, {"nan.stl", "is not finite"});
+}
+
+// An image whose header declares another size than the sensor's is
+// skipped before it is decoded: a 4 × 4 PNG whose header says 30 000 ×
+// 30 000 (1.8 GB decoded). Mutation: dropping the PngSize check in the
+// folder reader hands it to OpenCV, which allocates and then fails on the
+// missing rows ("unreadable image", libpng lines on stderr).
+TEST_F(BadInputTest, AnImageIsSizedBeforeItIsDecoded) {
+  fs::create_directories(dir_ / "big" / "cam");
+  std::vector<unsigned char> png;
+  ASSERT_TRUE(cv::imencode(".png", cv::Mat(4, 4, CV_16UC1, cv::Scalar(1000)), png));
+  // IHDR: length (8..11), "IHDR" (12..15), width (16..19), height (20..23),
+  // then five bytes, then its CRC over type and data (29..32).
+  for (const int at : {16, 20}) {
+    const std::uint32_t size = 30000;
+    for (int k = 0; k < 4; ++k) png[at + k] = static_cast<unsigned char>(size >> (24 - 8 * k));
+  }
+  const std::uint32_t crc = static_cast<std::uint32_t>(crc32(0, png.data() + 12, 17));
+  for (int k = 0; k < 4; ++k) png[29 + k] = static_cast<unsigned char>(crc >> (24 - 8 * k));
+  std::ofstream(dir_ / "big" / "cam" / "0.png", std::ios::binary).write(reinterpret_cast<const char*>(png.data()),
+                                                                        static_cast<std::streamsize>(png.size()));
+  Write("big/cam/index.csv", "0.1,0.png\n");
+  Write("big/manifest.yaml",
+        "format: vigil-recording-1\nsensors:\n  - {name: cam, type: depth_camera, mount: world, width: 4, "
+        "height: 4, fx: 2, fy: 2, cx: 1.5, cy: 1.5, min_range: 0.2, max_range: 5}\nframes: {cam: cam/index.csv}\n");
+  const Output output = Run("inspect " + Path("big"));
+  EXPECT_FALSE(output.signalled) << output.err;
+  EXPECT_EQ(output.exit_code, 0) << output.err;
+  EXPECT_EQ(output.err, "");
+  const nlohmann::json summary = nlohmann::json::parse(output.out);
+  EXPECT_EQ(summary["sensors"][0]["skipped"].value("size contradicts the intrinsics", 0), 1) << summary.dump();
+}
+
+// --- Silent wrong results --------------------------------------------------
+
+TEST_F(BadInputTest, ScenarioNumbersThatLeaveTheMonitoringBlindOrRunNoStep) {
+  ExpectOneLineError("sim --out " + Path("o") + " " + Scenario("f1.yaml", "name: ", "floor_clearance: 1e12\nname: "), 1,
+                     {"f1.yaml", "floor_clearance", "[-1, 1]"});
+  ExpectOneLineError("sim --out " + Path("o") + " " + Scenario("f2.yaml", "name: ", "floor_clearance: -1e6\nname: "), 1, {"floor_clearance"});
+  ExpectOneLineError("sim --out " + Path("o") + " " + Scenario("r.yaml", "resolution: 0.1", "resolution: 100"), 1, {"resolution", "100"});
+  ExpectOneLineError("sim --out " + Path("o") + " " + Scenario("d1.yaml", "duration: 20.0", "duration: 1e300"), 1, {"d1.yaml", "duration"});
+  ExpectOneLineError("sim --out " + Path("o") + " " + Scenario("d2.yaml", "duration: 20.0", "duration: 1e-9"), 1, {"d2.yaml", "duration"});
+  ExpectOneLineError("sim --out " + Path("o") + " " + Scenario("b.yaml", "name: ", "random: {boxes: -5}\nname: "), 1, {"random.boxes", "-5"});
+  // Ts = 1e-300 overflowed int(round(duration / Ts)) into 0 steps.
+  std::string controller = testing::ReadFile(VIGIL_DATA_DIR "/controllers/nmpc.yaml");
+  controller.replace(controller.find("Ts: 0.1"), 7, "Ts: 1e-300");
+  const std::string ts = Write("ts.yaml", controller);
+  ExpectOneLineError("sim --out " + Path("o") + " " + Scenario("ts_scenario.yaml", "controller: ", "controller: " + ts + "\n#"), 1,
+                     {"ts.yaml", "Ts", "1e-300"});
+}
+
+// urdfdom drops geometry it cannot parse, with only a console message.
+// Mutation: accepting the parse when capture.first_error() is set loses
+// the NaN geometry without a word; dropping the scale check accepts 0.
+TEST_F(BadInputTest, UrdfGeometryThatIsDroppedOrDegenerate) {
+  Write("m.stl", "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\n"
+                 "endfacet\nendsolid s\n");
+  ExpectOneLineError("robot check " + Robot(Urdf("a.urdf", "<sphere radius=\"nan\"/>")), 1, {"a.urdf"});
+  ExpectOneLineError("robot check " + Robot(Urdf("b.urdf", "<mesh filename=\"m.stl\" scale=\"nan 1 1\"/>")), 1,
+                     {"b.urdf"});
+  ExpectOneLineError("robot check " + Robot(Urdf("c.urdf", "<mesh filename=\"m.stl\" scale=\"0 1 1\"/>")), 1,
+                     {"c.urdf", "link 'tip'", "scale"});
+  ExpectOneLineError("robot check " + Robot(Urdf("d.urdf", "<box size=\"-1 1 1\"/>")), 1,
+                     {"d.urdf", "link 'tip'", "box size"});
+}
+
+// Discovered sensors pass the sensor YAML's checks (ValidateSensor): the
+// topic is skipped with its reason, counted in the summary.
+TEST_F(BadInputTest, DiscoveredSensorsAreChecked) {
+  const std::pair<testing::BadBag, std::string> cases[] = {
+      {testing::BadBag::kNanFocalLength, "/camera/depth/image_raw (no usable CameraInfo"},
+      {testing::BadBag::kScanOfManyTurns, "/scan (no usable LaserScan"},
+      {testing::BadBag::kRangeMinAboveMax, "/scan (no usable LaserScan"},
+  };
+  for (const auto& [kind, part] : cases) {
+    SCOPED_TRACE(part);
+    const std::string bag = Path("s.bag");
+    testing::WriteBadBag(bag, kind);
+    const Output output = Run("inspect " + bag);
+    EXPECT_FALSE(output.signalled) << output.err;
+    EXPECT_EQ(output.exit_code, 0) << output.err;
+    EXPECT_NE(output.out.find(part), std::string::npos) << output.out;
+    EXPECT_EQ(output.out.find("\"sensors\": [\n      {"), std::string::npos);
+  }
+  const std::string bag = Path("a.bag");
+  testing::WriteBadBag(bag, testing::BadBag::kCollidingTopics);
+  ExpectOneLineError("inspect " + bag, 1, {bag, "'/a/scan' and '/a_scan' both become sensor 'a_scan'"});
+}
+
+TEST_F(BadInputTest, SmallerSilentOnes) {
+  // A repeated key: yaml-cpp keeps one of the two silently.
+  ExpectOneLineError("sim --out " + Path("o") + " " + Scenario("dup.yaml", "duration: 20.0", "duration: 5\nduration: 6"), 1,
+                     {"dup.yaml", "duration", "appears twice"});
+}
+
+// --- Unclear messages ------------------------------------------------------
+
+TEST_F(BadInputTest, MessagesSayWhatIsWrong) {
+  // FIELDS x y z z is not "no x, y, z fields".
+  std::string pcd = testing::ReadFile(VIGIL_DATA_DIR "/recordings/five_people.pcd");
+  pcd.replace(pcd.find("FIELDS x y z rgba"), 17, "FIELDS x y z z");
+  const std::string file = Write("zz.pcd", pcd);
+  ExpectOneLineError("monitor " + file + " --out " + Path("m"), 1, {file, "name x, y or z twice"});
+  // A corrupt bag: Vigil's one line, no rosbag console lines before it.
+  std::string bag = testing::ReadFile(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag");
+  bag.resize(bag.size() / 2);
+  const std::string cut = Write("cut.bag", bag);
+  ExpectOneLineError("inspect " + cut, 1, {cut, "truncated or corrupt"});
+}
+
+// The README's example manifest mounts its sensors on base_link: inspect
+// uses the default robot when none is given, as the README says.
+TEST_F(BadInputTest, TheReadmeManifestInspectsWithoutARobot) {
+  Write("readme/manifest.yaml", std::string("format: vigil-recording-1\nsensors:\n") + kLaser +
+                                    "frames: {laser: laser.csv}\n");
+  Write("readme/laser.csv", "0.5,1,1,1,1,1\n");
+  const Output output = Run("inspect " + Path("readme"));
+  EXPECT_EQ(output.exit_code, 0) << output.err;
+  EXPECT_EQ(output.err, "");
+}
+
+}  // namespace
+}  // namespace vigil
