@@ -38,6 +38,22 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
+# AddressSanitizer + UndefinedBehaviorSanitizer (scripts/test builds the
+# fast unit tests and the bad-input corpus this way, in build-asan/).
+option(VIGIL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(VIGIL_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# libFuzzer harnesses (fuzz/; scripts/fuzz builds them in build-fuzz/ with
+# clang): every library instrumented for coverage, under ASan and UBSan.
+option(VIGIL_FUZZ "Build the libFuzzer harnesses in fuzz/ (needs clang)" OFF)
+if(VIGIL_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # The pipeline, one library per stage (each aliased vigil::<folder>):
 #   robot      description, kinematics, sphere model     (everything uses it)
 #   raycast    Embree scenes, the instanced robot, packet queries
@@ -61,6 +77,9 @@ add_subdirectory(apps)
 if(VIGIL_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(VIGIL_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 # `cmake --install`: the libraries, their headers under include/vigil, and

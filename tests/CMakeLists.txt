@@ -91,7 +91,8 @@ add_dependencies(apps_test vigil)
 vigil_add_test(bad_input_test
   SOURCES apps/bad_input_test.cc $<TARGET_OBJECTS:vigil_test_bag_writer>
   LIBS vigil::robot nlohmann_json::nlohmann_json RosbagStorage::RosbagStorage opencv_imgcodecs opencv_core ZLIB::ZLIB)
-target_compile_definitions(bad_input_test PRIVATE VIGIL_BINARY="$<TARGET_FILE:vigil>")
+target_compile_definitions(bad_input_test PRIVATE VIGIL_BINARY="$<TARGET_FILE:vigil>"
+  VIGIL_SANITIZED=$<BOOL:${VIGIL_SANITIZE}>)
 add_dependencies(bad_input_test vigil)
 
 # The installed package: install this build into a scratch prefix, build

@@ -44,9 +44,16 @@ constexpr const char* kLaser =
 class BadInputTest : public ::testing::Test {
  protected:
   // Under 4 GB of address space and 120 s: a giant allocation fails and a
-  // hang ends (timeout's exit 124), instead of taking the machine.
+  // hang ends (timeout's exit 124), instead of taking the machine. Under
+  // AddressSanitizer (which reserves terabytes of shadow memory, so no
+  // ulimit -v) ASan caps each allocation at 4 GB instead.
   Output Run(const std::string& args) {
-    const std::string command = "ulimit -v 4000000; timeout 120 " + std::string(VIGIL_BINARY) + " " + args + " >" +
+#if VIGIL_SANITIZED
+    const std::string cap = "export ASAN_OPTIONS=detect_leaks=0:allocator_may_return_null=1:max_allocation_size_mb=4000; ";
+#else
+    const std::string cap = "ulimit -v 4000000; ";
+#endif
+    const std::string command = cap + "timeout 120 " + std::string(VIGIL_BINARY) + " " + args + " >" +
                                 (dir_ / "stdout").string() + " 2>" + (dir_ / "stderr").string() + " </dev/null";
     const int status = std::system(("bash -c '" + command + "'").c_str());
     Output output;
