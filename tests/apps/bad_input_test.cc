@@ -143,6 +143,18 @@ TEST_F(BadInputTest, MonitorArgumentsOutOfRange) {
   ExpectOneLineError("monitor " + bag + " --close-range -5", 1, {"--close-range", "-5"});
 }
 
+// A joint state that puts the base 10⁶ km out: the map's cells lie beyond
+// OctoMap's key range. Mutation: dropping the null-node check in
+// fusion/octree_export.cc's Fill dereferences the null that updateNode
+// returns (SIGSEGV).
+TEST_F(BadInputTest, AJointStateBeyondTheOctreesRange) {
+  Write("far/manifest.yaml", std::string("format: vigil-recording-1\nsensors:\n") + kLaser +
+                                 "frames: {laser: laser.csv}\njoint_states: joints.csv\n");
+  Write("far/joints.csv", "stamp_s,base_x\n0.0,1e9\n1.0,1e9\n");
+  Write("far/laser.csv", "0.5,1,1,1,1,1\n");
+  ExpectOneLineError("monitor " + Path("far") + " --out " + Path("m"), 1, {"OctoMap's key range", "joint state"});
+}
+
 // /tf_static transforms are checked where they enter. Mutation: removing
 // RequirePose / RequireQuaternion in the bag reader's ReadStaticTransforms
 // lets the NaN reach Embree (an abort) and the others pass silently.
