@@ -15,6 +15,7 @@
 #include "perception/sensor_yaml.h"
 #include "perception/world.h"
 #include "pipeline/audit.h"
+#include "robot/checks.h"
 #include "robot/errors.h"
 #include "robot/loader.h"
 
@@ -85,7 +86,7 @@ void RegisterAuditCommand(CLI::App& app) {
     const perception::World world = perception::LoadWorld(args->world);
     pipeline::AuditOptions options;
     options.steps = args->steps;
-    options.t0_s = args->t0;
+    options.t0_s = RequireInRange(args->t0, -1e6, 1e6, "--t0");
     options.monitor.resolution_m = args->resolution;
     options.monitor.floor_z_m = 0.1;  // as vigil sim: the grid starts 10 cm above the floor
     options.monitor.fusion.spheres =
@@ -104,6 +105,7 @@ void RegisterAuditCommand(CLI::App& app) {
       const Eigen::VectorXd v = ParseNumberList(args->base_velocity, "--base-velocity");
       if (v.size() != 2) throw InputError("--base-velocity: expected vx,vy");
       options.base_velocity_mps = v.head<2>();
+      for (int a = 0; a < 2; ++a) RequireInRange(v[a], -10.0, 10.0, "--base-velocity");
     }
     options.out = args->out;
     const pipeline::AuditResult r = pipeline::RunAudit(model, rig, world, options);

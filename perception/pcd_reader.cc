@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <fstream>
+#include <new>
 #include <sstream>
 #include <string>
 
@@ -58,7 +59,9 @@ void CheckComplete(const fs::path& file) {
       if (key == "DATA") break;
       if (key != "WIDTH" && key != "HEIGHT" && key != "POINTS") continue;
       double count = 0;
-      if (!(words >> count)) throw InputError(file.string() + ": cannot read the PCD file (bad " + key + " line)");
+      if (!(words >> count) || !(count >= 0)) {
+        throw InputError(file.string() + ": cannot read the PCD file (bad " + key + " line)");
+      }
       RequireWithinLimit(count, Limits().image_pixels, "image_pixels", "points (" + key + ")", file.string());
     }
   }
@@ -159,7 +162,16 @@ class PcdReader : public RecordingReader {
 
 std::unique_ptr<RecordingReader> OpenPcdRecording(const fs::path& file, const robot::Model* model,
                                                   const RecordingOptions& options) {
-  return std::make_unique<PcdReader>(file, model, options);
+  try {
+    return std::make_unique<PcdReader>(file, model, options);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    // A header whose SIZE or COUNT sizes PCL's buffers beyond memory.
+    throw InputError(file.string() + ": cannot read the PCD file (its header's sizes exceed memory)");
+  } catch (const std::exception& e) {
+    throw InputError(file.string() + ": cannot read the PCD file (" + e.what() + ")");
+  }
 }
 
 }  // namespace vigil::perception

@@ -90,6 +90,14 @@ class BagReader : public RecordingReader {
       it_ = view_->begin();
     } catch (const rosbag::BagException& e) {
       throw InputError(file.string() + ": cannot read the bag (truncated or corrupt?): " + e.what());
+    } catch (const std::bad_alloc&) {
+      throw InputError(file.string() + ": a message's array length is corrupt (its allocation failed)");
+    } catch (const InputError&) {
+      throw;
+    } catch (const std::exception& e) {
+      // ros::serialization's StreamOverrunException ("Buffer Overrun") and
+      // the like: a message that does not deserialise.
+      throw InputError(file.string() + ": a message does not deserialise: " + e.what());
     }
   }
 

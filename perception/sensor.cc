@@ -84,7 +84,7 @@ void ValidateSensor(const Sensor& sensor, const std::string& where) {
   if (sensor.name.empty()) throw InputError(where + ": a sensor needs a name");
   RequirePose(sensor.X_MS, where + ": mount pose");
   RequireNonNegative(sensor.min_range, where + ": min_range");
-  RequirePositive(sensor.max_range, where + ": max_range");
+  RequireInRange(sensor.max_range, 1e-3, 1e4, where + ": max_range");
   if (!(sensor.min_range < sensor.max_range)) {
     throw InputError(where + ": min_range " + FormatNumber(sensor.min_range) + " must be below max_range " +
                      FormatNumber(sensor.max_range));
@@ -97,10 +97,13 @@ void ValidateSensor(const Sensor& sensor, const std::string& where) {
     }
     RequireWithinLimit(static_cast<double>(c.width) * c.height, Limits().image_pixels, "image_pixels", "pixels",
                        where);
-    RequirePositive(c.fx, where + ": fx");
-    RequirePositive(c.fy, where + ": fy");
-    RequireFinite(c.cx, where + ": cx");
-    RequireFinite(c.cy, where + ": cy");
+    // Focal lengths of real cameras lie far inside [1, 10⁶] px and their
+    // principal points near the image; beyond, ray directions lose all
+    // precision (fx = 10¹⁰ crashed the ray caster).
+    RequireInRange(c.fx, 1.0, 1e6, where + ": fx");
+    RequireInRange(c.fy, 1.0, 1e6, where + ": fy");
+    RequireInRange(c.cx, -10.0 * c.width, 11.0 * c.width, where + ": cx");
+    RequireInRange(c.cy, -10.0 * c.height, 11.0 * c.height, where + ": cy");
     RequirePositive(c.depth_scale, where + ": depth_scale");
   } else {
     const ScanGeometry& s = sensor.scan;

@@ -200,7 +200,7 @@ World LoadWorld(const std::filesystem::path& file) {
       ++shapes;
       object.kind = WorldObject::Kind::kSphere;
       yaml.CheckKeys(n, field + ".sphere", {"radius"});
-      object.size.x() = yaml.Positive(yaml.Required(n, "radius"), field + ".sphere.radius");
+      object.size.x() = yaml.NumberIn(yaml.Required(n, "radius"), 1e-6, 1e3, field + ".sphere.radius");
     }
     if (const YAML::Node n = node["capsule"]) {
       ++shapes;
@@ -208,13 +208,14 @@ World LoadWorld(const std::filesystem::path& file) {
       yaml.CheckKeys(n, field + ".capsule", {"p0", "p1", "radius"});
       object.capsule = {object.X_WO * yaml.Vector3(yaml.Required(n, "p0"), field + ".capsule.p0"),
                         object.X_WO * yaml.Vector3(yaml.Required(n, "p1"), field + ".capsule.p1"),
-                        yaml.Positive(yaml.Required(n, "radius"), field + ".capsule.radius")};
+                        yaml.NumberIn(yaml.Required(n, "radius"), 1e-6, 1e3, field + ".capsule.radius")};
     }
     if (const YAML::Node n = node["mesh"]) {
       ++shapes;
       object.kind = WorldObject::Kind::kMesh;
       yaml.CheckKeys(n, field + ".mesh", {"file", "scale"});
       const Eigen::Vector3d scale = n["scale"] ? yaml.Vector3(n["scale"], field + ".mesh.scale") : Eigen::Vector3d::Ones();
+      if (!(scale.cwiseAbs().minCoeff() > 0)) yaml.Fail(n["scale"], field + ".mesh.scale", "scale components cannot be zero");
       const std::filesystem::path mesh_file = yaml.Path(yaml.String(yaml.Required(n, "file"), field + ".mesh.file"));
       if (!std::filesystem::is_regular_file(mesh_file)) {
         yaml.Fail(n["file"], field + ".mesh.file", "mesh file '" + mesh_file.string() + "' does not exist");

@@ -9,6 +9,7 @@
 #include "perception/world_truth.h"
 #include "raycast/robot_scene.h"
 #include "raycast/scene.h"
+#include "robot/checks.h"
 #include "robot/errors.h"
 #include "robot/kinematics.h"
 
@@ -167,7 +168,7 @@ AuditResult RunAudit(const robot::Model& model, const perception::SensorRig& rig
     audit.covered_twice = std::min(audit.covered_twice, twice);
   }
   if (!options.out.empty()) {
-    std::filesystem::create_directories(options.out);
+    RequireOutputFolder(options.out, "--out");
     std::vector<std::uint8_t> coverage(seen.size(), fusion::kNotMonitored);
     for (size_t c = 0; c < seen.size(); ++c) {
       if (result.map.states[c] != fusion::CellState::kOutside) coverage[c] = seen[c];

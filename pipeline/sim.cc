@@ -252,7 +252,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     config.nmpc.selection = control::ParseObstacleSelection(scenario.obstacle_selection);
   }
   if (options.adjust_controller) options.adjust_controller(config);
-  std::filesystem::create_directories(options.out);
+  RequireOutputFolder(options.out, "--out");
   std::ofstream csv(options.out / "metrics.csv");
   if (!csv) throw InputError(options.out.string() + ": cannot write metrics.csv");
   csv << std::setprecision(6);

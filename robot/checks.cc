@@ -71,6 +71,17 @@ void RequireRegularFile(const std::filesystem::path& file) {
   }
 }
 
+void RequireOutputFolder(const std::filesystem::path& folder, const std::string& where) {
+  namespace fs = std::filesystem;
+  if (folder.empty()) throw InputError(where + ": an output folder is needed, got an empty path");
+  std::error_code error;
+  fs::create_directories(folder, error);
+  if (error || !fs::is_directory(folder)) {
+    throw InputError(where + ": cannot create the output folder '" + folder.string() + "'" +
+                     (error ? ": " + error.message() : ": a file is in the way"));
+  }
+}
+
 double RequireFinite(double value, const std::string& where) {
   if (!std::isfinite(value)) throw InputError(where + ": must be finite, got " + FormatNumber(value));
   return value;

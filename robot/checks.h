@@ -47,6 +47,10 @@ std::string FormatNumber(double value);
 /// or device (those would hang or stream forever).
 void RequireRegularFile(const std::filesystem::path& file);
 
+/// Creates `folder` (and its parents) for output, or names why it cannot:
+/// an existing file in the way, an empty path, no permission.
+void RequireOutputFolder(const std::filesystem::path& folder, const std::string& where);
+
 /// `value` is finite: "<where>: must be finite, got <value>".
 double RequireFinite(double value, const std::string& where);
 /// `value` is finite and > 0.

@@ -79,17 +79,19 @@ Model LoadRobot(const fs::path& robot_yaml, const RobotLoadOptions& options) {
       const YAML::Node& limit = entry.second;
       yaml.CheckKeys(limit, field, {"velocity", "acceleration", "position"});
       Dof& dof = model.dofs[d];
-      if (limit["velocity"]) dof.v_max = yaml.Positive(limit["velocity"], field + ".velocity");
+      // Bounds far beyond any robot: past them the rollouts and the float
+      // geometry lose all precision (a home of 1e308 crashed the ray caster).
+      if (limit["velocity"]) dof.v_max = yaml.NumberIn(limit["velocity"], 1e-6, 1e3, field + ".velocity");
       if (limit["acceleration"]) {
-        dof.a_max = yaml.Positive(limit["acceleration"], field + ".acceleration");
+        dof.a_max = yaml.NumberIn(limit["acceleration"], 1e-6, 1e4, field + ".acceleration");
         has_acceleration[d] = true;
       }
       if (const YAML::Node position = limit["position"]) {
         if (!position.IsSequence() || position.size() != 2) {
           yaml.Fail(position, field + ".position", "expected [lower, upper]");
         }
-        dof.q_min = yaml.Number(position[0], field + ".position");
-        dof.q_max = yaml.Number(position[1], field + ".position");
+        dof.q_min = yaml.NumberIn(position[0], -1e4, 1e4, field + ".position");
+        dof.q_max = yaml.NumberIn(position[1], -1e4, 1e4, field + ".position");
         if (!(dof.q_min < dof.q_max)) {
           yaml.Fail(position, field + ".position", "lower must be below upper");
         }
@@ -115,7 +117,7 @@ Model LoadRobot(const fs::path& robot_yaml, const RobotLoadOptions& options) {
   for (const auto& entry : home) {
     const int d = DofOrFail(yaml, model, entry.first, "home");
     const Dof& dof = model.dofs[d];
-    const double value = yaml.Number(entry.second, "home." + dof.name);
+    const double value = yaml.NumberIn(entry.second, -1e4, 1e4, "home." + dof.name);
     if (value < dof.q_min || value > dof.q_max) {
       yaml.Fail(entry.second, "home." + dof.name,
                 std::to_string(value) + " is outside the joint limits [" +
@@ -147,7 +149,7 @@ Model LoadRobot(const fs::path& robot_yaml, const RobotLoadOptions& options) {
                                    " (vigil --limit spheres=N <command> raises it)");
       }
       model.spheres.push_back({link, yaml.Vector3(yaml.Required(item, "centre"), field + ".centre"),
-                               yaml.Positive(yaml.Required(item, "radius"), field + ".radius")});
+                               yaml.NumberIn(yaml.Required(item, "radius"), 1e-6, 100.0, field + ".radius")});
     }
   }
 

@@ -136,8 +136,15 @@ void CheckEndEffectorChain(const urdf::ModelInterface& urdf,
     msg << (links.size() > 8 ? ", ...)" : ")");
     throw InputError(msg.str());
   }
+  size_t hops = 0;
   for (urdf::LinkConstSharedPtr link = ee; link->parent_joint;
        link = link->getParent()) {
+    // A link with two parents, or a joint from a link to itself, makes the
+    // parent chain a loop: it cannot be longer than the links.
+    if (++hops > urdf.links_.size()) {
+      throw InputError(file.string() + ": the chain above end-effector '" + ee_name +
+                       "' loops (a link with two parents, or a joint from a link to itself)");
+    }
     const urdf::Joint& joint = *link->parent_joint;
     if (!IsSupported(joint) || joint.mimic) {
       throw InputError(
@@ -261,6 +268,9 @@ class UrdfModelBuilder {
     if (joint.type == urdf::Joint::FIXED) return;
 
     const Eigen::Vector3d axis(joint.axis.x, joint.axis.y, joint.axis.z);
+    if (!std::isfinite(axis.norm())) {
+      throw InputError(file_.string() + ": joint '" + joint.name + "' has an axis that is not finite");
+    }
     if (!(axis.norm() > 1e-9)) {
       throw InputError(file_.string() + ": joint '" + joint.name +
                        "' has a zero axis");

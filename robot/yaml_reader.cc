@@ -101,7 +101,10 @@ Eigen::Vector3d YamlReader::Vector3(const YAML::Node& node, const std::string& f
   if (!node.IsSequence() || node.size() != 3) {
     Fail(node, field, "expected a list of 3 numbers [x, y, z]");
   }
-  return {Number(node[0], field), Number(node[1], field), Number(node[2], field)};
+  // Positions, sizes, directions and angles: every one within 10⁴ (10 km,
+  // 10⁴ rad); beyond, norms overflow and float geometry loses metres.
+  return {NumberIn(node[0], -1e4, 1e4, field), NumberIn(node[1], -1e4, 1e4, field),
+          NumberIn(node[2], -1e4, 1e4, field)};
 }
 
 Eigen::Isometry3d YamlReader::Pose(const YAML::Node& map, const std::string& field) const {

@@ -323,6 +323,32 @@ TEST_F(BadInputTest, AnImageIsSizedBeforeItIsDecoded) {
   EXPECT_EQ(summary["sensors"][0]["skipped"].value("size contradicts the intrinsics", 0), 1) << summary.dump();
 }
 
+// Found by a hostile review: each crashed, hung or ended in an internal
+// error. Mutations: dropping ValidateSensor's fx range (SIGSEGV in the ray
+// caster), the hop count in CheckEndEffectorChain (an endless loop), the
+// catch-all in the bag reader's constructor ("internal error: Buffer
+// Overrun"), RequireOutputFolder in sim (an internal filesystem error).
+TEST_F(BadInputTest, ReviewFindings) {
+  std::string rig = testing::ReadFile(VIGIL_DATA_DIR "/sensors/omni_iiwa14_rig.yaml");
+  rig.replace(rig.find("fx: 525.0"), 9, "fx: 1e10");
+  const std::string rig_file = Write("fx.yaml", rig);
+  ExpectOneLineError(std::string("audit ") + VIGIL_DATA_DIR + "/worlds/cell.yaml --steps 1 --rig " + rig_file, 1,
+                     {rig_file, "'kinect_left': fx", "1e+10"});
+  const std::string loop = Write("loop.urdf",
+                                 "<robot name=\"r\"><link name=\"base\"/><link name=\"tip\"/><joint name=\"j1\" "
+                                 "type=\"fixed\"><parent link=\"base\"/><child link=\"tip\"/></joint><joint "
+                                 "name=\"j2\" type=\"fixed\"><parent link=\"tip\"/><child link=\"tip\"/></joint></robot>");
+  ExpectOneLineError("robot fk --urdf " + loop + " --ee tip --base fixed", 1, {loop, "loops"});
+  // The first LaserScan's ranges count (bytes 6562..6565) one past the data.
+  std::string bag = testing::ReadFile(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag");
+  const std::uint32_t count = 682;
+  bag.replace(6562, 4, reinterpret_cast<const char*>(&count), 4);
+  const std::string bag_file = Write("overrun.bag", bag);
+  ExpectOneLineError("inspect " + bag_file, 1, {bag_file, "does not deserialise"});
+  ExpectOneLineError(std::string("sim ") + VIGIL_DATA_DIR + "/scenarios/paper_static_case1.yaml --out /dev/null", 1,
+                     {"--out", "cannot create the output folder '/dev/null'"});
+}
+
 // --- Silent wrong results --------------------------------------------------
 
 TEST_F(BadInputTest, ScenarioNumbersThatLeaveTheMonitoringBlindOrRunNoStep) {

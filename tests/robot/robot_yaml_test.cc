@@ -105,7 +105,10 @@ TEST_F(RobotYamlTest, LimitsMustBeCompleteAndPositive) {
                               InputError, "robot.yaml", "joint 'j3' has no acceleration limit");
   VIGIL_EXPECT_THROWS_MESSAGE(LoadText(Replace(ToyYaml(), "velocity: 0.7", "velocity: -0.7")),
                               InputError, "robot.yaml:10:", "limits.j1.velocity",
-                              "expected a positive number");
+                              "expected a number in [1e-06, 1000], found -0.7");
+  // Far beyond any robot: rejected too (a home of 1e308 crashed the ray caster).
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadText(Replace(ToyYaml(), "velocity: 0.7", "velocity: 1e308")),
+                              InputError, "robot.yaml:10:", "limits.j1.velocity", "found 1e+308");
   VIGIL_EXPECT_THROWS_MESSAGE(
       LoadText(Replace(ToyYaml(), "base_y: {velocity: 1.0, ", "base_y: {")), InputError,
       "joint 'base_y' has no velocity limit");
