@@ -87,9 +87,7 @@ bool PngSize(const fs::path& file, std::uint32_t& width, std::uint32_t& height) 
 // malformed, to be counted when their turn comes.
 std::vector<Row> ReadRows(const fs::path& csv, size_t expected_fields,
                           std::vector<std::string>* header) {
-  RequireRegularFile(csv);
-  RequireWithinLimit(static_cast<double>(fs::file_size(csv)), Limits().message_bytes, "message_bytes", "bytes",
-                     csv.string());
+  RequireFileToReadWhole(csv);
   std::ifstream in(csv);
   if (!in) throw InputError(csv.string() + ": cannot open file");
   std::vector<Row> rows;
@@ -234,11 +232,15 @@ class FolderReader : public RecordingReader {
       return true;
     }
     const fs::path image = stream.csv.parent_path() / row.fields[0];
+    if (!fs::is_regular_file(image)) {
+      CountSkip(stream.sensor, "unreadable image");
+      return false;
+    }
     if (image.extension() == ".png") {
       // Its size before it is decoded: a 20 000 × 20 000 PNG of a few
       // kilobytes would otherwise allocate 800 MB first.
       std::uint32_t width = 0, height = 0;
-      if (!fs::is_regular_file(image) || !PngSize(image, width, height)) {
+      if (!PngSize(image, width, height)) {
         CountSkip(stream.sensor, "unreadable image");
         return false;
       }
@@ -247,8 +249,7 @@ class FolderReader : public RecordingReader {
         return false;
       }
     }
-    const cv::Mat mat = fs::is_regular_file(image) ? cv::imread(image.string(), cv::IMREAD_UNCHANGED)
-                                                   : cv::Mat();
+    const cv::Mat mat = cv::imread(image.string(), cv::IMREAD_UNCHANGED);
     if (mat.empty()) {
       CountSkip(stream.sensor, "unreadable image");
       return false;

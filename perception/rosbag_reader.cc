@@ -52,6 +52,24 @@ double Stamp(const ros::Time& header, const ros::Time& bag) {
   return header.isZero() ? bag.toSec() : header.toSec();
 }
 
+// Rethrows what reading `file` threw as one InputError naming it: rosbag's
+// own errors as `corrupt`; a failed allocation (a corrupt array length)
+// and anything else from deserialising (ros::serialization's "Buffer
+// Overrun") as such. Call from a catch block.
+[[noreturn]] void RethrowAsInputError(const fs::path& file, const std::string& corrupt) {
+  try {
+    throw;
+  } catch (const InputError&) {
+    throw;
+  } catch (const rosbag::BagException& e) {
+    throw InputError(file.string() + ": " + corrupt + ": " + e.what());
+  } catch (const std::bad_alloc&) {
+    throw InputError(file.string() + ": a message's array length is corrupt (its allocation failed)");
+  } catch (const std::exception& e) {
+    throw InputError(file.string() + ": a message does not deserialise: " + e.what());
+  }
+}
+
 class BagReader : public RecordingReader {
  public:
   BagReader(const fs::path& file, const robot::Model* model, const RecordingOptions& options)
@@ -88,16 +106,8 @@ class BagReader : public RecordingReader {
       stats_.sensors.resize(rig_.sensors.size());
       view_ = std::make_unique<rosbag::View>(bag_);
       it_ = view_->begin();
-    } catch (const rosbag::BagException& e) {
-      throw InputError(file.string() + ": cannot read the bag (truncated or corrupt?): " + e.what());
-    } catch (const std::bad_alloc&) {
-      throw InputError(file.string() + ": a message's array length is corrupt (its allocation failed)");
-    } catch (const InputError&) {
-      throw;
-    } catch (const std::exception& e) {
-      // ros::serialization's StreamOverrunException ("Buffer Overrun") and
-      // the like: a message that does not deserialise.
-      throw InputError(file.string() + ": a message does not deserialise: " + e.what());
+    } catch (...) {
+      RethrowAsInputError(file, "cannot read the bag (truncated or corrupt?)");
     }
   }
 
@@ -144,16 +154,8 @@ class BagReader : public RecordingReader {
         if (converted && Accept(out.frame)) return true;
       }
       return false;
-    } catch (const rosbag::BagException& e) {
-      throw InputError(file_.string() + ": the bag is truncated or corrupt: " + e.what());
-    } catch (const ros::Exception& e) {
-      throw InputError(file_.string() + ": a message does not deserialise: " + e.what());
-    } catch (const std::bad_alloc&) {
-      throw InputError(file_.string() + ": a message's array length is corrupt (its allocation failed)");
-    } catch (const InputError&) {
-      throw;
-    } catch (const std::exception& e) {
-      throw InputError(file_.string() + ": a message does not deserialise: " + e.what());
+    } catch (...) {
+      RethrowAsInputError(file_, "the bag is truncated or corrupt");
     }
   }
 
@@ -208,17 +210,18 @@ class BagReader : public RecordingReader {
   // (ValidateSensor); the first failure's reason is kept for the topic's
   // count of ignored topics.
   bool Usable(const Sensor& sensor, const std::string& topic, const char* message) {
+    const std::string where = file_.string() + ": " + topic + " (" + message + ")";
     try {
-      ValidateSensor(sensor, file_.string() + ": " + topic + " (" + message + ")");
+      ValidateSensor(sensor, where);
       return true;
     } catch (const InputError& e) {
-      rejected_.emplace(topic, e.what());
+      rejected_.emplace(topic, std::string(e.what()).substr(where.size()));  // ": <field>: <problem>"
       return false;
     }
   }
   std::string Reason(const std::string& topic) const {
     const auto r = rejected_.find(topic);
-    return r == rejected_.end() ? "" : ": " + r->second.substr(r->second.rfind(": ") + 2);
+    return r == rejected_.end() ? "" : r->second;
   }
   // Two topics must not become one sensor (/a/scan and /a_scan are both a_scan).
   void Add(const Sensor& sensor, const std::string& topic) {

@@ -82,6 +82,12 @@ void RequireOutputFolder(const std::filesystem::path& folder, const std::string&
   }
 }
 
+void RequireFileToReadWhole(const std::filesystem::path& file) {
+  RequireRegularFile(file);
+  RequireWithinLimit(static_cast<double>(std::filesystem::file_size(file)), Limits().message_bytes, "message_bytes",
+                     "bytes", file.string());
+}
+
 double RequireFinite(double value, const std::string& where) {
   if (!std::isfinite(value)) throw InputError(where + ": must be finite, got " + FormatNumber(value));
   return value;

@@ -40,6 +40,10 @@ void SetLimit(const std::string& assignment);
 void RequireWithinLimit(double count, std::int64_t limit, const char* limit_name, const std::string& what,
                         const std::string& where);
 
+/// A regular file (RequireRegularFile) small enough to read whole: within
+/// the message_bytes cap (YAML, URDF and CSV files).
+void RequireFileToReadWhole(const std::filesystem::path& file);
+
 /// A number as a message shows it (6 significant digits: "0.0051", "1e+09").
 std::string FormatNumber(double value);
 

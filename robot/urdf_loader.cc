@@ -52,9 +52,7 @@ class CaptureConsoleErrors : public console_bridge::OutputHandler {
 };
 
 std::string ReadTextFile(const fs::path& file) {
-  RequireRegularFile(file);
-  RequireWithinLimit(static_cast<double>(fs::file_size(file)), Limits().message_bytes, "message_bytes", "bytes",
-                     file.string());
+  RequireFileToReadWhole(file);
   std::ifstream in(file, std::ios::binary);
   if (!in) throw InputError(file.string() + ": cannot open file");
   std::ostringstream text;

@@ -20,9 +20,7 @@ void YamlReader::Fail(const YAML::Node& node, const std::string& field,
 }
 
 YAML::Node YamlReader::Load() const {
-  RequireRegularFile(file_);
-  RequireWithinLimit(static_cast<double>(fs::file_size(file_)), Limits().message_bytes, "message_bytes", "bytes",
-                     file_.string());
+  RequireFileToReadWhole(file_);
   try {
     YAML::Node root = YAML::LoadFile(file_.string());
     if (!root.IsMap()) throw InputError(file_.string() + ": expected a YAML map at the top level");

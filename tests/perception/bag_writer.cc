@@ -38,29 +38,39 @@ void Fill16(sensor_msgs::Image& image, uint16_t mm, bool big_endian) {
   }
 }
 
+// /tf_static at t = 0.5: `child` under base_link, at (x, 0, 1) with
+// rotation (w, 0, 0, 0).
+void WriteStaticTransform(rosbag::Bag& bag, const std::string& child, double x, double w) {
+  tf2_msgs::TFMessage tf;
+  geometry_msgs::TransformStamped t;
+  t.header.frame_id = "base_link";
+  t.child_frame_id = child;
+  t.transform.translation.x = x;
+  t.transform.translation.z = 1.0;
+  t.transform.rotation.w = w;
+  tf.transforms.push_back(t);
+  bag.write("/tf_static", ros::Time(0.5), tf);
+}
+
+// The 4×3 camera's CameraInfo at t = 0.9, in optical frame `frame`.
+void WriteCameraInfo(rosbag::Bag& bag, const std::string& frame, double fx) {
+  sensor_msgs::CameraInfo info;
+  info.header.stamp = ros::Time(0.9);
+  info.header.frame_id = frame;
+  info.width = 4;
+  info.height = 3;
+  info.K = {fx, 0, 1.5, 0, 2.0, 1.0, 0, 0, 1};
+  bag.write("/camera/depth/camera_info", ros::Time(0.9), info);
+}
+
 }  // namespace
 
 void WriteTestBag(const std::string& path) {
   rosbag::Bag bag(path, rosbag::bagmode::Write);
   const std::string topic = "/camera/depth/image_raw";
 
-  tf2_msgs::TFMessage tf;
-  geometry_msgs::TransformStamped t;
-  t.header.frame_id = "base_link";
-  t.child_frame_id = "camera_optical";
-  t.transform.translation.x = 0.5;
-  t.transform.translation.z = 1.0;
-  t.transform.rotation.w = 1.0;
-  tf.transforms.push_back(t);
-  bag.write("/tf_static", ros::Time(0.5), tf);
-
-  sensor_msgs::CameraInfo info;
-  info.header.stamp = ros::Time(0.9);
-  info.header.frame_id = "camera_optical";
-  info.width = 4;
-  info.height = 3;
-  info.K = {2.0, 0, 1.5, 0, 2.0, 1.0, 0, 0, 1};
-  bag.write("/camera/depth/camera_info", ros::Time(0.9), info);
+  WriteStaticTransform(bag, "camera_optical", 0.5, 1.0);
+  WriteCameraInfo(bag, "camera_optical", 2.0);
 
   sensor_msgs::Image a = Image(1.0, "16UC1", 4, 3, 2);
   Fill16(a, 1000, false);
@@ -99,27 +109,15 @@ void WriteTestBag(const std::string& path) {
 
 void WriteBadBag(const std::string& path, BadBag kind) {
   rosbag::Bag bag(path, rosbag::bagmode::Write);
-  tf2_msgs::TFMessage tf;
-  geometry_msgs::TransformStamped t;
-  t.header.frame_id = "base_link";
-  t.child_frame_id = "sensor";
-  t.transform.translation.z = 1.0;
-  t.transform.rotation.w = 1.0;
-  if (kind == BadBag::kNanTranslation) t.transform.translation.x = std::nan("");
-  if (kind == BadBag::kHugeTranslation) t.transform.translation.x = 1e30;
-  if (kind == BadBag::kZeroQuaternion) t.transform.rotation.w = 0.0;
-  tf.transforms.push_back(t);
-  bag.write("/tf_static", ros::Time(0.5), tf);
+  WriteStaticTransform(bag, "sensor",
+                       kind == BadBag::kNanTranslation    ? std::nan("")
+                       : kind == BadBag::kHugeTranslation ? 1e30
+                                                          : 0.0,
+                       kind == BadBag::kZeroQuaternion ? 0.0 : 1.0);
   const bool camera = kind == BadBag::kNanTranslation || kind == BadBag::kHugeTranslation ||
                       kind == BadBag::kZeroQuaternion || kind == BadBag::kNanFocalLength;
   if (camera) {
-    sensor_msgs::CameraInfo info;
-    info.header.stamp = ros::Time(0.9);
-    info.header.frame_id = "sensor";
-    info.width = 4;
-    info.height = 3;
-    info.K = {kind == BadBag::kNanFocalLength ? std::nan("") : 2.0, 0, 1.5, 0, 2.0, 1.0, 0, 0, 1};
-    bag.write("/camera/depth/camera_info", ros::Time(0.9), info);
+    WriteCameraInfo(bag, "sensor", kind == BadBag::kNanFocalLength ? std::nan("") : 2.0);
     sensor_msgs::Image image = Image(1.0, "16UC1", 4, 3, 2);
     Fill16(image, 1000, false);
     bag.write("/camera/depth/image_raw", ros::Time(1.0), image);
