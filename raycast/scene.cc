@@ -380,7 +380,13 @@ Hit Scene::Intersect(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, 
 }
 
 void Scene::ResetPacket(RayHitPacket16& packet) {
+  // Every lane finite, the unused ones too: Embree's coherent packet path
+  // checks rays it does not trace (an assertion in Debian's build), and an
+  // uninitialised NaN there aborts.
   for (int i = 0; i < 16; ++i) {
+    packet.org_x[i] = packet.org_y[i] = packet.org_z[i] = 0.0f;
+    packet.dir_x[i] = packet.dir_y[i] = 0.0f;
+    packet.dir_z[i] = 1.0f;
     packet.tnear[i] = 0.0f;
     packet.tfar[i] = 0.0f;
     packet.time[i] = 0.0f;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -173,6 +174,22 @@ TEST(SceneTest, InstancesMoveAndScale) {
   hit = top.Intersect(Eigen::Vector3f::Zero(), Eigen::Vector3f::UnitZ());
   ASSERT_TRUE(hit.hit());
   EXPECT_NEAR(hit.t, 5.0f, kTolerance);
+}
+
+// Every lane of a reset packet is a finite ray, the lanes a caller leaves
+// unused too: Debian's Embree checks them in its coherent packet path and
+// aborts on a NaN (a 5-beam laser's self-filter did, with whatever the
+// stack held). Mutation: ResetPacket without the org/dir stores.
+TEST(SceneTest, AResetPacketHoldsOnlyFiniteRays) {
+  RayHitPacket16 packet;
+  std::memset(&packet, 0xff, sizeof(packet));  // NaN in every float
+  Scene::ResetPacket(packet);
+  for (int i = 0; i < 16; ++i) {
+    for (const float v : {packet.org_x[i], packet.org_y[i], packet.org_z[i], packet.dir_x[i], packet.dir_y[i],
+                          packet.dir_z[i], packet.tnear[i], packet.tfar[i], packet.time[i]}) {
+      EXPECT_TRUE(std::isfinite(v)) << "lane " << i;
+    }
+  }
 }
 
 TEST(SceneTest, PacketsAgreeWithSingleRays) {
