@@ -29,6 +29,8 @@ find_package(embree 3 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(OpenCV REQUIRED core imgcodecs)
 find_package(PNG REQUIRED)  # also finds ZLIB
+find_package(BZip2 REQUIRED)  # bz2 chunks of a bag read without its index
+find_package(TIFF REQUIRED)  # a TIFF frame's size before it is decoded
 find_package(PCL REQUIRED COMPONENTS common io)
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 find_package(RosbagStorage REQUIRED)

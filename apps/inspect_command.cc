@@ -36,6 +36,10 @@ ordered_json StreamJson(const perception::StreamStats& s) {
     if (s.frames > 1 && s.last_stamp_s > s.first_stamp_s) {
       out["rate_hz"] = (s.frames - 1) / (s.last_stamp_s - s.first_stamp_s);
     }
+    out["median_period_s"] = s.median_period_s;
+    out["max_gap_s"] = s.max_gap_s;
+    out["clock_jumps"] = s.clock_jumps;
+    if (s.clock_jumps > 0) out["largest_clock_jump_s"] = s.largest_clock_jump_s;
   }
   return out;
 }
@@ -116,6 +120,7 @@ void RunInspect(const InspectArgs& args) {
   out["joint_states"] = joints;
   out["ignored_topics"] = ordered_json::object();
   for (const auto& [topic, count] : stats.ignored_topics) out["ignored_topics"][topic] = count;
+  if (!stats.damage.empty()) out["recording_damage"] = stats.damage;
   if (any) {
     out["start_s"] = first;
     out["end_s"] = last;

@@ -42,6 +42,7 @@ struct MonitorArgs {
   std::string sensors;
   double resolution_m = 0.1;
   double close_range_s = 1.0;
+  double max_joint_gap_s = 0.5;
   bool every = false;
   // vigil replay: a report, and with a reference the controller in shadow mode.
   bool replay = false;
@@ -60,6 +61,7 @@ ordered_json Stats(std::vector<double> values) {
 void RunMonitor(const MonitorArgs& args) {
   RequireInRange(args.resolution_m, 0.005, 1.0, "--resolution");
   RequireInRange(args.close_range_s, 0.01, 60.0, "--close-range");
+  RequireInRange(args.max_joint_gap_s, 0.0, 60.0, "--max-joint-gap");
   const robot::Model model = robot::LoadRobot(args.robot.empty() ? DefaultRobotPath() : args.robot);
   perception::RecordingOptions options;
   options.sensor_config = args.sensors;
@@ -112,6 +114,11 @@ void RunMonitor(const MonitorArgs& args) {
   std::deque<perception::DepthFrame> pending;
   constexpr size_t kMaxPending = 64;
   long held_frames = 0;
+  // Frames with no joint state within --max-joint-gap of their stamp: the
+  // robot may have moved since, so the self-filter could erase whatever
+  // stands where the robot was. They are not used (their sensor's space
+  // stays unseen, which the fusion treats as possibly occupied).
+  std::map<int, long> unplaced_frames;
   std::vector<Eigen::VectorXd> frame_q(rig.sensors.size());
   const auto process = [&](perception::DepthFrame frame, const Eigen::VectorXd& q) {
     const double now = frame.stamp_s;
@@ -186,6 +193,10 @@ void RunMonitor(const MonitorArgs& args) {
       }
       perception::DepthFrame frame = std::move(pending.front());
       pending.pop_front();
+      if (track.Latest() && track.TimeToNearestSample(stamp) > args.max_joint_gap_s) {
+        ++unplaced_frames[frame.sensor];
+        continue;
+      }
       process(std::move(frame), *q);
     }
   };
@@ -208,7 +219,10 @@ void RunMonitor(const MonitorArgs& args) {
     flush(false);
   }
   flush(true);
-  if (steps == 0) throw InputError(args.recording + ": no usable frames to monitor");
+  if (steps == 0) {
+    throw InputError(args.recording + ": no usable frames to monitor" +
+                     (unplaced_frames.empty() ? "" : " (none has a joint state within --max-joint-gap of its stamp)"));
+  }
   fusion::WriteOctree(result.map, fs::path(args.out) / "last.ot");
   fusion::WriteOctree(result.map, fs::path(args.out) / "last.bt");
 
@@ -218,18 +232,73 @@ void RunMonitor(const MonitorArgs& args) {
   summary["resolution_m"] = args.resolution_m;
   summary["grid_dims"] = result.map.grid.dims;
   summary["steps"] = steps;
-  summary["sensors"] = ordered_json::array();
-  for (size_t s = 0; s < rig.sensors.size(); ++s) {
-    const perception::StreamStats& st = reader->stats().sensors[s];
+  // Per stream, what it delivered and how its time behaved; every fault
+  // found is also one line of `faults` and a warning on stderr.
+  const perception::RecordingStats& stats = reader->stats();
+  double end_s = stats.joint_states.frames > 0 ? stats.joint_states.last_stamp_s : -INFINITY;
+  for (const perception::StreamStats& st : stats.sensors) {
+    if (st.frames > 0) end_s = std::max(end_s, st.last_stamp_s);
+  }
+  std::vector<std::string> faults;
+  if (!stats.damage.empty()) faults.push_back("recording: " + stats.damage);
+  const auto stream = [&](const perception::StreamStats& st, const std::string& what) {
     ordered_json skipped = ordered_json::object();
     for (const auto& [reason, count] : st.skipped) skipped[reason] = count;
-    summary["sensors"].push_back({{"name", rig.sensors[s].name}, {"frames", st.frames},
-                                  {"messages", st.messages}, {"skipped", skipped}});
+    ordered_json j = {{"messages", st.messages}, {"skipped", skipped}};
+    if (st.frames == 0) {
+      faults.push_back(what + " delivered nothing usable (" + std::to_string(st.messages) + " messages)");
+      return j;
+    }
+    const double silent = end_s - st.last_stamp_s;
+    j["first_stamp_s"] = st.first_stamp_s;
+    j["last_stamp_s"] = st.last_stamp_s;
+    j["median_period_s"] = st.median_period_s;
+    j["max_gap_s"] = st.max_gap_s;
+    j["silent_at_end_s"] = silent;
+    j["clock_jumps"] = st.clock_jumps;
+    // A gap is a fault when it is over 1 s and over 10 periods.
+    const double fault_gap = std::max(1.0, 10 * st.median_period_s);
+    if (silent > fault_gap) {
+      faults.push_back(what + " stopped: nothing after " + FormatNumber(st.last_stamp_s) + " s, the last " +
+                       FormatNumber(silent) + " s of the recording");
+    }
+    if (st.max_gap_s > fault_gap) faults.push_back(what + ": a gap of " + FormatNumber(st.max_gap_s) + " s");
+    if (st.clock_jumps > 0) {
+      j["largest_clock_jump_s"] = st.largest_clock_jump_s;
+      faults.push_back(what + ": its clock jumped " + std::to_string(st.clock_jumps) + " time(s), by up to " +
+                       FormatNumber(st.largest_clock_jump_s) + " s, first at " +
+                       FormatNumber(st.first_clock_jump_at_s) + " s; its later stamps were re-based");
+    }
+    for (const auto& [reason, count] : st.skipped) {
+      faults.push_back(what + ": " + std::to_string(count) + " message(s) skipped: " + reason);
+    }
+    return j;
+  };
+  summary["sensors"] = ordered_json::array();
+  for (size_t s = 0; s < rig.sensors.size(); ++s) {
+    const perception::StreamStats& st = stats.sensors[s];
+    ordered_json j = {{"name", rig.sensors[s].name}, {"frames", st.frames}};
+    j.update(stream(st, "sensor '" + rig.sensors[s].name + "'"));
+    const long unplaced = unplaced_frames.count(static_cast<int>(s)) ? unplaced_frames[static_cast<int>(s)] : 0;
+    j["frames_without_joint_state"] = unplaced;
+    if (unplaced > 0) {
+      faults.push_back("sensor '" + rig.sensors[s].name + "': " + std::to_string(unplaced) +
+                       " frame(s) not used: no joint state within " + FormatNumber(args.max_joint_gap_s) +
+                       " s of their stamps");
+    }
+    summary["sensors"].push_back(j);
   }
-  summary["joint_states"] = reader->stats().joint_states.frames;
+  if (stats.joint_states.messages > 0) {
+    ordered_json j = {{"samples", stats.joint_states.frames}};
+    j.update(stream(stats.joint_states, "joint states"));
+    summary["joint_states"] = j;
+  } else {
+    summary["joint_states"] = {{"samples", 0}};  // the robot is taken to be at its home posture
+  }
   // Frames placed with the nearest joint state in time for want of two
   // around their stamp (the rest: interpolated at their stamps).
   summary["frames_with_held_joint_state"] = held_frames;
+  if (!stats.damage.empty()) summary["recording_damage"] = stats.damage;
   summary["unknown_joint_names"] = unknown_joints;
   summary["obstacle_cells"] = Stats(obstacle_cells);
   summary["obstacle_cells"]["last"] = obstacle_cells.back();
@@ -244,7 +313,9 @@ void RunMonitor(const MonitorArgs& args) {
                                     {"fallbacks", fallbacks},
                                     {"step_ms", Stats(control_ms)}};
   }
+  summary["faults"] = faults;
   if (args.replay) pipeline::WriteReport(fs::path(args.out) / "report.html", report);
+  for (const std::string& fault : faults) std::cerr << "vigil: warning: " << fault << "\n";
   std::ofstream(fs::path(args.out) / "summary.json") << summary.dump(2) << "\n";
   std::cout << "monitored " << steps << " frame sets; last: " << obstacle_cells.back()
             << " obstacle cells; wrote " << (fs::path(args.out) / "summary.json").string() << "\n";
@@ -262,6 +333,8 @@ void RegisterMonitorCommand(CLI::App& app) {
   monitor->add_option("--sensors", args->sensors, "Sensor YAML for formats without one");
   monitor->add_option("--resolution", args->resolution_m, "Cell size [m] (default 0.1)");
   monitor->add_option("--close-range", args->close_range_s, "Monitor cells the robot reaches within this time [s]");
+  monitor->add_option("--max-joint-gap", args->max_joint_gap_s,
+                      "Frames with no joint state within this time of their stamp are not used [s] (default 0.5)");
   monitor->add_flag("--every", args->every, "Write an octree for every frame set, not only the last");
   monitor->callback([args] { RunMonitor(*args); });
 
@@ -275,6 +348,8 @@ void RegisterMonitorCommand(CLI::App& app) {
   replay->add_option("--out", replay_args->out, "Output folder")->required();
   replay->add_option("--sensors", replay_args->sensors, "Sensor YAML for formats without one");
   replay->add_option("--resolution", replay_args->resolution_m, "Cell size [m] (default 0.1)");
+  replay->add_option("--max-joint-gap", replay_args->max_joint_gap_s,
+                     "Frames with no joint state within this time of their stamp are not used [s] (default 0.5)");
   replay->add_option("--reference", replay_args->reference,
                      "Reference YAML (waypoints of end-effector offsets from the start pose): runs the controller "
                      "in shadow mode");

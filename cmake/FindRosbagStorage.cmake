@@ -7,7 +7,7 @@ find_path(RosbagStorage_INCLUDE_DIR rosbag/bag.h)
 find_path(RosbagStorage_SENSOR_MSGS_INCLUDE_DIR sensor_msgs/LaserScan.h)
 find_path(RosbagStorage_TF2_MSGS_INCLUDE_DIR tf2_msgs/TFMessage.h)
 set(_vigil_rosbag_libs rosbag_storage roscpp_serialization rostime cpp_common console_bridge
-    boost_system class_loader)
+    boost_system class_loader roslz4)
 set(RosbagStorage_LIBRARIES)
 foreach(lib ${_vigil_rosbag_libs})
   find_library(RosbagStorage_${lib}_LIBRARY ${lib})

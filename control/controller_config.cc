@@ -96,7 +96,7 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     yaml.CheckKeys(n, "ipopt", {"max_iterations", "tolerance", "hessian", "mu_strategy", "mu_init",
                                 "bound_push", "fast_steps", "mumps_scaling", "reuse_structure", "mu_oracle", "cold_mu_init"});
     IpoptOptions& o = config.nmpc.ipopt;
-    if (n["max_iterations"]) o.max_iterations = yaml.Integer(n["max_iterations"], "max_iterations");
+    if (n["max_iterations"]) o.max_iterations = yaml.IntegerIn(n["max_iterations"], 1, 100000, "max_iterations");
     if (n["tolerance"]) o.tolerance = yaml.Positive(n["tolerance"], "tolerance");
     if (n["hessian"]) {
       o.hessian = yaml.String(n["hessian"], "hessian");

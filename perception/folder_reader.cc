@@ -1,5 +1,6 @@
 // Vigil's recording folder format (README.md, "Recording folder format").
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -11,6 +12,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <png.h>
+#include <tiffio.h>
 
 #include "perception/readers.h"
 #include "perception/sensor_yaml.h"
@@ -79,6 +81,19 @@ bool PngSize(const fs::path& file, std::uint32_t& width, std::uint32_t& height) 
   }
   png_destroy_read_struct(png ? &png : nullptr, info ? &info : nullptr, nullptr);
   std::fclose(f);
+  return ok;
+}
+
+// A TIFF's size from its first directory (libtiff), without decoding it;
+// false when it is no readable TIFF. libtiff's own messages are silenced:
+// the skip is counted instead.
+bool TiffSize(const fs::path& file, std::uint32_t& width, std::uint32_t& height) {
+  TIFFSetErrorHandler(nullptr);
+  TIFFSetWarningHandler(nullptr);
+  TIFF* tif = TIFFOpen(file.c_str(), "r");
+  if (!tif) return false;
+  const bool ok = TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &width) == 1 && TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &height) == 1;
+  TIFFClose(tif);
   return ok;
 }
 
@@ -159,7 +174,27 @@ class FolderReader : public RecordingReader {
       if (joint_names_.empty()) {
         throw InputError(stream.csv.string() + ": expected a header row \"stamp_s,<joint names>\"");
       }
+      for (size_t i = 0; i < joint_names_.size(); ++i) {
+        if (std::find(joint_names_.begin(), joint_names_.begin() + i, joint_names_[i]) != joint_names_.begin() + i) {
+          throw InputError(stream.csv.string() + ": the header names joint '" + joint_names_[i] + "' twice");
+        }
+      }
       streams_.push_back(std::move(stream));
+    }
+
+    // A folder's stamps are its only clock. The streams are merged by
+    // stamp, so a clock that jumps back is re-based here, before the merge
+    // (StreamClock): its later frames keep their place in time.
+    for (Stream& stream : streams_) {
+      StreamClock clock;
+      StreamStats jumps;
+      for (Row& row : stream.rows) {
+        if (!row.malformed && std::isfinite(row.stamp_s)) row.stamp_s = clock.Correct(row.stamp_s, NAN, jumps);
+      }
+      StreamStats& s = StatsOf(stream.sensor);
+      s.clock_jumps = jumps.clock_jumps;
+      s.largest_clock_jump_s = jumps.largest_clock_jump_s;
+      s.first_clock_jump_at_s = jumps.first_clock_jump_at_s;
     }
   }
 
@@ -183,7 +218,8 @@ class FolderReader : public RecordingReader {
         ++s.skipped["malformed line"];
         continue;
       }
-      if (!InTimeOrder(s, row.stamp_s)) continue;
+      double stamp = row.stamp_s;
+      if (!InTimeOrder(best->sensor, stamp)) continue;
       if (best->sensor < 0) {
         if (!ParseJoints(row, out)) continue;
         return true;
@@ -202,10 +238,11 @@ class FolderReader : public RecordingReader {
     sample.names = joint_names_;
     for (const std::string& field : row.fields) {
       double value = 0.0;
-      if (!ParseNumber(field, value) || !std::isfinite(value)) {
+      if (!ParseNumber(field, value)) {
         ++s.skipped["non-finite joint value"];
         return false;
       }
+      if (!JointValueOk(value)) return false;
       sample.positions.push_back(value);
     }
     CountJointState(row.stamp_s);
@@ -236,11 +273,17 @@ class FolderReader : public RecordingReader {
       CountSkip(stream.sensor, "unreadable image");
       return false;
     }
-    if (image.extension() == ".png") {
-      // Its size before it is decoded: a 20 000 × 20 000 PNG of a few
-      // kilobytes would otherwise allocate 800 MB first.
+    // Its size before it is decoded: a 20 000 × 20 000 image of a few
+    // kilobytes would otherwise allocate 800 MB first.
+    const std::string extension = image.extension().string();
+    const bool png = extension == ".png", tiff = extension == ".tif" || extension == ".tiff";
+    if (!png && !tiff) {
+      CountSkip(stream.sensor, "not a .png, .tif or .tiff image");
+      return false;
+    }
+    {
       std::uint32_t width = 0, height = 0;
-      if (!PngSize(image, width, height)) {
+      if (!(png ? PngSize(image, width, height) : TiffSize(image, width, height))) {
         CountSkip(stream.sensor, "unreadable image");
         return false;
       }

@@ -1,5 +1,8 @@
 #include "perception/joint_track.h"
 
+#include <algorithm>
+#include <limits>
+
 #include <cmath>
 #include <numbers>
 
@@ -37,6 +40,12 @@ std::optional<Eigen::VectorXd> JointTrack::At(double t_s) const {
     q[d] = q0[d] + a * delta;
   }
   return q;
+}
+
+double JointTrack::TimeToNearestSample(double t_s) const {
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& sample : samples_) best = std::min(best, std::abs(sample.first - t_s));
+  return best;
 }
 
 std::optional<Eigen::VectorXd> JointTrack::Nearest(double t_s) const {

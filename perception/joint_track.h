@@ -35,6 +35,11 @@ class JointTrack {
   /// before the first sample.
   std::optional<Eigen::VectorXd> Nearest(double t_s) const;
 
+  /// How far t_s lies in time from the nearest kept sample (infinity
+  /// before the first): how far the joint state At or Nearest gives for it
+  /// may be from the truth, in time.
+  double TimeToNearestSample(double t_s) const;
+
   /// The newest sample (nullopt before the first).
   std::optional<std::pair<double, Eigen::VectorXd>> Latest() const;
 

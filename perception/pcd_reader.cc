@@ -1,12 +1,15 @@
 // Organised PCD clouds (read with PCL) as depth frames.
 
+#include <algorithm>
 #include <cstdint>
 #include <fstream>
 #include <new>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <pcl/console/print.h>
+#include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
 
@@ -50,20 +53,41 @@ void CheckComplete(const fs::path& file) {
     // PCL's readHeader sizes its buffer from WIDTH × HEIGHT (or POINTS)
     // before anything checks them: cap the counts the header states first
     // (its first lines, text in every PCD encoding).
+    // The same for the bytes per point, from the SIZE and COUNT lines.
     std::ifstream in(file, std::ios::binary);
     std::string line;
+    std::vector<double> sizes, counts;
+    double points = 0;
     for (int n = 0; n < 16 && std::getline(in, line); ++n) {
       std::istringstream words(line);
       std::string key;
       words >> key;
       if (key == "DATA") break;
+      if (key == "SIZE" || key == "COUNT") {
+        std::vector<double>& values = key == "SIZE" ? sizes : counts;
+        values.clear();
+        for (double v; words >> v;) values.push_back(v);
+        for (const double v : values) {
+          if (!(v >= 1 && v <= (key == "SIZE" ? 8 : 1e6))) {
+            throw InputError(file.string() + ": cannot read the PCD file (bad " + key + " line: " + FormatNumber(v) +
+                             ")");
+          }
+        }
+        continue;
+      }
       if (key != "WIDTH" && key != "HEIGHT" && key != "POINTS") continue;
       double count = 0;
-      if (!(words >> count) || !(count >= 0)) {
+      std::string rest;
+      if (!(words >> count) || !(count >= 0) || (words >> rest)) {
         throw InputError(file.string() + ": cannot read the PCD file (bad " + key + " line)");
       }
       RequireWithinLimit(count, Limits().image_pixels, "image_pixels", "points (" + key + ")", file.string());
+      points = std::max(points, count);
     }
+    double point_bytes = 0;
+    for (size_t i = 0; i < sizes.size(); ++i) point_bytes += sizes[i] * (i < counts.size() ? counts[i] : 1);
+    RequireWithinLimit(point_bytes * points, static_cast<double>(Limits().message_bytes), "message_bytes",
+                       "bytes of point data (SIZE × COUNT × points)", file.string());
   }
   if (reader.readHeader(file.string(), header, origin, orientation, version, data_type, data_index) < 0) {
     throw InputError(file.string() + ": cannot read the PCD file (bad header)");
@@ -81,6 +105,20 @@ void CheckComplete(const fs::path& file) {
     throw InputError(file.string() + ": cannot read the PCD file (its FIELDS name x, y or z twice)");
   }
   if (x + y + z != 3) throw InputError(file.string() + ": cannot read the PCD file (it has no x, y, z fields)");
+  for (const pcl::PCLPointField& field : header.fields) {
+    // PCL copies each field by its offset and size without checking that
+    // they fit the point (a fuzzed SIZE line read past the buffer).
+    const std::uint64_t bytes = static_cast<std::uint64_t>(pcl::getFieldSize(field.datatype)) * field.count;
+    if (bytes == 0 || field.offset + bytes > header.point_step) {
+      throw InputError(file.string() + ": cannot read the PCD file (its field '" + field.name +
+                       "' does not fit its SIZE and COUNT lines)");
+    }
+    if ((field.name == "x" || field.name == "y" || field.name == "z") &&
+        (field.datatype != pcl::PCLPointField::FLOAT32 || field.count != 1)) {
+      throw InputError(file.string() + ": cannot read the PCD file (its field '" + field.name +
+                       "' is not one 4-byte float: SIZE 4, TYPE F, COUNT 1)");
+    }
+  }
   if (data_type == 1 && data_index + points * header.point_step > size) {
     throw InputError(file.string() + ": truncated: the header promises " + std::to_string(points) +
                      " points, the file holds fewer");
@@ -103,8 +141,20 @@ class PcdReader : public RecordingReader {
   PcdReader(const fs::path& file, const robot::Model* model, const RecordingOptions& options) {
     const QuietPcl quiet;
     CheckComplete(file);
+    // Read as PCL's raw cloud and converted here: PCL converts without
+    // checking that the data it read holds every point of the header (a
+    // fuzzed header made it copy past the buffer).
+    pcl::PCLPointCloud2 raw;
+    if (pcl::io::loadPCDFile(file.string(), raw) < 0) {
+      throw InputError(file.string() + ": cannot read the PCD file (missing fields, truncated or corrupt)");
+    }
+    const std::uint64_t need = static_cast<std::uint64_t>(raw.height) * raw.row_step;
+    if (raw.row_step < static_cast<std::uint64_t>(raw.width) * raw.point_step || raw.data.size() < need) {
+      throw InputError(file.string() + ": cannot read the PCD file (its data holds fewer points than its header states)");
+    }
     pcl::PointCloud<pcl::PointXYZ> cloud;
-    if (pcl::io::loadPCDFile(file.string(), cloud) < 0 || cloud.empty()) {
+    pcl::fromPCLPointCloud2(raw, cloud);
+    if (cloud.empty()) {
       throw InputError(file.string() + ": cannot read the PCD file (missing fields, truncated or corrupt)");
     }
     if (cloud.height <= 1) {
@@ -149,7 +199,7 @@ class PcdReader : public RecordingReader {
     done_ = true;
     out.kind = RecordedMessage::Kind::kFrame;
     out.frame = std::move(frame_);
-    return InTimeOrder(stats_.sensors[0], out.frame.stamp_s) && Accept(out.frame);
+    return InTimeOrder(0, out.frame.stamp_s) && Accept(out.frame);
   }
 
  private:

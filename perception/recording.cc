@@ -1,6 +1,8 @@
 #include "perception/recording.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "perception/readers.h"
 #include "robot/checks.h"
@@ -21,13 +23,81 @@ void RecordingReader::CountJointState(double stamp_s) {
   s.last_stamp_s = stamp_s;
 }
 
-bool RecordingReader::InTimeOrder(StreamStats& s, double stamp_s) {
+namespace {
+constexpr size_t kSteps = 15;
+}
+
+double StreamClock::Period() const {
+  if (steps_.empty()) return 0.0;
+  std::vector<double> sorted = steps_;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  return sorted[sorted.size() / 2];
+}
+
+double StreamClock::Correct(double stamp_s, double clock_s, StreamStats& s) {
+  const bool clock = std::isfinite(clock_s);
+  if (!started_) {
+    started_ = true;
+    last_raw_s_ = last_s_ = stamp_s;
+    lead_s_ = clock ? stamp_s - clock_s : 0.0;
+    return stamp_s;
+  }
+  double corrected = stamp_s + offset_s_;
+  double jump_to = std::numeric_limits<double>::quiet_NaN();  // the corrected stamp after a jump
+  if (stamp_s - last_raw_s_ < -kJumpS) {
+    // Back: no delivery delay reorders a stream by more than kJumpS.
+    jump_to = clock ? clock_s + lead_s_ : last_s_ + std::max(Period(), 1e-6);
+  } else if (clock && corrected - clock_s > lead_s_ + kJumpS) {
+    // Forward, ahead of the second clock: no delay puts a stamp after its
+    // record time. (Late is a delay: a stall delivers frames in a burst.)
+    jump_to = clock_s + lead_s_;
+  }
+  if (std::isfinite(jump_to)) {
+    const double by = corrected - jump_to;  // how far the stamps jumped
+    if (s.clock_jumps == 0) s.first_clock_jump_at_s = jump_to;
+    ++s.clock_jumps;
+    if (std::abs(by) > std::abs(s.largest_clock_jump_s)) s.largest_clock_jump_s = by;
+    offset_s_ = jump_to - stamp_s;
+    corrected = jump_to;
+  } else if (clock) {
+    lead_s_ = std::max(lead_s_, corrected - clock_s);  // the least delay seen
+  }
+  last_raw_s_ = stamp_s;
+  if (corrected > last_s_) {
+    s.max_gap_s = std::max(s.max_gap_s, corrected - last_s_);
+    if (steps_.size() == kSteps) steps_.erase(steps_.begin());
+    steps_.push_back(corrected - last_s_);
+    s.median_period_s = Period();
+  }
+  last_s_ = std::max(last_s_, corrected);
+  return corrected;
+}
+
+bool RecordingReader::InTimeOrder(int stream, double& stamp_s, double clock_s) {
+  StreamStats& s = StatsOf(stream);
   ++s.messages;
+  if (!std::isfinite(stamp_s)) {
+    ++s.skipped["bad timestamp"];
+    return false;
+  }
+  stamp_s = clocks_[stream].Correct(stamp_s, clock_s, s);
   if (stamp_s < s.latest_stamp_s) {
     ++s.skipped["time went backwards"];
     return false;
   }
   s.latest_stamp_s = stamp_s;
+  return true;
+}
+
+bool RecordingReader::JointValueOk(double value) {
+  if (!std::isfinite(value)) {
+    ++stats_.joint_states.skipped["non-finite joint value"];
+    return false;
+  }
+  if (std::abs(value) > kMaxJointValue) {
+    ++stats_.joint_states.skipped["joint value beyond ±10000 (m or rad)"];
+    return false;
+  }
   return true;
 }
 
@@ -46,6 +116,20 @@ bool RecordingReader::Accept(DepthFrame& frame) {
     ++s.skipped["bad timestamp"];
     return false;
   }
+  // A frame delivered twice (same stamp, same data) is dropped the second
+  // time; the data is compared by a hash of every 16th ray (noise makes two
+  // real frames differ nearly everywhere).
+  std::uint64_t hash = 1469598103934665603ull ^ frame.values.size();
+  for (size_t i = 0; i < frame.values.size(); i += 16) {
+    std::uint32_t bits;
+    std::memcpy(&bits, &frame.values[i], 4);
+    hash = (hash ^ bits) * 1099511628211ull;
+  }
+  if (s.frames > 0 && frame.stamp_s == s.last_stamp_s && hash == last_hash_[frame.sensor]) {
+    ++s.skipped["duplicate frame (same stamp and data as the one before)"];
+    return false;
+  }
+  last_hash_[frame.sensor] = hash;
   for (float& v : frame.values) {
     if (!std::isfinite(v)) {
       ++s.nan_or_inf;

@@ -17,6 +17,7 @@
 /// cannot be read at all (missing, truncated, corrupt) is an InputError
 /// naming it.
 
+#include <cstdint>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -62,12 +63,52 @@ struct StreamStats {
   long out_of_range = 0;      ///< Finite, beyond max_range: no return.
   double min_value = 0.0, max_value = 0.0, sum_value = 0.0;  ///< Over valid rays [m].
   double latest_stamp_s = -std::numeric_limits<double>::infinity();  ///< Of any message read.
+
+  // The stream's clock (StreamClock): stamps are delivered re-based after a
+  // jump, so that a clock that jumps loses no frame and keeps time order.
+  long clock_jumps = 0;
+  double largest_clock_jump_s = 0.0;  ///< Signed: the largest jump by size.
+  double first_clock_jump_at_s = 0.0;  ///< Delivered stamp of the first jump.
+  double max_gap_s = 0.0;  ///< Largest step between delivered stamps.
+  double median_period_s = 0.0;  ///< Of the steps between delivered stamps.
+};
+
+/// Detects a stream whose clock jumps and re-bases its stamps (README,
+/// "Faults while running"), so that the frames after a jump are kept, in
+/// time order, on the stream's earlier timeline:
+///  - a step back of more than kJumpS is a jump (a smaller one is a
+///    reordered message, which InTimeOrder skips);
+///  - with a second clock (a bag's record time), a stamp more than kJumpS
+///    ahead of it, beyond the least delay seen, is a jump forward (a stamp
+///    late by any amount is a delay: a stalled driver delivers in bursts).
+///    After a jump the stamp is the record time plus that least delay;
+///  - without one (folders, PCD), a step forward cannot be told from a
+///    pause; after a jump back the stamp continues by the median period.
+class StreamClock {
+ public:
+  static constexpr double kJumpS = 1.0;
+  /// The stamp to deliver for a message stamped `stamp_s` (finite), seen
+  /// at `clock_s` on the second clock (NaN when there is none); counts a
+  /// jump in s.
+  double Correct(double stamp_s, double clock_s, StreamStats& s);
+  /// The median of the last steps between corrected stamps (0 before two).
+  double Period() const;
+
+ private:
+  bool started_ = false;
+  double last_raw_s_ = 0.0, last_s_ = 0.0;
+  double offset_s_ = 0.0;  // added to the raw stamps since the last jump
+  double lead_s_ = 0.0;    // the largest (stamp - record time): the least delay
+  std::vector<double> steps_;  // the last kSteps positive steps
 };
 
 struct RecordingStats {
   std::vector<StreamStats> sensors;  ///< Per rig sensor.
   StreamStats joint_states;
   std::map<std::string, long> ignored_topics;  ///< Bags: topics no sensor reads.
+  /// Empty, or one line on what of the file could not be read (a bag cut
+  /// off mid-message: where, and what was lost); the rest was delivered.
+  std::string damage;
 };
 
 class RecordingReader {
@@ -83,17 +124,28 @@ class RecordingReader {
   virtual std::string format() const = 0;
 
  protected:
-  /// Counts a message of stream s stamped `stamp_s`; false (counted as
-  /// "time went backwards") when it is older than a message already read.
-  static bool InTimeOrder(StreamStats& s, double stamp_s);
+  /// Counts a message of stream `stream` (a sensor index, or -1 for the
+  /// joint states) stamped `stamp_s`, seen at `clock_s` on a second clock
+  /// (NaN: none). Re-bases the stamp in place after a clock jump
+  /// (StreamClock). False, counted, when the stamp is not finite or older
+  /// than a message already read ("time went backwards": reordered).
+  bool InTimeOrder(int stream, double& stamp_s, double clock_s = std::numeric_limits<double>::quiet_NaN());
+  StreamStats& StatsOf(int stream) { return stream < 0 ? stats_.joint_states : stats_.sensors[stream]; }
   /// Maps a raw frame's rays to metres-or-NaN in place and counts them.
   /// Returns false (and counts why) when the frame must be skipped. The
   /// frame's message must already be counted by InTimeOrder.
   bool Accept(DepthFrame& frame);
+  /// Whether a recorded joint value can be used: finite and within
+  /// ±kMaxJointValue (m or rad; beyond, the value is corrupt: a base 10 km
+  /// out breaks the ray casting's float precision). Counts why not.
+  bool JointValueOk(double value);
+  static constexpr double kMaxJointValue = 1e4;
   void CountSkip(int sensor, const std::string& reason);
   void CountJointState(double stamp_s);
 
   RecordingStats stats_;
+  std::map<int, StreamClock> clocks_;  // per stream, as InTimeOrder
+  std::map<int, std::uint64_t> last_hash_;  // per sensor: its last delivered frame's (Accept)
 };
 
 struct RecordingOptions {

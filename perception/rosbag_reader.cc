@@ -9,7 +9,11 @@
 #include <map>
 #include <set>
 
+#include <functional>
+
+#include <boost/make_shared.hpp>
 #include <console_bridge/console.h>
+#include <ros/serialization.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
@@ -18,6 +22,7 @@
 #include <sensor_msgs/LaserScan.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include "perception/bag_records.h"
 #include "perception/readers.h"
 #include "perception/sensor_yaml.h"
 #include "robot/checks.h"
@@ -70,6 +75,179 @@ double Stamp(const ros::Time& header, const ros::Time& bag) {
   }
 }
 
+// One message of a bag, serialised, whichever way it was read.
+struct BagMessage {
+  std::string topic, datatype, md5sum;
+  ros::Time time;  // when it was recorded
+  std::vector<std::uint8_t> bytes;
+};
+
+// ros::serialization's input stream, but an array's length is checked
+// against the bytes left before the array is allocated: ROS resizes a
+// vector to the length a message declares, so a corrupt length inside a
+// normal-sized message would allocate gigabytes. Each element takes at
+// least the serialised size of a default one (4 bytes for a string).
+struct BoundedIStream : ros::serialization::IStream {
+  using IStream::IStream;
+  template <typename T>
+  void next(T& t) {
+    ros::serialization::deserialize(*this, t);
+  }
+  template <typename T, typename A>
+  void next(std::vector<T, A>& v) {
+    if (getLength() >= 4) {
+      std::uint32_t len;
+      std::memcpy(&len, getData(), 4);
+      const std::uint64_t least = std::max<std::uint64_t>(1, ros::serialization::serializationLength(T()));
+      if (len * least > getLength() - 4) {
+        throw std::runtime_error("an array declares " + std::to_string(len) + " elements, more than the " +
+                                 std::to_string(getLength() - 4) + " bytes left in the message hold");
+      }
+    }
+    ros::serialization::deserialize(*this, v);
+  }
+};
+
+// The message as T; null when it is of another type (as rosbag's
+// MessageInstance::instantiate).
+template <class T>
+boost::shared_ptr<T> Instantiate(const BagMessage& m) {
+  if (m.datatype != ros::message_traits::datatype<T>()) return nullptr;
+  if (m.md5sum != "*" && m.md5sum != ros::message_traits::md5sum<T>()) return nullptr;
+  auto msg = boost::make_shared<T>();
+  BoundedIStream stream(const_cast<std::uint8_t*>(m.bytes.data()), static_cast<std::uint32_t>(m.bytes.size()));
+  ros::serialization::deserialize(stream, *msg);
+  return msg;
+}
+
+// Where a bag's messages come from: rosbag_storage through the bag's index,
+// or, for a bag without one (cut off), its records in file order.
+class BagSource {
+ public:
+  virtual ~BagSource() = default;
+  // Each (topic, datatype) once.
+  virtual std::vector<std::pair<std::string, std::string>> Connections() = 0;
+  // The messages on `topics` in time order until f returns false.
+  virtual void Scan(const std::vector<std::string>& topics, const std::function<bool(const BagMessage&)>& f) = 0;
+  // Every message in time order, from the first; false at the end.
+  virtual bool Next(BagMessage& out) = 0;
+  // Empty, or one line on what could not be read.
+  virtual std::string Damage() const { return ""; }
+};
+
+void CheckSize(const fs::path& file, const std::string& topic, std::uint64_t size) {
+  if (size > static_cast<std::uint64_t>(Limits().message_bytes)) {
+    // Checked before reading: a corrupt length must not allocate.
+    throw InputError(file.string() + ": a message on " + topic + " declares " + std::to_string(size) +
+                     " bytes, over the limit of " + std::to_string(Limits().message_bytes) +
+                     " (vigil --limit message_bytes=N <command> raises it)");
+  }
+}
+
+class IndexedSource : public BagSource {
+ public:
+  explicit IndexedSource(const fs::path& file) : file_(file) { bag_.open(file.string(), rosbag::bagmode::Read); }
+
+  std::vector<std::pair<std::string, std::string>> Connections() override {
+    std::set<std::pair<std::string, std::string>> seen;
+    rosbag::View all(bag_);
+    for (const rosbag::ConnectionInfo* c : all.getConnections()) seen.emplace(c->topic, c->datatype);
+    return {seen.begin(), seen.end()};
+  }
+  void Scan(const std::vector<std::string>& topics, const std::function<bool(const BagMessage&)>& f) override {
+    rosbag::View view(bag_, rosbag::TopicQuery(topics));
+    BagMessage m;
+    for (const rosbag::MessageInstance& i : view) {
+      Fill(i, m);
+      if (!f(m)) return;
+    }
+  }
+  bool Next(BagMessage& out) override {
+    if (!view_) {
+      view_ = std::make_unique<rosbag::View>(bag_);
+      it_ = view_->begin();
+    }
+    if (it_ == view_->end()) return false;
+    Fill(*it_, out);
+    ++it_;
+    return true;
+  }
+
+ private:
+  void Fill(const rosbag::MessageInstance& i, BagMessage& m) const {
+    m.topic = i.getTopic();
+    CheckSize(file_, m.topic, i.size());
+    m.datatype = i.getDataType();
+    m.md5sum = i.getMD5Sum();
+    m.time = i.getTime();
+    m.bytes.resize(i.size());
+    ros::serialization::OStream stream(m.bytes.data(), static_cast<std::uint32_t>(m.bytes.size()));
+    i.write(stream);
+  }
+
+  fs::path file_;
+  rosbag::Bag bag_;
+  std::unique_ptr<rosbag::View> view_;
+  rosbag::View::iterator it_;
+};
+
+// A bag without its index, read record by record (perception/bag_records.h).
+// Messages keep file order, which is the order they were recorded in.
+class RecordSource : public BagSource {
+ public:
+  explicit RecordSource(const fs::path& file) : records_(file) {
+    BagRecordMessage m;
+    while (records_.Next(m)) {
+    }  // a first pass finds every connection and the damage
+  }
+
+  std::vector<std::pair<std::string, std::string>> Connections() override {
+    std::set<std::pair<std::string, std::string>> seen;
+    for (const auto& [id, c] : records_.connections()) seen.emplace(c.topic, c.datatype);
+    return {seen.begin(), seen.end()};
+  }
+  void Scan(const std::vector<std::string>& topics, const std::function<bool(const BagMessage&)>& f) override {
+    records_.Rewind();
+    streaming_ = false;
+    BagMessage m;
+    while (Read(m)) {
+      if (std::find(topics.begin(), topics.end(), m.topic) != topics.end() && !f(m)) return;
+    }
+  }
+  bool Next(BagMessage& out) override {
+    if (!streaming_) {
+      records_.Rewind();
+      streaming_ = true;
+    }
+    return Read(out);
+  }
+  std::string Damage() const override {
+    const BagDamage& d = records_.damage();
+    std::string line = d.what.empty() ? "" : d.what;
+    if (d.lost_chunks > 0) line += "; " + std::to_string(d.lost_chunks) + " compressed chunk(s) cut off: lost";
+    if (d.orphan_messages > 0) {
+      line += "; " + std::to_string(d.orphan_messages) + " message(s) of an unrecorded connection: lost";
+    }
+    return line.empty() ? "the bag has no index (read record by record)" : "no index: " + line;
+  }
+
+ private:
+  bool Read(BagMessage& m) {
+    if (!records_.Next(raw_)) return false;
+    const BagConnection& c = records_.connections().at(raw_.connection);
+    m.topic = c.topic;
+    m.datatype = c.datatype;
+    m.md5sum = c.md5sum;
+    m.time = ros::Time(raw_.sec, raw_.nsec);
+    m.bytes = std::move(raw_.data);
+    return true;
+  }
+
+  BagRecordReader records_;
+  BagRecordMessage raw_;
+  bool streaming_ = false;
+};
+
 class BagReader : public RecordingReader {
  public:
   BagReader(const fs::path& file, const robot::Model* model, const RecordingOptions& options)
@@ -78,8 +256,21 @@ class BagReader : public RecordingReader {
     // it throws; Vigil's own line (from the exception) says it once.
     console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE);
     try {
-      bag_.open(file.string(), rosbag::bagmode::Read);
-      rosbag::View all(bag_);
+      // rosbag_storage trusts the file's lengths and offsets: they are
+      // checked first. A bag cut off (no index: its recorder never closed
+      // it) still has its complete records, read in file order.
+      if (!IsBagV2(file)) {
+        throw InputError(file.string() + ": not a ROS 1 bag of format 2.0 (the format of every ROS 1 release "
+                         "since 2010); older ones are not read");
+      }
+      const bool whole = CheckBagStructure(file);
+      try {
+        if (!whole) throw rosbag::BagFormatException("cut off");
+        source_ = std::make_unique<IndexedSource>(file);
+      } catch (const rosbag::BagException&) {
+        source_ = std::make_unique<RecordSource>(file);
+        stats_.damage = source_->Damage();
+      }
       ReadStaticTransforms();
       if (!options.sensor_config.empty()) {
         const YamlReader yaml(options.sensor_config);
@@ -92,20 +283,18 @@ class BagReader : public RecordingReader {
           sensor_of_topic_[rig_.sensors[s].topic] = static_cast<int>(s);
         }
       }
-      for (const rosbag::ConnectionInfo* c : all.getConnections()) {
-        if (c->datatype == "sensor_msgs/JointState") {
-          joint_topics_.insert(c->topic);
+      for (const auto& [topic, datatype] : source_->Connections()) {
+        if (datatype == "sensor_msgs/JointState") {
+          joint_topics_.insert(topic);
         } else if (!options.sensor_config.empty()) {
           continue;
-        } else if (c->datatype == "sensor_msgs/LaserScan" && !sensor_of_topic_.count(c->topic)) {
-          DiscoverLaser(c->topic, model);
-        } else if (c->datatype == "sensor_msgs/Image" && !sensor_of_topic_.count(c->topic)) {
-          DiscoverCamera(c->topic, model);
+        } else if (datatype == "sensor_msgs/LaserScan" && !sensor_of_topic_.count(topic)) {
+          DiscoverLaser(topic, model);
+        } else if (datatype == "sensor_msgs/Image" && !sensor_of_topic_.count(topic)) {
+          DiscoverCamera(topic, model);
         }
       }
       stats_.sensors.resize(rig_.sensors.size());
-      view_ = std::make_unique<rosbag::View>(bag_);
-      it_ = view_->begin();
     } catch (...) {
       RethrowAsInputError(file, "cannot read the bag (truncated or corrupt?)");
     }
@@ -116,19 +305,12 @@ class BagReader : public RecordingReader {
 
   bool Next(RecordedMessage& out) override {
     try {
-      while (it_ != view_->end()) {
-        const rosbag::MessageInstance m = *it_;
-        ++it_;
-        const std::string& topic = m.getTopic();
-        if (m.size() > static_cast<std::uint64_t>(Limits().message_bytes)) {
-          // Checked before deserialising: a corrupt length must not allocate.
-          throw InputError(file_.string() + ": a message on " + topic + " declares " + std::to_string(m.size()) +
-                           " bytes, over the limit of " + std::to_string(Limits().message_bytes) +
-                           " (vigil --limit message_bytes=N <command> raises it)");
-        }
+      BagMessage& m = message_;
+      while (source_->Next(m)) {
+        const std::string& topic = m.topic;
         if (joint_topics_.count(topic)) {
-          const auto js = m.instantiate<sensor_msgs::JointState>();
-          if (js && JointsToSample(*js, m.getTime(), out)) return true;
+          const auto js = Instantiate<sensor_msgs::JointState>(m);
+          if (js && JointsToSample(*js, m.time, out)) return true;
           continue;
         }
         const auto sensor = sensor_of_topic_.find(topic);
@@ -141,15 +323,17 @@ class BagReader : public RecordingReader {
         const int s = sensor->second;
         out.kind = RecordedMessage::Kind::kFrame;
         bool converted = false;
-        if (const auto scan = m.instantiate<sensor_msgs::LaserScan>()) {
-          converted = InTimeOrder(stats_.sensors[s], Stamp(scan->header.stamp, m.getTime())) &&
-                      ScanToFrame(*scan, m.getTime(), s, out.frame);
-        } else if (const auto image = m.instantiate<sensor_msgs::Image>()) {
-          converted = InTimeOrder(stats_.sensors[s], Stamp(image->header.stamp, m.getTime())) &&
-                      ImageToFrame(*image, m.getTime(), s, out.frame);
+        // The record time is the second clock a sensor's stamps are checked
+        // against (StreamClock).
+        if (const auto scan = Instantiate<sensor_msgs::LaserScan>(m)) {
+          double stamp = Stamp(scan->header.stamp, m.time);
+          converted = InTimeOrder(s, stamp, m.time.toSec()) && ScanToFrame(*scan, stamp, s, out.frame);
+        } else if (const auto image = Instantiate<sensor_msgs::Image>(m)) {
+          double stamp = Stamp(image->header.stamp, m.time);
+          converted = InTimeOrder(s, stamp, m.time.toSec()) && ImageToFrame(*image, stamp, s, out.frame);
         } else {
           ++stats_.sensors[s].messages;
-          CountSkip(s, "unsupported message type " + m.getDataType());
+          CountSkip(s, "unsupported message type " + m.datatype);
         }
         if (converted && Accept(out.frame)) return true;
       }
@@ -163,10 +347,9 @@ class BagReader : public RecordingReader {
   bool IsCameraInfo(const std::string& topic) const { return camera_info_topics_.count(topic) > 0; }
 
   void ReadStaticTransforms() {
-    rosbag::View tf(bag_, rosbag::TopicQuery(std::vector<std::string>{"/tf_static"}));
-    for (const rosbag::MessageInstance& m : tf) {
-      const auto msg = m.instantiate<tf2_msgs::TFMessage>();
-      if (!msg) continue;
+    source_->Scan({"/tf_static"}, [&](const BagMessage& m) {
+      const auto msg = Instantiate<tf2_msgs::TFMessage>(m);
+      if (!msg) return true;
       for (const auto& t : msg->transforms) {
         const std::string where = file_.string() + ": /tf_static '" + StripSlash(t.header.frame_id) + "' → '" +
                                   StripSlash(t.child_frame_id) + "'";
@@ -182,7 +365,8 @@ class BagReader : public RecordingReader {
         RequirePose(X, where);
         parent_[StripSlash(t.child_frame_id)] = {StripSlash(t.header.frame_id), X};
       }
-    }
+      return true;
+    });
   }
 
   // Mounts a sensor frame: up the /tf_static tree to the first robot link
@@ -234,10 +418,10 @@ class BagReader : public RecordingReader {
   }
 
   void DiscoverLaser(const std::string& topic, const robot::Model* model) {
-    rosbag::View first(bag_, rosbag::TopicQuery(std::vector<std::string>{topic}));
-    for (const rosbag::MessageInstance& m : first) {
-      const auto scan = m.instantiate<sensor_msgs::LaserScan>();
-      if (!scan || !(scan->angle_increment > 0) || scan->ranges.empty()) continue;
+    bool added = false;
+    source_->Scan({topic}, [&](const BagMessage& m) {
+      const auto scan = Instantiate<sensor_msgs::LaserScan>(m);
+      if (!scan || !(scan->angle_increment > 0) || scan->ranges.empty()) return true;
       Sensor sensor;
       sensor.name = SensorNameOf(topic);
       sensor.topic = topic;
@@ -250,19 +434,20 @@ class BagReader : public RecordingReader {
       sensor.max_range = scan->range_max;
       sensor.noise = {0.01, 0.0, 0.0, 0.0};
       Mount(sensor, scan->header.frame_id, model);
-      if (!Usable(sensor, topic, "LaserScan")) continue;
+      if (!Usable(sensor, topic, "LaserScan")) return true;
       Add(sensor, topic);
-      return;
-    }
-    ++stats_.ignored_topics[topic + " (no usable LaserScan" + Reason(topic) + ")"];
+      added = true;
+      return false;
+    });
+    if (!added) ++stats_.ignored_topics[topic + " (no usable LaserScan" + Reason(topic) + ")"];
   }
 
   void DiscoverCamera(const std::string& topic, const robot::Model* model) {
     const std::string info_topic = Namespace(topic) + "/camera_info";
-    rosbag::View infos(bag_, rosbag::TopicQuery(std::vector<std::string>{info_topic}));
-    for (const rosbag::MessageInstance& m : infos) {
-      const auto info = m.instantiate<sensor_msgs::CameraInfo>();
-      if (!info || info->K[0] <= 0 || info->K[4] <= 0 || info->width == 0) continue;
+    bool added = false;
+    source_->Scan({info_topic}, [&](const BagMessage& m) {
+      const auto info = Instantiate<sensor_msgs::CameraInfo>(m);
+      if (!info || info->K[0] <= 0 || info->K[4] <= 0 || info->width == 0) return true;
       Sensor sensor;
       sensor.name = SensorNameOf(topic);
       sensor.topic = topic;
@@ -278,26 +463,25 @@ class BagReader : public RecordingReader {
       sensor.max_range = 10.0;
       sensor.noise = {0.0012, 0.0019, 0.4, 0.0};
       Mount(sensor, info->header.frame_id, model);  // CameraInfo's frame is the optical frame
-      if (!Usable(sensor, info_topic, "CameraInfo")) continue;
+      if (!Usable(sensor, info_topic, "CameraInfo")) return true;
       camera_info_topics_.insert(info_topic);
       Add(sensor, topic);
-      return;
-    }
-    ++stats_.ignored_topics[topic + " (no usable CameraInfo on " + info_topic + Reason(info_topic) + ")"];
+      added = true;
+      return false;
+    });
+    if (!added) ++stats_.ignored_topics[topic + " (no usable CameraInfo on " + info_topic + Reason(info_topic) + ")"];
   }
 
-  bool ScanToFrame(const sensor_msgs::LaserScan& scan, const ros::Time& bag_time, int s,
-                   DepthFrame& frame) {
+  bool ScanToFrame(const sensor_msgs::LaserScan& scan, double stamp_s, int s, DepthFrame& frame) {
     frame.sensor = s;
-    frame.stamp_s = Stamp(scan.header.stamp, bag_time);
+    frame.stamp_s = stamp_s;
     frame.width = static_cast<int>(scan.ranges.size());
     frame.height = 1;
     frame.values.assign(scan.ranges.begin(), scan.ranges.end());
     return true;
   }
 
-  bool ImageToFrame(const sensor_msgs::Image& image, const ros::Time& bag_time, int s,
-                    DepthFrame& frame) {
+  bool ImageToFrame(const sensor_msgs::Image& image, double stamp_s, int s, DepthFrame& frame) {
     const Sensor& sensor = rig_.sensors[s];
     const bool mm = image.encoding == "16UC1" || image.encoding == "mono16";
     const bool metres = image.encoding == "32FC1";
@@ -311,7 +495,7 @@ class BagReader : public RecordingReader {
       return false;
     }
     frame.sensor = s;
-    frame.stamp_s = Stamp(image.header.stamp, bag_time);
+    frame.stamp_s = stamp_s;
     frame.width = static_cast<int>(image.width);
     frame.height = static_cast<int>(image.height);
     frame.values.resize(static_cast<size_t>(image.width) * image.height);
@@ -338,17 +522,14 @@ class BagReader : public RecordingReader {
 
   bool JointsToSample(const sensor_msgs::JointState& js, const ros::Time& bag_time, RecordedMessage& out) {
     StreamStats& s = stats_.joint_states;
-    const double stamp = Stamp(js.header.stamp, bag_time);
-    if (!InTimeOrder(s, stamp)) return false;
+    double stamp = Stamp(js.header.stamp, bag_time);
+    if (!InTimeOrder(-1, stamp, bag_time.toSec())) return false;
     if (js.name.size() != js.position.size()) {
       ++s.skipped["names and positions differ in length"];
       return false;
     }
     for (double p : js.position) {
-      if (!std::isfinite(p)) {
-        ++s.skipped["non-finite joint value"];
-        return false;
-      }
+      if (!JointValueOk(p)) return false;
     }
     CountJointState(stamp);
     out.kind = RecordedMessage::Kind::kJointState;
@@ -360,9 +541,8 @@ class BagReader : public RecordingReader {
 
   fs::path file_;
   std::map<std::string, std::string> rejected_;  // topic → why its sensor failed ValidateSensor
-  rosbag::Bag bag_;
-  std::unique_ptr<rosbag::View> view_;
-  rosbag::View::iterator it_;
+  std::unique_ptr<BagSource> source_;
+  BagMessage message_;
   SensorRig rig_;
   std::map<std::string, int> sensor_of_topic_;
   std::set<std::string> joint_topics_;

@@ -34,6 +34,8 @@ YAML::Node YamlReader::Load() const {
 }
 
 const YAML::Node YamlReader::Required(const YAML::Node& map, const std::string& key) const {
+  // (yaml-cpp throws its own exception for a key looked up in a scalar.)
+  if (!map.IsMap()) Fail(map, key, "expected a map with key '" + key + "'");
   const YAML::Node node = map[key];
   if (!node) Fail(map, key, "required key is missing");
   return node;

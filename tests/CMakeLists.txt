@@ -9,6 +9,7 @@ function(vigil_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     VIGIL_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+    VIGIL_TEST_DIR="${PROJECT_SOURCE_DIR}/tests"
     VIGIL_DEFAULT_ROBOT="${PROJECT_SOURCE_DIR}/data/robots/omni_iiwa14/omni_iiwa14.yaml")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()

@@ -143,16 +143,20 @@ TEST_F(BadInputTest, MonitorArgumentsOutOfRange) {
   ExpectOneLineError("monitor " + bag + " --close-range -5", 1, {"--close-range", "-5"});
 }
 
-// A joint state that puts the base 10⁶ km out: the map's cells lie beyond
-// OctoMap's key range. Mutation: dropping the null-node check in
-// fusion/octree_export.cc's Fill dereferences the null that updateNode
-// returns (SIGSEGV).
-TEST_F(BadInputTest, AJointStateBeyondTheOctreesRange) {
-  Write("far/manifest.yaml", std::string("format: vigil-recording-1\nsensors:\n") + kLaser +
-                                 "frames: {laser: laser.csv}\njoint_states: joints.csv\n");
-  Write("far/joints.csv", "stamp_s,base_x\n0.0,1e9\n1.0,1e9\n");
-  Write("far/laser.csv", "0.5,1,1,1,1,1\n");
-  ExpectOneLineError("monitor " + Path("far") + " --out " + Path("m"), 1, {"OctoMap's key range", "joint state"});
+// A joint value 10⁶ km out is corrupt: skipped and counted where it is
+// read. Mutation: without the ±10⁴ bound in RecordingReader::JointValueOk
+// both are used: the base at 10⁶ km, where the float ray casting has no
+// precision left.
+TEST_F(BadInputTest, ACorruptJointValueIsSkippedAndCounted) {
+  Write("huge/manifest.yaml", std::string("format: vigil-recording-1\nsensors:\n") + kLaser +
+                                  "frames: {laser: laser.csv}\njoint_states: joints.csv\n");
+  Write("huge/joints.csv", "stamp_s,base_x\n0.0,1e9\n0.4,0\n1.0,1e9\n");
+  Write("huge/laser.csv", "0.5,1,1,1,1,1\n");
+  const Output output = Run("monitor " + Path("huge") + " --out " + Path("m"));
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const nlohmann::json summary = nlohmann::json::parse(testing::ReadFile(dir_ / "m" / "summary.json"));
+  EXPECT_EQ(summary["joint_states"]["samples"], 1);
+  EXPECT_EQ(summary["joint_states"]["skipped"]["joint value beyond ±10000 (m or rad)"], 2);
 }
 
 // /tf_static transforms are checked where they enter. Mutation: removing
@@ -419,11 +423,13 @@ TEST_F(BadInputTest, MessagesSayWhatIsWrong) {
   pcd.replace(pcd.find("FIELDS x y z rgba"), 17, "FIELDS x y z z");
   const std::string file = Write("zz.pcd", pcd);
   ExpectOneLineError("monitor " + file + " --out " + Path("m"), 1, {file, "name x, y or z twice"});
-  // A corrupt bag: Vigil's one line, no rosbag console lines before it.
+  // A corrupt bag (a record's header length overwritten): Vigil's one
+  // line, no rosbag console lines before it.
   std::string bag = testing::ReadFile(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag");
   bag.resize(bag.size() / 2);
-  const std::string cut = Write("cut.bag", bag);
-  ExpectOneLineError("inspect " + cut, 1, {cut, "truncated or corrupt"});
+  bag.replace(13, 4, "\xff\xff\xff\x7f");
+  const std::string corrupt = Write("corrupt.bag", bag);
+  ExpectOneLineError("inspect " + corrupt, 1, {corrupt, "declares a header of 2147483647 bytes", "corrupt"});
 }
 
 // The README's example manifest mounts its sensors on base_link: inspect
@@ -435,6 +441,199 @@ TEST_F(BadInputTest, TheReadmeManifestInspectsWithoutARobot) {
   const Output output = Run("inspect " + Path("readme"));
   EXPECT_EQ(output.exit_code, 0) << output.err;
   EXPECT_EQ(output.err, "");
+}
+
+// A LaserScan whose ranges count is a lie inside a normal-sized message: the
+// length is checked against the bytes left before ROS allocates the array.
+// (Found by fuzz_bag: 4.3 GB allocated.) Mutation: deserialising with ROS's
+// own IStream (no BoundedIStream) allocates the 2³¹ floats first (under
+// the 4 GB cap: "its allocation failed", not this message).
+TEST_F(BadInputTest, ALyingArrayLengthAllocatesNothing) {
+  const std::string path = Path("lie.bag");
+  testing::WriteScanBag(path, {});
+  std::string bag = testing::ReadFile(path);
+  const std::vector<float> ranges = testing::ScanBagRanges(5);
+  const size_t at = bag.find(std::string(reinterpret_cast<const char*>(ranges.data()), ranges.size() * 4));
+  ASSERT_NE(at, std::string::npos);
+  bag.replace(at - 4, 4, "\xff\xff\xff\x7f");  // the ranges' length field
+  const std::string lie = Write("lie.bag", bag);
+  ExpectOneLineError("inspect " + lie, 1, {lie, "an array declares 2147483647 elements, more than the"});
+}
+
+// What the fuzz harnesses found (fuzz/README.md), each now one clear line.
+// - fuzz_pcd: a garbled SIZE line made PCL copy fields past each point
+//   (AddressSanitizer: heap-buffer-overflow in pcl::fromPCLPointCloud2).
+//   Mutation: without the field-fits-the-point check in CheckComplete this
+//   reads out of bounds (the ASan build of this test reports it).
+// - fuzz_folder: a sensor entry that is a string, not a map, made yaml-cpp
+//   throw its own exception ("internal error"). Mutation: without the
+//   IsMap check in YamlReader::Required.
+TEST_F(BadInputTest, FuzzFindings) {
+  const std::string pcd = Write("f.pcd", testing::ReadFile(VIGIL_TEST_DIR "/apps/fuzz_findings/pcd_field_overrun.pcd"));
+  ExpectOneLineError("monitor " + pcd + " --out " + Path("m"), 1, {pcd, "field 'y' does not fit"});
+  const std::string input = testing::ReadFile(VIGIL_TEST_DIR "/apps/fuzz_findings/folder_scalar_sensor.txt");
+  const size_t cut = input.find("\n--8<--\n");
+  ASSERT_NE(cut, std::string::npos);
+  Write("rec/manifest.yaml", input.substr(0, cut));
+  Write("rec/laser.csv", input.substr(cut + 8));
+  ExpectOneLineError("inspect " + Path("rec"), 1, {"manifest.yaml:3", "expected a map with key 'name'"});
+}
+
+// ---------------------------------------------------------------------------
+// Faults while running: each run keeps going, reports what happened in
+// summary.json (and as a warning line), and loses no readable data.
+
+class FaultTest : public BadInputTest {
+ protected:
+  // A folder recording of two 5-beam lasers, a and b, with rows
+  // "stamp,1,1,1,1,1" at the given stamps, and joint states (base_x) at
+  // `joints` stamps.
+  std::string Folder(const std::string& name, const std::vector<double>& a, const std::vector<double>& b,
+                     const std::vector<double>& joints) {
+    std::string manifest = "format: vigil-recording-1\nsensors:\n";
+    for (const char* n : {"a", "b"}) {
+      manifest += std::string("  - {name: ") + n +
+                  ", type: laser_scanner, mount: base_link, xyz: [0.45, 0, 0.2], angle_min: -0.5,\n"
+                  "     angle_max: 0.5, angle_increment: 0.25, min_range: 0.05, max_range: 10}\n";
+    }
+    manifest += "frames: {a: a.csv, b: b.csv}\njoint_states: joints.csv\n";
+    Write(name + "/manifest.yaml", manifest);
+    const auto rows = [](const std::vector<double>& stamps, const char* values) {
+      std::string text;
+      for (double t : stamps) text += std::to_string(t) + values;
+      return text;
+    };
+    Write(name + "/a.csv", rows(a, ",1,1,1,1,1\n"));
+    Write(name + "/b.csv", rows(b, ",2,2,2,2,2\n"));
+    Write(name + "/joints.csv", "stamp_s,base_x\n" + rows(joints, ",0.1\n"));
+    return Path(name);
+  }
+  static std::vector<double> Stamps(double from, double to, double period) {
+    std::vector<double> t;
+    for (int k = 0; from + k * period < to - 1e-9; ++k) t.push_back(from + k * period);
+    return t;
+  }
+  nlohmann::json Monitor(const std::string& folder, std::string* err = nullptr) {
+    const Output output = Run("monitor " + folder + " --out " + Path("m"));
+    EXPECT_FALSE(output.signalled) << output.err;
+    EXPECT_EQ(output.exit_code, 0) << output.err;
+    if (err) *err = output.err;
+    return nlohmann::json::parse(testing::ReadFile(dir_ / "m" / "summary.json"));
+  }
+  static bool HasFault(const nlohmann::json& summary, const std::string& part) {
+    for (const auto& f : summary["faults"]) {
+      if (f.get<std::string>().find(part) != std::string::npos) return true;
+    }
+    return false;
+  }
+};
+
+// Sensor b stops at 2 s of 4. Every frame is used; b is reported stopped,
+// with how long it was silent. Mutation: dropping the "stopped" fault in
+// monitor_command.cc fails the HasFault check.
+TEST_F(FaultTest, ASensorThatStopsMidRun) {
+  const std::string folder = Folder("stop", Stamps(0, 4, 0.1), Stamps(0, 2, 0.1), Stamps(0, 4.01, 0.01));
+  std::string err;
+  const nlohmann::json summary = Monitor(folder, &err);
+  EXPECT_EQ(summary["steps"], 60);
+  EXPECT_EQ(summary["sensors"][1]["frames"], 20);
+  EXPECT_NEAR(summary["sensors"][1]["silent_at_end_s"].get<double>(), 2.1, 1e-6);
+  EXPECT_TRUE(HasFault(summary, "sensor 'b' stopped: nothing after 1.9 s")) << summary["faults"];
+  EXPECT_FALSE(HasFault(summary, "sensor 'a'")) << summary["faults"];
+  EXPECT_NE(err.find("vigil: warning: sensor 'b' stopped"), std::string::npos) << err;
+}
+
+// Sensor a's clock jumps back an hour at 2 s. A folder's stamps are its
+// only clock: the jump is told by the step back, and a's later frames are
+// re-based to follow on by its period, so they keep their place in the
+// merge and their joint states. Mutation: the old InTimeOrder (skip what
+// goes back) drops a's last 20 frames as "time went backwards".
+TEST_F(FaultTest, AClockThatJumpsBackAnHour) {
+  std::vector<double> a = Stamps(0, 4, 0.1);
+  for (double& t : a) {
+    if (t > 1.95) t -= 3600;
+  }
+  const nlohmann::json summary = Monitor(Folder("back", a, Stamps(0, 4, 0.1), Stamps(0, 4.01, 0.01)));
+  EXPECT_EQ(summary["steps"], 80);
+  EXPECT_EQ(summary["sensors"][0]["frames"], 40);
+  EXPECT_EQ(summary["sensors"][0]["clock_jumps"], 1);
+  EXPECT_NEAR(summary["sensors"][0]["largest_clock_jump_s"].get<double>(), -3600.0, 1e-6);
+  EXPECT_EQ(summary["sensors"][0]["frames_without_joint_state"], 0);
+  EXPECT_EQ(summary["frames_with_held_joint_state"], 0);
+  EXPECT_TRUE(HasFault(summary, "sensor 'a': its clock jumped 1 time(s)")) << summary["faults"];
+}
+
+// Sensor a's clock jumps forward an hour at 2 s. Without a second clock a
+// folder cannot tell that from an hour's pause: the frames an hour on have
+// no joint state within --max-joint-gap, so they are not used (the robot
+// may have moved: the self-filter could erase what stands where it was),
+// and that is counted and reported. (Bags, whose record time is a second
+// clock, re-base a jump forward too: recording_test.cc.) Mutation: without
+// the --max-joint-gap check the 20 frames are used with the last joint
+// state (frames_without_joint_state 0).
+TEST_F(FaultTest, AClockThatJumpsForwardAnHour) {
+  std::vector<double> a = Stamps(0, 4, 0.1);
+  for (double& t : a) {
+    if (t > 1.95) t += 3600;
+  }
+  const nlohmann::json summary = Monitor(Folder("forward", a, Stamps(0, 4, 0.1), Stamps(0, 4.01, 0.01)));
+  EXPECT_EQ(summary["sensors"][0]["frames"], 40);  // every frame read ...
+  EXPECT_EQ(summary["sensors"][0]["frames_without_joint_state"], 20);  // ... 20 not placeable
+  EXPECT_EQ(summary["steps"], 60);
+  EXPECT_NEAR(summary["sensors"][0]["max_gap_s"].get<double>(), 3600.1, 1e-6);
+  EXPECT_TRUE(HasFault(summary, "sensor 'a': 20 frame(s) not used: no joint state within 0.5 s")) << summary["faults"];
+  EXPECT_TRUE(HasFault(summary, "sensor 'a': a gap of 3600.1 s")) << summary["faults"];
+}
+
+// Joint states at 3 Hz under 30 Hz frames: every frame is placed with the
+// joint state interpolated at its stamp; only the frames after the last
+// joint state hold it. Mutations: not waiting for the joint state after a
+// frame (taking the latest) holds every frame; a --max-joint-gap of 0.1 s
+// (under half the joint-state period) drops the frames between samples.
+TEST_F(FaultTest, JointStatesAtATenthOfTheFrameRate) {
+  const nlohmann::json summary =
+      Monitor(Folder("slow", Stamps(0, 3, 1.0 / 30), Stamps(0, 3, 1.0 / 30), Stamps(0, 3, 1.0 / 3)));
+  EXPECT_EQ(summary["steps"], 180);
+  EXPECT_NEAR(summary["joint_states"]["median_period_s"].get<double>(), 1.0 / 3, 1e-6);
+  EXPECT_EQ(summary["sensors"][0]["frames_without_joint_state"], 0);
+  // The frames after the last joint state, at 2.667 s: 2.7 ... 2.967 s, per sensor.
+  EXPECT_EQ(summary["frames_with_held_joint_state"], 18);
+}
+
+// A frame delivered twice (same stamp, same data) is used once and counted;
+// a second frame at the same stamp with other data is kept. Mutation:
+// without the hash check in RecordingReader::Accept the duplicate is a
+// step of its own (steps 41).
+TEST_F(FaultTest, AFrameArrivingTwice) {
+  const std::string folder = Folder("twice", Stamps(0, 2, 0.1), {}, Stamps(0, 2.01, 0.01));
+  std::string a = testing::ReadFile(fs::path(folder) / "a.csv");
+  const std::string row = std::to_string(1.0) + ",1,1,1,1,1\n";
+  a.insert(a.find(row) + row.size(), row);                                  // the same frame again
+  a.insert(a.find(row) + 2 * row.size(), std::to_string(1.0) + ",3,3,3,3,3\n");  // same stamp, other data
+  Write("twice/a.csv", a);
+  const nlohmann::json summary = Monitor(folder);
+  EXPECT_EQ(summary["sensors"][0]["frames"], 21);
+  EXPECT_EQ(summary["sensors"][0]["skipped"]["duplicate frame (same stamp and data as the one before)"], 1);
+  EXPECT_EQ(summary["steps"], 21);
+}
+
+// A real bag (the embedded Hokuyo recording) cut off mid-chunk: monitor and
+// inspect read every scan before the cut and report the cut. Mutation:
+// rosbag_storage alone refuses the file (exit 1).
+TEST_F(FaultTest, ABagCutOffMidMessage) {
+  std::string bag = testing::ReadFile(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag");
+  bag.resize(bag.size() * 6 / 10);
+  const std::string cut = Write("cut.bag", bag);
+  std::string err;
+  const nlohmann::json summary = Monitor(cut, &err);
+  // 360 scans of ~2.8 kB each after a 6 kB head: 60 % of the file holds 216 whole ones.
+  EXPECT_EQ(summary["sensors"][0]["frames"], 216);
+  EXPECT_NE(summary["recording_damage"].get<std::string>().find("the file ends at byte " + std::to_string(bag.size())),
+            std::string::npos);
+  EXPECT_TRUE(HasFault(summary, "recording: no index")) << summary["faults"];
+  const Output inspect = Run("inspect " + cut);
+  EXPECT_EQ(inspect.exit_code, 0) << inspect.err;
+  EXPECT_EQ(nlohmann::json::parse(inspect.out)["sensors"][0]["frames"], 216);
 }
 
 }  // namespace

@@ -321,7 +321,7 @@ TEST_F(CliTest, InspectSummarisesTheRealLaserBag) {
 TEST_F(CliTest, InspectBadRecordingsGiveOneLine) {
   ExpectOneLineError("inspect /nonexistent/run.bag", {"/nonexistent/run.bag", "recording not found"});
   const auto junk = dir_.Write("junk.bag", "this is not a bag");
-  ExpectOneLineError("inspect " + junk.string(), {"junk.bag", "cannot read the bag"});
+  ExpectOneLineError("inspect " + junk.string(), {"junk.bag", "not a ROS 1 bag of format 2.0"});
   const auto pcd = dir_.Write("junk.pcd", "nope");
   ExpectOneLineError("inspect " + pcd.string(), {"junk.pcd", "cannot read the PCD file"});
 }

@@ -134,5 +134,16 @@ TEST_F(OctreeTest, WritesFilesOctovisOpens) {
   VIGIL_EXPECT_THROWS_MESSAGE(WriteOctree(map, "/nonexistent/dir/map.bt"), InputError, "cannot write");
 }
 
+// A map whose cells lie beyond OctoMap's key range (±32768 cells: ±3.3 km
+// at 0.1 m; the robot's base 5 km out puts its grid there) is one clear
+// error. Mutation: dropping the null-node check in Fill dereferences the
+// null that updateNode returns (SIGSEGV).
+TEST_F(OctreeTest, CellsBeyondTheKeyRangeAreAnError) {
+  ObstacleMap far = result_->map;
+  far.grid.origin_W.x() += 5000.0;
+  const testing::TempDir dir;
+  VIGIL_EXPECT_THROWS_MESSAGE(WriteOctree(far, dir / "far.ot"), InputError, "OctoMap's key range", "joint state");
+}
+
 }  // namespace
 }  // namespace vigil::fusion

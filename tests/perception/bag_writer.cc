@@ -139,4 +139,33 @@ void WriteBadBag(const std::string& path, BadBag kind) {
   bag.close();
 }
 
+std::vector<float> ScanBagRanges(int k) {
+  std::vector<float> ranges(100);
+  for (int i = 0; i < 100; ++i) ranges[i] = static_cast<float>(1.0 + 0.01 * k + 1e-4 * i);
+  return ranges;
+}
+
+void WriteScanBag(const std::string& path, const ScanBag& spec) {
+  rosbag::Bag bag(path, rosbag::bagmode::Write);
+  bag.setCompression(spec.compression == "bz2"   ? rosbag::compression::BZ2
+                     : spec.compression == "lz4" ? rosbag::compression::LZ4
+                                                 : rosbag::compression::Uncompressed);
+  bag.setChunkThreshold(spec.chunk_bytes);
+  WriteStaticTransform(bag, "sensor", 0.0, 1.0);
+  for (int k = 0; k < spec.messages; ++k) {
+    const double t = 1.0 + 0.1 * k;
+    sensor_msgs::LaserScan scan;
+    scan.header.stamp = ros::Time(t + (spec.jump_at >= 0 && k >= spec.jump_at ? spec.jump_s : 0.0) + 10000.0);
+    scan.header.frame_id = "sensor";
+    scan.angle_min = -0.5f;
+    scan.angle_increment = 0.01f;
+    scan.range_min = 0.05f;
+    scan.range_max = 10.0f;
+    scan.ranges = ScanBagRanges(k);
+    const int recorded = k >= spec.stall_from && k < spec.stall_to ? spec.stall_to : k;
+    bag.write("/scan", ros::Time(1.0 + 0.1 * recorded), scan);
+  }
+  bag.close();
+}
+
 }  // namespace vigil::testing

@@ -3,6 +3,7 @@
 // like the reader, because of ROS 1's message headers).
 
 #include <string>
+#include <vector>
 
 namespace vigil::testing {
 
@@ -30,5 +31,21 @@ enum class BadBag {
   kCollidingTopics,   ///< /a/scan and /a_scan (both sensor a_scan)
 };
 void WriteBadBag(const std::string& path, BadBag kind);
+
+/// A laser on /scan (100 beams; message k's beam i reads 1 + 0.01 k +
+/// 1e-4 i m, so each message's bytes are unique) mounted by /tf_static,
+/// `messages` of them at 10 Hz: message k is recorded at 1 + 0.1 k s.
+struct ScanBag {
+  int messages = 50;
+  int jump_at = -1;       ///< From this message on, header stamps are off by jump_s.
+  double jump_s = 0.0;
+  int stall_from = -1;    ///< Messages [stall_from, stall_to) are recorded at
+  int stall_to = -1;      ///< message stall_to's record time (a delay burst).
+  std::string compression = "none";  ///< or "bz2", "lz4"
+  int chunk_bytes = 768 * 1024;
+};
+void WriteScanBag(const std::string& path, const ScanBag& spec);
+/// Message k's ranges, as WriteScanBag writes them.
+std::vector<float> ScanBagRanges(int k);
 
 }  // namespace vigil::testing

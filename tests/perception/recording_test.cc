@@ -16,6 +16,7 @@
 namespace vigil::perception {
 namespace {
 
+namespace fs = std::filesystem;
 using testing::TempDir;
 
 // Reads everything; returns the delivered frames.
@@ -157,13 +158,151 @@ TEST(RecordingTest, BagMessagesAreConvertedSkippedAndCounted) {
   EXPECT_EQ(reader->stats().ignored_topics.at("/chatter"), 1);
 }
 
-TEST(RecordingTest, TruncatedBagIsAnInputError) {
+// Whether `bytes` holds message k's ranges whole (as WriteScanBag wrote
+// them): the truth of what a cut file still holds, found without parsing it.
+bool HoldsScan(const std::string& bytes, int k) {
+  const std::vector<float> ranges = testing::ScanBagRanges(k);
+  const std::string pattern(reinterpret_cast<const char*>(ranges.data()), ranges.size() * sizeof(float));
+  return bytes.find(pattern) != std::string::npos;
+}
+
+// A bag cut off mid-message (its index, written last, is gone) delivers
+// every message whose record is complete before the cut, and says where it
+// was cut. Truth: the cut file's bytes hold the delivered scans' ranges
+// and not the next one's. Mutations: rosbag_storage alone (no record
+// reader) refuses every cut bag; parsing a cut chunk only when whole
+// delivers nothing here (one chunk holds every message); stopping at the
+// first chunk loses the later ones (chunk_bytes = 2000).
+TEST(RecordingTest, ACutBagDeliversEveryCompleteMessage) {
   const TempDir dir;
-  std::string bag = testing::ReadFile(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag");
-  bag.resize(bag.size() / 2);
-  VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir.Write("cut.bag", bag), nullptr), InputError, "cut.bag",
-                              "truncated or corrupt");
+  for (const int chunk_bytes : {768 * 1024, 2000}) {
+    testing::ScanBag spec;
+    spec.messages = 60;
+    spec.chunk_bytes = chunk_bytes;
+    const fs::path whole = dir.path() / "whole.bag";
+    testing::WriteScanBag(whole.string(), spec);
+    const std::string bytes = testing::ReadFile(whole);
+    for (const double fraction : {0.2, 0.5, 0.77, 0.97}) {
+      SCOPED_TRACE("chunk " + std::to_string(chunk_bytes) + ", cut at " + std::to_string(fraction));
+      const std::string cut = bytes.substr(0, static_cast<size_t>(fraction * bytes.size()));
+      const auto reader = OpenRecording(dir.Write("cut.bag", cut), nullptr);
+      const std::vector<DepthFrame> frames = ReadAll(*reader);
+      const int k = static_cast<int>(frames.size());
+      ASSERT_LE(k, spec.messages);  // (at 0.97 the cut may fall in the index, after the last)
+      if (fraction >= 0.5) {
+        ASSERT_GT(k, 0);  // (at 0.2 the cut may fall in the first scan)
+      }
+      for (int i = 0; i < k; ++i) {
+        ASSERT_EQ(frames[i].values, testing::ScanBagRanges(i)) << i;
+        EXPECT_NEAR(frames[i].stamp_s, 10001.0 + 0.1 * i, 1e-6);
+      }
+      if (k > 0) {
+        EXPECT_TRUE(HoldsScan(cut, k - 1));
+      }
+      if (k < spec.messages) {
+        EXPECT_FALSE(HoldsScan(cut, k)) << "message " << k << " is whole in the file but was not delivered";
+      }
+      EXPECT_NE(reader->stats().damage.find("cut.bag: the file ends at byte " + std::to_string(cut.size())),
+                std::string::npos)
+          << reader->stats().damage;
+    }
+  }
+  // Cut inside the first record, or empty: nothing readable.
+  const auto head = OpenRecording(dir.Write("head.bag", "#ROSBAG V2.0\nE"), nullptr);
+  EXPECT_TRUE(ReadAll(*head).empty());
+  EXPECT_NE(head->stats().damage.find("head.bag: the file ends at byte 14"), std::string::npos)
+      << head->stats().damage;
   VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir.Write("empty.bag", ""), nullptr), InputError, "empty.bag");
+}
+
+// The real Hokuyo recording cut at 90 %: past its first chunk (278 scans)
+// and that chunk's index records, which declare 20 bytes per entry where
+// rosbag reads 12 (an early ROS writer). Every delivered scan equals the
+// whole bag's. Mutation: walking index records by their declared length
+// lands inside the second chunk ("the bag is corrupt", or no scan past
+// 278).
+TEST(RecordingTest, ACutRealBagIsReadAcrossItsChunks) {
+  const TempDir dir;
+  const auto whole = OpenRecording(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag", nullptr);
+  const std::vector<DepthFrame> all = ReadAll(*whole);
+  ASSERT_EQ(all.size(), 360u);
+  std::string bytes = testing::ReadFile(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag");
+  bytes.resize(bytes.size() * 9 / 10);
+  const auto reader = OpenRecording(dir.Write("cut.bag", bytes), nullptr);
+  const std::vector<DepthFrame> frames = ReadAll(*reader);
+  ASSERT_GT(frames.size(), 278u);
+  ASSERT_LT(frames.size(), 360u);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    ASSERT_EQ(frames[i].stamp_s, all[i].stamp_s) << i;
+    ASSERT_EQ(frames[i].values.size(), all[i].values.size()) << i;
+    for (size_t r = 0; r < frames[i].values.size(); ++r) {
+      const float a = frames[i].values[r], b = all[i].values[r];
+      ASSERT_TRUE(a == b || (std::isnan(a) && std::isnan(b))) << i << " " << r;
+    }
+  }
+}
+
+// Compressed chunks: whole ones are read, a cut one is lost and counted.
+// Mutation: parsing a cut compressed chunk as if uncompressed finds no
+// record in it and loses it without a word (no "compressed chunk" in the
+// damage line).
+TEST(RecordingTest, ACutCompressedBagLosesOnlyTheCutChunk) {
+  const TempDir dir;
+  for (const char* compression : {"bz2", "lz4"}) {
+    SCOPED_TRACE(compression);
+    testing::ScanBag spec;
+    spec.messages = 60;
+    spec.compression = compression;
+    spec.chunk_bytes = 4000;  // about 8 messages a chunk
+    const fs::path whole = dir.path() / "whole.bag";
+    testing::WriteScanBag(whole.string(), spec);
+    const std::string bytes = testing::ReadFile(whole);
+    const auto reader = OpenRecording(dir.Write("cut.bag", bytes.substr(0, bytes.size() * 6 / 10)), nullptr);
+    const std::vector<DepthFrame> frames = ReadAll(*reader);
+    ASSERT_GT(frames.size(), 8u);
+    ASSERT_LT(frames.size(), 60u);
+    for (size_t i = 0; i < frames.size(); ++i) ASSERT_EQ(frames[i].values, testing::ScanBagRanges(i)) << i;
+    EXPECT_NE(reader->stats().damage.find("compressed chunk"), std::string::npos) << reader->stats().damage;
+    // The whole bag, read by rosbag_storage through its index, has no damage.
+    const auto full = OpenRecording(whole, nullptr);
+    EXPECT_EQ(ReadAll(*full).size(), 60u);
+    EXPECT_EQ(full->stats().damage, "");
+  }
+}
+
+// A sensor's clock that jumps back or forward by an hour mid-run: every
+// frame is still delivered, in order, re-based onto the record time
+// (stamps keep their 10 000 s offset from it), and the jump is counted. A
+// delivery stall (twenty messages recorded at once) is no jump. Mutations:
+// the old InTimeOrder (skip what goes back) drops 30 frames of the jump
+// back; ignoring the record time misses the jump forward; comparing the
+// stamps' steps with the record time's steps calls the stall a jump.
+TEST(RecordingTest, ASensorClockThatJumpsLosesNoFrame) {
+  const TempDir dir;
+  for (const double jump : {-3600.0, 3600.0, 0.0}) {
+    SCOPED_TRACE(jump);
+    testing::ScanBag spec;
+    spec.messages = 60;
+    spec.jump_at = 30;
+    spec.jump_s = jump;
+    if (jump == 0.0) {
+      spec.stall_from = 10;  // twenty messages, up to 2 s late
+      spec.stall_to = 30;
+    }
+    const fs::path bag = dir.path() / "jump.bag";
+    testing::WriteScanBag(bag.string(), spec);
+    const auto reader = OpenRecording(bag, nullptr);
+    const std::vector<DepthFrame> frames = ReadAll(*reader);
+    ASSERT_EQ(frames.size(), 60u);
+    for (int i = 0; i < 60; ++i) {
+      EXPECT_EQ(frames[i].values, testing::ScanBagRanges(i)) << i;
+      EXPECT_NEAR(frames[i].stamp_s, 10001.0 + 0.1 * i, 1e-6) << i;
+    }
+    const StreamStats& s = reader->stats().sensors[0];
+    EXPECT_EQ(s.clock_jumps, jump == 0.0 ? 0 : 1);
+    EXPECT_NEAR(s.largest_clock_jump_s, jump, 1e-6);
+    EXPECT_NEAR(s.median_period_s, 0.1, 1e-6);
+  }
 }
 
 // A recording folder written by the test: a 4×3 camera with PNG and TIFF
