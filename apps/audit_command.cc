@@ -119,7 +119,7 @@ void RegisterAuditCommand(CLI::App& app) {
                        {"seen_by_2", r.covered_twice}};
       j["blinded_sensors"] = r.blinded_sensors;
       j["steps"] = r.steps;
-      std::cout << j.dump(2) << "\n";
+      std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
     } else {
       std::cout << "audit of " << args->world << " over " << r.steps << " steps at " << args->resolution
                 << " m (worst step):\n"

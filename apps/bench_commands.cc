@@ -23,7 +23,7 @@ struct KinematicsArgs {
 
 void Print(const bench::Report& report, bool json) {
   if (json) {
-    std::cout << report.ToJson().dump(2) << "\n";
+    std::cout << report.ToJson().dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   } else {
     std::cout << report.ToTable();
   }

@@ -126,7 +126,7 @@ void RunInspect(const InspectArgs& args) {
     out["end_s"] = last;
     out["duration_s"] = last - first;
   }
-  std::cout << out.dump(2) << "\n";
+  std::cout << out.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
 }
 
 }  // namespace

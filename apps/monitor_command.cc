@@ -193,7 +193,9 @@ void RunMonitor(const MonitorArgs& args) {
       }
       perception::DepthFrame frame = std::move(pending.front());
       pending.pop_front();
-      if (track.Latest() && track.TimeToNearestSample(stamp) > args.max_joint_gap_s) {
+      // (With no usable joint state at all, in a recording that has a
+      // joint-state stream, no frame is placed: not at the home posture.)
+      if (reader->has_joint_states() && track.TimeToNearestSample(stamp) > args.max_joint_gap_s) {
         ++unplaced_frames[frame.sensor];
         continue;
       }
@@ -201,6 +203,7 @@ void RunMonitor(const MonitorArgs& args) {
     }
   };
   Eigen::VectorXd q_joints = model.home;
+  std::vector<bool> dof_seen(model.num_dofs(), false);
   while (reader->Next(message)) {
     if (message.kind == perception::RecordedMessage::Kind::kJointState) {
       for (size_t i = 0; i < message.joints.names.size(); ++i) {
@@ -209,6 +212,7 @@ void RunMonitor(const MonitorArgs& args) {
           ++unknown_joints[message.joints.names[i]];
         } else {
           q_joints[d] = message.joints.positions[i];
+          dof_seen[d] = true;
         }
       }
       track.Add(message.joints.stamp_s, q_joints);
@@ -263,6 +267,18 @@ void RunMonitor(const MonitorArgs& args) {
                        FormatNumber(silent) + " s of the recording");
     }
     if (st.max_gap_s > fault_gap) faults.push_back(what + ": a gap of " + FormatNumber(st.max_gap_s) + " s");
+    if (st.clock_offset_s != 0.0) {
+      j["clock_offset_s"] = st.clock_offset_s;
+      faults.push_back(what + ": its clock disagrees with the joint states' by " + FormatNumber(-st.clock_offset_s) +
+                       " s (by the record time); its stamps were moved onto theirs");
+    }
+    if (std::isfinite(st.first_record_s) && st.frames > 1) {
+      const double record = st.last_record_s - st.first_record_s, stamps = st.last_stamp_s - st.first_stamp_s;
+      if (std::abs(stamps - record) > std::max(1.0, 0.01 * record)) {
+        faults.push_back(what + ": its stamps span " + FormatNumber(stamps) + " s over " + FormatNumber(record) +
+                         " s of record time (a clock running at another rate?)");
+      }
+    }
     if (st.clock_jumps > 0) {
       j["largest_clock_jump_s"] = st.largest_clock_jump_s;
       faults.push_back(what + ": its clock jumped " + std::to_string(st.clock_jumps) + " time(s), by up to " +
@@ -274,11 +290,27 @@ void RunMonitor(const MonitorArgs& args) {
     }
     return j;
   };
+  // A sensor that delivers frames but sees nothing: covered, blinded,
+  // pointing at the sky, or its data unreadable.
+  const auto blind = [&](const perception::StreamStats& st, const std::string& what) {
+    if (st.rays == 0) return;
+    if (st.valid_rays == 0) {
+      faults.push_back(what + ": no return in any of its " + std::to_string(st.frames) + " frames (" +
+                       std::to_string(st.nan_or_inf) + " rays NaN, inf or unreadable, " + std::to_string(st.zero) +
+                       " zero, " + std::to_string(st.out_of_range) + " beyond max_range, " +
+                       std::to_string(st.below_min_range) + " nearer than min_range)");
+    }
+    if (st.below_min_range > st.rays / 2) {
+      faults.push_back(what + ": " + std::to_string(100 * st.below_min_range / st.rays) +
+                       "% of its rays read nearer than min_range (a covered or blinded lens?)");
+    }
+  };
   summary["sensors"] = ordered_json::array();
   for (size_t s = 0; s < rig.sensors.size(); ++s) {
     const perception::StreamStats& st = stats.sensors[s];
     ordered_json j = {{"name", rig.sensors[s].name}, {"frames", st.frames}};
     j.update(stream(st, "sensor '" + rig.sensors[s].name + "'"));
+    blind(st, "sensor '" + rig.sensors[s].name + "'");
     const long unplaced = unplaced_frames.count(static_cast<int>(s)) ? unplaced_frames[static_cast<int>(s)] : 0;
     j["frames_without_joint_state"] = unplaced;
     if (unplaced > 0) {
@@ -292,6 +324,15 @@ void RunMonitor(const MonitorArgs& args) {
     ordered_json j = {{"samples", stats.joint_states.frames}};
     j.update(stream(stats.joint_states, "joint states"));
     summary["joint_states"] = j;
+    std::string unknown, missing;
+    for (const auto& [name, count] : unknown_joints) unknown += (unknown.empty() ? "" : ", ") + name;
+    for (int d = 0; d < model.num_dofs(); ++d) {
+      if (!dof_seen[d]) missing += (missing.empty() ? "" : ", ") + model.dofs[d].name;
+    }
+    if (!unknown.empty()) faults.push_back("joint states name joints the robot does not have (ignored): " + unknown);
+    if (!missing.empty() && stats.joint_states.frames > 0) {
+      faults.push_back("no joint state gives the robot's joint(s) " + missing + ": taken at their home values");
+    }
   } else {
     summary["joint_states"] = {{"samples", 0}};  // the robot is taken to be at its home posture
   }
@@ -316,7 +357,7 @@ void RunMonitor(const MonitorArgs& args) {
   summary["faults"] = faults;
   if (args.replay) pipeline::WriteReport(fs::path(args.out) / "report.html", report);
   for (const std::string& fault : faults) std::cerr << "vigil: warning: " << fault << "\n";
-  std::ofstream(fs::path(args.out) / "summary.json") << summary.dump(2) << "\n";
+  std::ofstream(fs::path(args.out) / "summary.json") << summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   std::cout << "monitored " << steps << " frame sets; last: " << obstacle_cells.back()
             << " obstacle cells; wrote " << (fs::path(args.out) / "summary.json").string() << "\n";
 }

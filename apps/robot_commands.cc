@@ -107,7 +107,7 @@ void RunCheck(const CheckArgs& args) {
         {"home_self_collision",
          {{"violations", home.violations},
           {"min_clearance_m", LimitToJson(home.min_clearance_m)}}}};
-    std::cout << out.dump(2) << "\n";
+    std::cout << out.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
     return;
   }
 
@@ -186,7 +186,7 @@ void RunFk(const FkArgs& args) {
       if (model.links[l].is_virtual) continue;
       links[model.links[l].name] = PoseToJson(data.p_WL[l], data.quat_WL[l]);
     }
-    std::cout << json({{"ee", PoseToJson(ee.p, ee.quat)}, {"links", links}}).dump(2) << "\n";
+    std::cout << json({{"ee", PoseToJson(ee.p, ee.quat)}, {"links", links}}).dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
     return;
   }
   std::cout << std::fixed << std::setprecision(6);

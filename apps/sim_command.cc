@@ -105,7 +105,7 @@ void RegisterBenchPipelineCommand(CLI::App& bench) {
       report.metrics.push_back({prefix + "fallbacks", double(run->fallbacks)});
     }
     if (args->json) {
-      std::cout << report.ToJson().dump(2) << "\n";
+      std::cout << report.ToJson().dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
     } else {
       std::cout << report.ToTable();
     }

@@ -46,12 +46,16 @@ bool ParseNumber(const std::string& text, double& value) {
   return end && *end == '\0' && errno != ERANGE;
 }
 
-// One CSV row of a stream, kept as text until it is delivered.
+// One CSV row of a stream: a camera's image file, or a laser's ranges or
+// the joint values parsed (NaN where a field does not parse: a few bytes a
+// value, where the text's fields as strings took 34 times the file).
 struct Row {
   double stamp_s = 0.0;
-  std::vector<std::string> fields;  // after the stamp
+  std::string file;             // camera rows
+  std::vector<double> numbers;  // laser and joint rows, after the stamp
   int line = 0;
   bool malformed = false;
+  bool out_of_line = false;  // a stamp that breaks with both its neighbours
 };
 
 struct Stream {
@@ -100,7 +104,7 @@ bool TiffSize(const fs::path& file, std::uint32_t& width, std::uint32_t& height)
 // Reads a CSV of "stamp_s,..." rows. A first line whose first field is not a
 // number is a header. Rows that are cut short or do not parse are kept as
 // malformed, to be counted when their turn comes.
-std::vector<Row> ReadRows(const fs::path& csv, size_t expected_fields,
+std::vector<Row> ReadRows(const fs::path& csv, size_t expected_fields, bool numeric,
                           std::vector<std::string>* header) {
   RequireFileToReadWhole(csv);
   std::ifstream in(csv);
@@ -124,8 +128,17 @@ std::vector<Row> ReadRows(const fs::path& csv, size_t expected_fields,
       row.malformed = true;
     }
     row.stamp_s = stamp;
-    row.fields.assign(fields.begin() + 1, fields.end());
-    if (expected_fields && row.fields.size() != expected_fields) row.malformed = true;
+    if (expected_fields && fields.size() - 1 != expected_fields) row.malformed = true;
+    if (numeric) {
+      row.numbers.resize(fields.size() - 1);
+      for (size_t i = 1; i < fields.size(); ++i) {
+        double value = 0.0;
+        // "nan", "inf" parse; anything else unreadable is NaN.
+        row.numbers[i - 1] = ParseNumber(fields[i], value) ? value : std::numeric_limits<double>::quiet_NaN();
+      }
+    } else if (fields.size() > 1) {
+      row.file = fields[1];
+    }
     rows.push_back(std::move(row));
   }
   return rows;
@@ -156,7 +169,7 @@ class FolderReader : public RecordingReader {
         const Sensor& sensor = rig_.sensors[s];
         const size_t fields = sensor.type == SensorType::kDepthCamera ? 1 : sensor.num_rays();
         try {
-          stream.rows = ReadRows(stream.csv, fields, nullptr);
+          stream.rows = ReadRows(stream.csv, fields, sensor.type == SensorType::kLaserScanner, nullptr);
         } catch (const InputError& e) {
           throw InputError(yaml.file().string() + ": frames." + name + ": " + e.what());
         }
@@ -167,7 +180,7 @@ class FolderReader : public RecordingReader {
       Stream stream;
       stream.csv = yaml.Path(yaml.String(joints, "joint_states"));
       try {
-        stream.rows = ReadRows(stream.csv, 0, &joint_names_);
+        stream.rows = ReadRows(stream.csv, 0, true, &joint_names_);
       } catch (const InputError& e) {
         throw InputError(yaml.file().string() + ": joint_states: " + e.what());
       }
@@ -185,11 +198,29 @@ class FolderReader : public RecordingReader {
     // A folder's stamps are its only clock. The streams are merged by
     // stamp, so a clock that jumps back is re-based here, before the merge
     // (StreamClock): its later frames keep their place in time.
+    // A single stamp that breaks with both its neighbours (more than
+    // kJumpS from each, while they agree with each other) is one bad
+    // stamp, not a jump: re-basing on it would shift every later frame.
     for (Stream& stream : streams_) {
+      std::vector<Row*> timed;
+      for (Row& row : stream.rows) {
+        if (!row.malformed && std::isfinite(row.stamp_s)) timed.push_back(&row);
+      }
+      constexpr double kJump = StreamClock::kJumpS;
+      for (size_t k = 1; k + 1 < timed.size(); ++k) {
+        const double before = timed[k - 1]->stamp_s, at = timed[k]->stamp_s, after = timed[k + 1]->stamp_s;
+        if (std::abs(at - before) > kJump && std::abs(after - at) > kJump && after >= before &&
+            after - before <= 2 * kJump) {
+          timed[k]->out_of_line = true;
+        }
+      }
       StreamClock clock;
       StreamStats jumps;
-      for (Row& row : stream.rows) {
-        if (!row.malformed && std::isfinite(row.stamp_s)) row.stamp_s = clock.Correct(row.stamp_s, NAN, jumps);
+      double last = timed.empty() ? 0.0 : timed.front()->stamp_s;
+      for (Row* row : timed) {
+        // (A skipped row keeps the merge's order at the stamp before it.)
+        row->stamp_s = row->out_of_line ? last : clock.Correct(row->stamp_s, NAN, jumps);
+        last = row->stamp_s;
       }
       StreamStats& s = StatsOf(stream.sensor);
       s.clock_jumps = jumps.clock_jumps;
@@ -200,6 +231,7 @@ class FolderReader : public RecordingReader {
 
   const SensorRig& rig() const override { return rig_; }
   std::string format() const override { return "folder"; }
+  bool has_joint_states() const override { return !joint_names_.empty(); }
 
   bool Next(RecordedMessage& out) override {
     while (true) {
@@ -218,6 +250,11 @@ class FolderReader : public RecordingReader {
         ++s.skipped["malformed line"];
         continue;
       }
+      if (row.out_of_line) {
+        ++s.messages;
+        ++s.skipped["stamp out of line with both neighbours"];
+        continue;
+      }
       double stamp = row.stamp_s;
       if (!InTimeOrder(best->sensor, stamp)) continue;
       if (best->sensor < 0) {
@@ -232,16 +269,10 @@ class FolderReader : public RecordingReader {
 
  private:
   bool ParseJoints(const Row& row, RecordedMessage& out) {
-    StreamStats& s = stats_.joint_states;
     JointStateSample sample;
     sample.stamp_s = row.stamp_s;
     sample.names = joint_names_;
-    for (const std::string& field : row.fields) {
-      double value = 0.0;
-      if (!ParseNumber(field, value)) {
-        ++s.skipped["non-finite joint value"];
-        return false;
-      }
+    for (const double value : row.numbers) {
       if (!JointValueOk(value)) return false;
       sample.positions.push_back(value);
     }
@@ -261,14 +292,10 @@ class FolderReader : public RecordingReader {
       frame.width = sensor.num_rays();
       frame.height = 1;
       frame.values.resize(frame.width);
-      for (int i = 0; i < frame.width; ++i) {
-        double value = 0.0;
-        // "nan", "inf" parse; anything else unreadable is no return.
-        frame.values[i] = ParseNumber(row.fields[i], value) ? static_cast<float>(value) : kNoReturn;
-      }
+      for (int i = 0; i < frame.width; ++i) frame.values[i] = static_cast<float>(row.numbers[i]);
       return true;
     }
-    const fs::path image = stream.csv.parent_path() / row.fields[0];
+    const fs::path image = stream.csv.parent_path() / row.file;
     if (!fs::is_regular_file(image)) {
       CountSkip(stream.sensor, "unreadable image");
       return false;

@@ -80,12 +80,29 @@ bool RecordingReader::InTimeOrder(int stream, double& stamp_s, double clock_s) {
     ++s.skipped["bad timestamp"];
     return false;
   }
-  stamp_s = clocks_[stream].Correct(stamp_s, clock_s, s);
+  StreamClock& clock = clocks_[stream];
+  stamp_s = clock.Correct(stamp_s, clock_s, s);
   if (stamp_s < s.latest_stamp_s) {
     ++s.skipped["time went backwards"];
     return false;
   }
   s.latest_stamp_s = stamp_s;
+  if (std::isfinite(clock_s)) {
+    if (!std::isfinite(s.first_record_s)) s.first_record_s = clock_s;
+    s.last_record_s = clock_s;
+    // A sensor whose clock disagrees with the joint states' by more than
+    // kJumpS (their least delays, by the record time, differ that much) is
+    // delivered on the joint states' clock: frames are placed with the
+    // joint states of their own time. (Order is checked on its own stamps.)
+    const auto joints = clocks_.find(-1);
+    if (stream >= 0 && joints != clocks_.end() && joints->second.started()) {
+      const double d = clock.lead() - joints->second.lead();
+      if (std::abs(d) > StreamClock::kJumpS) {
+        stamp_s -= d;
+        if (std::abs(d) > std::abs(s.clock_offset_s)) s.clock_offset_s = -d;
+      }
+    }
+  }
   return true;
 }
 
@@ -116,20 +133,16 @@ bool RecordingReader::Accept(DepthFrame& frame) {
     ++s.skipped["bad timestamp"];
     return false;
   }
-  // A frame delivered twice (same stamp, same data) is dropped the second
-  // time; the data is compared by a hash of every 16th ray (noise makes two
-  // real frames differ nearly everywhere).
-  std::uint64_t hash = 1469598103934665603ull ^ frame.values.size();
-  for (size_t i = 0; i < frame.values.size(); i += 16) {
-    std::uint32_t bits;
-    std::memcpy(&bits, &frame.values[i], 4);
-    hash = (hash ^ bits) * 1099511628211ull;
-  }
-  if (s.frames > 0 && frame.stamp_s == s.last_stamp_s && hash == last_hash_[frame.sensor]) {
+  // A frame delivered twice (same stamp, same data, compared whole: a
+  // second frame of the same stamp may show what the first did not) is
+  // dropped the second time.
+  std::vector<float>& last = last_values_[frame.sensor];
+  if (s.frames > 0 && frame.stamp_s == s.last_stamp_s && last.size() == frame.values.size() &&
+      std::memcmp(last.data(), frame.values.data(), last.size() * sizeof(float)) == 0) {
     ++s.skipped["duplicate frame (same stamp and data as the one before)"];
     return false;
   }
-  last_hash_[frame.sensor] = hash;
+  last = frame.values;
   for (float& v : frame.values) {
     if (!std::isfinite(v)) {
       ++s.nan_or_inf;

@@ -71,6 +71,13 @@ struct StreamStats {
   double first_clock_jump_at_s = 0.0;  ///< Delivered stamp of the first jump.
   double max_gap_s = 0.0;  ///< Largest step between delivered stamps.
   double median_period_s = 0.0;  ///< Of the steps between delivered stamps.
+  /// Bags: the shift that put this sensor's stamps on the joint states'
+  /// clock (when the two disagree by more than StreamClock::kJumpS, by the
+  /// record time); the largest applied, 0 when none.
+  double clock_offset_s = 0.0;
+  /// Bags: the first and last record time of the stream's messages.
+  double first_record_s = std::numeric_limits<double>::quiet_NaN();
+  double last_record_s = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Detects a stream whose clock jumps and re-bases its stamps (README,
@@ -93,6 +100,10 @@ class StreamClock {
   double Correct(double stamp_s, double clock_s, StreamStats& s);
   /// The median of the last steps between corrected stamps (0 before two).
   double Period() const;
+  /// The largest (corrected stamp - record time) seen: the least delay,
+  /// negated (0 without a second clock).
+  double lead() const { return lead_s_; }
+  bool started() const { return started_; }
 
  private:
   bool started_ = false;
@@ -122,6 +133,10 @@ class RecordingReader {
   const RecordingStats& stats() const { return stats_; }
   /// "rosbag", "folder" or "pcd".
   virtual std::string format() const = 0;
+  /// Whether the recording has a joint-state stream (a folder's
+  /// joint_states:, a bag's JointState topic), whether or not any of its
+  /// messages turn out usable.
+  virtual bool has_joint_states() const { return false; }
 
  protected:
   /// Counts a message of stream `stream` (a sensor index, or -1 for the
@@ -145,7 +160,7 @@ class RecordingReader {
 
   RecordingStats stats_;
   std::map<int, StreamClock> clocks_;  // per stream, as InTimeOrder
-  std::map<int, std::uint64_t> last_hash_;  // per sensor: its last delivered frame's (Accept)
+  std::map<int, std::vector<float>> last_values_;  // per sensor: its last delivered frame's, raw (Accept)
 };
 
 struct RecordingOptions {

@@ -302,6 +302,7 @@ class BagReader : public RecordingReader {
 
   const SensorRig& rig() const override { return rig_; }
   std::string format() const override { return "rosbag"; }
+  bool has_joint_states() const override { return !joint_topics_.empty(); }
 
   bool Next(RecordedMessage& out) override {
     try {

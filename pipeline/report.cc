@@ -206,7 +206,7 @@ void WriteReport(const std::filesystem::path& file, const ReportData& data) {
   std::ofstream out(file);
   if (!out) throw InputError(file.string() + ": cannot write the report");
   // "</" cannot appear in JSON numbers or these names; escape it anyway.
-  std::string text = j.dump();
+  std::string text = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   for (size_t p = text.find("</"); p != std::string::npos; p = text.find("</", p + 2)) text.replace(p, 2, "<\\/");
   out << kHead << text << kTail;
 }

@@ -442,7 +442,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     j["per_run"] = nlohmann::ordered_json::array();
     for (const SimSummary& s : summaries) j["per_run"].push_back(one(s));
   }
-  std::ofstream(options.out / "summary.json") << j.dump(2) << "\n";
+  std::ofstream(options.out / "summary.json") << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   return summaries;
 }
 

@@ -460,6 +460,50 @@ TEST_F(BadInputTest, ALyingArrayLengthAllocatesNothing) {
   ExpectOneLineError("inspect " + lie, 1, {lie, "an array declares 2147483647 elements, more than the"});
 }
 
+// Bags whose lengths or offsets lie, each the class of a fuzz_bag finding
+// (eight files: rosbag_storage aborted in an assertion sizing a buffer, or
+// followed an offset into garbage). CheckBagStructure refuses them before
+// rosbag_storage opens the file. Mutation: CheckBagStructure returning
+// true unchecked opens the two bags with wrong offsets without a word
+// (exit 0, rosbag_storage following them into a chunk's middle).
+TEST_F(BadInputTest, BagsWhoseLengthsOrOffsetsLie) {
+  const std::string hokuyo = testing::ReadFile(VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag");
+  const auto put64 = [](std::string& bag, size_t at, std::uint64_t value) {
+    for (int i = 0; i < 8; ++i) bag[at + i] = static_cast<char>((value >> (8 * i)) & 0xff);
+  };
+  struct Case {
+    const char* name;
+    std::string bag;
+    const char* message;
+  };
+  std::vector<Case> cases;
+  {
+    std::string bag = hokuyo;  // the bag header's first field loses its '='
+    bag[bag.find("chunk_count=")] = 'X';
+    bag[bag.find("Xhunk_count=") + 11] = 'X';
+    cases.push_back({"field.bag", bag, "the record at byte 13 has a malformed header"});
+  }
+  {
+    std::string bag = hokuyo;  // the first record inside the first chunk (at 4117 + 49)
+    bag.replace(4166, 4, "\x00\xff\xff\x7f");
+    cases.push_back({"inner.bag", bag, "the record at byte 4117 (a chunk) holds a record whose header overruns it"});
+  }
+  {
+    std::string bag = hokuyo;  // the index position points inside the first chunk
+    put64(bag, bag.find("index_pos=") + 10, 5000);
+    cases.push_back({"index.bag", bag, "index position 5000 is not at a record"});
+  }
+  {
+    std::string bag = hokuyo;  // a chunk info points inside the first chunk
+    put64(bag, bag.find("chunk_pos=") + 10, 5000);
+    cases.push_back({"chunkinfo.bag", bag, "a chunk info points at byte 5000, where no chunk starts"});
+  }
+  for (const Case& c : cases) {
+    const std::string file = Write(c.name, c.bag);
+    ExpectOneLineError("inspect " + file, 1, {file, c.message, "the bag is corrupt"});
+  }
+}
+
 // What the fuzz harnesses found (fuzz/README.md), each now one clear line.
 // - fuzz_pcd: a garbled SIZE line made PCL copy fields past each point
 //   (AddressSanitizer: heap-buffer-overflow in pcl::fromPCLPointCloud2).
@@ -601,15 +645,17 @@ TEST_F(FaultTest, JointStatesAtATenthOfTheFrameRate) {
 }
 
 // A frame delivered twice (same stamp, same data) is used once and counted;
-// a second frame at the same stamp with other data is kept. Mutation:
-// without the hash check in RecordingReader::Accept the duplicate is a
-// step of its own (steps 41).
+// a second frame at the same stamp that differs in one beam is kept (it may
+// show what the first did not). Mutations: without the comparison in
+// RecordingReader::Accept the duplicate is a step of its own (steps 22);
+// comparing a sample of the rays (every 16th: beam 0 of 5) drops the
+// differing frame too (steps 20).
 TEST_F(FaultTest, AFrameArrivingTwice) {
   const std::string folder = Folder("twice", Stamps(0, 2, 0.1), {}, Stamps(0, 2.01, 0.01));
   std::string a = testing::ReadFile(fs::path(folder) / "a.csv");
   const std::string row = std::to_string(1.0) + ",1,1,1,1,1\n";
   a.insert(a.find(row) + row.size(), row);                                  // the same frame again
-  a.insert(a.find(row) + 2 * row.size(), std::to_string(1.0) + ",3,3,3,3,3\n");  // same stamp, other data
+  a.insert(a.find(row) + 2 * row.size(), std::to_string(1.0) + ",1,1,3,1,1\n");  // same stamp, beam 2 differs
   Write("twice/a.csv", a);
   const nlohmann::json summary = Monitor(folder);
   EXPECT_EQ(summary["sensors"][0]["frames"], 21);
@@ -634,6 +680,71 @@ TEST_F(FaultTest, ABagCutOffMidMessage) {
   const Output inspect = Run("inspect " + cut);
   EXPECT_EQ(inspect.exit_code, 0) << inspect.err;
   EXPECT_EQ(nlohmann::json::parse(inspect.out)["sensors"][0]["frames"], 216);
+}
+
+// One bad stamp in a folder (5 s back, or 20 s ahead, in a steady 10 Hz
+// stream) is skipped, not taken for a clock jump: re-basing on it shifted
+// every later frame onto joint states 5 or 20 s off. Mutation: without the
+// out-of-line check the later frames are re-based (a clock jump is
+// reported, and after the forward glitch 100 frames land 20 s late).
+TEST_F(FaultTest, OneStampOutOfLine) {
+  for (const double glitch : {-5.0, 20.0}) {
+    SCOPED_TRACE(glitch);
+    std::vector<double> a = Stamps(0, 20, 0.1);
+    a[100] += glitch;
+    const nlohmann::json summary = Monitor(Folder("glitch", a, {}, Stamps(0, 30, 0.01)));
+    EXPECT_EQ(summary["sensors"][0]["frames"], 199);
+    EXPECT_EQ(summary["sensors"][0]["skipped"]["stamp out of line with both neighbours"], 1);
+    EXPECT_EQ(summary["sensors"][0]["clock_jumps"], 0);
+    EXPECT_NEAR(summary["sensors"][0]["last_stamp_s"].get<double>(), 19.9, 1e-6);
+  }
+}
+
+// Joint states that are all unusable (NaN stamps), in a recording that has
+// a joint-state stream: no frame is placed at the home posture. Mutation:
+// gating --max-joint-gap on a usable joint state having arrived (as first
+// written) monitors all 20 frames at home.
+TEST_F(FaultTest, JointStatesAllUnusable) {
+  const std::string folder = Folder("jnan", Stamps(0, 2, 0.1), {}, {});
+  Write("jnan/joints.csv", "stamp_s,base_x\nnan,0.1\nnan,0.2\n");
+  ExpectOneLineError("monitor " + folder + " --out " + Path("m"), 1,
+                     {"no usable frames", "none has a joint state within --max-joint-gap"});
+}
+
+// Sensors that deliver frames and see nothing, and joint states for joints
+// the robot lacks, are faults, not a quiet success. Mutation: dropping the
+// `blind` check in monitor_command.cc leaves `faults` without them.
+TEST_F(FaultTest, SensorsThatSeeNothingAndUnknownJoints) {
+  const std::string folder = Folder("blind", Stamps(0, 2, 0.1), Stamps(0, 2, 0.1), Stamps(0, 2.01, 0.01));
+  std::string a, b;
+  for (double t : Stamps(0, 2, 0.1)) {
+    a += std::to_string(t) + ",nan,nan,x,nan,nan\n";
+    b += std::to_string(t) + ",0.01,0.01,0.01,0.01,0.01\n";  // under min_range: a covered lens
+  }
+  Write("blind/a.csv", a);
+  Write("blind/b.csv", b);
+  std::string joints = "stamp_s,basex\n";
+  for (double t : Stamps(0, 2.01, 0.01)) joints += std::to_string(t) + ",0.1\n";
+  Write("blind/joints.csv", joints);
+  const nlohmann::json summary = Monitor(folder);
+  EXPECT_TRUE(HasFault(summary, "sensor 'a': no return in any of its 20 frames (100 rays NaN, inf or unreadable"))
+      << summary["faults"];
+  EXPECT_TRUE(HasFault(summary, "sensor 'b': 100% of its rays read nearer than min_range")) << summary["faults"];
+  EXPECT_TRUE(HasFault(summary, "joint states name joints the robot does not have (ignored): basex"))
+      << summary["faults"];
+  EXPECT_TRUE(HasFault(summary, "no joint state gives the robot's joint(s) base_x")) << summary["faults"];
+}
+
+// A name that is not UTF-8 (a joint in the CSV header) still gives a valid
+// summary.json. Mutation: nlohmann's strict dump threw ("internal error")
+// after the whole run and left summary.json empty.
+TEST_F(FaultTest, NamesThatAreNotUtf8) {
+  const std::string folder = Folder("utf8", Stamps(0, 1, 0.1), {}, {});
+  std::string joints = "stamp_s,base_x,base_\xff\n";
+  for (double t : Stamps(0, 1.01, 0.01)) joints += std::to_string(t) + ",0.1,0\n";
+  Write("utf8/joints.csv", joints);
+  const nlohmann::json summary = Monitor(folder);
+  EXPECT_EQ(summary["steps"], 10);
 }
 
 }  // namespace

@@ -163,6 +163,14 @@ void WriteScanBag(const std::string& path, const ScanBag& spec) {
     scan.range_max = 10.0f;
     scan.ranges = ScanBagRanges(k);
     const int recorded = k >= spec.stall_from && k < spec.stall_to ? spec.stall_to : k;
+    if (spec.joints) {
+      sensor_msgs::JointState js;
+      js.header.stamp = scan.header.stamp;
+      js.name = {"base_x"};
+      js.position = {0.01 * k};
+      bag.write("/joint_states", ros::Time(1.0 + 0.1 * recorded), js);
+      scan.header.stamp += ros::Duration(spec.scan_clock_ahead_s);
+    }
     bag.write("/scan", ros::Time(1.0 + 0.1 * recorded), scan);
   }
   bag.close();

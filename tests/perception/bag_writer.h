@@ -43,6 +43,10 @@ struct ScanBag {
   int stall_to = -1;      ///< message stall_to's record time (a delay burst).
   std::string compression = "none";  ///< or "bz2", "lz4"
   int chunk_bytes = 768 * 1024;
+  /// With JointState on /joint_states (base_x = 0.01 k) recorded with each
+  /// scan, stamped on the scans' clock minus scan_clock_ahead_s.
+  bool joints = false;
+  double scan_clock_ahead_s = 0.0;
 };
 void WriteScanBag(const std::string& path, const ScanBag& spec);
 /// Message k's ranges, as WriteScanBag writes them.

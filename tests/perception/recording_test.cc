@@ -242,6 +242,40 @@ TEST(RecordingTest, ACutRealBagIsReadAcrossItsChunks) {
   }
 }
 
+// A laser whose clock runs 100 s ahead of the joint states' (both recorded
+// together): its frames are delivered on the joint states' clock, so that
+// each is placed with the posture of its own time. Mutation: without the
+// cross-stream shift in InTimeOrder the frames keep their own stamps, 100 s
+// after every joint state.
+TEST(RecordingTest, ASensorClockAheadOfTheJointStatesIsMovedOntoTheirs) {
+  const TempDir dir;
+  testing::ScanBag spec;
+  spec.messages = 40;
+  spec.joints = true;
+  spec.scan_clock_ahead_s = 100.0;
+  const fs::path bag = dir.path() / "ahead.bag";
+  testing::WriteScanBag(bag.string(), spec);
+  const auto reader = OpenRecording(bag, nullptr);
+  std::vector<JointStateSample> joints;
+  const std::vector<DepthFrame> frames = ReadAll(*reader, &joints);
+  ASSERT_EQ(frames.size(), 40u);
+  ASSERT_EQ(joints.size(), 40u);
+  // (Scan 0 may come before the first joint state, at the same record
+  // time: with no joint-state clock yet it keeps its stamp, and the monitor
+  // finds no joint state near it.)
+  for (int k = 1; k < 40; ++k) {
+    EXPECT_NEAR(joints[k].stamp_s, 10001.0 + 0.1 * k, 1e-6);
+    EXPECT_NEAR(frames[k].stamp_s, joints[k].stamp_s, 1e-6) << k;
+  }
+  EXPECT_NEAR(reader->stats().sensors[0].clock_offset_s, -100.0, 1e-6);
+  // In step (the same clock): nothing moved.
+  spec.scan_clock_ahead_s = 0.0;
+  testing::WriteScanBag(bag.string(), spec);
+  const auto same = OpenRecording(bag, nullptr);
+  ReadAll(*same);
+  EXPECT_EQ(same->stats().sensors[0].clock_offset_s, 0.0);
+}
+
 // Compressed chunks: whole ones are read, a cut one is lost and counted.
 // Mutation: parsing a cut compressed chunk as if uncompressed finds no
 // record in it and loses it without a word (no "compressed chunk" in the
