@@ -1,5 +1,10 @@
 #include "fusion/octree_export.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cstdio>
+
 #include <octomap/ColorOcTree.h>
 #include <octomap/OcTree.h>
 
@@ -40,6 +45,32 @@ void Fill(const ObstacleMap& map, Tree& tree) {
   if (tree.size() > 0) tree.updateInnerOccupancy();
 }
 
+// Debian's OctoMap is built with its debug lines on: writeBinary prints
+// " done." on stderr, under Vigil's own output. The write runs with
+// stderr sent to /dev/null (OctoMap reports failure by its return value).
+class QuietStderr {
+ public:
+  QuietStderr() {
+    std::fflush(stderr);
+    saved_ = ::dup(2);
+    const int null = ::open("/dev/null", O_WRONLY);
+    if (saved_ >= 0 && null >= 0) ::dup2(null, 2);
+    if (null >= 0) ::close(null);
+  }
+  ~QuietStderr() {
+    std::fflush(stderr);
+    if (saved_ >= 0) {
+      ::dup2(saved_, 2);
+      ::close(saved_);
+    }
+  }
+  QuietStderr(const QuietStderr&) = delete;
+  QuietStderr& operator=(const QuietStderr&) = delete;
+
+ private:
+  int saved_ = -1;
+};
+
 }  // namespace
 
 void WriteOctree(const ObstacleMap& map, const std::filesystem::path& file) {
@@ -52,6 +83,7 @@ void WriteOctree(const ObstacleMap& map, const std::filesystem::path& file) {
   } else if (ext == ".bt") {
     octomap::OcTree tree(map.grid.resolution_m);
     Fill(map, tree);
+    const QuietStderr quiet;
     ok = tree.writeBinary(file.string());
   } else {
     throw InputError(file.string() + ": an octree file ends in .ot (with colours) or .bt");

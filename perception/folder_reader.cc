@@ -5,12 +5,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <set>
 #include <sstream>
 
-#include <opencv2/imgcodecs.hpp>
 #include <png.h>
 #include <tiffio.h>
 
@@ -65,40 +65,95 @@ struct Stream {
   size_t next = 0;
 };
 
-// The size a PNG file declares in its header, read with libpng without
-// decoding the image (false: not a readable PNG header). Silent: libpng's
-// own error and warning lines would otherwise reach stderr.
-bool PngSize(const fs::path& file, std::uint32_t& width, std::uint32_t& height) {
+// Decoding a depth image: libpng and libtiff directly, with their own
+// messages silenced (a corrupt body is a counted skip, not a line on
+// stderr), and the size read from the header and checked against the
+// sensor's before anything is allocated (a 20 000 × 20 000 image of a few
+// kilobytes would take 800 MB first).
+enum class Decoded { kOk, kUnreadable, kWrongSize, kUnsupported };
+
+// A 16-bit greyscale PNG, × scale.
+Decoded ReadPng(const fs::path& file, int width, int height, float scale, std::vector<float>& values) {
   FILE* f = std::fopen(file.c_str(), "rb");
-  if (!f) return false;
+  if (!f) return Decoded::kUnreadable;
   png_structp png = png_create_read_struct(
       PNG_LIBPNG_VER_STRING, nullptr, [](png_structp p, png_const_charp) { png_longjmp(p, 1); },
       [](png_structp, png_const_charp) {});
   png_infop info = png ? png_create_info_struct(png) : nullptr;
-  bool ok = false;
+  Decoded result = Decoded::kUnreadable;
+  std::vector<std::uint16_t> row;
   if (png && info && setjmp(png_jmpbuf(png)) == 0) {
     png_init_io(png, f);
     png_read_info(png, info);
-    width = png_get_image_width(png, info);
-    height = png_get_image_height(png, info);
-    ok = true;
+    if (static_cast<int>(png_get_image_width(png, info)) != width ||
+        static_cast<int>(png_get_image_height(png, info)) != height) {
+      result = Decoded::kWrongSize;
+    } else if (png_get_color_type(png, info) != PNG_COLOR_TYPE_GRAY || png_get_bit_depth(png, info) != 16 ||
+               png_get_interlace_type(png, info) != PNG_INTERLACE_NONE) {
+      result = Decoded::kUnsupported;
+    } else {
+      png_set_swap(png);  // PNG stores 16-bit samples big-endian
+      row.resize(width);
+      values.resize(static_cast<size_t>(width) * height);
+      for (int v = 0; v < height; ++v) {
+        png_read_row(png, reinterpret_cast<png_bytep>(row.data()), nullptr);
+        for (int u = 0; u < width; ++u) values[static_cast<size_t>(v) * width + u] = row[u] * scale;
+      }
+      result = Decoded::kOk;
+    }
   }
   png_destroy_read_struct(png ? &png : nullptr, info ? &info : nullptr, nullptr);
   std::fclose(f);
-  return ok;
+  return result;
 }
 
-// A TIFF's size from its first directory (libtiff), without decoding it;
-// false when it is no readable TIFF. libtiff's own messages are silenced:
-// the skip is counted instead.
-bool TiffSize(const fs::path& file, std::uint32_t& width, std::uint32_t& height) {
+// A one-channel TIFF in strips: 16-bit unsigned (× scale) or 32-bit float
+// (metres).
+Decoded ReadTiff(const fs::path& file, int width, int height, float scale, std::vector<float>& values) {
   TIFFSetErrorHandler(nullptr);
   TIFFSetWarningHandler(nullptr);
   TIFF* tif = TIFFOpen(file.c_str(), "r");
-  if (!tif) return false;
-  const bool ok = TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &width) == 1 && TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &height) == 1;
+  if (!tif) return Decoded::kUnreadable;
+  std::uint32_t w = 0, h = 0;
+  std::uint16_t bits = 1, samples = 1, format = SAMPLEFORMAT_UINT, planar = PLANARCONFIG_CONTIG;
+  Decoded result = Decoded::kOk;
+  if (TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &w) != 1 || TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &h) != 1) {
+    result = Decoded::kUnreadable;
+  } else if (static_cast<int>(w) != width || static_cast<int>(h) != height) {
+    result = Decoded::kWrongSize;
+  } else {
+    TIFFGetFieldDefaulted(tif, TIFFTAG_BITSPERSAMPLE, &bits);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLESPERPIXEL, &samples);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLEFORMAT, &format);
+    TIFFGetFieldDefaulted(tif, TIFFTAG_PLANARCONFIG, &planar);
+    const bool u16 = bits == 16 && format == SAMPLEFORMAT_UINT, f32 = bits == 32 && format == SAMPLEFORMAT_IEEEFP;
+    if (samples != 1 || (!u16 && !f32) || TIFFIsTiled(tif) ||
+        TIFFScanlineSize64(tif) != static_cast<std::uint64_t>(width) * (bits / 8)) {
+      result = Decoded::kUnsupported;
+    } else {
+      std::vector<std::uint8_t> line(static_cast<size_t>(width) * (bits / 8));
+      values.resize(static_cast<size_t>(width) * height);
+      for (int v = 0; v < height && result == Decoded::kOk; ++v) {
+        if (TIFFReadScanline(tif, line.data(), static_cast<std::uint32_t>(v)) < 0) {
+          result = Decoded::kUnreadable;
+          break;
+        }
+        for (int u = 0; u < width; ++u) {
+          float value;
+          if (u16) {
+            std::uint16_t raw;
+            std::memcpy(&raw, line.data() + 2 * u, 2);
+            value = raw * scale;
+          } else {
+            std::memcpy(&value, line.data() + 4 * u, 4);
+          }
+          values[static_cast<size_t>(v) * width + u] = value;
+        }
+      }
+    }
+  }
   TIFFClose(tif);
-  return ok;
+  return result;
 }
 
 // Reads a CSV of "stamp_s,..." rows. A first line whose first field is not a
@@ -300,45 +355,30 @@ class FolderReader : public RecordingReader {
       CountSkip(stream.sensor, "unreadable image");
       return false;
     }
-    // Its size before it is decoded: a 20 000 × 20 000 image of a few
-    // kilobytes would otherwise allocate 800 MB first.
     const std::string extension = image.extension().string();
     const bool png = extension == ".png", tiff = extension == ".tif" || extension == ".tiff";
     if (!png && !tiff) {
       CountSkip(stream.sensor, "not a .png, .tif or .tiff image");
       return false;
     }
-    {
-      std::uint32_t width = 0, height = 0;
-      if (!(png ? PngSize(image, width, height) : TiffSize(image, width, height))) {
+    frame.width = sensor.camera.width;
+    frame.height = sensor.camera.height;
+    const float scale = static_cast<float>(sensor.camera.depth_scale);
+    switch (png ? ReadPng(image, frame.width, frame.height, scale, frame.values)
+                : ReadTiff(image, frame.width, frame.height, scale, frame.values)) {
+      case Decoded::kOk:
+        return true;
+      case Decoded::kUnreadable:
         CountSkip(stream.sensor, "unreadable image");
         return false;
-      }
-      if (static_cast<int>(width) != sensor.camera.width || static_cast<int>(height) != sensor.camera.height) {
+      case Decoded::kWrongSize:
         CountSkip(stream.sensor, "size contradicts the intrinsics");
         return false;
-      }
+      case Decoded::kUnsupported:
+        CountSkip(stream.sensor, "unsupported encoding");
+        return false;
     }
-    const cv::Mat mat = cv::imread(image.string(), cv::IMREAD_UNCHANGED);
-    if (mat.empty()) {
-      CountSkip(stream.sensor, "unreadable image");
-      return false;
-    }
-    if (mat.channels() != 1 || (mat.depth() != CV_16U && mat.depth() != CV_32F)) {
-      CountSkip(stream.sensor, "unsupported encoding");
-      return false;
-    }
-    frame.width = mat.cols;
-    frame.height = mat.rows;
-    frame.values.resize(static_cast<size_t>(mat.rows) * mat.cols);
-    const float scale = static_cast<float>(sensor.camera.depth_scale);
-    for (int v = 0; v < mat.rows; ++v) {
-      for (int u = 0; u < mat.cols; ++u) {
-        frame.values[v * mat.cols + u] =
-            mat.depth() == CV_16U ? mat.at<std::uint16_t>(v, u) * scale : mat.at<float>(v, u);
-      }
-    }
-    return true;
+    return false;
   }
 
   fs::path folder_;

@@ -298,9 +298,11 @@ TEST_F(BadInputTest, ANonFiniteMeshVertex) {
 
 // An image whose header declares another size than the sensor's is
 // skipped before it is decoded: a 4 × 4 PNG whose header says 30 000 ×
-// 30 000 (1.8 GB decoded). Mutation: dropping the PngSize check in the
-// folder reader hands it to OpenCV, which allocates and then fails on the
-// missing rows ("unreadable image", libpng lines on stderr).
+// 30 000 (1.8 GB decoded). A PNG with a corrupt body is a counted skip with
+// nothing on stderr. Mutations: dropping the size check in ReadPng
+// allocates 1.8 GB and fails on the missing rows ("unreadable image");
+// decoding with OpenCV's imread (as before) prints "libpng error: ..." for
+// the corrupt body.
 TEST_F(BadInputTest, AnImageIsSizedBeforeItIsDecoded) {
   fs::create_directories(dir_ / "big" / "cam");
   std::vector<unsigned char> png;
@@ -315,7 +317,14 @@ TEST_F(BadInputTest, AnImageIsSizedBeforeItIsDecoded) {
   for (int k = 0; k < 4; ++k) png[29 + k] = static_cast<unsigned char>(crc >> (24 - 8 * k));
   std::ofstream(dir_ / "big" / "cam" / "0.png", std::ios::binary).write(reinterpret_cast<const char*>(png.data()),
                                                                         static_cast<std::streamsize>(png.size()));
-  Write("big/cam/index.csv", "0.1,0.png\n");
+  std::vector<unsigned char> body;
+  ASSERT_TRUE(cv::imencode(".png", cv::Mat(4, 4, CV_16UC1, cv::Scalar(1000)), body));
+  const auto idat = std::search(body.begin(), body.end(), std::begin("IDAT"), std::end("IDAT") - 1);
+  ASSERT_NE(idat, body.end());
+  std::fill(idat + 6, idat + 12, 0xff);  // the compressed data, its CRC now wrong
+  std::ofstream(dir_ / "big" / "cam" / "1.png", std::ios::binary).write(reinterpret_cast<const char*>(body.data()),
+                                                                        static_cast<std::streamsize>(body.size()));
+  Write("big/cam/index.csv", "0.1,0.png\n0.2,1.png\n");
   Write("big/manifest.yaml",
         "format: vigil-recording-1\nsensors:\n  - {name: cam, type: depth_camera, mount: world, width: 4, "
         "height: 4, fx: 2, fy: 2, cx: 1.5, cy: 1.5, min_range: 0.2, max_range: 5}\nframes: {cam: cam/index.csv}\n");
@@ -325,6 +334,7 @@ TEST_F(BadInputTest, AnImageIsSizedBeforeItIsDecoded) {
   EXPECT_EQ(output.err, "");
   const nlohmann::json summary = nlohmann::json::parse(output.out);
   EXPECT_EQ(summary["sensors"][0]["skipped"].value("size contradicts the intrinsics", 0), 1) << summary.dump();
+  EXPECT_EQ(summary["sensors"][0]["skipped"].value("unreadable image", 0), 1) << summary.dump();
 }
 
 // Found by a hostile review: each crashed, hung or ended in an internal
