@@ -182,6 +182,7 @@ void RunMonitor(const MonitorArgs& args) {
                      [](const perception::DepthFrame& a, const perception::DepthFrame& b) { return a.stamp_s < b.stamp_s; });
     while (!pending.empty()) {
       const double stamp = pending.front().stamp_s;
+      bool held = false;
       std::optional<Eigen::VectorXd> q = track.At(stamp);
       if (!q) {
         const auto latest = track.Latest();
@@ -189,7 +190,7 @@ void RunMonitor(const MonitorArgs& args) {
         if (later && !all && pending.size() <= kMaxPending) break;
         q = track.Nearest(stamp);
         if (!q) q = model.home;
-        ++held_frames;
+        held = true;
       }
       perception::DepthFrame frame = std::move(pending.front());
       pending.pop_front();
@@ -199,6 +200,7 @@ void RunMonitor(const MonitorArgs& args) {
         ++unplaced_frames[frame.sensor];
         continue;
       }
+      held_frames += held;
       process(std::move(frame), *q);
     }
   };
@@ -206,6 +208,7 @@ void RunMonitor(const MonitorArgs& args) {
   std::vector<bool> dof_seen(model.num_dofs(), false);
   while (reader->Next(message)) {
     if (message.kind == perception::RecordedMessage::Kind::kJointState) {
+      bool any = false;
       for (size_t i = 0; i < message.joints.names.size(); ++i) {
         const int d = model.FindDof(message.joints.names[i]);
         if (d < 0) {
@@ -213,9 +216,12 @@ void RunMonitor(const MonitorArgs& args) {
         } else {
           q_joints[d] = message.joints.positions[i];
           dof_seen[d] = true;
+          any = true;
         }
       }
-      track.Add(message.joints.stamp_s, q_joints);
+      // A joint state that names none of the robot's joints places nothing
+      // (a misspelt header would otherwise hold the robot at home).
+      if (any) track.Add(message.joints.stamp_s, q_joints);
       flush(false);
       continue;
     }

@@ -199,6 +199,59 @@ std::vector<Row> ReadRows(const fs::path& csv, size_t expected_fields, bool nume
   return rows;
 }
 
+// Marks the rows whose stamps break with their stream's timeline for a
+// moment: up to kExcursion rows in a row that do not follow on from the
+// row before them (within StreamClock::kJumpS, plus the stream's median
+// period per row ahead), after which the stream comes back; and, at either end,
+// one row that breaks with the two beyond it. A stream that does not come
+// back has jumped (StreamClock re-bases it) or paused.
+void MarkOutOfLine(const std::vector<Row*>& timed) {
+  constexpr size_t kExcursion = 3;
+  const size_t n = timed.size();
+  if (n < 3) return;
+  std::vector<double> steps;
+  for (size_t k = 1; k < n; ++k) {
+    const double step = timed[k]->stamp_s - timed[k - 1]->stamp_s;
+    if (step > 0) steps.push_back(step);
+  }
+  double period = 0.0;
+  if (!steps.empty()) {
+    std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+    period = steps[steps.size() / 2];
+  }
+  // Whether row b (after a) follows on from row a (a step back within
+  // kJumpS is a reordered row, which InTimeOrder skips).
+  const auto follows = [&](size_t a, size_t b) {
+    const double step = timed[b]->stamp_s - timed[a]->stamp_s;
+    return step >= -StreamClock::kJumpS && step <= StreamClock::kJumpS + static_cast<double>(b - a) * period;
+  };
+  size_t good = 0;
+  if (!follows(0, 1) && follows(1, 2)) {
+    timed[0]->out_of_line = true;
+    good = 1;
+  }
+  for (size_t k = good + 1; k < n;) {
+    if (follows(good, k)) {
+      good = k++;
+      continue;
+    }
+    size_t back = 0;
+    for (size_t j = k + 1; j < n && j <= k + kExcursion && !back; ++j) {
+      if (follows(good, j)) back = j;
+    }
+    if (back) {
+      for (size_t i = k; i < back; ++i) timed[i]->out_of_line = true;
+      good = back;
+      k = back + 1;
+    } else if (k == n - 1 && follows(k - 2, k - 1)) {
+      timed[k]->out_of_line = true;  // the last row
+      break;
+    } else {
+      good = k++;  // a jump or a pause: the rows after it follow it
+    }
+  }
+}
+
 class FolderReader : public RecordingReader {
  public:
   FolderReader(const fs::path& folder, const robot::Model* model) : folder_(folder) {
@@ -253,29 +306,21 @@ class FolderReader : public RecordingReader {
     // A folder's stamps are its only clock. The streams are merged by
     // stamp, so a clock that jumps back is re-based here, before the merge
     // (StreamClock): its later frames keep their place in time.
-    // A single stamp that breaks with both its neighbours (more than
-    // kJumpS from each, while they agree with each other) is one bad
-    // stamp, not a jump: re-basing on it would shift every later frame.
+    // Stamps that break with their stream's timeline for a moment are bad
+    // stamps, not a clock jump: re-basing on one would shift every later
+    // frame (MarkOutOfLine).
     for (Stream& stream : streams_) {
       std::vector<Row*> timed;
       for (Row& row : stream.rows) {
         if (!row.malformed && std::isfinite(row.stamp_s)) timed.push_back(&row);
       }
-      constexpr double kJump = StreamClock::kJumpS;
-      for (size_t k = 1; k + 1 < timed.size(); ++k) {
-        const double before = timed[k - 1]->stamp_s, at = timed[k]->stamp_s, after = timed[k + 1]->stamp_s;
-        if (std::abs(at - before) > kJump && std::abs(after - at) > kJump && after >= before &&
-            after - before <= 2 * kJump) {
-          timed[k]->out_of_line = true;
-        }
-      }
+      MarkOutOfLine(timed);
       StreamClock clock;
       StreamStats jumps;
-      double last = timed.empty() ? 0.0 : timed.front()->stamp_s;
       for (Row* row : timed) {
-        // (A skipped row keeps the merge's order at the stamp before it.)
-        row->stamp_s = row->out_of_line ? last : clock.Correct(row->stamp_s, NAN, jumps);
-        last = row->stamp_s;
+        // (A row to skip is merged at once: its stamp must not hold up
+        // the rows after it.)
+        row->stamp_s = row->out_of_line ? -INFINITY : clock.Correct(row->stamp_s, NAN, jumps);
       }
       StreamStats& s = StatsOf(stream.sensor);
       s.clock_jumps = jumps.clock_jumps;
@@ -307,7 +352,7 @@ class FolderReader : public RecordingReader {
       }
       if (row.out_of_line) {
         ++s.messages;
-        ++s.skipped["stamp out of line with both neighbours"];
+        ++s.skipped["stamp out of line with its stream"];
         continue;
       }
       double stamp = row.stamp_s;

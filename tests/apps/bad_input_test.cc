@@ -692,21 +692,36 @@ TEST_F(FaultTest, ABagCutOffMidMessage) {
   EXPECT_EQ(nlohmann::json::parse(inspect.out)["sensors"][0]["frames"], 216);
 }
 
-// One bad stamp in a folder (5 s back, or 20 s ahead, in a steady 10 Hz
-// stream) is skipped, not taken for a clock jump: re-basing on it shifted
-// every later frame onto joint states 5 or 20 s off. Mutation: without the
-// out-of-line check the later frames are re-based (a clock jump is
+// Bad stamps in a folder (one 5 s back, or 20 s ahead, in a steady 10 Hz
+// stream) are skipped, not taken for a clock jump: re-basing on one
+// shifted every later frame onto joint states 5 or 20 s off. Mutation:
+// without MarkOutOfLine the later frames are re-based (a clock jump is
 // reported, and after the forward glitch 100 frames land 20 s late).
 TEST_F(FaultTest, OneStampOutOfLine) {
-  for (const double glitch : {-5.0, 20.0}) {
-    SCOPED_TRACE(glitch);
-    std::vector<double> a = Stamps(0, 20, 0.1);
-    a[100] += glitch;
-    const nlohmann::json summary = Monitor(Folder("glitch", a, {}, Stamps(0, 30, 0.01)));
-    EXPECT_EQ(summary["sensors"][0]["frames"], 199);
-    EXPECT_EQ(summary["sensors"][0]["skipped"]["stamp out of line with both neighbours"], 1);
+  struct Case {
+    const char* what;
+    double period;
+    std::vector<int> rows;  // the rows whose stamps are off
+    double by;
+  };
+  // A second review found the first and last rows, two rows in a row and a
+  // slow sensor (neighbours 3 s apart) taken for jumps: the stream re-based
+  // past its joint states (every frame lost). Mutations: an excursion of at
+  // most one row fails "two"; no rule for the first row fails "first".
+  const Case cases[] = {{"back", 0.1, {100}, -5.0},        {"ahead", 0.1, {100}, 20.0},
+                        {"first", 0.1, {0}, 500.0},        {"last", 0.1, {199}, -19.0},
+                        {"two", 0.1, {100, 101}, 490.0},   {"slow", 1.5, {7}, 90.0}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    std::vector<double> a = Stamps(0, 200 * c.period - 1e-6, c.period);
+    for (const int row : c.rows) a[row] += c.by;
+    const nlohmann::json summary = Monitor(Folder("glitch", a, {}, Stamps(0, 300 * c.period, 0.01)));
+    const int bad = static_cast<int>(c.rows.size());
+    EXPECT_EQ(summary["sensors"][0]["frames"], 200 - bad);
+    EXPECT_EQ(summary["sensors"][0]["skipped"]["stamp out of line with its stream"], bad);
     EXPECT_EQ(summary["sensors"][0]["clock_jumps"], 0);
-    EXPECT_NEAR(summary["sensors"][0]["last_stamp_s"].get<double>(), 19.9, 1e-6);
+    EXPECT_EQ(summary["sensors"][0]["frames_without_joint_state"], 0);
+    EXPECT_EQ(summary["steps"], 200 - bad);
   }
 }
 
@@ -717,6 +732,14 @@ TEST_F(FaultTest, OneStampOutOfLine) {
 TEST_F(FaultTest, JointStatesAllUnusable) {
   const std::string folder = Folder("jnan", Stamps(0, 2, 0.1), {}, {});
   Write("jnan/joints.csv", "stamp_s,base_x\nnan,0.1\nnan,0.2\n");
+  ExpectOneLineError("monitor " + folder + " --out " + Path("m"), 1,
+                     {"no usable frames", "none has a joint state within --max-joint-gap"});
+  // Joint states that name none of the robot's joints (a misspelt header)
+  // place nothing either. Mutation: adding such a sample to the track holds
+  // every frame at home.
+  std::string foo = "stamp_s,foo\n";
+  for (double t : Stamps(0, 2.01, 0.01)) foo += std::to_string(t) + ",0.1\n";
+  Write("jnan/joints.csv", foo);
   ExpectOneLineError("monitor " + folder + " --out " + Path("m"), 1,
                      {"no usable frames", "none has a joint state within --max-joint-gap"});
 }
@@ -733,8 +756,8 @@ TEST_F(FaultTest, SensorsThatSeeNothingAndUnknownJoints) {
   }
   Write("blind/a.csv", a);
   Write("blind/b.csv", b);
-  std::string joints = "stamp_s,basex\n";
-  for (double t : Stamps(0, 2.01, 0.01)) joints += std::to_string(t) + ",0.1\n";
+  std::string joints = "stamp_s,base_x,basex\n";
+  for (double t : Stamps(0, 2.01, 0.01)) joints += std::to_string(t) + ",0.1,0\n";
   Write("blind/joints.csv", joints);
   const nlohmann::json summary = Monitor(folder);
   EXPECT_TRUE(HasFault(summary, "sensor 'a': no return in any of its 20 frames (100 rays NaN, inf or unreadable"))
@@ -742,7 +765,7 @@ TEST_F(FaultTest, SensorsThatSeeNothingAndUnknownJoints) {
   EXPECT_TRUE(HasFault(summary, "sensor 'b': 100% of its rays read nearer than min_range")) << summary["faults"];
   EXPECT_TRUE(HasFault(summary, "joint states name joints the robot does not have (ignored): basex"))
       << summary["faults"];
-  EXPECT_TRUE(HasFault(summary, "no joint state gives the robot's joint(s) base_x")) << summary["faults"];
+  EXPECT_TRUE(HasFault(summary, "no joint state gives the robot's joint(s) base_y")) << summary["faults"];
 }
 
 // A name that is not UTF-8 (a joint in the CSV header) still gives a valid
