@@ -279,7 +279,8 @@ void RunMonitor(const MonitorArgs& args) {
                        " s (by the record time); its stamps were moved onto theirs");
     }
     if (std::isfinite(st.first_record_s) && st.frames > 1) {
-      const double record = st.last_record_s - st.first_record_s, stamps = st.last_stamp_s - st.first_stamp_s;
+      const double record = st.last_record_s - st.first_record_s;
+      const double stamps = st.last_own_stamp_s - st.first_own_stamp_s;  // on its own clock
       if (std::abs(stamps - record) > std::max(1.0, 0.01 * record)) {
         faults.push_back(what + ": its stamps span " + FormatNumber(stamps) + " s over " + FormatNumber(record) +
                          " s of record time (a clock running at another rate?)");

@@ -1,6 +1,7 @@
 // Vigil's recording folder format (README.md, "Recording folder format").
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -400,7 +401,8 @@ class FolderReader : public RecordingReader {
       CountSkip(stream.sensor, "unreadable image");
       return false;
     }
-    const std::string extension = image.extension().string();
+    std::string extension = image.extension().string();
+    for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     const bool png = extension == ".png", tiff = extension == ".tif" || extension == ".tiff";
     if (!png && !tiff) {
       CountSkip(stream.sensor, "not a .png, .tif or .tiff image");

@@ -88,8 +88,12 @@ bool RecordingReader::InTimeOrder(int stream, double& stamp_s, double clock_s) {
   }
   s.latest_stamp_s = stamp_s;
   if (std::isfinite(clock_s)) {
-    if (!std::isfinite(s.first_record_s)) s.first_record_s = clock_s;
+    if (!std::isfinite(s.first_record_s)) {
+      s.first_record_s = clock_s;
+      s.first_own_stamp_s = stamp_s;
+    }
     s.last_record_s = clock_s;
+    s.last_own_stamp_s = stamp_s;
     // A sensor whose clock disagrees with the joint states' by more than
     // kJumpS (their least delays, by the record time, differ that much) is
     // delivered on the joint states' clock: frames are placed with the

@@ -75,9 +75,11 @@ struct StreamStats {
   /// clock (when the two disagree by more than StreamClock::kJumpS, by the
   /// record time); the largest applied, 0 when none.
   double clock_offset_s = 0.0;
-  /// Bags: the first and last record time of the stream's messages.
+  /// Bags: the first and last record time of the stream's messages, and
+  /// their stamps on the stream's own clock (before clock_offset_s).
   double first_record_s = std::numeric_limits<double>::quiet_NaN();
   double last_record_s = std::numeric_limits<double>::quiet_NaN();
+  double first_own_stamp_s = 0.0, last_own_stamp_s = 0.0;
 };
 
 /// Detects a stream whose clock jumps and re-bases its stamps (README,

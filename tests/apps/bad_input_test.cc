@@ -567,8 +567,10 @@ class FaultTest : public BadInputTest {
     for (int k = 0; from + k * period < to - 1e-9; ++k) t.push_back(from + k * period);
     return t;
   }
+  // At 25 cm: these tests are about the frames' timing, not the map, and
+  // they also run under AddressSanitizer at -O0 (scripts/test).
   nlohmann::json Monitor(const std::string& folder, std::string* err = nullptr) {
-    const Output output = Run("monitor " + folder + " --out " + Path("m"));
+    const Output output = Run("monitor " + folder + " --out " + Path("m") + " --resolution 0.25");
     EXPECT_FALSE(output.signalled) << output.err;
     EXPECT_EQ(output.exit_code, 0) << output.err;
     if (err) *err = output.err;
@@ -692,11 +694,11 @@ TEST_F(FaultTest, ABagCutOffMidMessage) {
   EXPECT_EQ(nlohmann::json::parse(inspect.out)["sensors"][0]["frames"], 216);
 }
 
-// Bad stamps in a folder (one 5 s back, or 20 s ahead, in a steady 10 Hz
+// Bad stamps in a folder (one 3 s back, or 20 s ahead, in a steady 10 Hz
 // stream) are skipped, not taken for a clock jump: re-basing on one
-// shifted every later frame onto joint states 5 or 20 s off. Mutation:
+// shifted every later frame onto joint states 3 or 20 s off. Mutation:
 // without MarkOutOfLine the later frames are re-based (a clock jump is
-// reported, and after the forward glitch 100 frames land 20 s late).
+// reported, and after the forward glitch 30 frames land 20 s late).
 TEST_F(FaultTest, OneStampOutOfLine) {
   struct Case {
     const char* what;
@@ -708,20 +710,20 @@ TEST_F(FaultTest, OneStampOutOfLine) {
   // slow sensor (neighbours 3 s apart) taken for jumps: the stream re-based
   // past its joint states (every frame lost). Mutations: an excursion of at
   // most one row fails "two"; no rule for the first row fails "first".
-  const Case cases[] = {{"back", 0.1, {100}, -5.0},        {"ahead", 0.1, {100}, 20.0},
-                        {"first", 0.1, {0}, 500.0},        {"last", 0.1, {199}, -19.0},
-                        {"two", 0.1, {100, 101}, 490.0},   {"slow", 1.5, {7}, 90.0}};
+  const Case cases[] = {{"back", 0.1, {50}, -3.0},      {"ahead", 0.1, {50}, 20.0},
+                        {"first", 0.1, {0}, 500.0},     {"last", 0.1, {79}, -7.0},
+                        {"two", 0.1, {50, 51}, 490.0},  {"slow", 1.5, {7}, 90.0}};
   for (const Case& c : cases) {
     SCOPED_TRACE(c.what);
-    std::vector<double> a = Stamps(0, 200 * c.period - 1e-6, c.period);
+    std::vector<double> a = Stamps(0, 80 * c.period - 1e-6, c.period);
     for (const int row : c.rows) a[row] += c.by;
-    const nlohmann::json summary = Monitor(Folder("glitch", a, {}, Stamps(0, 300 * c.period, 0.01)));
+    const nlohmann::json summary = Monitor(Folder("glitch", a, {}, Stamps(0, 100 * c.period, 0.02)));
     const int bad = static_cast<int>(c.rows.size());
-    EXPECT_EQ(summary["sensors"][0]["frames"], 200 - bad);
+    EXPECT_EQ(summary["sensors"][0]["frames"], 80 - bad);
     EXPECT_EQ(summary["sensors"][0]["skipped"]["stamp out of line with its stream"], bad);
     EXPECT_EQ(summary["sensors"][0]["clock_jumps"], 0);
     EXPECT_EQ(summary["sensors"][0]["frames_without_joint_state"], 0);
-    EXPECT_EQ(summary["steps"], 200 - bad);
+    EXPECT_EQ(summary["steps"], 80 - bad);
   }
 }
 
@@ -778,6 +780,22 @@ TEST_F(FaultTest, NamesThatAreNotUtf8) {
   Write("utf8/joints.csv", joints);
   const nlohmann::json summary = Monitor(folder);
   EXPECT_EQ(summary["steps"], 10);
+}
+
+// A laser whose clock runs 20 % fast (in a bag, against the record time):
+// reported, although its frames are moved onto the joint states' clock.
+// Found by the second review: the span was measured on the moved stamps,
+// so the fault never fired. Mutation: measuring the span on the delivered
+// stamps (first_stamp_s, last_stamp_s).
+TEST_F(FaultTest, AClockRunningFast) {
+  testing::ScanBag spec;
+  spec.messages = 80;
+  spec.joints = true;
+  spec.scan_clock_rate = 1.2;
+  const std::string bag = Path("fast.bag");
+  testing::WriteScanBag(bag, spec);
+  const nlohmann::json summary = Monitor(bag);
+  EXPECT_TRUE(HasFault(summary, "sensor 'scan': its stamps span 9.48 s over 7.9 s of record time")) << summary["faults"];
 }
 
 }  // namespace

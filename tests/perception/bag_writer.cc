@@ -169,7 +169,7 @@ void WriteScanBag(const std::string& path, const ScanBag& spec) {
       js.name = {"base_x"};
       js.position = {0.01 * k};
       bag.write("/joint_states", ros::Time(1.0 + 0.1 * recorded), js);
-      scan.header.stamp += ros::Duration(spec.scan_clock_ahead_s);
+      scan.header.stamp += ros::Duration(spec.scan_clock_ahead_s + (spec.scan_clock_rate - 1.0) * 0.1 * k);
     }
     bag.write("/scan", ros::Time(1.0 + 0.1 * recorded), scan);
   }

@@ -47,6 +47,7 @@ struct ScanBag {
   /// scan, stamped on the scans' clock minus scan_clock_ahead_s.
   bool joints = false;
   double scan_clock_ahead_s = 0.0;
+  double scan_clock_rate = 1.0;  ///< The scans' stamps advance this much faster.
 };
 void WriteScanBag(const std::string& path, const ScanBag& spec);
 /// Message k's ranges, as WriteScanBag writes them.
