@@ -66,11 +66,7 @@ void Decompress(const fs::path& file, const std::map<std::string, std::string>& 
                 std::vector<std::uint8_t>& data, std::vector<std::uint8_t>& out) {
   const std::string compression = Field(fields, "compression");
   const std::uint32_t size = FieldU32(fields, "size");
-  if (size > static_cast<std::uint64_t>(Limits().message_bytes)) {
-    throw InputError(file.string() + ": a chunk declares " + std::to_string(size) +
-                     " uncompressed bytes, over the limit of " + std::to_string(Limits().message_bytes) +
-                     " (vigil --limit message_bytes=N <command> raises it)");
-  }
+  RequireWithinLimit(size, Limits().message_bytes, "message_bytes", "uncompressed bytes of a chunk", file.string());
   out.resize(size);
   bool ok = false;
   unsigned int n = size;
@@ -158,10 +154,8 @@ bool CheckBagStructure(const fs::path& file) {
     std::map<std::string, std::string> fields;
     if (!ParseFields(header.data(), header.size(), fields)) throw corrupt(at, "has a malformed header");
     const std::uint32_t data_len = DataBytes(fields, Le32(bytes.data()));
-    if (data_len > static_cast<std::uint64_t>(Limits().message_bytes)) {
-      throw corrupt(at, "declares " + std::to_string(data_len) + " bytes of data, over the limit of " +
-                            std::to_string(Limits().message_bytes) + " (vigil --limit message_bytes=N raises it)");
-    }
+    RequireWithinLimit(data_len, Limits().message_bytes, "message_bytes",
+                       "bytes of data in the record at byte " + std::to_string(at), file.string());
     const std::uint64_t data_at = at + 8 + header_len;
     if (data_len > size - data_at) return false;
     records.insert(at);
@@ -280,11 +274,8 @@ bool BagRecordReader::ReadFileRecord(Record& r, std::vector<std::uint8_t>* parti
     return false;
   }
   const std::uint32_t data_len = DataBytes(r.fields, Le32(len));
-  if (data_len > static_cast<std::uint64_t>(Limits().message_bytes)) {
-    throw InputError(file_.string() + ": a record at byte " + std::to_string(start) + " declares " +
-                     std::to_string(data_len) + " bytes of data, over the limit of " +
-                     std::to_string(Limits().message_bytes) + " (vigil --limit message_bytes=N <command> raises it)");
-  }
+  RequireWithinLimit(data_len, Limits().message_bytes, "message_bytes",
+                     "bytes of data in the record at byte " + std::to_string(start), file_.string());
   const std::uint64_t have = size_ - after_header - 4;
   if (data_len > have) {
     if (partial_data) {

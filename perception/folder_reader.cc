@@ -56,7 +56,7 @@ struct Row {
   std::vector<double> numbers;  // laser and joint rows, after the stamp
   int line = 0;
   bool malformed = false;
-  bool out_of_line = false;  // a stamp that breaks with both its neighbours
+  bool out_of_line = false;  // a stamp that breaks with its stream (MarkOutOfLine)
 };
 
 struct Stream {
@@ -116,7 +116,7 @@ Decoded ReadTiff(const fs::path& file, int width, int height, float scale, std::
   TIFF* tif = TIFFOpen(file.c_str(), "r");
   if (!tif) return Decoded::kUnreadable;
   std::uint32_t w = 0, h = 0;
-  std::uint16_t bits = 1, samples = 1, format = SAMPLEFORMAT_UINT, planar = PLANARCONFIG_CONTIG;
+  std::uint16_t bits = 1, samples = 1, format = SAMPLEFORMAT_UINT;
   Decoded result = Decoded::kOk;
   if (TIFFGetField(tif, TIFFTAG_IMAGEWIDTH, &w) != 1 || TIFFGetField(tif, TIFFTAG_IMAGELENGTH, &h) != 1) {
     result = Decoded::kUnreadable;
@@ -126,7 +126,6 @@ Decoded ReadTiff(const fs::path& file, int width, int height, float scale, std::
     TIFFGetFieldDefaulted(tif, TIFFTAG_BITSPERSAMPLE, &bits);
     TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLESPERPIXEL, &samples);
     TIFFGetFieldDefaulted(tif, TIFFTAG_SAMPLEFORMAT, &format);
-    TIFFGetFieldDefaulted(tif, TIFFTAG_PLANARCONFIG, &planar);
     const bool u16 = bits == 16 && format == SAMPLEFORMAT_UINT, f32 = bits == 32 && format == SAMPLEFORMAT_IEEEFP;
     if (samples != 1 || (!u16 && !f32) || TIFFIsTiled(tif) ||
         TIFFScanlineSize64(tif) != static_cast<std::uint64_t>(width) * (bits / 8)) {
@@ -215,11 +214,7 @@ void MarkOutOfLine(const std::vector<Row*>& timed) {
     const double step = timed[k]->stamp_s - timed[k - 1]->stamp_s;
     if (step > 0) steps.push_back(step);
   }
-  double period = 0.0;
-  if (!steps.empty()) {
-    std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
-    period = steps[steps.size() / 2];
-  }
+  const double period = Median(std::move(steps));
   // Whether row b (after a) follows on from row a (a step back within
   // kJumpS is a reordered row, which InTimeOrder skips).
   const auto follows = [&](size_t a, size_t b) {
@@ -306,10 +301,9 @@ class FolderReader : public RecordingReader {
 
     // A folder's stamps are its only clock. The streams are merged by
     // stamp, so a clock that jumps back is re-based here, before the merge
-    // (StreamClock): its later frames keep their place in time.
-    // Stamps that break with their stream's timeline for a moment are bad
-    // stamps, not a clock jump: re-basing on one would shift every later
-    // frame (MarkOutOfLine).
+    // (StreamClock): its later frames keep their place in time. Stamps that
+    // break with their stream for a moment are bad stamps, not a jump:
+    // re-basing on one would shift every later frame (MarkOutOfLine).
     for (Stream& stream : streams_) {
       std::vector<Row*> timed;
       for (Row& row : stream.rows) {

@@ -27,12 +27,13 @@ namespace {
 constexpr size_t kSteps = 15;
 }
 
-double StreamClock::Period() const {
-  if (steps_.empty()) return 0.0;
-  std::vector<double> sorted = steps_;
-  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-  return sorted[sorted.size() / 2];
+double Median(std::vector<double> values) {
+  if (values.empty()) return 0.0;
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
 }
+
+double StreamClock::Period() const { return Median(steps_); }
 
 double StreamClock::Correct(double stamp_s, double clock_s, StreamStats& s) {
   const bool clock = std::isfinite(clock_s);

@@ -82,6 +82,9 @@ struct StreamStats {
   double first_own_stamp_s = 0.0, last_own_stamp_s = 0.0;
 };
 
+/// The median of `values` (the upper one of an even count); 0 when empty.
+double Median(std::vector<double> values);
+
 /// Detects a stream whose clock jumps and re-bases its stamps (README,
 /// "Faults while running"), so that the frames after a jump are kept, in
 /// time order, on the stream's earlier timeline:

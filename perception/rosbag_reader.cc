@@ -135,15 +135,6 @@ class BagSource {
   virtual std::string Damage() const { return ""; }
 };
 
-void CheckSize(const fs::path& file, const std::string& topic, std::uint64_t size) {
-  if (size > static_cast<std::uint64_t>(Limits().message_bytes)) {
-    // Checked before reading: a corrupt length must not allocate.
-    throw InputError(file.string() + ": a message on " + topic + " declares " + std::to_string(size) +
-                     " bytes, over the limit of " + std::to_string(Limits().message_bytes) +
-                     " (vigil --limit message_bytes=N <command> raises it)");
-  }
-}
-
 class IndexedSource : public BagSource {
  public:
   explicit IndexedSource(const fs::path& file) : file_(file) { bag_.open(file.string(), rosbag::bagmode::Read); }
@@ -176,7 +167,9 @@ class IndexedSource : public BagSource {
  private:
   void Fill(const rosbag::MessageInstance& i, BagMessage& m) const {
     m.topic = i.getTopic();
-    CheckSize(file_, m.topic, i.size());
+    // Checked before reading: a corrupt length must not allocate.
+    RequireWithinLimit(i.size(), Limits().message_bytes, "message_bytes", "bytes of a message on " + m.topic,
+                       file_.string());
     m.datatype = i.getDataType();
     m.md5sum = i.getMD5Sum();
     m.time = i.getTime();
@@ -263,11 +256,14 @@ class BagReader : public RecordingReader {
         throw InputError(file.string() + ": not a ROS 1 bag of format 2.0 (the format of every ROS 1 release "
                          "since 2010); older ones are not read");
       }
-      const bool whole = CheckBagStructure(file);
-      try {
-        if (!whole) throw rosbag::BagFormatException("cut off");
-        source_ = std::make_unique<IndexedSource>(file);
-      } catch (const rosbag::BagException&) {
+      if (CheckBagStructure(file)) {
+        try {
+          source_ = std::make_unique<IndexedSource>(file);
+        } catch (const rosbag::BagException&) {
+          // rosbag_storage refuses it: no index (a recorder that died).
+        }
+      }
+      if (!source_) {
         source_ = std::make_unique<RecordSource>(file);
         stats_.damage = source_->Damage();
       }
