@@ -211,6 +211,7 @@ void RunMonitor(const MonitorArgs& args) {
       bool any = false;
       for (size_t i = 0; i < message.joints.names.size(); ++i) {
         const int d = model.FindDof(message.joints.names[i]);
+        if (d < 0 && model.FindHeldJoint(message.joints.names[i]) >= 0) continue;  // held: ignored
         if (d < 0) {
           ++unknown_joints[message.joints.names[i]];
         } else {

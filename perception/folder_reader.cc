@@ -331,11 +331,19 @@ class FolderReader : public RecordingReader {
   bool Next(RecordedMessage& out) override {
     while (true) {
       // Merge the streams by the stamp at their heads; each stream stays in
-      // file order, so time going backwards shows up per stream.
+      // file order, so time going backwards shows up per stream. On equal
+      // stamps the joint state comes first: it applies to the frames of
+      // its stamp.
       Stream* best = nullptr;
       for (Stream& s : streams_) {
         if (s.next >= s.rows.size()) continue;
-        if (!best || s.rows[s.next].stamp_s < best->rows[best->next].stamp_s) best = &s;
+        if (!best) {
+          best = &s;
+          continue;
+        }
+        const double stamp = s.rows[s.next].stamp_s;
+        const double best_stamp = best->rows[best->next].stamp_s;
+        if (stamp < best_stamp || (stamp == best_stamp && s.sensor < 0)) best = &s;
       }
       if (!best) return false;
       const Row& row = best->rows[best->next++];

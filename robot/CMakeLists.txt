@@ -5,7 +5,9 @@ add_library(vigil_robot
   mesh_loader.cc
   model.cc
   reference_kinematics.cc
+  robot_init.cc
   robot_yaml.cc
+  sphere_fit.cc
   yaml_reader.cc
   urdf_loader.cc
 )

@@ -6,7 +6,9 @@
 /// the sphere model and the self-collision exclusions.
 
 #include <filesystem>
+#include <map>
 #include <string>
+#include <vector>
 
 #include "robot/mesh_loader.h"
 #include "robot/model.h"
@@ -19,6 +21,13 @@ struct UrdfRobotOptions {
   BaseType base = BaseType::kFixed;
   bool load_meshes = true;  ///< Load the collision meshes with assimp.
   PackagePaths packages;    ///< For `package://` mesh paths.
+  /// Movable joints off the root–end-effector path to control as dofs too.
+  std::vector<std::string> extra_dofs;
+  /// Values for held joints (see HeldJoint), by name; a held joint not named
+  /// here is held at zero clamped into its limits. Names of dofs are ignored.
+  std::map<std::string, double> held_values;
+  /// A link without collision elements gets its visual geometry instead.
+  bool visual_when_no_collision = false;
 };
 
 /// Loads a URDF on its own. Limits come from the URDF (a_max = +inf, and
@@ -27,8 +36,15 @@ struct UrdfRobotOptions {
 /// become the sphere model. Collision meshes, boxes, spheres and cylinders
 /// are attached to their links.
 ///
-/// Supported joints: revolute, continuous, prismatic and fixed, without
-/// mimic. The end-effector must be reached from the root through those.
+/// Dofs: the revolute, continuous and prismatic joints on the path from the
+/// root to the end-effector, in depth-first order, plus `extra_dofs`. Every
+/// other movable joint, and every mimic joint, is held (Model::held_joints):
+/// at `held_values`, at zero clamped into its limits, or, for a mimic joint,
+/// at multiplier · master + offset. A mimic joint whose master is a dof is
+/// refused: Vigil holds mimic joints, it does not move them. Off the path,
+/// floating and planar joints are held at their origin. The end-effector
+/// must be reached from the root through revolute, continuous, prismatic and
+/// fixed joints.
 /// @throws InputError naming the file and the problem: missing or malformed
 /// file, unknown end-effector, unsupported joint, unloadable mesh.
 Model LoadUrdfRobot(const std::filesystem::path& urdf_file,
@@ -45,7 +61,8 @@ struct RobotLoadOptions {
 ///     end_effector: iiwa_link_ee
 ///     base: omni                      # or fixed
 ///     packages: {name: folder}        # optional, for package:// paths
-///     home: {joint: value, ...}       # every joint
+///     extra_dofs: [joint, ...]        # optional: off-path joints to control
+///     home: {joint: value, ...}       # every dof; held joints optionally
 ///     limits: {joint: {velocity: v, acceleration: a, position: [lo, hi]}}
 ///     spheres: {link: [{centre: [x, y, z], radius: r}, ...]}
 ///     self_collision: {exclude: [[link_a, link_b], ...]}

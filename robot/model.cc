@@ -39,6 +39,13 @@ int Model::FindDof(std::string_view dof_name) const {
   return -1;
 }
 
+int Model::FindHeldJoint(std::string_view joint_name) const {
+  for (size_t i = 0; i < held_joints.size(); ++i) {
+    if (held_joints[i].name == joint_name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
 namespace {
 template <typename Field>
 Eigen::VectorXd Collect(const std::vector<Dof>& dofs, Field field) {

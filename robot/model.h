@@ -84,6 +84,9 @@ struct Link {
   std::vector<int> support;
   std::vector<CollisionMesh> meshes;
   std::vector<CollisionPrimitive> primitives;
+  /// The meshes and primitives are the URDF's visual ones: the link has no
+  /// collision element (UrdfRobotOptions::visual_when_no_collision).
+  bool geometry_from_visual = false;
 };
 
 /// One sphere of the robot's sphere model (paper, Section IV-A, Fig. 3).
@@ -91,6 +94,19 @@ struct Sphere {
   int link = -1;
   Eigen::Vector3d p_LC = Eigen::Vector3d::Zero();  ///< Centre, in link frame L.
   double radius = 0.0;                              ///< [m], > 0.
+};
+
+/// A URDF joint that is not a dof: a joint off the path from the root to the
+/// end-effector (gripper fingers, a camera mount) that the YAML did not ask to
+/// control, or a mimic joint. It is held at `value` [rad or m]: its motion at
+/// that value is folded into its link's p_PJ and quat_PJ, so kinematics sees
+/// a fixed joint. A mimic joint's value is multiplier · value(master) +
+/// offset, as URDF's <mimic> defines it.
+struct HeldJoint {
+  std::string name;
+  int link = -1;        ///< The child link it would move.
+  double value = 0.0;   ///< The value it is held at.
+  std::string mimic_of; ///< The master joint, or empty.
 };
 
 /// A pair of robot spheres that must not touch: eqs. (14)–(16).
@@ -107,6 +123,8 @@ struct Model {
   BaseType base = BaseType::kFixed;
   std::vector<Link> links;  ///< Topological order; link 0 is the first frame.
   std::vector<Dof> dofs;    ///< Order of q, v and every Jacobian column.
+  /// Movable URDF joints that are not dofs (see HeldJoint).
+  std::vector<HeldJoint> held_joints;
   std::vector<Sphere> spheres;
   std::vector<SelfCollisionPair> self_collision_pairs;
   /// Link name pairs excluded from self-collision by configuration.
@@ -124,6 +142,8 @@ struct Model {
   int FindLink(std::string_view name) const;
   /// The index of the named dof, or -1.
   int FindDof(std::string_view name) const;
+  /// The index of the named held joint, or -1.
+  int FindHeldJoint(std::string_view name) const;
 
   Eigen::VectorXd q_min() const;
   Eigen::VectorXd q_max() const;

@@ -39,7 +39,7 @@ Model LoadRobot(const fs::path& robot_yaml, const RobotLoadOptions& options) {
   const YamlReader yaml(robot_yaml);
   const YAML::Node root = yaml.Load();
   yaml.CheckKeys(root, "",
-                 {"name", "urdf", "end_effector", "base", "packages", "home",
+                 {"name", "urdf", "end_effector", "base", "packages", "extra_dofs", "home",
                   "limits", "spheres", "self_collision"});
 
   UrdfRobotOptions urdf_options;
@@ -63,6 +63,18 @@ Model LoadRobot(const fs::path& robot_yaml, const RobotLoadOptions& options) {
       urdf_options.packages[entry.first.Scalar()] =
           yaml.Path(yaml.String(entry.second, "packages." + entry.first.Scalar()));
     }
+  }
+  if (const YAML::Node extra = root["extra_dofs"]) {
+    if (!extra.IsSequence()) yaml.Fail(extra, "extra_dofs", "expected a list of joint names");
+    for (const auto& name : extra) urdf_options.extra_dofs.push_back(yaml.String(name, "extra_dofs"));
+  }
+  // Home values of joints that turn out to be held set where they are held;
+  // those of dofs are checked against the limits below.
+  const YAML::Node home = yaml.Required(root, "home");
+  if (!home.IsMap()) yaml.Fail(home, "home", "expected a map of joint: value");
+  for (const auto& entry : home) {
+    const std::string name = yaml.String(entry.first, "home");
+    urdf_options.held_values[name] = yaml.NumberIn(entry.second, -1e4, 1e4, "home." + name);
   }
   const fs::path urdf_file =
       yaml.Path(yaml.String(yaml.Required(root, "urdf"), "urdf"));
@@ -110,11 +122,17 @@ Model LoadRobot(const fs::path& robot_yaml, const RobotLoadOptions& options) {
     }
   }
 
-  // Home: every joint, by name, within its limits.
-  const YAML::Node home = yaml.Required(root, "home");
-  if (!home.IsMap()) yaml.Fail(home, "home", "expected a map of joint: value");
+  // Home: every dof, by name, within its limits; held joints optionally.
   std::vector<bool> has_home(model.num_dofs(), false);
   for (const auto& entry : home) {
+    const std::string name = yaml.String(entry.first, "home");
+    if (const int h = model.FindHeldJoint(name); h >= 0 && model.FindDof(name) < 0) {
+      if (!model.held_joints[h].mimic_of.empty()) {
+        yaml.Fail(entry.first, "home", "joint '" + name + "' is a mimic joint of '" +
+                                           model.held_joints[h].mimic_of + "'; give that joint's value instead");
+      }
+      continue;  // held at this value by LoadUrdfRobot
+    }
     const int d = DofOrFail(yaml, model, entry.first, "home");
     const Dof& dof = model.dofs[d];
     const double value = yaml.NumberIn(entry.second, -1e4, 1e4, "home." + dof.name);

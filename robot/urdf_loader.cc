@@ -4,6 +4,8 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <map>
+#include <set>
 #include <sstream>
 #include <unordered_set>
 #include <utility>
@@ -101,6 +103,12 @@ std::string_view JointTypeName(int type) {
   }
 }
 
+bool IsMovable(const urdf::Joint& joint) {
+  return joint.type == urdf::Joint::REVOLUTE ||
+         joint.type == urdf::Joint::CONTINUOUS ||
+         joint.type == urdf::Joint::PRISMATIC;
+}
+
 bool IsSupported(const urdf::Joint& joint) {
   return joint.type == urdf::Joint::REVOLUTE ||
          joint.type == urdf::Joint::CONTINUOUS ||
@@ -144,13 +152,12 @@ void CheckEndEffectorChain(const urdf::ModelInterface& urdf,
                        "' loops (a link with two parents, or a joint from a link to itself)");
     }
     const urdf::Joint& joint = *link->parent_joint;
-    if (!IsSupported(joint) || joint.mimic) {
+    if (!IsSupported(joint)) {
       throw InputError(
           file.string() + ": end-effector '" + ee_name +
           "' is not reachable from root '" + urdf.getRoot()->name +
           "' by a serial chain of revolute, continuous, prismatic or fixed "
-          "joints: joint '" + joint.name + "' is " +
-          (joint.mimic ? "a mimic joint" : std::string(JointTypeName(joint.type))));
+          "joints: joint '" + joint.name + "' is " + std::string(JointTypeName(joint.type)));
     }
   }
 }
@@ -163,6 +170,8 @@ class UrdfModelBuilder {
   Model Build(const urdf::ModelInterface& urdf) {
     RequireWithinLimit(static_cast<double>(urdf.links_.size()), Limits().urdf_links, "urdf_links", "links",
                        file_.string());
+    ChooseDofs(urdf);
+    ComputeHeldValues(urdf);
     model_.name = urdf.getName();
     model_.base = options_.base;
     int root_parent = -1;
@@ -249,21 +258,110 @@ class UrdfModelBuilder {
     }
   }
 
+  // The dofs: the movable joints on the root–end-effector path, plus the
+  // extra ones asked for. Everything else movable is held.
+  void ChooseDofs(const urdf::ModelInterface& urdf) {
+    for (urdf::LinkConstSharedPtr l = urdf.getLink(options_.end_effector);
+         l && l->parent_joint; l = l->getParent()) {
+      if (IsMovable(*l->parent_joint)) dof_joints_.insert(l->parent_joint->name);
+    }
+    for (const std::string& name : options_.extra_dofs) {
+      const urdf::JointConstSharedPtr joint = urdf.getJoint(name);
+      if (!joint) throw InputError(file_.string() + ": extra dof '" + name + "' is not a joint of the URDF");
+      if (!IsMovable(*joint)) {
+        throw InputError(file_.string() + ": extra dof '" + name + "' is a " +
+                         std::string(JointTypeName(joint->type)) +
+                         " joint; only revolute, continuous and prismatic joints can be dofs");
+      }
+      dof_joints_.insert(name);
+    }
+    for (const auto& [name, joint] : urdf.joints_) {
+      if (!joint->mimic || !dof_joints_.count(name)) continue;
+      throw InputError(file_.string() + ": joint '" + name + "' is a mimic joint of '" +
+                       joint->mimic->joint_name +
+                       "'; Vigil holds mimic joints at their master's value and cannot "
+                       "control one as a dof (put the end-effector above it, or leave it "
+                       "out of extra_dofs)");
+    }
+  }
+
+  // Held values: given, or zero clamped into the limits; a mimic joint
+  // follows its held master, through chains of mimics.
+  void ComputeHeldValues(const urdf::ModelInterface& urdf) {
+    std::vector<const urdf::Joint*> mimics;
+    for (const auto& [name, joint] : urdf.joints_) {
+      if (!IsMovable(*joint) || dof_joints_.count(name)) continue;
+      if (joint->mimic) {
+        mimics.push_back(joint.get());
+        continue;
+      }
+      double lower = -kInf, upper = kInf;
+      if (joint->limits && joint->type != urdf::Joint::CONTINUOUS) {
+        lower = joint->limits->lower;
+        upper = joint->limits->upper;
+      }
+      const auto given = options_.held_values.find(name);
+      double value = 0.0;
+      if (given != options_.held_values.end()) {
+        value = RequireFinite(given->second, file_.string() + ": held joint '" + name + "'");
+        if (value < lower || value > upper) {
+          throw InputError(file_.string() + ": held joint '" + name + "': value " +
+                           std::to_string(value) + " is outside its limits [" +
+                           std::to_string(lower) + ", " + std::to_string(upper) + "]");
+        }
+      } else if (lower <= upper) {
+        value = std::clamp(0.0, lower, upper);
+      }
+      held_values_[name] = value;
+    }
+    // Each pass resolves the mimics whose master is known; a chain of k
+    // mimics takes k passes, a cycle never resolves.
+    while (!mimics.empty()) {
+      std::vector<const urdf::Joint*> rest;
+      for (const urdf::Joint* joint : mimics) {
+        const std::string& master = joint->mimic->joint_name;
+        const auto found = held_values_.find(master);
+        if (found != held_values_.end()) {
+          held_values_[joint->name] =
+              joint->mimic->multiplier * found->second + joint->mimic->offset;
+          RequireFinite(held_values_[joint->name],
+                        file_.string() + ": mimic joint '" + joint->name + "': value");
+          continue;
+        }
+        if (dof_joints_.count(master)) {
+          throw InputError(file_.string() + ": mimic joint '" + joint->name + "' follows '" + master +
+                           "', which is a dof; Vigil holds mimic joints and does not move them with "
+                           "their master (leave '" + master + "' out of extra_dofs)");
+        }
+        const urdf::JointConstSharedPtr master_joint = urdf.getJoint(master);
+        if (!master_joint || !IsMovable(*master_joint)) {
+          throw InputError(file_.string() + ": mimic joint '" + joint->name + "' follows '" +
+                           master + "', which is not a movable joint of the URDF");
+        }
+        rest.push_back(joint);
+      }
+      if (rest.size() == mimics.size()) {
+        throw InputError(file_.string() + ": mimic joint '" + rest.front()->name +
+                         "' is part of a cycle of mimic joints");
+      }
+      mimics = std::move(rest);
+    }
+  }
+
   void AddJoint(const urdf::Joint& joint, int index, Link& link) {
-    if (!IsSupported(joint)) {
+    const bool is_dof = dof_joints_.count(joint.name) > 0;
+    // Held joints of any type are folded into a fixed transform below; dofs
+    // and the joints on the end-effector's path were checked to be supported.
+    if (!IsSupported(joint) && is_dof) {
       throw InputError(file_.string() + ": joint '" + joint.name +
                        "' has unsupported type " +
                        std::string(JointTypeName(joint.type)));
-    }
-    if (joint.mimic) {
-      throw InputError(file_.string() + ": joint '" + joint.name +
-                       "' is a mimic joint, which Vigil does not support");
     }
     const Eigen::Isometry3d X_PJ = ToIsometry(joint.parent_to_joint_origin_transform);
     RequirePose(X_PJ, file_.string() + ": joint '" + joint.name + "': origin");
     link.p_PJ = X_PJ.translation();
     link.quat_PJ = Eigen::Quaterniond(X_PJ.linear());
-    if (joint.type == urdf::Joint::FIXED) return;
+    if (!IsMovable(joint)) return;  // fixed, or a held floating or planar joint
 
     const Eigen::Vector3d axis(joint.axis.x, joint.axis.y, joint.axis.z);
     if (!std::isfinite(axis.norm())) {
@@ -274,6 +372,17 @@ class UrdfModelBuilder {
                        "' has a zero axis");
     }
     link.axis_J = axis.normalized();
+    if (!is_dof) {
+      const double value = held_values_.at(joint.name);
+      if (joint.type == urdf::Joint::PRISMATIC) {
+        link.p_PJ += link.quat_PJ * (value * link.axis_J);
+      } else {
+        link.quat_PJ = link.quat_PJ * Eigen::Quaterniond(Eigen::AngleAxisd(value, link.axis_J));
+      }
+      model_.held_joints.push_back(
+          {joint.name, index, value, joint.mimic ? joint.mimic->joint_name : std::string()});
+      return;
+    }
     double q_min = -kInf;
     double q_max = kInf;
     double v_max = kInf;
@@ -303,11 +412,22 @@ class UrdfModelBuilder {
   void AddCollisionGeometry(const urdf::Link& ulink, int index, Link& link) {
     const std::string where =
         file_.string() + ": link '" + ulink.name + "'";
+    // (origin, geometry) of the collision elements, or of the visual ones
+    // where a link has no collision element and the options ask for them.
+    std::vector<std::pair<urdf::Pose, urdf::GeometrySharedPtr>> elements;
     for (const auto& collision : ulink.collision_array) {
-      if (!collision || !collision->geometry) continue;
-      const Eigen::Isometry3d X_LG = ToIsometry(collision->origin);
+      if (collision && collision->geometry) elements.emplace_back(collision->origin, collision->geometry);
+    }
+    if (elements.empty() && options_.visual_when_no_collision) {
+      for (const auto& visual : ulink.visual_array) {
+        if (visual && visual->geometry) elements.emplace_back(visual->origin, visual->geometry);
+      }
+      link.geometry_from_visual = !elements.empty();
+    }
+    for (const auto& [origin, geometry_ptr] : elements) {
+      const Eigen::Isometry3d X_LG = ToIsometry(origin);
       RequirePose(X_LG, where + ": collision origin");
-      const urdf::Geometry& geometry = *collision->geometry;
+      const urdf::Geometry& geometry = *geometry_ptr;
       CollisionPrimitive primitive;
       primitive.X_LG = X_LG;
       switch (geometry.type) {
@@ -360,6 +480,8 @@ class UrdfModelBuilder {
   const UrdfRobotOptions& options_;
   Model model_;
   std::vector<Sphere> urdf_spheres_;
+  std::set<std::string> dof_joints_;
+  std::map<std::string, double> held_values_;
 };
 
 }  // namespace

@@ -21,6 +21,7 @@ vigil_add_test(robot_test
     robot/mesh_loader_test.cc
     robot/model_test.cc
     robot/robot_yaml_test.cc
+    robot/sphere_fit_test.cc
     robot/urdf_loader_test.cc
   LIBS vigil::robot)
 

@@ -423,7 +423,7 @@ TEST_F(CliTest, AuditReportsItsCountsAndFailsOnInvisibleCells) {
 
 TEST_F(CliTest, BadArgumentsGiveOneLine) {
   ExpectOneLineError("", {"vigil: a command is required", "robot", "bench"});
-  ExpectOneLineError("robot teleport", {"vigil robot: unknown command 'teleport'", "check, fk"});
+  ExpectOneLineError("robot teleport", {"vigil robot: unknown command 'teleport'", "check, init, fk"});
   ExpectOneLineError(std::string("audit ") + VIGIL_DATA_DIR "/worlds/cell.yaml --blind nosuch", {"--blind", "nosuch"});
   ExpectOneLineError(std::string("audit ") + VIGIL_DATA_DIR "/worlds/cell.yaml --stale kinect_left",
                      {"--stale", "SENSOR:SECONDS"});

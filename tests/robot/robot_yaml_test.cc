@@ -131,5 +131,38 @@ TEST_F(RobotYamlTest, BadNumbers) {
                               InputError, "spheres.root.centre", "expected a list of 3 numbers");
 }
 
+
+// The Panda with its gripper: home sets a held finger; a mimic finger's home
+// is refused (its master sets it). Fails if `home` demanded held joints, if a
+// held joint's home were dropped, or if a mimic joint's home were accepted.
+TEST(RobotYamlPandaTest, HomeSetsHeldJointsAndRefusesMimics) {
+  const TempDir dir;
+  const std::string urdf = VIGIL_TEST_DIR "/robot/data/panda_hand.urdf";
+  std::string yaml = "urdf: " + urdf + R"(
+end_effector: panda_hand_tcp
+base: fixed
+home: {panda_joint1: 0, panda_joint2: 0, panda_joint3: 0, panda_joint4: -1.5, panda_joint5: 0,
+       panda_joint6: 1.5, panda_joint7: 0, panda_finger_joint1: 0.03}
+limits:
+  panda_joint1: {acceleration: 15}
+  panda_joint2: {acceleration: 7.5}
+  panda_joint3: {acceleration: 10}
+  panda_joint4: {acceleration: 12.5}
+  panda_joint5: {acceleration: 15}
+  panda_joint6: {acceleration: 20}
+  panda_joint7: {acceleration: 20}
+spheres:
+  panda_hand:
+    - {centre: [0, 0, 0.03], radius: 0.1}
+)";
+  const Model model = LoadRobot(dir.Write("panda.yaml", yaml), {false});
+  EXPECT_EQ(model.num_dofs(), 7);
+  EXPECT_DOUBLE_EQ(model.held_joints[model.FindHeldJoint("panda_finger_joint1")].value, 0.03);
+  EXPECT_DOUBLE_EQ(model.held_joints[model.FindHeldJoint("panda_finger_joint2")].value, 0.03);
+  yaml = Replace(yaml, "panda_finger_joint1: 0.03", "panda_finger_joint2: 0.03");
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadRobot(dir.Write("mimic.yaml", yaml), {false}), InputError, "mimic.yaml:",
+                              "'panda_finger_joint2' is a mimic joint of 'panda_finger_joint1'");
+}
+
 }  // namespace
 }  // namespace vigil::robot

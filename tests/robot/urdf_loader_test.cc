@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "robot/errors.h"
+#include "robot/kinematics.h"
 #include "robot/loader.h"
 #include "tests/robot/meshes.h"
 #include "tests/robot/toy_robot.h"
@@ -112,9 +113,9 @@ TEST(LoadUrdfRobotTest, EndEffectorBehindAFloatingJointIsNotASerialChain) {
   VIGIL_EXPECT_THROWS_MESSAGE(Load(file, "c"), InputError, "float.urdf",
                               "end-effector 'c' is not reachable from root 'a' by a serial chain",
                               "joint 'free' is floating");
-  // Off the end-effector's path, the same joint is still refused.
-  VIGIL_EXPECT_THROWS_MESSAGE(Load(file, "a"), InputError, "float.urdf",
-                              "joint 'free' has unsupported type floating");
+  // Off the end-effector's path the same joints are held (see
+  // FloatingJointOffThePathIsHeldAtItsOrigin): no dofs at all.
+  EXPECT_EQ(Load(file, "a").num_dofs(), 0);
 }
 
 TEST(LoadUrdfRobotTest, MimicJointOnThePathIsRefused) {
@@ -155,6 +156,140 @@ TEST(LoadUrdfRobotTest, SkippingMeshesSkipsTheirErrors) {
                                      </geometry></collision>)")),
       options);
   EXPECT_TRUE(model.links[model.FindLink("root")].meshes.empty());
+}
+
+
+// ---------------------------------------------------------------------------
+// Any URDF: held joints (off the end-effector's path) and mimic joints.
+
+const std::filesystem::path kPanda = VIGIL_TEST_DIR "/robot/data/panda_hand.urdf";
+
+// Franka's modified Denavit-Hartenberg table (Craig's convention:
+// T_i = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(q_i) TransZ(d_i)), then the
+// flange's d = 0.107: an FK written from the datasheet, not from the URDF.
+Eigen::Isometry3d PandaFlangeByDh(const Eigen::VectorXd& q) {
+  const double a[7] = {0, 0, 0, 0.0825, -0.0825, 0, 0.088};
+  const double d[7] = {0.333, 0, 0.316, 0, 0.384, 0, 0};
+  const double alpha[7] = {0, -M_PI / 2, M_PI / 2, M_PI / 2, -M_PI / 2, M_PI / 2, M_PI / 2};
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int i = 0; i < 7; ++i) {
+    T = T * Eigen::AngleAxisd(alpha[i], Eigen::Vector3d::UnitX()) * Eigen::Translation3d(a[i], 0, 0) *
+        Eigen::AngleAxisd(q[i], Eigen::Vector3d::UnitZ()) * Eigen::Translation3d(0, 0, d[i]);
+  }
+  return T * Eigen::Translation3d(0, 0, 0.107);
+}
+
+// Fails if mimic joints were refused again, if off-path joints (the fingers)
+// became dofs, or if a held joint's value were folded in wrongly (the
+// fingers' positions below).
+TEST(LoadUrdfRobotTest, StockPandaWithMimicGripperLoadsWithTheArmsJointsAsDofs) {
+  UrdfRobotOptions options;
+  options.end_effector = "panda_hand_tcp";
+  options.load_meshes = false;
+  const Model model = LoadUrdfRobot(kPanda, options);
+  ASSERT_EQ(model.num_dofs(), 7);
+  for (int i = 0; i < 7; ++i) EXPECT_EQ(model.dofs[i].name, "panda_joint" + std::to_string(i + 1));
+  ASSERT_EQ(model.held_joints.size(), 2u);
+  EXPECT_EQ(model.held_joints[model.FindHeldJoint("panda_finger_joint2")].mimic_of, "panda_finger_joint1");
+  EXPECT_TRUE(model.held_joints[model.FindHeldJoint("panda_finger_joint1")].mimic_of.empty());
+  // Home: zero clamped into the limits (joint 4 is below zero, -0.0698 at most).
+  EXPECT_DOUBLE_EQ(model.home[3], -0.0698);
+
+  Data data(model);
+  std::srand(7);
+  for (int trial = 0; trial < 20; ++trial) {
+    Eigen::VectorXd q = Eigen::VectorXd::Random(7) * 2.5;
+    ForwardKinematics(model, data, q);
+    const Eigen::Isometry3d T = PandaFlangeByDh(q);
+    const int flange = model.FindLink("panda_link8");
+    EXPECT_LT((data.p_WL[flange] - T.translation()).norm(), 1e-12);
+    EXPECT_LT((data.R_WL[flange] - T.linear()).norm(), 1e-12);
+    // The tcp: 0.1034 m along the flange's z, the hand turned by -45°.
+    const Eigen::Vector3d tcp = T * Eigen::Vector3d(0, 0, 0.1034);
+    EXPECT_LT((data.p_WL[model.ee_link] - tcp).norm(), 1e-12);
+    // Fingers held at 0: both at the hand's origin + 0.0584 along z.
+    const Eigen::Vector3d finger = T * Eigen::Vector3d(0, 0, 0.0584);
+    EXPECT_LT((data.p_WL[model.FindLink("panda_leftfinger")] - finger).norm(), 1e-12);
+    EXPECT_LT((data.p_WL[model.FindLink("panda_rightfinger")] - finger).norm(), 1e-12);
+  }
+}
+
+// Fails if a held value were ignored, if a mimic did not follow its master,
+// or if the multiplier or offset were dropped.
+TEST(LoadUrdfRobotTest, HeldValuesAndMimicsFollowTheirMaster) {
+  const TempDir dir;
+  const auto file = dir.Write(
+      "gripper.urdf",
+      Robot("<link name=\"a\"/><link name=\"ee\"/><link name=\"f1\"/><link name=\"f2\"/><link name=\"f3\"/>\n" +
+            Joint("arm", "revolute", "a", "ee") +
+            "<joint name=\"g1\" type=\"prismatic\"><parent link=\"ee\"/><child link=\"f1\"/>"
+            "<axis xyz=\"1 0 0\"/><limit lower=\"0\" upper=\"0.5\" velocity=\"1\" effort=\"1\"/></joint>\n"
+            "<joint name=\"g2\" type=\"prismatic\"><parent link=\"ee\"/><child link=\"f2\"/>"
+            "<axis xyz=\"0 1 0\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"1\"/>"
+            "<mimic joint=\"g1\" multiplier=\"-2\" offset=\"0.1\"/></joint>\n"
+            "<joint name=\"g3\" type=\"revolute\"><parent link=\"f2\"/><child link=\"f3\"/>"
+            "<origin xyz=\"0 0 1\"/><axis xyz=\"0 0 1\"/><limit lower=\"-9\" upper=\"9\" velocity=\"1\" effort=\"1\"/>"
+            "<mimic joint=\"g2\" multiplier=\"10\"/></joint>\n"));
+  UrdfRobotOptions options;
+  options.end_effector = "ee";
+  options.held_values = {{"g1", 0.3}, {"arm", 0.5}};  // "arm" is a dof: ignored here
+  const Model model = LoadUrdfRobot(file, options);
+  ASSERT_EQ(model.num_dofs(), 1);
+  EXPECT_DOUBLE_EQ(model.held_joints[model.FindHeldJoint("g2")].value, -2 * 0.3 + 0.1);
+  EXPECT_DOUBLE_EQ(model.held_joints[model.FindHeldJoint("g3")].value, 10 * (-2 * 0.3 + 0.1));
+  Data data(model);
+  ForwardKinematics(model, data, Eigen::VectorXd::Zero(1));
+  EXPECT_LT((data.p_WL[model.FindLink("f1")] - Eigen::Vector3d(0.3, 0, 0)).norm(), 1e-15);
+  EXPECT_LT((data.p_WL[model.FindLink("f2")] - Eigen::Vector3d(0, -0.5, 0)).norm(), 1e-15);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(-5.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  EXPECT_LT((data.R_WL[model.FindLink("f3")] - R).norm(), 1e-14);
+
+  options.held_values = {{"g1", 0.7}};
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadUrdfRobot(file, options), InputError, "gripper.urdf",
+                              "held joint 'g1'", "outside its limits");
+  options.held_values = {};
+  options.extra_dofs = {"g1"};  // g2 mimics it: Vigil cannot move g2 along
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadUrdfRobot(file, options), InputError, "mimic joint 'g2'",
+                              "follows 'g1', which is a dof");
+  options.extra_dofs = {"nope"};
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadUrdfRobot(file, options), InputError, "extra dof 'nope'");
+}
+
+// Fails if extra_dofs were ignored or numbered out of depth-first order.
+TEST(LoadUrdfRobotTest, ExtraDofsOffThePathBecomeDofs) {
+  UrdfRobotOptions options;
+  options.end_effector = "panda_link8";
+  options.load_meshes = false;
+  options.extra_dofs = {"panda_finger_joint1"};
+  // finger_joint2 mimics finger_joint1: refused, as above.
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadUrdfRobot(kPanda, options), InputError, "panda_finger_joint2");
+  const TempDir dir;
+  const auto file = dir.Write(
+      "pan_tilt.urdf",
+      Robot("<link name=\"a\"/><link name=\"ee\"/><link name=\"head\"/>\n" + Joint("arm", "revolute", "a", "ee") +
+            Joint("pan", "revolute", "a", "head")));
+  options.end_effector = "ee";
+  options.extra_dofs = {"pan"};
+  const Model model = LoadUrdfRobot(file, options);
+  ASSERT_EQ(model.num_dofs(), 2);
+  EXPECT_EQ(model.dofs[0].name, "arm");
+  EXPECT_EQ(model.dofs[1].name, "pan");
+  EXPECT_TRUE(model.held_joints.empty());
+}
+
+// Off the path, a floating joint (a camera's calibration frame) is held at
+// its origin instead of refusing the URDF.
+TEST(LoadUrdfRobotTest, FloatingJointOffThePathIsHeldAtItsOrigin) {
+  const TempDir dir;
+  const auto file = dir.Write(
+      "cam.urdf", Robot("<link name=\"a\"/><link name=\"ee\"/><link name=\"cam\"/>\n" +
+                        Joint("arm", "revolute", "a", "ee") +
+                        "<joint name=\"mount\" type=\"floating\"><origin xyz=\"1 2 3\"/><parent link=\"a\"/>"
+                        "<child link=\"cam\"/></joint>\n"));
+  const Model model = Load(file);
+  Data data(model);
+  ForwardKinematics(model, data, Eigen::VectorXd::Zero(1));
+  EXPECT_LT((data.p_WL[model.FindLink("cam")] - Eigen::Vector3d(1, 2, 3)).norm(), 1e-15);
 }
 
 }  // namespace
