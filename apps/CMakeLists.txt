@@ -3,9 +3,11 @@ add_library(vigil_apps
   audit_command.cc
   bench_commands.cc
   common.cc
+  filter_command.cc
   inspect_command.cc
   monitor_command.cc
   paper_command.cc
+  recording_summary.cc
   robot_commands.cc
   sim_command.cc
 )

@@ -14,6 +14,7 @@ void RegisterRobotCommands(CLI::App& app);
 void RegisterBenchCommands(CLI::App& app);
 void RegisterInspectCommand(CLI::App& app);
 void RegisterMonitorCommand(CLI::App& app);
+void RegisterFilterCommand(CLI::App& app);
 void RegisterSimCommand(CLI::App& app);
 /// `vigil bench pipeline`, added to the `bench` subcommand.
 void RegisterBenchPipelineCommand(CLI::App& bench);

@@ -63,6 +63,7 @@ int main(int argc, char** argv) {
   vigil::apps::RegisterRobotCommands(app);
   vigil::apps::RegisterInspectCommand(app);
   vigil::apps::RegisterMonitorCommand(app);
+  vigil::apps::RegisterFilterCommand(app);
   vigil::apps::RegisterSimCommand(app);
   vigil::apps::RegisterPaperCommand(app);
   vigil::apps::RegisterBenchCommands(app);

@@ -16,7 +16,8 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
-#include "perception/joint_track.h"
+#include "apps/recording_summary.h"
+#include "perception/frame_sync.h"
 #include "bench/harness.h"
 #include "fusion/monitor.h"
 #include "fusion/octree_export.h"
@@ -81,7 +82,6 @@ void RunMonitor(const MonitorArgs& args) {
   fusion::Monitor monitor(model, rig, robot, monitor_options);
 
   std::vector<perception::DepthFrame> frames(rig.sensors.size());
-  std::map<std::string, long> unknown_joints;
   fusion::MonitorResult result;
   perception::RecordedMessage message;
   long steps = 0;
@@ -105,20 +105,6 @@ void RunMonitor(const MonitorArgs& args) {
   report.title = "Vigil replay: " + args.recording;
   report.distance_label = "Minimum robot-obstacle sphere distance (from the map)";
   robot::Data data(model);
-  // Frames wait for the joint state after their stamp, and are filtered
-  // and placed with the joint state interpolated there (equal stamps: that
-  // joint state). Frames the joint states do not bracket (before the first
-  // or the oldest kept, after the last, or while more than kMaxPending
-  // wait) take the nearest one in time: counted.
-  perception::JointTrack track(model);
-  std::deque<perception::DepthFrame> pending;
-  constexpr size_t kMaxPending = 64;
-  long held_frames = 0;
-  // Frames with no joint state within --max-joint-gap of their stamp: the
-  // robot may have moved since, so the self-filter could erase whatever
-  // stands where the robot was. They are not used (their sensor's space
-  // stays unseen, which the fusion treats as possibly occupied).
-  std::map<int, long> unplaced_frames;
   std::vector<Eigen::VectorXd> frame_q(rig.sensors.size());
   const auto process = [&](perception::DepthFrame frame, const Eigen::VectorXd& q) {
     const double now = frame.stamp_s;
@@ -175,64 +161,13 @@ void RunMonitor(const MonitorArgs& args) {
       fusion::WriteOctree(result.map, fs::path(args.out) / name.str());
     }
   };
-  // Processes the waiting frames the joint states cover, in stamp order;
-  // with `all`, every one (the latest joint state for the rest).
-  const auto flush = [&](bool all) {
-    std::stable_sort(pending.begin(), pending.end(),
-                     [](const perception::DepthFrame& a, const perception::DepthFrame& b) { return a.stamp_s < b.stamp_s; });
-    while (!pending.empty()) {
-      const double stamp = pending.front().stamp_s;
-      bool held = false;
-      std::optional<Eigen::VectorXd> q = track.At(stamp);
-      if (!q) {
-        const auto latest = track.Latest();
-        const bool later = !latest || stamp > latest->first;  // a joint state may still come
-        if (later && !all && pending.size() <= kMaxPending) break;
-        q = track.Nearest(stamp);
-        if (!q) q = model.home;
-        held = true;
-      }
-      perception::DepthFrame frame = std::move(pending.front());
-      pending.pop_front();
-      // (With no usable joint state at all, in a recording that has a
-      // joint-state stream, no frame is placed: not at the home posture.)
-      if (reader->has_joint_states() && track.TimeToNearestSample(stamp) > args.max_joint_gap_s) {
-        ++unplaced_frames[frame.sensor];
-        continue;
-      }
-      held_frames += held;
-      process(std::move(frame), *q);
-    }
-  };
-  Eigen::VectorXd q_joints = model.home;
-  std::vector<bool> dof_seen(model.num_dofs(), false);
-  while (reader->Next(message)) {
-    if (message.kind == perception::RecordedMessage::Kind::kJointState) {
-      bool any = false;
-      for (size_t i = 0; i < message.joints.names.size(); ++i) {
-        const int d = model.FindDof(message.joints.names[i]);
-        if (d < 0 && model.FindHeldJoint(message.joints.names[i]) >= 0) continue;  // held: ignored
-        if (d < 0) {
-          ++unknown_joints[message.joints.names[i]];
-        } else {
-          q_joints[d] = message.joints.positions[i];
-          dof_seen[d] = true;
-          any = true;
-        }
-      }
-      // A joint state that names none of the robot's joints places nothing
-      // (a misspelt header would otherwise hold the robot at home).
-      if (any) track.Add(message.joints.stamp_s, q_joints);
-      flush(false);
-      continue;
-    }
-    pending.push_back(std::move(message.frame));
-    flush(false);
-  }
-  flush(true);
+  // Each frame with the joint state at its stamp (perception/frame_sync.h).
+  perception::FrameSync sync(model, reader->has_joint_states(), args.max_joint_gap_s, process);
+  while (reader->Next(message)) sync.Add(message);
+  sync.Finish();
   if (steps == 0) {
     throw InputError(args.recording + ": no usable frames to monitor" +
-                     (unplaced_frames.empty() ? "" : " (none has a joint state within --max-joint-gap of its stamp)"));
+                     (sync.unplaced_frames().empty() ? "" : " (none has a joint state within --max-joint-gap of its stamp)"));
   }
   fusion::WriteOctree(result.map, fs::path(args.out) / "last.ot");
   fusion::WriteOctree(result.map, fs::path(args.out) / "last.bt");
@@ -245,110 +180,8 @@ void RunMonitor(const MonitorArgs& args) {
   summary["steps"] = steps;
   // Per stream, what it delivered and how its time behaved; every fault
   // found is also one line of `faults` and a warning on stderr.
-  const perception::RecordingStats& stats = reader->stats();
-  double end_s = stats.joint_states.frames > 0 ? stats.joint_states.last_stamp_s : -INFINITY;
-  for (const perception::StreamStats& st : stats.sensors) {
-    if (st.frames > 0) end_s = std::max(end_s, st.last_stamp_s);
-  }
   std::vector<std::string> faults;
-  if (!stats.damage.empty()) faults.push_back("recording: " + stats.damage);
-  const auto stream = [&](const perception::StreamStats& st, const std::string& what) {
-    ordered_json skipped = ordered_json::object();
-    for (const auto& [reason, count] : st.skipped) skipped[reason] = count;
-    ordered_json j = {{"messages", st.messages}, {"skipped", skipped}};
-    if (st.frames == 0) {
-      faults.push_back(what + " delivered nothing usable (" + std::to_string(st.messages) + " messages)");
-      return j;
-    }
-    const double silent = end_s - st.last_stamp_s;
-    j["first_stamp_s"] = st.first_stamp_s;
-    j["last_stamp_s"] = st.last_stamp_s;
-    j["median_period_s"] = st.median_period_s;
-    j["max_gap_s"] = st.max_gap_s;
-    j["silent_at_end_s"] = silent;
-    j["clock_jumps"] = st.clock_jumps;
-    // A gap is a fault when it is over 1 s and over 10 periods.
-    const double fault_gap = std::max(1.0, 10 * st.median_period_s);
-    if (silent > fault_gap) {
-      faults.push_back(what + " stopped: nothing after " + FormatNumber(st.last_stamp_s) + " s, the last " +
-                       FormatNumber(silent) + " s of the recording");
-    }
-    if (st.max_gap_s > fault_gap) faults.push_back(what + ": a gap of " + FormatNumber(st.max_gap_s) + " s");
-    if (st.clock_offset_s != 0.0) {
-      j["clock_offset_s"] = st.clock_offset_s;
-      faults.push_back(what + ": its clock disagrees with the joint states' by " + FormatNumber(-st.clock_offset_s) +
-                       " s (by the record time); its stamps were moved onto theirs");
-    }
-    if (std::isfinite(st.first_record_s) && st.frames > 1) {
-      const double record = st.last_record_s - st.first_record_s;
-      const double stamps = st.last_own_stamp_s - st.first_own_stamp_s;  // on its own clock
-      if (std::abs(stamps - record) > std::max(1.0, 0.01 * record)) {
-        faults.push_back(what + ": its stamps span " + FormatNumber(stamps) + " s over " + FormatNumber(record) +
-                         " s of record time (a clock running at another rate?)");
-      }
-    }
-    if (st.clock_jumps > 0) {
-      j["largest_clock_jump_s"] = st.largest_clock_jump_s;
-      faults.push_back(what + ": its clock jumped " + std::to_string(st.clock_jumps) + " time(s), by up to " +
-                       FormatNumber(st.largest_clock_jump_s) + " s, first at " +
-                       FormatNumber(st.first_clock_jump_at_s) + " s; its later stamps were re-based");
-    }
-    for (const auto& [reason, count] : st.skipped) {
-      faults.push_back(what + ": " + std::to_string(count) + " message(s) skipped: " + reason);
-    }
-    return j;
-  };
-  // A sensor that delivers frames but sees nothing: covered, blinded,
-  // pointing at the sky, or its data unreadable.
-  const auto blind = [&](const perception::StreamStats& st, const std::string& what) {
-    if (st.rays == 0) return;
-    if (st.valid_rays == 0) {
-      faults.push_back(what + ": no return in any of its " + std::to_string(st.frames) + " frames (" +
-                       std::to_string(st.nan_or_inf) + " rays NaN, inf or unreadable, " + std::to_string(st.zero) +
-                       " zero, " + std::to_string(st.out_of_range) + " beyond max_range, " +
-                       std::to_string(st.below_min_range) + " nearer than min_range)");
-    }
-    if (st.below_min_range > st.rays / 2) {
-      faults.push_back(what + ": " + std::to_string(100 * st.below_min_range / st.rays) +
-                       "% of its rays read nearer than min_range (a covered or blinded lens?)");
-    }
-  };
-  summary["sensors"] = ordered_json::array();
-  for (size_t s = 0; s < rig.sensors.size(); ++s) {
-    const perception::StreamStats& st = stats.sensors[s];
-    ordered_json j = {{"name", rig.sensors[s].name}, {"frames", st.frames}};
-    j.update(stream(st, "sensor '" + rig.sensors[s].name + "'"));
-    blind(st, "sensor '" + rig.sensors[s].name + "'");
-    const long unplaced = unplaced_frames.count(static_cast<int>(s)) ? unplaced_frames[static_cast<int>(s)] : 0;
-    j["frames_without_joint_state"] = unplaced;
-    if (unplaced > 0) {
-      faults.push_back("sensor '" + rig.sensors[s].name + "': " + std::to_string(unplaced) +
-                       " frame(s) not used: no joint state within " + FormatNumber(args.max_joint_gap_s) +
-                       " s of their stamps");
-    }
-    summary["sensors"].push_back(j);
-  }
-  if (stats.joint_states.messages > 0) {
-    ordered_json j = {{"samples", stats.joint_states.frames}};
-    j.update(stream(stats.joint_states, "joint states"));
-    summary["joint_states"] = j;
-    std::string unknown, missing;
-    for (const auto& [name, count] : unknown_joints) unknown += (unknown.empty() ? "" : ", ") + name;
-    for (int d = 0; d < model.num_dofs(); ++d) {
-      if (!dof_seen[d]) missing += (missing.empty() ? "" : ", ") + model.dofs[d].name;
-    }
-    if (!unknown.empty()) faults.push_back("joint states name joints the robot does not have (ignored): " + unknown);
-    if (!missing.empty() && stats.joint_states.frames > 0) {
-      faults.push_back("no joint state gives the robot's joint(s) " + missing + ": taken at their home values");
-    }
-  } else {
-    summary["joint_states"] = {{"samples", 0}};  // the robot is taken to be at its home posture
-  }
-  // Frames placed with the nearest joint state in time for want of two
-  // around their stamp (the rest: interpolated at their stamps).
-  summary["frames_with_held_joint_state"] = held_frames;
-  if (!stats.damage.empty()) summary["recording_damage"] = stats.damage;
-  summary["unknown_joint_names"] = unknown_joints;
+  SummariseRecording(*reader, model, sync, args.max_joint_gap_s, summary, faults);
   summary["obstacle_cells"] = Stats(obstacle_cells);
   summary["obstacle_cells"]["last"] = obstacle_cells.back();
   summary["free_cells"] = Stats(free_cells);

@@ -11,10 +11,12 @@ target_link_libraries(vigil_perception_rosbag PRIVATE vigil::robot Eigen3::Eigen
 add_library(vigil_perception
   bag_records.cc
   folder_reader.cc
+  frame_sync.cc
   pcd_reader.cc
   ray_tiles.cc
   recording.cc
   joint_track.cc
+  label_io.cc
   self_filter.cc
   sensor.cc
   sensor_yaml.cc

@@ -22,7 +22,8 @@ bool JointTrack::Add(double stamp_s, const Eigen::VectorXd& q) {
   return true;
 }
 
-std::optional<Eigen::VectorXd> JointTrack::At(double t_s) const {
+std::optional<Eigen::VectorXd> JointTrack::At(double t_s, bool* jump) const {
+  if (jump) *jump = false;
   if (samples_.empty() || !(t_s >= samples_.front().first) || t_s > samples_.back().first) return std::nullopt;
   // The first sample at or after t_s.
   size_t b = 0;
@@ -37,6 +38,12 @@ std::optional<Eigen::VectorXd> JointTrack::At(double t_s) const {
     const robot::Dof& dof = model_.dofs[d];
     const bool continuous = dof.type == robot::DofType::kRevolute && !std::isfinite(dof.q_min) && !std::isfinite(dof.q_max);
     if (continuous) delta = std::remainder(delta, 2 * std::numbers::pi);
+    // Motion faster than the joint can move is no motion to interpolate
+    // along: the samples are each true at their stamps only.
+    if (std::abs(delta) > kJumpSlack * dof.v_max * (t1 - t0)) {
+      if (jump) *jump = true;
+      return a <= 0.5 ? q0 : q1;
+    }
     q[d] = q0[d] + a * delta;
   }
   return q;

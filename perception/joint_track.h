@@ -27,8 +27,14 @@ class JointTrack {
 
   /// The joint state at t_s: interpolated between the samples around it,
   /// or the sample at t_s; nullopt when t_s lies after the newest sample
-  /// (wait for the next one) or before the oldest kept.
-  std::optional<Eigen::VectorXd> At(double t_s) const;
+  /// (wait for the next one) or before the oldest kept. Where the two
+  /// samples around t_s are further apart than any joint can move in their
+  /// interval (over kJumpSlack · v_max), the nearer one in time is returned
+  /// instead and *jump set: a sparse or jumping joint-state stream.
+  std::optional<Eigen::VectorXd> At(double t_s, bool* jump = nullptr) const;
+
+  /// The factor over the velocity limits beyond which two samples are a jump.
+  static constexpr double kJumpSlack = 1.5;
 
   /// The kept sample nearest in time to t_s (the oldest before it, the
   /// newest after it), for a frame the samples do not bracket; nullopt

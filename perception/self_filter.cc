@@ -198,12 +198,84 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
     }
   });
   out.num_robot_rays_cast = std::accumulate(row_cast.begin(), row_cast.end(), 0);
+  out.num_edge_rays = 0;
+  if (sensor.type == SensorType::kDepthCamera && options_.edge_margin_px > 0 && out.num_robot_rays_cast > 0) {
+    LabelEdges(sensor, frame, data, out);
+  }
   if (options_.obstacle_points) {
     ListObstacleReturns(sensor, frame, out);
   } else {
     out.obstacle_points_W.clear();
     out.obstacle_rays.clear();
   }
+}
+
+void SelfFilter::LabelEdges(const Sensor& sensor, const DepthFrame& frame, const robot::Data& data,
+                            LabelledFrame& out) const {
+  const int w = frame.width, h = frame.height, M = options_.edge_margin_px;
+  // The window around the rays that met the robot.
+  int u_lo = w, u_hi = -1, v_lo = h, v_hi = -1;
+  for (int v = 0; v < h; ++v) {
+    const float* row = out.robot_values.data() + static_cast<size_t>(v) * w;
+    for (int u = 0; u < w; ++u) {
+      if (!std::isfinite(row[u])) continue;
+      u_lo = std::min(u_lo, u), u_hi = std::max(u_hi, u), v_lo = std::min(v_lo, v), v_hi = std::max(v_hi, v);
+    }
+  }
+  if (u_hi < 0) return;
+  u_lo = std::max(0, u_lo - M), u_hi = std::min(w - 1, u_hi + M);
+  v_lo = std::max(0, v_lo - M), v_hi = std::min(h - 1, v_hi + M);
+  const int bw = u_hi - u_lo + 1, bh = v_hi - v_lo + 1;
+  // Nearest robot surface within M pixels (Chebyshev): a min filter over
+  // the robot values (no hit: +inf), along rows by scattering each hit over
+  // its ±M neighbours, then along columns for the obstacle returns only.
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  std::vector<float> across(static_cast<size_t>(bw) * bh, kInf);
+  for (int v = v_lo; v <= v_hi; ++v) {
+    const float* row = out.robot_values.data() + static_cast<size_t>(v) * w;
+    float* a = across.data() + static_cast<size_t>(v - v_lo) * bw - u_lo;  // indexed by u
+    for (int x = u_lo; x <= u_hi; ++x) {
+      if (!std::isfinite(row[x])) continue;
+      for (int u = std::max(u_lo, x - M); u <= std::min(u_hi, x + M); ++u) a[u] = std::min(a[u], row[x]);
+    }
+  }
+  const auto nearest = [&](int u, int v) {
+    float m = kInf;
+    for (int y = std::max(v_lo, v - M); y <= std::min(v_hi, v + M); ++y) {
+      m = std::min(m, across[static_cast<size_t>(y - v_lo) * bw + (u - u_lo)]);
+    }
+    return m;
+  };
+  // The sphere model at this configuration.
+  std::vector<Eigen::Vector4f> spheres;
+  for (const robot::Sphere& s : model_.spheres) {
+    const Eigen::Vector3d c = data.p_WL[s.link] + data.R_WL[s.link] * s.p_LC;
+    spheres.emplace_back(c.x(), c.y(), c.z(), static_cast<float>(s.radius));
+  }
+  const Eigen::Isometry3f X = out.X_WS.cast<float>();
+  const CameraRayBasis basis(sensor.camera, X.linear());
+  const Eigen::Vector3f o = X.translation();
+  const float front = static_cast<float>(options_.edge_front_m);
+  int relabelled = 0;
+  for (int v = v_lo; v <= v_hi; ++v) {
+    const Eigen::Vector3f d_row = basis.Row(v);
+    for (int u = u_lo; u <= u_hi; ++u) {
+      const int i = v * w + u;
+      if (out.labels[i] != PixelLabel::kObstacle) continue;
+      const float r = nearest(u, v);
+      const float m = frame.values[i];
+      if (!(r < kInf) || m < r - front) continue;
+      const Eigen::Vector3f p = o + m * (d_row + static_cast<float>(u) * basis.du);
+      for (const Eigen::Vector4f& s : spheres) {
+        if ((p - s.head<3>()).squaredNorm() >= s.w() * s.w()) continue;
+        out.labels[i] = PixelLabel::kRobot;
+        out.robot_values[i] = m;  // free up to the return, the robot's beyond
+        ++relabelled;
+        break;
+      }
+    }
+  }
+  out.num_edge_rays = relabelled;
 }
 
 void ListObstacleReturns(const Sensor& sensor, const DepthFrame& frame, LabelledFrame& out) {

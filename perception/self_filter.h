@@ -20,7 +20,8 @@
 ///
 /// Robot rays are cast only where the robot can appear: camera tiles that
 /// the projected bounding spheres of the links overlap. Every other ray is
-/// obstacle or no-return directly.
+/// obstacle or no-return directly. Then, for depth cameras, the edge test
+/// (SelfFilterOptions::edge_margin_px) relabels the robot's mixed pixels.
 
 #include <cstdint>
 #include <map>
@@ -46,6 +47,17 @@ struct SelfFilterOptions {
   /// Also list the obstacle returns as world points (ListObstacleReturns).
   /// The monitoring itself does not need them; off, they stay empty.
   bool obstacle_points = true;
+  /// Real edges (depth cameras): a return within this many pixels of a ray
+  /// that meets the robot, not more than edge_front_m in front of the
+  /// nearest robot surface on those rays, whose point lies inside the
+  /// robot's sphere model, is labelled robot. These are the mixed pixels at
+  /// the silhouette's edge (stereo and time-of-flight blend foreground and
+  /// background there) and returns just in front of the mesh (calibration
+  /// and noise). Only points inside the spheres are taken: the controller
+  /// treats that volume as the robot anyway, and an obstacle touching the
+  /// robot keeps every return outside it. 0 turns it off.
+  int edge_margin_px = 6;
+  double edge_front_m = 0.05;
 };
 
 /// One frame after the self-filter.
@@ -66,6 +78,7 @@ struct LabelledFrame {
   std::vector<Eigen::Vector3f> obstacle_points_W;
   std::vector<int> obstacle_rays;
   int num_robot_rays_cast = 0;  ///< Rays traced against the robot.
+  int num_edge_rays = 0;        ///< Returns labelled robot by the edge test.
 
   int Count(PixelLabel label) const;
 };
@@ -77,7 +90,8 @@ class SelfFilter {
   SelfFilter(const robot::Model& model, const SensorRig& rig, const SelfFilterOptions& options = {});
 
   /// Labels `frame` of sensor frame.sensor at pose X_WS. `robot` must be at
-  /// the frame's configuration, with `data` its forward kinematics. Reuses
+  /// the frame's configuration, with `data` its forward kinematics (link
+  /// poses: the edge test places the sphere model with them). Reuses
   /// out's storage. Thread-safe: frames of different sensors can be filtered
   /// concurrently; each frame's tiles run in parallel on TBB.
   /// @throws InputError when the frame's size does not match its sensor.
@@ -93,6 +107,9 @@ class SelfFilter {
                                        const robot::Data& data) const;
 
  private:
+  // The edge test, after the rays are traced.
+  void LabelEdges(const Sensor& sensor, const DepthFrame& frame, const robot::Data& data, LabelledFrame& out) const;
+
   const robot::Model& model_;
   const SensorRig& rig_;
   SelfFilterOptions options_;

@@ -70,6 +70,17 @@ std::string Fixed(double value, int digits) {
   return out.str();
 }
 
+// A number in plain decimal notation, trailing zeros dropped: "5e-05" is a
+// string to YAML 1.1 readers (PyYAML), "0.00005" a number to all.
+std::string Decimal(double value, int digits) {
+  std::string text = Fixed(value, digits);
+  if (text.find('.') != std::string::npos) {
+    text.erase(text.find_last_not_of('0') + 1);
+    if (text.back() == '.') text.pop_back();
+  }
+  return text == "-0" ? "0" : text;
+}
+
 }  // namespace
 
 std::vector<LinkSphereReport> MeasureModelCoverage(const Model& model, double tolerance_m, int samples) {
@@ -200,7 +211,7 @@ void WriteRobotYaml(const RobotInit& init, const RobotInitOptions& options, cons
   out << YAML::Key << "home" << YAML::Comment("zero, clamped into the limits") << YAML::Value
       << YAML::BeginMap;
   for (int d = 0; d < model.num_dofs(); ++d) {
-    out << YAML::Key << model.dofs[d].name << YAML::Value << model.home[d];
+    out << YAML::Key << model.dofs[d].name << YAML::Value << Decimal(model.home[d], 9);
   }
   out << YAML::EndMap;
 
@@ -213,8 +224,8 @@ void WriteRobotYaml(const RobotInit& init, const RobotInitOptions& options, cons
   for (int d = 0; d < model.num_dofs(); ++d) {
     const Dof& dof = model.dofs[d];
     out << YAML::Key << dof.name << YAML::Value << YAML::Flow << YAML::BeginMap;
-    out << YAML::Key << "velocity" << YAML::Value << dof.v_max;
-    out << YAML::Key << "acceleration" << YAML::Value << dof.a_max;
+    out << YAML::Key << "velocity" << YAML::Value << Decimal(dof.v_max, 9);
+    out << YAML::Key << "acceleration" << YAML::Value << Decimal(dof.a_max, 9);
     out << YAML::EndMap;
     if (init.velocity_assumed[d]) {
       const bool base = model.links[dof.link].is_virtual || dof.name == "base_yaw";
@@ -241,8 +252,8 @@ void WriteRobotYaml(const RobotInit& init, const RobotInitOptions& options, cons
     for (const Sphere& s : model.spheres) {
       if (s.link != report.link) continue;
       out << YAML::Flow << YAML::BeginMap << YAML::Key << "centre" << YAML::Value << YAML::Flow
-          << YAML::BeginSeq << s.p_LC.x() << s.p_LC.y() << s.p_LC.z() << YAML::EndSeq << YAML::Key << "radius"
-          << YAML::Value << s.radius << YAML::EndMap;
+          << YAML::BeginSeq << Decimal(s.p_LC.x(), 5) << Decimal(s.p_LC.y(), 5) << Decimal(s.p_LC.z(), 5)
+          << YAML::EndSeq << YAML::Key << "radius" << YAML::Value << Decimal(s.radius, 5) << YAML::EndMap;
     }
     out << YAML::EndSeq;
   }

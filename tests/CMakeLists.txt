@@ -39,6 +39,7 @@ target_link_libraries(vigil_test_bag_writer PRIVATE RosbagStorage::RosbagStorage
 
 vigil_add_test(perception_test
   SOURCES
+    perception/frame_sync_test.cc
     perception/joint_track_test.cc
     perception/recording_test.cc
     perception/self_filter_test.cc
@@ -84,7 +85,7 @@ vigil_add_test(bench_test
 
 vigil_add_test(apps_test
   SOURCES apps/cli_test.cc
-  LIBS vigil::robot nlohmann_json::nlohmann_json)
+  LIBS vigil::robot nlohmann_json::nlohmann_json opencv_imgcodecs opencv_core)
 target_compile_definitions(apps_test PRIVATE VIGIL_BINARY="$<TARGET_FILE:vigil>")
 add_dependencies(apps_test vigil)
 

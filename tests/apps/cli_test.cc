@@ -11,6 +11,8 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "robot/kinematics.h"
 #include "robot/loader.h"
@@ -431,6 +433,130 @@ TEST_F(CliTest, BadArgumentsGiveOneLine) {
   ExpectOneLineError("robot fk --ee iiwa_link_7", {"--ee", "only with --urdf"});
   ExpectOneLineError("robot fk --base omni", {"--base", "only with --urdf"});
   ExpectOneLineError("robot fk --urdf x.urdf", {"--ee", "required with --urdf"});
+}
+
+// ---------------------------------------------------------------------------
+// vigil filter on real frames: a KUKA LBR Med 7 seen by a ZED2i stereo
+// camera, scored against SAM2 robot masks (data/real/lbr_med7_zed2i; its
+// check.py computes the same numbers, independently, in numpy).
+
+const std::string kMed7 = VIGIL_DATA_DIR "/real/lbr_med7_zed2i";
+const std::string kMed7Robot = VIGIL_DATA_DIR "/robots/lbr_med7/lbr_med7.yaml";
+
+struct MaskScore {
+  long mask = 0, hit = 0, other = 0, false_robot = 0;
+  double recall() const { return static_cast<double>(hit) / mask; }
+  double false_robot_rate() const { return static_cast<double>(false_robot) / other; }
+};
+
+// check.py's rule: over pixels with valid depth (0.3 to 6 m), robot and
+// robot-shadow labels against the mask.
+MaskScore ScoreMed7(const std::filesystem::path& out) {
+  MaskScore score;
+  for (int i = 0; i < 5; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.png", i);
+    const cv::Mat depth = cv::imread(kMed7 + "/recording/camera/" + name, cv::IMREAD_UNCHANGED);
+    const cv::Mat mask = cv::imread(kMed7 + "/truth/mask_" + std::to_string(i) + ".png", cv::IMREAD_GRAYSCALE);
+    const cv::Mat labels = cv::imread((out / "labels/camera" / name).string(), cv::IMREAD_UNCHANGED);
+    EXPECT_FALSE(depth.empty() || mask.empty() || labels.empty()) << name;
+    if (depth.empty() || mask.empty() || labels.empty()) return score;
+    EXPECT_EQ(labels.type(), CV_8UC1);
+    for (int v = 0; v < depth.rows; ++v) {
+      for (int u = 0; u < depth.cols; ++u) {
+        const double d = 0.001 * depth.at<std::uint16_t>(v, u);
+        if (d < 0.3 || d > 6.0) continue;
+        const int label = labels.at<std::uint8_t>(v, u);
+        const bool robot = label == 2 || label == 3;
+        if (mask.at<std::uint8_t>(v, u) > 0) {
+          ++score.mask;
+          score.hit += robot;
+        } else {
+          ++score.other;
+          score.false_robot += robot;
+        }
+      }
+    }
+  }
+  return score;
+}
+
+// The issue's bar with the default settings: robot + robot-shadow recall
+// >= 0.95 of the SAM2 masks at a false-robot rate <= 0.5%, and no obstacle
+// return left inside the robot's own spheres. Measured: recall 0.995 at
+// 0.23%. Fails if the frames took the wrong joint state (interpolated
+// across the recording's one-reading-per-frame jumps, recall 0.88; or the
+// previous frame's, 0.35 in the issue), or without the edge test (474
+// returns a frame inside the spheres).
+TEST_F(CliTest, FilterOnRealMed7FramesMeetsTheMaskBar) {
+  const Output output = Run("filter " + kMed7 + "/recording --robot " + kMed7Robot + " --out " +
+                            (dir_ / "f").string());
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const MaskScore score = ScoreMed7(dir_ / "f");
+  EXPECT_GT(score.mask, 100000);
+  EXPECT_GE(score.recall(), 0.95) << score.hit << " of " << score.mask;
+  EXPECT_LE(score.false_robot_rate(), 0.005) << score.false_robot << " of " << score.other;
+  const json summary = json::parse(testing::ReadFile(dir_ / "f/summary.json"));
+  ASSERT_EQ(summary["frames"].size(), 5u);
+  for (const json& frame : summary["frames"]) {
+    EXPECT_EQ(frame["obstacle_returns_in_robot_spheres"], 0) << frame.dump();
+    const long rays = frame["labels"]["no_return"].get<long>() + frame["labels"]["obstacle"].get<long>() +
+                      frame["labels"]["robot"].get<long>() + frame["labels"]["robot_shadow"].get<long>() +
+                      frame["labels"]["blocked"].get<long>();
+    EXPECT_EQ(rays, 960 * 540);
+  }
+  // The one-reading-per-frame joint states jump further than the arm moves
+  // in 0.1 s: reported, and each frame took its nearer reading.
+  EXPECT_EQ(summary["frames_across_joint_jumps"], 4);
+  // Filtered depth: robot and shadow pixels cleared, obstacle pixels kept
+  // to the millimetre.
+  const cv::Mat raw = cv::imread(kMed7 + "/recording/camera/000000.png", cv::IMREAD_UNCHANGED);
+  const cv::Mat filtered = cv::imread((dir_ / "f/depth/camera/000000.png").string(), cv::IMREAD_UNCHANGED);
+  const cv::Mat labels = cv::imread((dir_ / "f/labels/camera/000000.png").string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(filtered.type(), CV_16UC1);
+  long cleared = 0, kept = 0;
+  for (int v = 0; v < raw.rows; ++v) {
+    for (int u = 0; u < raw.cols; ++u) {
+      const int label = labels.at<std::uint8_t>(v, u);
+      const int f = filtered.at<std::uint16_t>(v, u), r = raw.at<std::uint16_t>(v, u);
+      if (label == 2 || label == 3) {
+        cleared += f == 0;
+        EXPECT_EQ(f, 0);
+      } else if (label == 1) {
+        kept += f == r;
+      }
+    }
+  }
+  EXPECT_GT(cleared, 10000);
+  EXPECT_EQ(kept, summary["frames"][0]["labels"]["obstacle"].get<long>());
+  EXPECT_TRUE(std::filesystem::exists(dir_ / "f/obstacles/camera/000004.pcd"));
+}
+
+// The same frames with joint states stamped exactly at the frames' stamps
+// (joints.csv rewritten): each frame is filtered at its own stamp's joint
+// state. Fails if a frame were placed with the joint states read before it
+// on a tie (the previous frame's pose: the issue's recall of 0.35).
+TEST_F(CliTest, FilterWithJointStatesAtTheFramesStamps) {
+  const std::filesystem::path rec = dir_ / "rec";
+  std::filesystem::copy(kMed7 + "/recording", rec, std::filesystem::copy_options::recursive);
+  std::filesystem::permissions(rec, std::filesystem::perms::owner_all, std::filesystem::perm_options::add);
+  std::string joints = testing::ReadFile(kMed7 + "/recording/joints.csv");
+  for (const auto& [from, to] : {std::pair{"\n0.09,", "\n0.10,"}, {"\n0.19,", "\n0.20,"}, {"\n0.29,", "\n0.30,"},
+                                 {"\n0.39,", "\n0.40,"}, {"\n0.49,", "\n0.50,"}}) {
+    const size_t at = joints.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    joints.replace(at, std::string(from).size(), to);
+  }
+  std::filesystem::remove(rec / "joints.csv");
+  dir_.Write("rec/joints.csv", joints);
+  const Output output = Run("filter " + rec.string() + " --robot " + kMed7Robot + " --out " + (dir_ / "f").string());
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const MaskScore score = ScoreMed7(dir_ / "f");
+  EXPECT_GE(score.recall(), 0.95) << score.hit << " of " << score.mask;
+  EXPECT_LE(score.false_robot_rate(), 0.005);
+  const json summary = json::parse(testing::ReadFile(dir_ / "f/summary.json"));
+  EXPECT_EQ(summary["frames_across_joint_jumps"], 0);  // every frame on its own stamp
+  EXPECT_EQ(summary["frames_with_held_joint_state"], 0);
 }
 
 }  // namespace

@@ -22,19 +22,43 @@ TEST(JointTrackTest, InterpolatesAtTheStamp) {
   EXPECT_FALSE(track.At(0.0).has_value());
   EXPECT_FALSE(track.Nearest(0.0).has_value());
   ASSERT_TRUE(track.Add(1.0, q0));
-  ASSERT_TRUE(track.Add(1.1, q1));
-  const Eigen::VectorXd mid = *track.At(1.025);
+  ASSERT_TRUE(track.Add(3.0, q1));  // 1 m of base in 2 s: within its 1 m/s
+  bool jump = true;
+  const Eigen::VectorXd mid = *track.At(1.5, &jump);
+  EXPECT_FALSE(jump);
   EXPECT_NEAR(mid[0], 0.25, 1e-12);
   EXPECT_NEAR(mid[3], 0.125, 1e-12);
   EXPECT_NEAR(mid[2], 3.0 + 0.25 * (2 * M_PI - 6.0), 1e-12);
-  EXPECT_EQ(*track.At(1.1), q1);  // equal stamps: that joint state
+  EXPECT_EQ(*track.At(3.0), q1);  // equal stamps: that joint state
   EXPECT_EQ(*track.At(1.0), q0);
-  EXPECT_FALSE(track.At(1.2).has_value());  // after the newest: wait for the next
+  EXPECT_FALSE(track.At(3.2).has_value());  // after the newest: wait for the next
   EXPECT_FALSE(track.At(0.9).has_value());  // before the oldest
   EXPECT_EQ(*track.Nearest(0.9), q0);       // ... whose nearest is the oldest,
-  EXPECT_EQ(*track.Nearest(1.2), q1);       // after the newest the newest
-  EXPECT_FALSE(track.Add(1.05, q0));        // time going back: refused
-  EXPECT_EQ(track.Latest()->first, 1.1);
+  EXPECT_EQ(*track.Nearest(3.2), q1);       // after the newest the newest
+  EXPECT_FALSE(track.Add(2.05, q0));        // time going back: refused
+  EXPECT_EQ(track.Latest()->first, 3.0);
+}
+
+// Two joint states further apart than the robot can move in their interval
+// (a sparse stream, as the real Med7 recording's one reading per frame) are
+// not interpolated: the nearer one holds. Fails if they were (the
+// self-filter then places the arm up to half a jump away from both).
+TEST(JointTrackTest, AJumpIsNotInterpolated) {
+  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT);
+  JointTrack track(model);
+  Eigen::VectorXd q0 = model.home, q1 = model.home;
+  q1[4] += 0.5;  // iiwa_joint_2: 0.5 rad in 0.1 s, 3.4 x its 1.48 rad/s
+  ASSERT_TRUE(track.Add(1.0, q0));
+  ASSERT_TRUE(track.Add(1.1, q1));
+  bool jump = false;
+  EXPECT_EQ(*track.At(1.02, &jump), q0);
+  EXPECT_TRUE(jump);
+  EXPECT_EQ(*track.At(1.07, &jump), q1);
+  EXPECT_TRUE(jump);
+  // Within 1.5 x the limit it is motion: interpolated.
+  ASSERT_TRUE(track.Add(1.5, q0));  // 0.5 rad in 0.4 s: 1.25 rad/s
+  EXPECT_NEAR((*track.At(1.3, &jump))[4], model.home[4] + 0.25, 1e-12);
+  EXPECT_FALSE(jump);
 }
 
 }  // namespace

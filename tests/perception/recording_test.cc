@@ -417,6 +417,27 @@ TEST_F(FolderTest, ReadsFramesScansAndJointsInTimeOrder) {
   EXPECT_EQ(stats.joint_states.skipped.at("non-finite joint value"), 1);
 }
 
+// Frames and joint states that share stamps: the joint state comes first,
+// so that it applies to the frames of its stamp (README, recording rule).
+// Fails if the merge took the frame streams first on a tie.
+TEST_F(FolderTest, OnEqualStampsTheJointStateComesFirst) {
+  WriteFolder("0.0,1,1,1,1,1\n0.1,1,1,1,1,1\n");
+  dir_.Write("rec/joints.csv", "stamp_s,iiwa_joint_1\n0.0,0.1\n0.1,0.2\n");
+  const auto reader = OpenRecording(dir_ / "rec", nullptr);
+  RecordedMessage m;
+  double joints_at = -1;  // the stamp of the latest joint state read
+  int frames_checked = 0;
+  while (reader->Next(m)) {
+    if (m.kind == RecordedMessage::Kind::kJointState) {
+      joints_at = m.joints.stamp_s;
+    } else if (m.frame.stamp_s <= 0.1) {
+      EXPECT_EQ(joints_at, m.frame.stamp_s) << "a frame at " << m.frame.stamp_s << " before its joint state";
+      ++frames_checked;
+    }
+  }
+  EXPECT_EQ(frames_checked, 4);  // camera and laser at 0.0 and 0.1
+}
+
 TEST_F(FolderTest, ManifestProblemsAreInputErrors) {
   WriteFolder("0.0,1,1,1,1,1\n", "  ghost: ghost.csv\n");
   VIGIL_EXPECT_THROWS_MESSAGE(OpenRecording(dir_ / "rec", nullptr), InputError, "manifest.yaml:",

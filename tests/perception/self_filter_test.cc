@@ -50,7 +50,14 @@ class SelfFilterTest : public ::testing::Test {
 // obstacle pixels labelled robot. A pixel counts when the sensor returned
 // a value (a dropout cannot be labelled anything but no-return).
 TEST_F(SelfFilterTest, LabelsMatchGroundTruthOnNoisyFrames) {
-  const SelfFilter filter(*model_, *rig_);
+  // The ray labels on their own; with the edge test (below) the same frames
+  // give up to 0.5% of obstacle returns as robot, all inside the spheres.
+  SelfFilterOptions rays_only;
+  rays_only.edge_margin_px = 0;
+  const SelfFilter filter(*model_, *rig_, rays_only);
+  const SelfFilter with_edges(*model_, *rig_);
+  long obstacle_as_robot_with_edges = 0;
+  LabelledFrame edges;
   std::mt19937_64 rng(21);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
   long robot_pixels = 0, robot_as_robot = 0, obstacle_pixels = 0, obstacle_as_robot = 0;
@@ -68,6 +75,7 @@ TEST_F(SelfFilterTest, LabelsMatchGroundTruthOnNoisyFrames) {
       const Eigen::Isometry3d X_WS = SensorPose(rig_->sensors[s], data_);
       const SimulatedFrame sim = SimulateFrame(*rig_, s, X_WS, scene_, robot_, t, trial);
       filter.Apply(sim.frame, X_WS, robot_, data_, out);
+      with_edges.Apply(sim.frame, X_WS, robot_, data_, edges);
       ++frames;
       for (int i = 0; i < sim.frame.num_rays(); ++i) {
         if (!rig_->sensors[s].IsReturn(sim.frame.values[i])) continue;
@@ -78,6 +86,7 @@ TEST_F(SelfFilterTest, LabelsMatchGroundTruthOnNoisyFrames) {
         } else if (sim.truth[i] >= 0) {
           ++obstacle_pixels;
           obstacle_as_robot += labelled_robot;
+          obstacle_as_robot_with_edges += edges.labels[i] == PixelLabel::kRobot;
         }
       }
     }
@@ -89,6 +98,8 @@ TEST_F(SelfFilterTest, LabelsMatchGroundTruthOnNoisyFrames) {
       << robot_as_robot << " of " << robot_pixels;
   EXPECT_LT(static_cast<double>(obstacle_as_robot) / obstacle_pixels, 0.001)
       << obstacle_as_robot << " of " << obstacle_pixels;
+  EXPECT_LT(static_cast<double>(obstacle_as_robot_with_edges) / obstacle_pixels, 0.005)
+      << obstacle_as_robot_with_edges << " of " << obstacle_pixels;
 }
 
 // Culling must never drop a ray that meets the robot.
@@ -123,7 +134,9 @@ TEST_F(SelfFilterTest, RobotTilesCoverEveryRobotRay) {
 }
 
 TEST_F(SelfFilterTest, ReturnsBehindTheRobotAreRobotShadow) {
-  const SelfFilter filter(*model_, *rig_);
+  SelfFilterOptions rays_only;  // the shadow rule alone (the edge test would
+  rays_only.edge_margin_px = 0;  // take background returns inside the spheres)
+  const SelfFilter filter(*model_, *rig_, rays_only);
   SetState(model_->home, 0.0);
   const int s = 0;
   const Eigen::Isometry3d X_WS = SensorPose(rig_->sensors[s], data_);
@@ -149,6 +162,151 @@ TEST_F(SelfFilterTest, ReturnsBehindTheRobotAreRobotShadow) {
   }
   EXPECT_EQ(shadow, moved);
   EXPECT_EQ(out.Count(PixelLabel::kRobot), 0);
+}
+
+// The robot's sphere model at data_: is p inside it?
+bool InsideSpheres(const robot::Model& model, const robot::Data& data, const Eigen::Vector3f& p) {
+  for (const robot::Sphere& s : model.spheres) {
+    const Eigen::Vector3d c = data.p_WL[s.link] + data.R_WL[s.link] * s.p_LC;
+    if ((p.cast<double>() - c).norm() < s.radius) return true;
+  }
+  return false;
+}
+
+Eigen::Vector3f ReturnPoint(const Sensor& sensor, const Eigen::Isometry3d& X_WS, int i, float value) {
+  return (X_WS * (value * sensor.RayDirection(i))).cast<float>();
+}
+
+// Real edges: mixed pixels (a blend of the robot's depth and the background
+// behind it, as stereo and time-of-flight cameras give at a silhouette's
+// edge) are robot where they lie inside the sphere model; every other
+// label is as without the edge test. Fails if the edge test is off (the
+// mixed returns stay obstacles inside the robot's spheres), if it ignored
+// the sphere model (returns outside it would change), or if it reached
+// further than edge_margin_px.
+TEST_F(SelfFilterTest, MixedEdgePixelsInsideTheSpheresAreRobot) {
+  SetState(model_->home, 0.0);
+  const int s = 0;
+  const Sensor& sensor = rig_->sensors[s];
+  const Eigen::Isometry3d X_WS = SensorPose(sensor, data_);
+  SimulationOptions noiseless;
+  noiseless.noise = false;
+  SimulatedFrame sim = SimulateFrame(*rig_, s, X_WS, scene_, robot_, 0.0, 0, noiseless);
+  const int w = sim.frame.width, h = sim.frame.height;
+  // Background pixels within 2 px of a robot pixel take the mean of their
+  // depth and that robot pixel's.
+  int mixed = 0;
+  std::vector<float> values = sim.frame.values;
+  std::vector<bool> is_mixed(values.size(), false);
+  for (int v = 2; v < h - 2; ++v) {
+    for (int u = 2; u < w - 2; ++u) {
+      const int i = v * w + u;
+      if (sim.truth[i] == kTruthRobot || !sensor.IsReturn(sim.frame.values[i])) continue;
+      for (int dv = -2; dv <= 2; ++dv) {
+        for (int du = -2; du <= 2; ++du) {
+          const int j = (v + dv) * w + u + du;
+          if (values[i] != sim.frame.values[i] || sim.truth[j] != kTruthRobot) continue;
+          if (!sensor.IsReturn(sim.frame.values[j]) || sim.frame.values[j] >= sim.frame.values[i]) continue;
+          values[i] = 0.5f * (sim.frame.values[i] + sim.frame.values[j]);
+          is_mixed[i] = true;
+          ++mixed;
+        }
+      }
+    }
+  }
+  sim.frame.values = values;
+  ASSERT_GT(mixed, 300);
+  SelfFilterOptions off;
+  off.edge_margin_px = 0;
+  LabelledFrame without, with;
+  SelfFilter(*model_, *rig_, off).Apply(sim.frame, X_WS, robot_, data_, without);
+  const SelfFilter filter(*model_, *rig_);
+  filter.Apply(sim.frame, X_WS, robot_, data_, with);
+  int inside_without = 0, inside_with = 0, changed = 0;
+  for (int i = 0; i < sim.frame.num_rays(); ++i) {
+    const bool inside = sensor.IsReturn(values[i]) && InsideSpheres(*model_, data_, ReturnPoint(sensor, X_WS, i, values[i]));
+    inside_without += is_mixed[i] && inside && without.labels[i] == PixelLabel::kObstacle;
+    inside_with += is_mixed[i] && inside && with.labels[i] == PixelLabel::kObstacle;
+    if (with.labels[i] != without.labels[i]) {
+      ++changed;
+      EXPECT_TRUE(inside) << "ray " << i << " changed outside the sphere model";
+      EXPECT_EQ(with.labels[i], PixelLabel::kRobot);
+    }
+  }
+  EXPECT_GT(inside_without, 100);  // the case is real: mixed returns inside the spheres
+  EXPECT_EQ(inside_with, 0);       // ... all taken for the robot
+  EXPECT_EQ(changed, with.num_edge_rays);
+}
+
+// A box standing against the arm, beside it as the camera sees it, is still
+// seen: the edge test takes none of its returns outside the sphere model,
+// and most of it stays obstacle. Fails if the edge test ignored the sphere
+// model (the box's first edge_margin_px columns would be taken for the
+// robot), or if it were off (none of the box's returns inside the spheres
+// taken). (Dropping the edge_front_m bound passes: nothing here is in front.)
+TEST_F(SelfFilterTest, ABoxTouchingTheArmIsStillSeen) {
+  robot::ForwardKinematics(*model_, data_, model_->home);
+  const int s = 0;
+  const Sensor& sensor = rig_->sensors[s];
+  const Eigen::Isometry3d X_WS = SensorPose(sensor, data_);
+  // Beside iiwa_link_4, across the camera's view: the box's face touches
+  // the link's outermost mesh point in that direction.
+  const int link = model_->FindLink("iiwa_link_4");
+  ASSERT_GE(link, 0);
+  ASSERT_FALSE(model_->links[link].meshes.empty());
+  const Eigen::Vector3d view = (data_.p_WL[link] - X_WS.translation()).normalized();
+  const Eigen::Vector3d side = view.cross(Eigen::Vector3d::UnitZ()).normalized();
+  // The side of the link the camera sees the box on (the other may be
+  // hidden behind the arm or out of view).
+  int box_pixels = 0, box_obstacle = 0, outside_not_obstacle = 0, edge_rays = 0;
+  for (const double sign : {1.0, -1.0}) {
+    World world = *world_;
+    WorldObject box;
+    box.name = "box_against_the_arm";
+    box.kind = WorldObject::Kind::kBox;
+    box.size = Eigen::Vector3d(0.2, 0.2, 0.2);
+    const Eigen::Vector3d n = sign * side;
+    double reach = -1e9;
+    for (const robot::CollisionMesh& mesh : model_->links[link].meshes) {
+      for (int k = 0; k < mesh.vertices_L.cols(); ++k) {
+        const Eigen::Vector3d p = data_.p_WL[link] + data_.R_WL[link] * mesh.vertices_L.col(k).cast<double>();
+        reach = std::max(reach, n.dot(p - data_.p_WL[link]));
+      }
+    }
+    box.X_WO.linear() =
+        (Eigen::Matrix3d() << n, Eigen::Vector3d::UnitZ().cross(n), Eigen::Vector3d::UnitZ()).finished();
+    box.X_WO.translation() = data_.p_WL[link] + (reach + 0.1) * n;
+    world.objects.push_back(box);
+    const int box_index = static_cast<int>(world.objects.size()) - 1;
+    WorldScene scene(device_, world);
+    SetState(model_->home, 0.0);
+    SimulationOptions noiseless;
+    noiseless.noise = false;
+    const SimulatedFrame sim = SimulateFrame(*rig_, s, X_WS, scene, robot_, 0.0, 0, noiseless);
+    LabelledFrame out, rays_only;
+    SelfFilter(*model_, *rig_).Apply(sim.frame, X_WS, robot_, data_, out);
+    SelfFilterOptions off;
+    off.edge_margin_px = 0;
+    SelfFilter(*model_, *rig_, off).Apply(sim.frame, X_WS, robot_, data_, rays_only);
+    int pixels = 0, obstacle = 0, outside = 0;
+    for (int i = 0; i < sim.frame.num_rays(); ++i) {
+      if (sim.truth[i] != box_index || !sensor.IsReturn(sim.frame.values[i])) continue;
+      ++pixels;
+      obstacle += out.labels[i] == PixelLabel::kObstacle;
+      // (The ray rule takes the box's returns within the padding of the
+      // mesh where the mesh pokes out of this robot's spheres: not the
+      // edge test's doing.)
+      const bool inside = InsideSpheres(*model_, data_, ReturnPoint(sensor, X_WS, i, sim.frame.values[i]));
+      outside += !inside && rays_only.labels[i] == PixelLabel::kObstacle && out.labels[i] != PixelLabel::kObstacle;
+    }
+    if (pixels > box_pixels) {
+      box_pixels = pixels, box_obstacle = obstacle, outside_not_obstacle = outside, edge_rays = out.num_edge_rays;
+    }
+  }
+  ASSERT_GT(box_pixels, 1000);
+  EXPECT_EQ(outside_not_obstacle, 0);
+  EXPECT_GT(box_obstacle, 0.8 * box_pixels) << box_obstacle << " of " << box_pixels;
+  EXPECT_GT(edge_rays, 0);  // the box's returns inside the spheres were taken
 }
 
 TEST_F(SelfFilterTest, ObstaclePointsAreTheReturnsInTheWorldFrame) {
