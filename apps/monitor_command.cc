@@ -44,12 +44,44 @@ struct MonitorArgs {
   double resolution_m = 0.1;
   double close_range_s = 1.0;
   double max_joint_gap_s = 0.5;
+  int edge_margin_px = -1;  // <0: the self-filter's default
   bool every = false;
   // vigil replay: a report, and with a reference the controller in shadow mode.
   bool replay = false;
   std::string reference;
   std::string controller;
 };
+
+// Obstacle cells where the robot's own sphere model is: cells whose box a
+// sphere at `data` reaches. Each is an obstacle at distance zero from the
+// robot: what the self-filter left of the robot itself, unless something
+// real touches it.
+long ObstacleCellsInRobotSpheres(const fusion::ObstacleMap& map, const robot::Model& model, const robot::Data& data) {
+  const kernels::VoxelGrid& grid = map.grid;
+  std::vector<std::int64_t> cells;
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    const Eigen::Vector3d c = data.p_WS.col(s);
+    const double r = model.spheres[s].radius;
+    std::array<int, 3> lo, hi;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::max(0, grid.Coordinate(c[a] - r, a));
+      hi[a] = std::min(grid.dims[a] - 1, grid.Coordinate(c[a] + r, a));
+    }
+    for (int k = lo[2]; k <= hi[2]; ++k) {
+      for (int j = lo[1]; j <= hi[1]; ++j) {
+        for (int i = lo[0]; i <= hi[0]; ++i) {
+          const std::int64_t index = grid.Index(i, j, k);
+          if (map.states[index] != fusion::CellState::kObstacle) continue;
+          const Eigen::Vector3d box_lo = grid.origin_W + grid.resolution_m * Eigen::Vector3d(i, j, k);
+          const Eigen::Vector3d nearest = c.cwiseMax(box_lo).cwiseMin(box_lo + Eigen::Vector3d::Constant(grid.resolution_m));
+          if ((nearest - c).norm() < r) cells.push_back(index);
+        }
+      }
+    }
+  }
+  std::sort(cells.begin(), cells.end());
+  return static_cast<long>(std::unique(cells.begin(), cells.end()) - cells.begin());
+}
 
 ordered_json Stats(std::vector<double> values) {
   const bench::Result r = bench::Summarise("", "", values);
@@ -79,13 +111,17 @@ void RunMonitor(const MonitorArgs& args) {
   fusion::MonitorOptions monitor_options;
   monitor_options.resolution_m = args.resolution_m;
   monitor_options.fusion.close_range_s = args.close_range_s;
+  if (args.edge_margin_px >= 0) {
+    monitor_options.self_filter.edge_margin_px =
+        static_cast<int>(RequireInRange(args.edge_margin_px, 0, 50, "--edge-margin"));
+  }
   fusion::Monitor monitor(model, rig, robot, monitor_options);
 
   std::vector<perception::DepthFrame> frames(rig.sensors.size());
   fusion::MonitorResult result;
   perception::RecordedMessage message;
   long steps = 0;
-  std::vector<double> obstacle_cells, free_cells, closest;
+  std::vector<double> obstacle_cells, free_cells, closest, cells_in_spheres;
   std::map<std::string, std::vector<double>> timings;
   // Shadow mode: the controller sees every step but commands nothing.
   std::unique_ptr<control::Controller> controller;
@@ -115,13 +151,14 @@ void RunMonitor(const MonitorArgs& args) {
     ++steps;
     obstacle_cells.push_back(static_cast<double>(result.map.Count(fusion::CellState::kObstacle)));
     free_cells.push_back(static_cast<double>(result.map.Count(fusion::CellState::kFree)));
+    robot::ForwardKinematics(model, data, q);
+    robot::ComputeSphereCentres(model, data);
+    cells_in_spheres.push_back(static_cast<double>(ObstacleCellsInRobotSpheres(result.map, model, data)));
     double nearest = std::numeric_limits<double>::infinity();
     for (const fusion::SpherePair& p : result.pairs) nearest = std::min(nearest, p.distance_m);
     if (std::isfinite(nearest)) closest.push_back(nearest);
     for (const auto& [stage, ms] : result.timings.Named()) timings[stage].push_back(ms);
     if (args.replay) {
-      robot::ForwardKinematics(model, data, q);
-      robot::ComputeSphereCentres(model, data);
       if (!have_y0) {
         y0 = robot::EndEffectorPoseVector(model, data);
         t0 = now;
@@ -185,6 +222,7 @@ void RunMonitor(const MonitorArgs& args) {
   summary["obstacle_cells"] = Stats(obstacle_cells);
   summary["obstacle_cells"]["last"] = obstacle_cells.back();
   summary["free_cells"] = Stats(free_cells);
+  summary["obstacle_cells_in_robot_spheres"] = Stats(cells_in_spheres);
   if (!closest.empty()) summary["min_sphere_distance_m"] = *std::min_element(closest.begin(), closest.end());
   summary["timings_ms"] = ordered_json::object();
   for (const auto& [stage, unused] : result.timings.Named()) summary["timings_ms"][stage] = Stats(timings[stage]);
@@ -218,6 +256,8 @@ void RegisterMonitorCommand(CLI::App& app) {
   monitor->add_option("--max-joint-gap", args->max_joint_gap_s,
                       "Frames with no joint state within this time of their stamp are not used [s] (default 0.5)");
   monitor->add_flag("--every", args->every, "Write an octree for every frame set, not only the last");
+  monitor->add_option("--edge-margin", args->edge_margin_px,
+                      "Self-filter edge test reach in depth-camera pixels; 0 turns it off (default 6)");
   monitor->callback([args] { RunMonitor(*args); });
 
   auto replay_args = std::make_shared<MonitorArgs>();

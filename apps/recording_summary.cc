@@ -116,11 +116,26 @@ void SummariseRecording(const perception::RecordingReader& reader, const robot::
   // around their stamp (the rest: interpolated at their stamps).
   summary["frames_with_held_joint_state"] = sync.held_frames();
   summary["frames_across_joint_jumps"] = sync.jump_frames();
+  summary["frames_with_a_stale_joint"] = sync.stale_joint_frames();
+  if (sync.stale_joint_frames() > 0) {
+    faults.push_back(std::to_string(sync.stale_joint_frames()) + " frame(s) not used: some joint's last state was over " +
+                     FormatNumber(max_joint_gap_s) + " s older than the frame (a joint-state driver stopped?)");
+  }
+  if (sync.out_of_order_joint_states() > 0) {
+    faults.push_back(std::to_string(sync.out_of_order_joint_states()) +
+                     " joint state(s) skipped: older than one already taken");
+  }
+  for (const auto& [name, moved] : sync.held_motion()) {
+    if (moved > 0.01) {
+      faults.push_back("joint '" + name + "' is held by the robot model, but moves in the recording (by up to " +
+                       FormatNumber(moved) + "): the model is wrong there (give it in extra_dofs, or its home)");
+    }
+  }
   if (sync.jump_frames() > 0) {
     faults.push_back(std::to_string(sync.jump_frames()) +
                      " frame(s) lie between joint states further apart than the robot can move in their "
                      "interval (over " + FormatNumber(perception::JointTrack::kJumpSlack) +
-                     " x the velocity limits): each took the nearer joint state in time");
+                     " x the velocity limits): the joints that jumped took the nearer sample");
   }
   if (!stats.damage.empty()) summary["recording_damage"] = stats.damage;
   summary["unknown_joint_names"] = sync.unknown_joints();

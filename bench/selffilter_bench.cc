@@ -33,8 +33,20 @@ Report RunSelfFilterBench(const SelfFilterBenchOptions& options) {
       filter.Apply(frames[s], poses[s], robot_scene, data, labelled[s]);
     });
   }));
-  long cast = 0;
-  for (const auto& l : labelled) cast += l.num_robot_rays_cast;
+  long cast = 0, edge = 0;
+  for (const auto& l : labelled) cast += l.num_robot_rays_cast, edge += l.num_edge_rays;
+
+  // The edge test's cost (SelfFilterOptions::edge_margin_px): the same
+  // frames with it off, interleaved in time with the default above.
+  perception::SelfFilterOptions rays_only;
+  rays_only.edge_margin_px = 0;
+  const perception::SelfFilter filter_rays_only(model, rig, rays_only);
+  report.results.push_back(TimeEach("selffilter_frame_set_without_edge_test", "ms", warmup, n, [&](int) {
+    tbb::parallel_for(0, num_sensors, [&](int s) {
+      filter_rays_only.Apply(frames[s], poses[s], robot_scene, data, labelled[s]);
+    });
+  }));
+  report.AddRatio("selffilter_frame_set", "selffilter_frame_set_without_edge_test");
 
   report.results.push_back(TimeEach("robot_scene_update", "ms", warmup, n, [&](int) {
     robot_scene.Update(data);
@@ -70,6 +82,7 @@ Report RunSelfFilterBench(const SelfFilterBenchOptions& options) {
   const double raw_mrays = total_rays / (raw_ms * 1e3);
   report.metrics.push_back({"rays_per_frame_set", static_cast<double>(total_rays)});
   report.metrics.push_back({"robot_rays_cast_per_frame_set", static_cast<double>(cast)});
+  report.metrics.push_back({"edge_rays_per_frame_set", static_cast<double>(edge)});
   report.metrics.push_back({"selffilter_effective_mrays_per_s", total_rays / (filter_ms * 1e3)});
   report.metrics.push_back({"selffilter_cast_mrays_per_s", filter_cast_mrays});
   report.metrics.push_back({"raw_packet_mrays_per_s", raw_mrays});

@@ -1,6 +1,8 @@
 #include "perception/frame_sync.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <optional>
 #include <utility>
 
@@ -15,25 +17,44 @@ FrameSync::FrameSync(const robot::Model& model, bool has_joint_states, double ma
       max_pending_(max_pending),
       track_(model),
       q_joints_(model.home),
-      dof_seen_(model.num_dofs(), false) {}
+      dof_seen_(model.num_dofs(), false),
+      dof_stamp_(model.num_dofs(), -std::numeric_limits<double>::infinity()) {}
 
 void FrameSync::Add(RecordedMessage& message) {
   if (message.kind == RecordedMessage::Kind::kJointState) {
+    const double stamp = message.joints.stamp_s;
+    const auto latest = track_.Latest();
+    // (Readers deliver each stream in time order; several joint-state
+    // streams merged may not be: an older message must not overwrite newer
+    // values.)
+    if (!std::isfinite(stamp) || (latest && stamp < latest->first)) {
+      ++out_of_order_joint_states_;
+      Flush(false);
+      return;
+    }
     bool any = false;
     for (size_t i = 0; i < message.joints.names.size(); ++i) {
-      const int d = model_.FindDof(message.joints.names[i]);
-      if (d < 0 && model_.FindHeldJoint(message.joints.names[i]) >= 0) continue;  // held: ignored
+      const std::string& name = message.joints.names[i];
+      const int d = model_.FindDof(name);
       if (d < 0) {
-        ++unknown_joints_[message.joints.names[i]];
-      } else {
-        q_joints_[d] = message.joints.positions[i];
-        dof_seen_[d] = true;
-        any = true;
+        if (const int h = model_.FindHeldJoint(name); h >= 0) {
+          // Held: not moved, but a held joint that moves in the recording
+          // makes the model wrong there (reported).
+          double& moved = held_motion_[name];
+          moved = std::max(moved, std::abs(message.joints.positions[i] - model_.held_joints[h].value));
+        } else {
+          ++unknown_joints_[name];
+        }
+        continue;
       }
+      q_joints_[d] = message.joints.positions[i];
+      dof_seen_[d] = true;
+      dof_stamp_[d] = stamp;
+      any = true;
     }
     // A joint state that names none of the robot's joints places nothing
     // (a misspelt header would otherwise hold the robot at home).
-    if (any) track_.Add(message.joints.stamp_s, q_joints_);
+    if (any) track_.Add(stamp, q_joints_);
   } else {
     pending_.push_back(std::move(message.frame));
   }
@@ -47,13 +68,15 @@ void FrameSync::Flush(bool all) {
                    [](const DepthFrame& a, const DepthFrame& b) { return a.stamp_s < b.stamp_s; });
   while (!pending_.empty()) {
     const double stamp = pending_.front().stamp_s;
-    bool held = false;
+    // Until a joint state after its stamp arrives, a frame waits: more
+    // joint states of its own stamp (another driver's joints) may follow.
+    const auto latest = track_.Latest();
+    const bool may_change = !latest || stamp >= latest->first;
+    if (may_change && !all && pending_.size() <= max_pending_) break;
     bool jump = false;
+    bool held = false;
     std::optional<Eigen::VectorXd> q = track_.At(stamp, &jump);
     if (!q) {
-      const auto latest = track_.Latest();
-      const bool later = !latest || stamp > latest->first;  // a joint state may still come
-      if (later && !all && pending_.size() <= max_pending_) break;
       q = track_.Nearest(stamp);
       if (!q) q = model_.home;
       held = true;
@@ -64,6 +87,16 @@ void FrameSync::Flush(bool all) {
     // joint-state stream, no frame is placed: not at the home posture.)
     if (has_joint_states_ && track_.TimeToNearestSample(stamp) > max_joint_gap_s_) {
       ++unplaced_frames_[frame.sensor];
+      continue;
+    }
+    // Every joint a joint state has given must be that fresh too: a driver
+    // that stopped (the base's, a second arm's) would leave its joints at
+    // their last values while the others move on.
+    bool stale = false;
+    for (int d = 0; d < model_.num_dofs(); ++d) stale |= dof_seen_[d] && stamp - dof_stamp_[d] > max_joint_gap_s_;
+    if (stale) {
+      ++unplaced_frames_[frame.sensor];
+      ++stale_joint_frames_;
       continue;
     }
     held_frames_ += held;

@@ -3,16 +3,19 @@
 /// Pairs a recording's frames with the robot's joint state at their stamps:
 /// the one rule `vigil monitor`, `vigil replay` and `vigil filter` share.
 ///
-/// Frames wait for the joint state after their stamp and are delivered with
-/// the joint state interpolated there (JointTrack). On equal stamps the joint
-/// state applies to the frame, whichever of the two was read first: a frame
-/// is not delivered while no joint state at or after its stamp has arrived.
+/// Frames wait for a joint state after their stamp and are delivered with
+/// the joint state interpolated at their stamp (JointTrack). On equal stamps
+/// the joint state applies to the frame, whichever of the two was read
+/// first: a frame is not delivered until a joint state later than its stamp
+/// has arrived (joint states of its own stamp may come in several messages).
 /// Frames the joint states do not bracket (before the first or the oldest
 /// kept, after the last, or while more than `max_pending` wait) take the
 /// nearest one in time and are counted as held. A frame with no joint state
 /// within `max_joint_gap_s` of its stamp is not delivered at all, in a
 /// recording that has joint states: the robot may have moved since, and the
-/// self-filter would erase whatever stands where the robot was. Without a
+/// self-filter would erase whatever stands where the robot was; nor is one
+/// for which some joint's last value is older than that (a driver that
+/// stopped while the others go on). Without a
 /// joint-state stream the robot is at home. Between two joint states that
 /// imply motion beyond the velocity limits, the nearer one in time is used
 /// (counted): they do not describe a motion to interpolate along.
@@ -54,6 +57,14 @@ class FrameSync {
   const std::map<std::string, long>& unknown_joints() const { return unknown_joints_; }
   /// Per dof: whether any joint state gave it.
   const std::vector<bool>& dof_seen() const { return dof_seen_; }
+  /// Of the unplaced frames, those for which some joint's value was older
+  /// than max_joint_gap_s.
+  long stale_joint_frames() const { return stale_joint_frames_; }
+  /// Joint states older than one already taken (several streams merged).
+  long out_of_order_joint_states() const { return out_of_order_joint_states_; }
+  /// Per held joint named in the joint states: the largest difference
+  /// between a recorded value and the value the model holds it at.
+  const std::map<std::string, double>& held_motion() const { return held_motion_; }
 
  private:
   void Flush(bool all);
@@ -68,9 +79,13 @@ class FrameSync {
   Eigen::VectorXd q_joints_;
   long held_frames_ = 0;
   long jump_frames_ = 0;
+  long stale_joint_frames_ = 0;
+  long out_of_order_joint_states_ = 0;
+  std::map<std::string, double> held_motion_;
   std::map<int, long> unplaced_frames_;
   std::map<std::string, long> unknown_joints_;
   std::vector<bool> dof_seen_;
+  std::vector<double> dof_stamp_;  ///< Per dof: the stamp of its latest value.
 };
 
 }  // namespace vigil::perception

@@ -39,10 +39,12 @@ std::optional<Eigen::VectorXd> JointTrack::At(double t_s, bool* jump) const {
     const bool continuous = dof.type == robot::DofType::kRevolute && !std::isfinite(dof.q_min) && !std::isfinite(dof.q_max);
     if (continuous) delta = std::remainder(delta, 2 * std::numbers::pi);
     // Motion faster than the joint can move is no motion to interpolate
-    // along: the samples are each true at their stamps only.
-    if (std::abs(delta) > kJumpSlack * dof.v_max * (t1 - t0)) {
+    // along: each sample is true at its stamp only, and the nearer holds.
+    // Per joint (the others interpolate), and over a floor of sensor noise.
+    if (std::abs(delta) > kJumpSlack * dof.v_max * (t1 - t0) + kJumpFloor) {
       if (jump) *jump = true;
-      return a <= 0.5 ? q0 : q1;
+      q[d] = a <= 0.5 ? q0[d] : q0[d] + delta;
+      continue;
     }
     q[d] = q0[d] + a * delta;
   }

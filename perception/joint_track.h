@@ -27,14 +27,18 @@ class JointTrack {
 
   /// The joint state at t_s: interpolated between the samples around it,
   /// or the sample at t_s; nullopt when t_s lies after the newest sample
-  /// (wait for the next one) or before the oldest kept. Where the two
-  /// samples around t_s are further apart than any joint can move in their
-  /// interval (over kJumpSlack · v_max), the nearer one in time is returned
-  /// instead and *jump set: a sparse or jumping joint-state stream.
+  /// (wait for the next one) or before the oldest kept. A joint whose two
+  /// samples around t_s are further apart than it can move in their
+  /// interval (over kJumpSlack · v_max · Δt + kJumpFloor) takes the nearer
+  /// sample's value instead, and *jump is set: a sparse or jumping
+  /// joint-state stream. The other joints interpolate.
   std::optional<Eigen::VectorXd> At(double t_s, bool* jump = nullptr) const;
 
   /// The factor over the velocity limits beyond which two samples are a jump.
   static constexpr double kJumpSlack = 1.5;
+  /// Below this change [rad or m] two samples are never a jump (encoder
+  /// noise on a joint with a low velocity limit, stamps a nanosecond apart).
+  static constexpr double kJumpFloor = 0.005;
 
   /// The kept sample nearest in time to t_s (the oldest before it, the
   /// newest after it), for a frame the samples do not bracket; nullopt

@@ -81,11 +81,15 @@ std::vector<std::uint8_t> SelfFilter::RobotTiles(int s, const Eigen::Isometry3d&
       double u0, u1, v0, v1;
       if (!ProjectedInterval(c_S.x(), c_S.z(), r, cam.fx, cam.cx, u0, u1)) continue;
       if (!ProjectedInterval(c_S.y(), c_S.z(), r, cam.fy, cam.cy, v0, v1)) continue;
-      // Pixel u covers [u − ½, u + ½).
-      const int pu0 = static_cast<int>(std::floor(std::max(u0 + 0.5, 0.0)));
-      const int pu1 = static_cast<int>(std::floor(std::min(u1 + 0.5, cam.width - 1.0)));
-      const int pv0 = static_cast<int>(std::floor(std::max(v0 + 0.5, 0.0)));
-      const int pv1 = static_cast<int>(std::floor(std::min(v1 + 0.5, cam.height - 1.0)));
+      // Pixel u covers [u − ½, u + ½). Clamped in double before the cast: a
+      // sphere almost tangent to a side plane projects to a finite interval
+      // far beyond int (a review found the write out of bounds it caused).
+      const double w = cam.width, h = cam.height;
+      if (!(u1 >= -0.5 && u0 < w - 0.5 && v1 >= -0.5 && v0 < h - 0.5)) continue;  // also NaN
+      const int pu0 = static_cast<int>(std::floor(std::clamp(u0 + 0.5, 0.0, w - 1.0)));
+      const int pu1 = static_cast<int>(std::floor(std::clamp(u1 + 0.5, 0.0, w - 1.0)));
+      const int pv0 = static_cast<int>(std::floor(std::clamp(v0 + 0.5, 0.0, h - 1.0)));
+      const int pv1 = static_cast<int>(std::floor(std::clamp(v1 + 0.5, 0.0, h - 1.0)));
       if (pu0 > pu1 || pv0 > pv1) continue;
       for (int ty = pv0 / RayTiles::kTile; ty <= pv1 / RayTiles::kTile; ++ty) {
         for (int tx = pu0 / RayTiles::kTile; tx <= pu1 / RayTiles::kTile; ++tx) {
@@ -233,19 +237,24 @@ void SelfFilter::LabelEdges(const Sensor& sensor, const DepthFrame& frame, const
   std::vector<float> across(static_cast<size_t>(bw) * bh, kInf);
   for (int v = v_lo; v <= v_hi; ++v) {
     const float* row = out.robot_values.data() + static_cast<size_t>(v) * w;
-    float* a = across.data() + static_cast<size_t>(v - v_lo) * bw - u_lo;  // indexed by u
+    float* a = across.data() + static_cast<size_t>(v - v_lo) * bw;  // indexed by u − u_lo
     for (int x = u_lo; x <= u_hi; ++x) {
       if (!std::isfinite(row[x])) continue;
-      for (int u = std::max(u_lo, x - M); u <= std::min(u_hi, x + M); ++u) a[u] = std::min(a[u], row[x]);
+      for (int u = std::max(u_lo, x - M); u <= std::min(u_hi, x + M); ++u) a[u - u_lo] = std::min(a[u - u_lo], row[x]);
     }
   }
-  const auto nearest = [&](int u, int v) {
-    float m = kInf;
-    for (int y = std::max(v_lo, v - M); y <= std::min(v_hi, v + M); ++y) {
-      m = std::min(m, across[static_cast<size_t>(y - v_lo) * bw + (u - u_lo)]);
+  // ... and along columns by scattering each finite entry over its ±M rows.
+  std::vector<float> nearest(static_cast<size_t>(bw) * bh, kInf);
+  for (int y = 0; y < bh; ++y) {
+    const float* a = across.data() + static_cast<size_t>(y) * bw;
+    for (int u = 0; u < bw; ++u) {
+      if (!(a[u] < kInf)) continue;
+      for (int v = std::max(0, y - M); v <= std::min(bh - 1, y + M); ++v) {
+        float& n = nearest[static_cast<size_t>(v) * bw + u];
+        n = std::min(n, a[u]);
+      }
     }
-    return m;
-  };
+  }
   // The sphere model at this configuration.
   std::vector<Eigen::Vector4f> spheres;
   for (const robot::Sphere& s : model_.spheres) {
@@ -256,25 +265,27 @@ void SelfFilter::LabelEdges(const Sensor& sensor, const DepthFrame& frame, const
   const CameraRayBasis basis(sensor.camera, X.linear());
   const Eigen::Vector3f o = X.translation();
   const float front = static_cast<float>(options_.edge_front_m);
-  int relabelled = 0;
-  for (int v = v_lo; v <= v_hi; ++v) {
+  std::vector<int> row_relabelled(bh, 0);
+  tbb::parallel_for(v_lo, v_hi + 1, [&](int v) {
     const Eigen::Vector3f d_row = basis.Row(v);
+    const float* near_row = nearest.data() + static_cast<size_t>(v - v_lo) * bw;  // indexed by u − u_lo
     for (int u = u_lo; u <= u_hi; ++u) {
       const int i = v * w + u;
-      if (out.labels[i] != PixelLabel::kObstacle) continue;
-      const float r = nearest(u, v);
+      const float r = near_row[u - u_lo];
+      if (!(r < kInf) || out.labels[i] != PixelLabel::kObstacle) continue;
       const float m = frame.values[i];
-      if (!(r < kInf) || m < r - front) continue;
+      if (m < r - front) continue;
       const Eigen::Vector3f p = o + m * (d_row + static_cast<float>(u) * basis.du);
       for (const Eigen::Vector4f& s : spheres) {
         if ((p - s.head<3>()).squaredNorm() >= s.w() * s.w()) continue;
         out.labels[i] = PixelLabel::kRobot;
         out.robot_values[i] = m;  // free up to the return, the robot's beyond
-        ++relabelled;
+        ++row_relabelled[v - v_lo];
         break;
       }
     }
-  }
+  });
+  const int relabelled = std::accumulate(row_relabelled.begin(), row_relabelled.end(), 0);
   out.num_edge_rays = relabelled;
 }
 

@@ -26,6 +26,10 @@ struct UrdfRobotOptions {
   /// Values for held joints (see HeldJoint), by name; a held joint not named
   /// here is held at zero clamped into its limits. Names of dofs are ignored.
   std::map<std::string, double> held_values;
+  /// A held_values name that is not a joint, or a mimic joint's, is an
+  /// error unless the caller checks its names itself (LoadRobot does, with
+  /// its YAML's line numbers).
+  bool held_values_checked_by_caller = false;
   /// A link without collision elements gets its visual geometry instead.
   bool visual_when_no_collision = false;
 };

@@ -76,6 +76,7 @@ Model LoadRobot(const fs::path& robot_yaml, const RobotLoadOptions& options) {
     const std::string name = yaml.String(entry.first, "home");
     urdf_options.held_values[name] = yaml.NumberIn(entry.second, -1e4, 1e4, "home." + name);
   }
+  urdf_options.held_values_checked_by_caller = true;  // below, with line numbers
   const fs::path urdf_file =
       yaml.Path(yaml.String(yaml.Required(root, "urdf"), "urdf"));
   Model model = LoadUrdfRobot(urdf_file, urdf_options);

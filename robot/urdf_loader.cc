@@ -299,6 +299,9 @@ class UrdfModelBuilder {
       if (joint->limits && joint->type != urdf::Joint::CONTINUOUS) {
         lower = joint->limits->lower;
         upper = joint->limits->upper;
+        if (!(lower <= upper)) {
+          throw InputError(file_.string() + ": joint '" + name + "': limit lower exceeds upper");
+        }
       }
       const auto given = options_.held_values.find(name);
       double value = 0.0;
@@ -313,6 +316,15 @@ class UrdfModelBuilder {
         value = std::clamp(0.0, lower, upper);
       }
       held_values_[name] = value;
+    }
+    for (const auto& [name, value] : options_.held_values) {
+      if (options_.held_values_checked_by_caller) break;
+      const urdf::JointConstSharedPtr joint = urdf.getJoint(name);
+      if (!joint) throw InputError(file_.string() + ": held value for '" + name + "', which is not a joint of the URDF");
+      if (joint->mimic && !dof_joints_.count(name)) {
+        throw InputError(file_.string() + ": held value for mimic joint '" + name + "'; give its master '" +
+                         joint->mimic->joint_name + "' instead");
+      }
     }
     // Each pass resolves the mimics whose master is known; a chain of k
     // mimics takes k passes, a cycle never resolves.
@@ -329,9 +341,13 @@ class UrdfModelBuilder {
           continue;
         }
         if (dof_joints_.count(master)) {
+          const bool extra = std::find(options_.extra_dofs.begin(), options_.extra_dofs.end(), master) !=
+                             options_.extra_dofs.end();
           throw InputError(file_.string() + ": mimic joint '" + joint->name + "' follows '" + master +
                            "', which is a dof; Vigil holds mimic joints and does not move them with "
-                           "their master (leave '" + master + "' out of extra_dofs)");
+                           "their master (" +
+                           (extra ? "leave '" + master + "' out of extra_dofs)"
+                                  : "'" + master + "' is on the end-effector's path)"));
         }
         const urdf::JointConstSharedPtr master_joint = urdf.getJoint(master);
         if (!master_joint || !IsMovable(*master_joint)) {
@@ -345,6 +361,14 @@ class UrdfModelBuilder {
                          "' is part of a cycle of mimic joints");
       }
       mimics = std::move(rest);
+    }
+    for (const auto& [name, value] : held_values_) {
+      // Far beyond any robot (as the YAML's bounds): past them the float
+      // geometry of the self-filter loses all precision.
+      if (std::abs(value) > 1e4) {
+        throw InputError(file_.string() + ": joint '" + name + "' would be held at " + std::to_string(value) +
+                         ", beyond +-1e4");
+      }
     }
   }
 

@@ -48,16 +48,29 @@ TEST(JointTrackTest, AJumpIsNotInterpolated) {
   JointTrack track(model);
   Eigen::VectorXd q0 = model.home, q1 = model.home;
   q1[4] += 0.5;  // iiwa_joint_2: 0.5 rad in 0.1 s, 3.4 x its 1.48 rad/s
+  q1[3] += 0.1;  // iiwa_joint_1: 1 rad/s, within its limit: motion
   ASSERT_TRUE(track.Add(1.0, q0));
   ASSERT_TRUE(track.Add(1.1, q1));
   bool jump = false;
-  EXPECT_EQ(*track.At(1.02, &jump), q0);
+  // Per joint (a review found the whole vector held when one joint jumped):
+  // joint 2 holds the nearer sample, joint 1 interpolates.
+  Eigen::VectorXd q = *track.At(1.02, &jump);
   EXPECT_TRUE(jump);
-  EXPECT_EQ(*track.At(1.07, &jump), q1);
+  EXPECT_EQ(q[4], q0[4]);
+  EXPECT_NEAR(q[3], q0[3] + 0.02, 1e-12);
+  q = *track.At(1.07, &jump);
   EXPECT_TRUE(jump);
+  EXPECT_EQ(q[4], q1[4]);
+  EXPECT_NEAR(q[3], q0[3] + 0.07, 1e-12);
   // Within 1.5 x the limit it is motion: interpolated.
   ASSERT_TRUE(track.Add(1.5, q0));  // 0.5 rad in 0.4 s: 1.25 rad/s
   EXPECT_NEAR((*track.At(1.3, &jump))[4], model.home[4] + 0.25, 1e-12);
+  EXPECT_FALSE(jump);
+  // Noise below the floor is never a jump, however close the stamps.
+  Eigen::VectorXd noisy = q0;
+  noisy[4] += 0.001;
+  ASSERT_TRUE(track.Add(1.5 + 1e-9, noisy));
+  EXPECT_TRUE(track.At(1.5 + 5e-10, &jump).has_value());
   EXPECT_FALSE(jump);
 }
 

@@ -309,6 +309,35 @@ TEST_F(SelfFilterTest, ABoxTouchingTheArmIsStillSeen) {
   EXPECT_GT(edge_rays, 0);  // the box's returns inside the spheres were taken
 }
 
+// A culling sphere almost tangent to the camera's side plane projects to a
+// finite interval far beyond int. Found by a review: the cast to int
+// overflowed and the tile mask was written 2.7e8 entries before its start
+// (a crash). Fails, under the sanitizers or by crashing, if the interval
+// is cast before it is clamped.
+TEST_F(SelfFilterTest, ASphereTangentToTheFieldOfViewIsCulledSafely) {
+  const SelfFilter filter(*model_, *rig_);
+  SetState(model_->home, 0.0);
+  int link = -1;
+  raycast::LinkBound bound;
+  for (int l = 0; l < model_->num_links() && link < 0; ++l) {
+    for (const raycast::LinkBound& b : robot_.cull_spheres()[l]) {
+      if (b.radius > 0) {
+        link = l, bound = b;
+        break;
+      }
+    }
+  }
+  ASSERT_GE(link, 0);
+  const Eigen::Vector3d c_W = data_.p_WL[link] + data_.R_WL[link] * bound.centre_L;
+  const double r = bound.radius + 1e-3;  // RobotTiles' widening
+  for (const double eps : {1e-3, 1e-6, 1e-8, 1e-10}) {
+    Eigen::Isometry3d X_WS = Eigen::Isometry3d::Identity();
+    X_WS.translation() = c_W - Eigen::Vector3d(1.0, 0.0, -(r - eps));  // centre at (1, 0, −(r − ε)) in S
+    const std::vector<std::uint8_t> tiles = filter.RobotTiles(0, X_WS, robot_, data_);
+    EXPECT_EQ(tiles.size(), static_cast<size_t>(RayTiles(rig_->sensors[0]).num_tiles()));
+  }
+}
+
 TEST_F(SelfFilterTest, ObstaclePointsAreTheReturnsInTheWorldFrame) {
   const SelfFilter filter(*model_, *rig_);
   SetState(model_->home, 6.0);

@@ -253,6 +253,29 @@ TEST(LoadUrdfRobotTest, HeldValuesAndMimicsFollowTheirMaster) {
                               "follows 'g1', which is a dof");
   options.extra_dofs = {"nope"};
   VIGIL_EXPECT_THROWS_MESSAGE(LoadUrdfRobot(file, options), InputError, "extra dof 'nope'");
+  // Found by a review: each of these loaded silently.
+  options.extra_dofs = {};
+  options.held_values = {{"g1", 0.3}, {"typo", 1.0}};
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadUrdfRobot(file, options), InputError, "held value for 'typo'");
+  options.held_values = {{"g2", 0.3}};
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadUrdfRobot(file, options), InputError, "mimic joint 'g2'", "master 'g1'");
+  const auto far = dir.Write(
+      "far.urdf", Robot("<link name=\"a\"/><link name=\"ee\"/><link name=\"f\"/><link name=\"g\"/>\n" +
+                        Joint("arm", "revolute", "a", "ee") +
+                        "<joint name=\"m\" type=\"prismatic\"><parent link=\"ee\"/><child link=\"f\"/>"
+                        "<axis xyz=\"1 0 0\"/><limit lower=\"0\" upper=\"1\" velocity=\"1\" effort=\"1\"/></joint>\n"
+                        "<joint name=\"s\" type=\"prismatic\"><parent link=\"ee\"/><child link=\"g\"/>"
+                        "<axis xyz=\"1 0 0\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\" effort=\"1\"/>"
+                        "<mimic joint=\"m\" offset=\"1e300\"/></joint>\n"));
+  options.held_values = {};
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadUrdfRobot(far, options), InputError, "joint 's' would be held at", "1e4");
+  const auto inverted = dir.Write(
+      "inverted.urdf", Robot("<link name=\"a\"/><link name=\"ee\"/><link name=\"f\"/>\n" +
+                             Joint("arm", "revolute", "a", "ee") +
+                             "<joint name=\"h\" type=\"prismatic\"><parent link=\"ee\"/><child link=\"f\"/>"
+                             "<axis xyz=\"1 0 0\"/><limit lower=\"0.5\" upper=\"0.2\" velocity=\"1\" effort=\"1\"/>"
+                             "</joint>\n"));
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadUrdfRobot(inverted, options), InputError, "joint 'h'", "lower exceeds upper");
 }
 
 // Fails if extra_dofs were ignored or numbered out of depth-first order.
