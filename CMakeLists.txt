@@ -27,7 +27,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(TBB REQUIRED)
-find_package(OpenCV REQUIRED core imgcodecs)
+find_package(OpenCV REQUIRED core imgcodecs imgproc)
 find_package(PNG REQUIRED)  # also finds ZLIB
 find_package(BZip2 REQUIRED)  # bz2 chunks of a bag read without its index
 find_package(TIFF REQUIRED)  # a TIFF frame's size before it is decoded

@@ -2,7 +2,8 @@
 // robot_body_filter and realtime_urdf_filter are used. Per frame it writes
 // the label image, the filtered depth and an organised PCD of the obstacle
 // points (formats: perception/label_io.h); summary.json holds per-frame
-// label counts and per-stage timings, and report.html shows them.
+// label counts and per-stage timings, and report.html shows them with a
+// frame viewer (pipeline/recording_report.h).
 
 #include <chrono>
 #include <filesystem>
@@ -21,7 +22,7 @@
 #include "perception/label_io.h"
 #include "perception/recording.h"
 #include "perception/self_filter.h"
-#include "pipeline/report.h"
+#include "pipeline/recording_report.h"
 #include "raycast/robot_scene.h"
 #include "robot/checks.h"
 #include "robot/errors.h"
@@ -94,6 +95,9 @@ void RunFilter(const FilterArgs& args) {
   ordered_json frames = ordered_json::array();
   std::vector<long> totals(5, 0);
   std::vector<double> in_robot_spheres;
+  pipeline::RecordingReport report;
+  report.title = "Vigil filter: " + args.recording;
+  std::map<std::string, std::vector<double>> label_series;
   const auto process = [&](perception::DepthFrame frame, const Eigen::VectorXd& q) {
     const perception::Sensor& sensor = rig.sensors[frame.sensor];
     auto t = Clock::now();
@@ -152,6 +156,10 @@ void RunFilter(const FilterArgs& args) {
     timings["self_filter"].push_back(filter_ms);
     timings["write"].push_back(write_ms);
     timings["total"].push_back(kinematics_ms + scene_ms + filter_ms);
+    report.t_s.push_back(frame.stamp_s);
+    for (int l = 1; l < 4; ++l) label_series[kLabelNames[l]].push_back(counts[kLabelNames[l]].get<double>());
+    report.AddView(sensor.name, index[frame.sensor], frame.stamp_s,
+                   [&] { return perception::LabelOverlayPng(sensor, frame, labelled); });
     ++index[frame.sensor];
   };
 
@@ -185,6 +193,16 @@ void RunFilter(const FilterArgs& args) {
   SummariseRecording(*reader, model, sync, args.max_joint_gap_s, summary, faults);
   summary["faults"] = faults;
   summary["frames"] = frames;
+  for (const char* stage : {"kinematics", "scene_update", "self_filter", "write", "total"}) {
+    report.stage_ms.emplace_back(stage, timings[stage]);
+  }
+  for (int l = 1; l < 4; ++l) report.counts.emplace_back(std::string(kLabelNames[l]) + " rays", label_series[kLabelNames[l]]);
+  for (size_t s = 0; s < rig.sensors.size(); ++s) {
+    const perception::StreamStats& st = reader->stats().sensors[s];
+    report.sensors.push_back({rig.sensors[s].name, st.frames,
+                              st.rays > 0 ? static_cast<double>(st.valid_rays) / st.rays : 0.0});
+  }
+  pipeline::WriteRecordingReport(out / "report.html", report);
   for (const std::string& fault : faults) std::cerr << "vigil: warning: " << fault << "\n";
   std::ofstream(out / "summary.json") << summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   std::cout << "filtered " << frames.size() << " frames: " << totals[2] << " robot, " << totals[3]

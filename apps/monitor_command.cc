@@ -22,7 +22,8 @@
 #include "fusion/monitor.h"
 #include "fusion/octree_export.h"
 #include "control/controller_config.h"
-#include "pipeline/report.h"
+#include "perception/label_io.h"
+#include "pipeline/recording_report.h"
 #include "pipeline/sim.h"
 #include "perception/recording.h"
 #include "robot/checks.h"
@@ -137,9 +138,10 @@ void RunMonitor(const MonitorArgs& args) {
   Eigen::VectorXd shadow_v = Eigen::VectorXd::Zero(model.num_dofs());
   long fallbacks = 0;
   std::vector<double> control_ms;
-  pipeline::ReportData report;
+  // report.html of replay: the recording's run, no controller plots (with
+  // --reference, the shadow controller's step time joins the stage times).
+  pipeline::RecordingReport report;
   report.title = "Vigil replay: " + args.recording;
-  report.distance_label = "Minimum robot-obstacle sphere distance (from the map)";
   robot::Data data(model);
   std::vector<Eigen::VectorXd> frame_q(rig.sensors.size());
   const auto process = [&](perception::DepthFrame frame, const Eigen::VectorXd& q) {
@@ -164,13 +166,10 @@ void RunMonitor(const MonitorArgs& args) {
         t0 = now;
         have_y0 = true;
       }
-      pipeline::ReportStep step;
-      step.t_s = now - t0;
-      step.position_error_m = step.orientation_error_deg = std::numeric_limits<double>::quiet_NaN();
-      step.min_distance_m = std::isfinite(nearest) ? nearest : std::numeric_limits<double>::quiet_NaN();
-      step.monitoring_ms = result.timings.total;
-      step.base_x = q[0];
-      step.base_y = q.size() > 1 ? q[1] : 0.0;
+      report.t_s.push_back(now);
+      report.AddView(rig.sensors[sensor].name, steps - 1, now, [&] {
+        return perception::LabelOverlayPng(rig.sensors[sensor], frames[sensor], result.labelled[sensor]);
+      });
       if (controller) {
         control::ControllerInput input;
         input.time_s = now;
@@ -184,12 +183,6 @@ void RunMonitor(const MonitorArgs& args) {
         shadow_v = command.v;  // what the robot would have been told
         fallbacks += command.is_fallback();
         control_ms.push_back(command.step_ms);
-        step.control_ms = command.step_ms;
-      }
-      step.total_ms = step.monitoring_ms + step.control_ms;
-      report.steps.push_back(step);
-      if (steps % 5 == 1) {
-        report.frames.push_back(pipeline::MakeReportFrame(model, data, result, step.t_s));
       }
     }
     if (args.every) {
@@ -234,7 +227,19 @@ void RunMonitor(const MonitorArgs& args) {
                                     {"step_ms", Stats(control_ms)}};
   }
   summary["faults"] = faults;
-  if (args.replay) pipeline::WriteReport(fs::path(args.out) / "report.html", report);
+  if (args.replay) {
+    for (const auto& [stage, unused] : result.timings.Named()) report.stage_ms.emplace_back(stage, timings[stage]);
+    if (controller) report.stage_ms.emplace_back("shadow controller", control_ms);
+    report.counts.emplace_back("obstacle cells", obstacle_cells);
+    report.counts.emplace_back("free cells", free_cells);
+    report.counts.emplace_back("obstacle cells in the robot's spheres", cells_in_spheres);
+    for (size_t s = 0; s < rig.sensors.size(); ++s) {
+      const perception::StreamStats& st = reader->stats().sensors[s];
+      report.sensors.push_back({rig.sensors[s].name, st.frames,
+                                st.rays > 0 ? static_cast<double>(st.valid_rays) / st.rays : 0.0});
+    }
+    pipeline::WriteRecordingReport(fs::path(args.out) / "report.html", report);
+  }
   for (const std::string& fault : faults) std::cerr << "vigil: warning: " << fault << "\n";
   std::ofstream(fs::path(args.out) / "summary.json") << summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
   std::cout << "monitored " << steps << " frame sets; last: " << obstacle_cells.back()

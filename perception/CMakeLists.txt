@@ -28,6 +28,6 @@ add_library(vigil::perception ALIAS vigil_perception)
 target_include_directories(vigil_perception PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(vigil_perception
   PUBLIC vigil::robot vigil::raycast vigil::kernels Eigen3::Eigen
-  PRIVATE TBB::tbb yaml-cpp opencv_core opencv_imgcodecs PNG::PNG TIFF::TIFF BZip2::BZip2 ${PCL_IO_LIBRARIES} ${PCL_COMMON_LIBRARIES}
+  PRIVATE TBB::tbb yaml-cpp opencv_core opencv_imgcodecs opencv_imgproc PNG::PNG TIFF::TIFF BZip2::BZip2 ${PCL_IO_LIBRARIES} ${PCL_COMMON_LIBRARIES}
           RosbagStorage::RosbagStorage)
 target_include_directories(vigil_perception PRIVATE ${PCL_INCLUDE_DIRS})

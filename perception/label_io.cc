@@ -1,10 +1,12 @@
 #include "perception/label_io.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -72,6 +74,48 @@ void WriteObstacleCloud(const std::filesystem::path& file, const Sensor& sensor,
   if (pcl::io::savePCDFileBinary(file.string(), cloud) != 0) {
     throw InputError(file.string() + ": cannot write the point cloud");
   }
+}
+
+std::vector<std::uint8_t> LabelOverlayPng(const Sensor& sensor, const DepthFrame& frame,
+                                          const LabelledFrame& labelled, int max_width) {
+  cv::Mat image(frame.height, frame.width, CV_8UC3);
+  const double lo = sensor.min_range, hi = std::max(sensor.max_range, lo + 1e-6);
+  for (int i = 0; i < frame.num_rays(); ++i) {
+    const float v = frame.values[i];
+    const double shade = std::isfinite(v) ? 40.0 + 200.0 * std::clamp((hi - v) / (hi - lo), 0.0, 1.0) : 0.0;
+    cv::Vec3b bgr(0, 0, 0);
+    switch (labelled.labels[i]) {
+      case PixelLabel::kNoReturn:
+        break;
+      case PixelLabel::kObstacle:
+        bgr = cv::Vec3b(static_cast<std::uint8_t>(0.6 * shade), static_cast<std::uint8_t>(0.9 * shade),
+                        static_cast<std::uint8_t>(shade));
+        break;
+      case PixelLabel::kRobot:
+        bgr = cv::Vec3b(40, static_cast<std::uint8_t>(std::max(120.0, shade)), 40);
+        break;
+      case PixelLabel::kRobotShadow:
+        bgr = cv::Vec3b(static_cast<std::uint8_t>(std::max(160.0, shade)), 90, 40);
+        break;
+      case PixelLabel::kBlocked:
+        bgr = cv::Vec3b(220, 30, 220);
+        break;
+    }
+    image.at<cv::Vec3b>(i / frame.width, i % frame.width) = bgr;
+  }
+  if (frame.height == 1) cv::resize(image, image, cv::Size(frame.width, 24), 0, 0, cv::INTER_NEAREST);
+  if (image.cols > max_width) {
+    const double f = static_cast<double>(max_width) / image.cols;
+    cv::resize(image, image, cv::Size(max_width, std::max(1, static_cast<int>(image.rows * f))), 0, 0,
+               cv::INTER_AREA);
+  }
+  std::vector<std::uint8_t> png;
+  try {
+    if (!cv::imencode(".png", image, png)) throw InputError("report: cannot encode a frame as PNG");
+  } catch (const cv::Exception& e) {
+    throw InputError(std::string("report: cannot encode a frame as PNG: ") + e.what());
+  }
+  return png;
 }
 
 }  // namespace vigil::perception

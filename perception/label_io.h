@@ -14,7 +14,9 @@
 ///    VIEWPOINT (sensor_origin_, sensor_orientation_).
 /// A laser scan is an image of num_beams × 1.
 
+#include <cstdint>
 #include <filesystem>
+#include <vector>
 
 #include "perception/frame.h"
 #include "perception/self_filter.h"
@@ -27,5 +29,13 @@ void WriteLabelImage(const std::filesystem::path& file, const LabelledFrame& lab
 void WriteFilteredDepth(const std::filesystem::path& file, const DepthFrame& frame, const LabelledFrame& labelled);
 void WriteObstacleCloud(const std::filesystem::path& file, const Sensor& sensor, const DepthFrame& frame,
                         const LabelledFrame& labelled);
+
+/// A PNG of the frame for a report's viewer: depth as grey (near bright,
+/// over the sensor's range), obstacle returns tinted amber, robot green,
+/// robot shadow blue, blocked magenta, no return black; scaled down to at
+/// most `max_width` pixels wide. A laser scan is drawn as a strip 24 px
+/// high. @throws InputError if OpenCV cannot encode it.
+std::vector<std::uint8_t> LabelOverlayPng(const Sensor& sensor, const DepthFrame& frame,
+                                          const LabelledFrame& labelled, int max_width = 480);
 
 }  // namespace vigil::perception

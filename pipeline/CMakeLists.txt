@@ -4,6 +4,7 @@
 add_library(vigil_pipeline
   audit.cc
   pipeline.cc
+  recording_report.cc
   report.cc
   sim.cc
 )

@@ -59,6 +59,30 @@ class CliTest : public ::testing::Test {
     }
   }
 
+  // A report opens offline in Debian's headless Chromium: no console
+  // errors, the page's script writes `status` into #status, and a
+  // screenshot is not blank (over `min_png_bytes`).
+  void ExpectDrawnInChromium(const std::filesystem::path& html, const std::string& status, size_t min_png_bytes) {
+    SCOPED_TRACE(html.string());
+    ASSERT_TRUE(std::filesystem::exists(html));
+    const std::string browser = "chromium --headless --no-sandbox --disable-gpu --no-first-run --user-data-dir=" +
+                                (dir_.path() / "chromium").string() + " --window-size=1200,1600 ";
+    const std::string page = "file://" + std::filesystem::absolute(html).string();
+    const std::string dom_log = (dir_.path() / "dom.log").string();
+    ASSERT_EQ(std::system((browser + "--enable-logging=stderr --v=0 --dump-dom " + page + " >" +
+                           (dir_.path() / "dom.html").string() + " 2>" + dom_log).c_str()), 0);
+    const std::string dom = testing::ReadFile(dir_.path() / "dom.html");
+    EXPECT_NE(dom.find(status), std::string::npos) << dom.substr(0, 400);
+    const std::string log = testing::ReadFile(dom_log);
+    EXPECT_EQ(log.find("Uncaught"), std::string::npos) << log;
+    EXPECT_EQ(log.find(":CONSOLE"), std::string::npos) << log;  // nothing written to the console
+    const std::filesystem::path png = dir_.path() / "shot.png";
+    std::filesystem::remove(png);
+    ASSERT_EQ(std::system((browser + "--screenshot=" + png.string() + " " + page + " >/dev/null 2>&1").c_str()), 0);
+    ASSERT_TRUE(std::filesystem::exists(png));
+    EXPECT_GT(std::filesystem::file_size(png), min_png_bytes);
+  }
+
   TempDir dir_;
 };
 
@@ -230,23 +254,29 @@ TEST_F(CliTest, SimReportDrawsInHeadlessChromium) {
   const std::filesystem::path out = dir_.path() / "report";
   const Output sim = Run(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/paper_human.yaml --steps 12 --out " + out.string());
   ASSERT_EQ(sim.exit_code, 0) << sim.err;
-  const std::filesystem::path html = out / "report.html";
-  ASSERT_TRUE(std::filesystem::exists(html));
-  const std::string browser = "chromium --headless --no-sandbox --disable-gpu --no-first-run --user-data-dir=" +
-                              (dir_.path() / "chromium").string() + " --window-size=1200,1600 ";
-  const std::string page = "file://" + std::filesystem::absolute(html).string();
-  const std::string dom_log = (dir_.path() / "dom.log").string();
-  ASSERT_EQ(std::system((browser + "--enable-logging=stderr --v=0 --dump-dom " + page + " >" +
-                         (dir_.path() / "dom.html").string() + " 2>" + dom_log).c_str()), 0);
-  const std::string dom = testing::ReadFile(dir_.path() / "dom.html");
-  EXPECT_NE(dom.find("drawn: 5 plots, 12 steps, 3 3D frames"), std::string::npos) << dom.substr(0, 400);
-  const std::string log = testing::ReadFile(dom_log);
-  EXPECT_EQ(log.find("Uncaught"), std::string::npos) << log;
-  EXPECT_EQ(log.find(":CONSOLE"), std::string::npos) << log;  // nothing written to the console
-  const std::filesystem::path png = dir_.path() / "shot.png";
-  ASSERT_EQ(std::system((browser + "--screenshot=" + png.string() + " " + page + " >/dev/null 2>&1").c_str()), 0);
-  ASSERT_TRUE(std::filesystem::exists(png));
-  EXPECT_GT(std::filesystem::file_size(png), 20000u);  // plots and spheres, not a blank page
+  ExpectDrawnInChromium(out / "report.html", "drawn: 5 plots, 12 steps, 3 3D frames", 20000);
+}
+
+// The recording reports of filter and replay (pipeline/recording_report.h):
+// stage times, counts, sensors and a frame viewer, drawn in headless
+// Chromium, and no controller plots without a reference. Fails if replay
+// wrote the sim report again (its five controller plots, empty here), if
+// the viewer got no frame, or if the page's script threw.
+TEST_F(CliTest, RecordingReportsDrawInHeadlessChromium) {
+  if (std::system("command -v chromium >/dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "chromium is not installed (scripts/install-deps installs it)";
+  }
+  const Output filter = Run("filter " + std::string(VIGIL_DATA_DIR) + "/real/lbr_med7_zed2i/recording --robot " +
+                            VIGIL_DATA_DIR "/robots/lbr_med7/lbr_med7.yaml --out " + (dir_ / "f").string());
+  ASSERT_EQ(filter.exit_code, 0) << filter.err;
+  ExpectDrawnInChromium(dir_ / "f/report.html", "drawn: 2 plots, 5 frames, 1 sensors, 5 views, 1 shown", 50000);
+  const Output replay = Run(std::string("replay ") + VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag --out " +
+                            (dir_ / "r").string());
+  ASSERT_EQ(replay.exit_code, 0) << replay.err;
+  const std::string html = testing::ReadFile(dir_ / "r/report.html");
+  EXPECT_EQ(html.find("Orientation error"), std::string::npos);  // no controller plots
+  EXPECT_EQ(html.find("shadow controller"), std::string::npos);
+  ExpectDrawnInChromium(dir_ / "r/report.html", "drawn: 2 plots, 360 frames, 1 sensors", 20000);
 }
 
 TEST_F(CliTest, BenchPipelineReportsEveryStage) {
@@ -278,12 +308,27 @@ TEST_F(CliTest, ReplayOfTheRealLaserBagWritesAReport) {
   EXPECT_EQ(j["steps"], 360);
   EXPECT_TRUE(j["timings_ms"].contains("total"));
   const std::string html = testing::ReadFile(out / "report.html");
-  EXPECT_NE(html.find("\"frames\":[{"), std::string::npos);
+  EXPECT_NE(html.find("\"views\":[{"), std::string::npos);
   // A broken reference file is one line naming it.
   const std::filesystem::path bad = dir_.Write("ref.yaml", "waypoints:\n  - {t: 1.0, offset: [0, 0]}\n");
   ExpectOneLineError(std::string("replay ") + VIGIL_DATA_DIR "/recordings/hokuyo_demo.bag --out " + out.string() +
                          " --reference " + bad.string(),
                      {"ref.yaml:2", "offset"});
+}
+
+// A second robot end to end: the fixed-base Med7 on a table with its
+// fitted sphere model, the real camera pose, a person's hand in the
+// end-effector's path. Fails if a 7-dof fixed-base robot did not run
+// through the whole pipeline, or if it drove into the hand.
+TEST_F(CliTest, Med7OnATableRunsWithoutCollisions) {
+  const std::filesystem::path out = dir_.path() / "med7";
+  const Output output = Run(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/med7_table.yaml --out " + out.string());
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(testing::ReadFile(out / "summary.json"));
+  EXPECT_EQ(j["steps"], 200);
+  EXPECT_EQ(j["collisions"], 0);
+  EXPECT_GT(j["min_distance_m"].get<double>(), 0.0);
+  EXPECT_GT(j["fallbacks"].get<int>(), 0);  // it waits for the hand
 }
 
 // The Monte Carlo set's CI subset: two seeded random layouts, no collision.
