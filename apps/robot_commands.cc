@@ -255,6 +255,10 @@ void RunInit(const InitArgs& args) {
   const std::filesystem::path out =
       args.out.empty() ? std::filesystem::path(init.model.name + ".yaml") : std::filesystem::path(args.out);
   {
+    if (out.has_parent_path()) {
+      std::error_code error;
+      std::filesystem::create_directories(out.parent_path(), error);
+    }
     std::ofstream file(out);
     if (!file) throw InputError(out.string() + ": cannot write the robot YAML");
     robot::WriteRobotYaml(init, options, out.has_parent_path() ? out.parent_path() : ".", file);
