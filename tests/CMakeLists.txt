@@ -10,7 +10,8 @@ function(vigil_add_test name)
   target_compile_definitions(${name} PRIVATE
     VIGIL_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     VIGIL_TEST_DIR="${PROJECT_SOURCE_DIR}/tests"
-    VIGIL_DEFAULT_ROBOT="${PROJECT_SOURCE_DIR}/data/robots/omni_iiwa14/omni_iiwa14.yaml")
+    VIGIL_DEFAULT_ROBOT="${PROJECT_SOURCE_DIR}/data/robots/omni_iiwa14/omni_iiwa14.yaml"
+    VIGIL_SANITIZED=$<BOOL:${VIGIL_SANITIZE}>)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
@@ -94,8 +95,7 @@ add_dependencies(apps_test vigil)
 vigil_add_test(bad_input_test
   SOURCES apps/bad_input_test.cc $<TARGET_OBJECTS:vigil_test_bag_writer>
   LIBS vigil::robot nlohmann_json::nlohmann_json RosbagStorage::RosbagStorage opencv_imgcodecs opencv_core ZLIB::ZLIB)
-target_compile_definitions(bad_input_test PRIVATE VIGIL_BINARY="$<TARGET_FILE:vigil>"
-  VIGIL_SANITIZED=$<BOOL:${VIGIL_SANITIZE}>)
+target_compile_definitions(bad_input_test PRIVATE VIGIL_BINARY="$<TARGET_FILE:vigil>")
 add_dependencies(bad_input_test vigil)
 
 # The installed package: install this build into a scratch prefix, build

@@ -65,10 +65,16 @@ TEST(SphereFitTest, UnionVolumeOfOverlappingSpheres) {
 // as the box), or if max_spheres were ignored. The coverage is measured on
 // independent random points of the surface, not on the fitted vertices.
 TEST(SphereFitTest, AnElongatedBoxIsCoveredByAStringOfSmallSpheres) {
+  if (VIGIL_SANITIZED) {
+    // 50 s at -O0 under the sanitizers for what the Release run checks;
+    // RobotInitTest below runs the same fit there, smaller.
+    GTEST_SKIP() << "the fit's quality is checked in the Release build";
+  }
   const Eigen::Vector3d size(0.6, 0.1, 0.08);
   const TriangleSoup surface = BoxSurface(Eigen::Vector3d(0.1, -0.2, 0.3), size);
   SphereFitOptions options;
   options.max_spheres = 6;
+  options.max_edge_m = 0.04;  // fewer pieces: this also runs under AddressSanitizer at -O0
   const std::vector<Sphere> spheres = FitSpheres(surface, 3, options);
   ASSERT_GE(spheres.size(), 3u);
   ASSERT_LE(spheres.size(), 6u);
@@ -106,7 +112,12 @@ TEST(RobotInitTest, WritesAYamlThatLoadsWithItsExclusions) {
   RobotInitOptions options;
   options.urdf = urdf;
   options.end_effector = "ee";
-  options.configuration_samples = 400;
+  // Small settings: this also runs under AddressSanitizer at -O0, where the
+  // defaults take minutes.
+  options.configuration_samples = VIGIL_SANITIZED ? 20 : 200;
+  options.coverage_samples = VIGIL_SANITIZED ? 500 : 4000;
+  options.fit.max_spheres = VIGIL_SANITIZED ? 2 : 4;
+  options.fit.max_edge_m = VIGIL_SANITIZED ? 0.1 : 0.05;
   const RobotInit init = InitRobot(options);
   // l2 hangs down inside l1 at home (j2 = 0), its box's bottom on the
   // root's top face: their spheres overlap.
