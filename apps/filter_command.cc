@@ -17,7 +17,6 @@
 
 #include "apps/commands.h"
 #include "apps/recording_summary.h"
-#include "bench/harness.h"
 #include "perception/frame_sync.h"
 #include "perception/label_io.h"
 #include "perception/recording.h"
@@ -53,10 +52,6 @@ struct FilterArgs {
   bool no_clouds = false;
 };
 
-ordered_json Stats(std::vector<double> values) {
-  const bench::Result r = bench::Summarise("", "", values);
-  return {{"median", r.median}, {"p99", r.p99}, {"max", r.max}};
-}
 
 constexpr const char* kLabelNames[] = {"no_return", "obstacle", "robot", "robot_shadow", "blocked"};
 
@@ -186,9 +181,9 @@ void RunFilter(const FilterArgs& args) {
   ordered_json total = ordered_json::object();
   for (int l = 0; l < 5; ++l) total[kLabelNames[l]] = totals[l];
   summary["labels_total"] = total;
-  summary["obstacle_returns_in_robot_spheres"] = Stats(in_robot_spheres);
+  summary["obstacle_returns_in_robot_spheres"] = SeriesStats(in_robot_spheres);
   summary["timings_ms"] = ordered_json::object();
-  for (const auto& [stage, values] : timings) summary["timings_ms"][stage] = Stats(values);
+  for (const auto& [stage, values] : timings) summary["timings_ms"][stage] = SeriesStats(values);
   std::vector<std::string> faults;
   SummariseRecording(*reader, model, sync, args.max_joint_gap_s, summary, faults);
   summary["faults"] = faults;
@@ -197,11 +192,7 @@ void RunFilter(const FilterArgs& args) {
     report.stage_ms.emplace_back(stage, timings[stage]);
   }
   for (int l = 1; l < 4; ++l) report.counts.emplace_back(std::string(kLabelNames[l]) + " rays", label_series[kLabelNames[l]]);
-  for (size_t s = 0; s < rig.sensors.size(); ++s) {
-    const perception::StreamStats& st = reader->stats().sensors[s];
-    report.sensors.push_back({rig.sensors[s].name, st.frames,
-                              st.rays > 0 ? static_cast<double>(st.valid_rays) / st.rays : 0.0});
-  }
+  AddSensorRows(*reader, report);
   pipeline::WriteRecordingReport(out / "report.html", report);
   for (const std::string& fault : faults) std::cerr << "vigil: warning: " << fault << "\n";
   std::ofstream(out / "summary.json") << summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";

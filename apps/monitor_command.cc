@@ -18,7 +18,6 @@
 #include "apps/commands.h"
 #include "apps/recording_summary.h"
 #include "perception/frame_sync.h"
-#include "bench/harness.h"
 #include "fusion/monitor.h"
 #include "fusion/octree_export.h"
 #include "control/controller_config.h"
@@ -84,13 +83,6 @@ long ObstacleCellsInRobotSpheres(const fusion::ObstacleMap& map, const robot::Mo
   return static_cast<long>(std::unique(cells.begin(), cells.end()) - cells.begin());
 }
 
-ordered_json Stats(std::vector<double> values) {
-  const bench::Result r = bench::Summarise("", "", values);
-  double sum = 0;
-  for (double v : values) sum += v;
-  return {{"median", r.median}, {"p99", r.p99}, {"max", r.max},
-          {"mean", values.empty() ? 0.0 : sum / values.size()}};
-}
 
 void RunMonitor(const MonitorArgs& args) {
   RequireInRange(args.resolution_m, 0.005, 1.0, "--resolution");
@@ -212,19 +204,19 @@ void RunMonitor(const MonitorArgs& args) {
   // found is also one line of `faults` and a warning on stderr.
   std::vector<std::string> faults;
   SummariseRecording(*reader, model, sync, args.max_joint_gap_s, summary, faults);
-  summary["obstacle_cells"] = Stats(obstacle_cells);
+  summary["obstacle_cells"] = SeriesStats(obstacle_cells);
   summary["obstacle_cells"]["last"] = obstacle_cells.back();
-  summary["free_cells"] = Stats(free_cells);
-  summary["obstacle_cells_in_robot_spheres"] = Stats(cells_in_spheres);
+  summary["free_cells"] = SeriesStats(free_cells);
+  summary["obstacle_cells_in_robot_spheres"] = SeriesStats(cells_in_spheres);
   if (!closest.empty()) summary["min_sphere_distance_m"] = *std::min_element(closest.begin(), closest.end());
   summary["timings_ms"] = ordered_json::object();
-  for (const auto& [stage, unused] : result.timings.Named()) summary["timings_ms"][stage] = Stats(timings[stage]);
+  for (const auto& [stage, unused] : result.timings.Named()) summary["timings_ms"][stage] = SeriesStats(timings[stage]);
   summary["octree"] = (fs::path(args.out) / "last.ot").string();
   if (controller) {
     summary["shadow_controller"] = {{"controller", std::string(controller->name())},
                                     {"steps", control_ms.size()},
                                     {"fallbacks", fallbacks},
-                                    {"step_ms", Stats(control_ms)}};
+                                    {"step_ms", SeriesStats(control_ms)}};
   }
   summary["faults"] = faults;
   if (args.replay) {
@@ -233,11 +225,7 @@ void RunMonitor(const MonitorArgs& args) {
     report.counts.emplace_back("obstacle cells", obstacle_cells);
     report.counts.emplace_back("free cells", free_cells);
     report.counts.emplace_back("obstacle cells in the robot's spheres", cells_in_spheres);
-    for (size_t s = 0; s < rig.sensors.size(); ++s) {
-      const perception::StreamStats& st = reader->stats().sensors[s];
-      report.sensors.push_back({rig.sensors[s].name, st.frames,
-                                st.rays > 0 ? static_cast<double>(st.valid_rays) / st.rays : 0.0});
-    }
+    AddSensorRows(*reader, report);
     pipeline::WriteRecordingReport(fs::path(args.out) / "report.html", report);
   }
   for (const std::string& fault : faults) std::cerr << "vigil: warning: " << fault << "\n";

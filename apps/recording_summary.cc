@@ -3,11 +3,28 @@
 #include <algorithm>
 #include <cmath>
 
+#include "bench/harness.h"
 #include "robot/checks.h"
 
 namespace vigil::apps {
 
 using nlohmann::ordered_json;
+
+ordered_json SeriesStats(std::vector<double> values) {
+  const bench::Result r = bench::Summarise("", "", values);
+  double sum = 0;
+  for (double v : values) sum += v;
+  return {{"median", r.median}, {"p99", r.p99}, {"max", r.max},
+          {"mean", values.empty() ? 0.0 : sum / values.size()}};
+}
+
+void AddSensorRows(const perception::RecordingReader& reader, pipeline::RecordingReport& report) {
+  for (size_t s = 0; s < reader.rig().sensors.size(); ++s) {
+    const perception::StreamStats& st = reader.stats().sensors[s];
+    report.sensors.push_back({reader.rig().sensors[s].name, st.frames,
+                              st.rays > 0 ? static_cast<double>(st.valid_rays) / st.rays : 0.0});
+  }
+}
 
 void SummariseRecording(const perception::RecordingReader& reader, const robot::Model& model,
                         const perception::FrameSync& sync, double max_joint_gap_s, ordered_json& summary,
@@ -102,8 +119,9 @@ void SummariseRecording(const perception::RecordingReader& reader, const robot::
     summary["joint_states"] = j;
     std::string unknown, missing;
     for (const auto& [name, count] : sync.unknown_joints()) unknown += (unknown.empty() ? "" : ", ") + name;
+    const std::vector<bool> seen = sync.dof_seen();
     for (int d = 0; d < model.num_dofs(); ++d) {
-      if (!sync.dof_seen()[d]) missing += (missing.empty() ? "" : ", ") + model.dofs[d].name;
+      if (!seen[d]) missing += (missing.empty() ? "" : ", ") + model.dofs[d].name;
     }
     if (!unknown.empty()) faults.push_back("joint states name joints the robot does not have (ignored): " + unknown);
     if (!missing.empty() && stats.joint_states.frames > 0) {

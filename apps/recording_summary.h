@@ -10,6 +10,7 @@
 
 #include "perception/frame_sync.h"
 #include "perception/recording.h"
+#include "pipeline/recording_report.h"
 #include "robot/model.h"
 
 namespace vigil::apps {
@@ -22,5 +23,12 @@ namespace vigil::apps {
 void SummariseRecording(const perception::RecordingReader& reader, const robot::Model& model,
                         const perception::FrameSync& sync, double max_joint_gap_s,
                         nlohmann::ordered_json& summary, std::vector<std::string>& faults);
+
+/// Median, p99, max and mean of per-frame values, for summary.json.
+nlohmann::ordered_json SeriesStats(std::vector<double> values);
+
+/// One row per sensor of the recording (frames, valid fraction) for a
+/// recording report.
+void AddSensorRows(const perception::RecordingReader& reader, pipeline::RecordingReport& report);
 
 }  // namespace vigil::apps

@@ -17,7 +17,6 @@ FrameSync::FrameSync(const robot::Model& model, bool has_joint_states, double ma
       max_pending_(max_pending),
       track_(model),
       q_joints_(model.home),
-      dof_seen_(model.num_dofs(), false),
       dof_stamp_(model.num_dofs(), -std::numeric_limits<double>::infinity()) {}
 
 void FrameSync::Add(RecordedMessage& message) {
@@ -48,7 +47,6 @@ void FrameSync::Add(RecordedMessage& message) {
         continue;
       }
       q_joints_[d] = message.joints.positions[i];
-      dof_seen_[d] = true;
       dof_stamp_[d] = stamp;
       any = true;
     }
@@ -62,6 +60,12 @@ void FrameSync::Add(RecordedMessage& message) {
 }
 
 void FrameSync::Finish() { Flush(true); }
+
+std::vector<bool> FrameSync::dof_seen() const {
+  std::vector<bool> seen(dof_stamp_.size());
+  for (size_t d = 0; d < seen.size(); ++d) seen[d] = std::isfinite(dof_stamp_[d]);
+  return seen;
+}
 
 void FrameSync::Flush(bool all) {
   std::stable_sort(pending_.begin(), pending_.end(),
@@ -93,7 +97,9 @@ void FrameSync::Flush(bool all) {
     // that stopped (the base's, a second arm's) would leave its joints at
     // their last values while the others move on.
     bool stale = false;
-    for (int d = 0; d < model_.num_dofs(); ++d) stale |= dof_seen_[d] && stamp - dof_stamp_[d] > max_joint_gap_s_;
+    for (int d = 0; d < model_.num_dofs(); ++d) {
+      stale |= std::isfinite(dof_stamp_[d]) && stamp - dof_stamp_[d] > max_joint_gap_s_;
+    }
     if (stale) {
       ++unplaced_frames_[frame.sensor];
       ++stale_joint_frames_;

@@ -56,7 +56,7 @@ class FrameSync {
   /// Joint-state names that are neither dofs nor held joints, with counts.
   const std::map<std::string, long>& unknown_joints() const { return unknown_joints_; }
   /// Per dof: whether any joint state gave it.
-  const std::vector<bool>& dof_seen() const { return dof_seen_; }
+  std::vector<bool> dof_seen() const;
   /// Of the unplaced frames, those for which some joint's value was older
   /// than max_joint_gap_s.
   long stale_joint_frames() const { return stale_joint_frames_; }
@@ -84,8 +84,7 @@ class FrameSync {
   std::map<std::string, double> held_motion_;
   std::map<int, long> unplaced_frames_;
   std::map<std::string, long> unknown_joints_;
-  std::vector<bool> dof_seen_;
-  std::vector<double> dof_stamp_;  ///< Per dof: the stamp of its latest value.
+  std::vector<double> dof_stamp_;  ///< Per dof: the stamp of its latest value (-inf: none yet).
 };
 
 }  // namespace vigil::perception
