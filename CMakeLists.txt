@@ -62,7 +62,8 @@ endif()
 #   perception sensors, simulated sensors, self-filter, readers
 #   kernels    hot loops as header-only functors (voxel grid)
 #   fusion     classification, fusion, reachability, obstacle spheres, nearest pairs
-#   control    the NMPC (eqs. 3-23), its Ipopt adapter, guard and fallback, baselines
+#   safety     the command guard and the shield: every command's failsafe verified
+#   control    the NMPC (eqs. 3-23), its Ipopt adapter, fallback proposals, baselines
 #   pipeline   the public dataflow object and the closed-loop simulation
 #   bench      benchmark harness behind `vigil bench`
 #   apps       the `vigil` command and its subcommands
@@ -71,6 +72,7 @@ add_subdirectory(kernels)
 add_subdirectory(raycast)
 add_subdirectory(perception)
 add_subdirectory(fusion)
+add_subdirectory(safety)
 add_subdirectory(control)
 add_subdirectory(pipeline)
 add_subdirectory(bench)
@@ -87,7 +89,7 @@ endif()
 # `cmake --install`: the libraries, their headers under include/vigil, and
 # a CMake package for find_package(vigil) (tests/consumer builds against it).
 include(CMakePackageConfigHelpers)
-set(VIGIL_EXPORTED robot kernels raycast perception fusion control pipeline)
+set(VIGIL_EXPORTED robot kernels raycast perception fusion safety control pipeline)
 foreach(part IN LISTS VIGIL_EXPORTED)
   get_target_property(type vigil_${part} TYPE)
   if(type STREQUAL "INTERFACE_LIBRARY")

@@ -101,6 +101,9 @@ ControlRunStats RunControlScenario(const robot::Model& model, control::Controlle
                                    bool keep_trace) {
   controller.Reset();
   const double Ts = controller.Ts();
+  safety::ShieldOptions shield_options = control::ShieldOptionsFor(controller);
+  shield_options.margin_m = d_safety;
+  safety::Shield shield(model, shield_options);
   const double r_O = 0.5 * std::sqrt(3.0) * scenario.cell_m;
   const std::vector<double> speed = fusion::SphereSpeedBounds(model);
   robot::Data data(model);
@@ -127,10 +130,14 @@ ControlRunStats RunControlScenario(const robot::Model& model, control::Controlle
     input.v = v;
     for (int k = 1; k <= controller.horizon(); ++k) input.y_ref.push_back(scenario.reference(t + k * Ts));
     input.obstacles = &obstacles;
-    const control::ControlCommand command = controller.Step(input);
+    control::ControlCommand command = controller.Step(input);
+    control::ApplyShield(shield, model, input, command);
     stats.step_ms.push_back(command.step_ms);
+    stats.shield_ms.push_back(command.shield.verify_ms);
+    stats.total_ms.push_back(command.step_ms + command.shield.verify_ms);
     stats.iterations.push_back(command.iterations);
     stats.fallbacks += command.is_fallback();
+    stats.failsafe_steps += command.is_failsafe();
     rows += command.active_rows;
     v = command.v;
     q += Ts * v;
@@ -158,7 +165,7 @@ ControlRunStats RunControlScenario(const robot::Model& model, control::Controlle
     ++stats.steps;
     if (keep_trace) {
       stats.trace.push_back({t + Ts, error, clearance, command.iterations, command.active_rows, command.step_ms,
-                             command.source, q});
+                             command.proposal, command.shield.source, q});
     }
   }
   stats.mean_active_rows = stats.steps ? rows / stats.steps : 0.0;
@@ -170,6 +177,9 @@ namespace {
 void AddRun(Report& report, const std::string& name, const ControlRunStats& stats, bool details = true) {
   report.results.push_back(Summarise(name + "_step", "ms", stats.step_ms));
   if (!details) return;
+  report.results.push_back(Summarise(name + "_shield", "ms", stats.shield_ms));
+  report.results.push_back(Summarise(name + "_step_with_shield", "ms", stats.total_ms));
+  report.metrics.push_back({name + "_failsafe_steps", double(stats.failsafe_steps)});
   const double iterations = std::accumulate(stats.iterations.begin(), stats.iterations.end(), 0.0);
   report.metrics.push_back({name + "_ipopt_iterations_mean", stats.steps ? iterations / stats.steps : 0.0});
   report.metrics.push_back(
@@ -250,7 +260,10 @@ Report RunControlBench(const ControlBenchOptions& options) {
         {"bound_push_0.01", [](control::NmpcControllerOptions& o) { o.ipopt.bound_push = 0.01; }},
         {"no_fast_steps", [](control::NmpcControllerOptions& o) { o.ipopt.fast_steps = false; }},
         {"obstacle_cost_literal", [](control::NmpcControllerOptions& o) { o.nmpc.obstacle_cost_range_m = -1.0; }},
-        {"all_rows", [](control::NmpcControllerOptions& o) { o.nmpc.row_activation_m = -1.0; }, true},
+        // "all_rows" (row_activation_m < 0, the literal formulation) is not
+        // run: with a slack per obstacle row and every acceleration row its
+        // MUMPS factorisations took over 100 s a step (1.1 s before the
+        // soft margin); not yet understood.
         {"rows_within_0.1", [](control::NmpcControllerOptions& o) { o.nmpc.row_activation_m = 0.1; }},
         {"no_structure_reuse", [](control::NmpcControllerOptions& o) { o.ipopt.reuse_structure = false; }},
         {"mumps_scaling_77", [](control::NmpcControllerOptions& o) { o.ipopt.mumps_scaling = 77; }},
@@ -265,6 +278,10 @@ Report RunControlBench(const ControlBenchOptions& options) {
         o.selection = control::ObstacleSelection::kCase4;
         o.budget_fraction = 0;  // a variant may be slow; it is measured, not cut off
         variants[v].apply(o);
+        // The slow variants (limited-memory Hessian, every row) run into
+        // the iteration cap on most steps: 100, as when they were tuned,
+        // keeps their cost per step comparable from run to run.
+        if (variants[v].slow) o.ipopt.max_iterations = std::min(o.ipopt.max_iterations, 100);
         control::NmpcController nmpc(model, o);
         const int steps = variants[v].slow ? std::min(options.slow_variant_steps, options.variant_steps)
                                            : options.variant_steps;

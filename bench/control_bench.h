@@ -8,7 +8,8 @@
 ///    for each obstacle selection case 1–4;
 ///  - "approach": a block of cells that moves towards the arm, stays, and
 ///    leaves, while the end-effector holds its pose (case 4).
-/// Per run: the time per control step (median, p99, max), Ipopt
+/// Per run: the time per control step (median, p99, max; the controller,
+/// the shield's verification, and both), Ipopt
 /// iterations, fallbacks, the largest end-effector position error, the
 /// smallest clearance between robot and obstacle spheres, and constraint
 /// violations. Then the Ipopt option variants, each against the default on
@@ -51,14 +52,18 @@ struct ControlStepTrace {
   int iterations = 0;
   int active_rows = 0;
   double step_ms = 0;
-  control::CommandSource source = control::CommandSource::kController;
+  control::ProposalKind proposal = control::ProposalKind::kSolve;
+  safety::Source source = safety::Source::kController;  ///< The shield's decision.
   Eigen::VectorXd q;  ///< After the step.
 };
 
 struct ControlRunStats {
-  std::vector<double> step_ms;
+  std::vector<double> step_ms;    ///< The controller's step.
+  std::vector<double> shield_ms;  ///< The shield's verification alone.
+  std::vector<double> total_ms;   ///< Both: the control step including verification.
   std::vector<int> iterations;
   int fallbacks = 0;
+  int failsafe_steps = 0;  ///< Steps the shield refused the proposal.
   int steps = 0;
   /// Steps after which a robot sphere is closer than d_s to an obstacle
   /// sphere, or two robot spheres of a self-collision pair overlap.
@@ -71,7 +76,8 @@ struct ControlRunStats {
   std::vector<ControlStepTrace> trace;  ///< Filled when asked for.
 };
 
-/// Runs `controller` from home through the scenario; `max_steps` < 0: all.
+/// Runs `controller` from home through the scenario, every proposal through
+/// a safety shield (safety/shield.h) with margin d_safety; `max_steps` < 0: all.
 ControlRunStats RunControlScenario(const robot::Model& model, control::Controller& controller,
                                    const ControlScenario& scenario, double d_safety, int max_steps = -1,
                                    bool keep_trace = false);

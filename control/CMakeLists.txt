@@ -1,10 +1,9 @@
 # The Cartesian NMPC (eqs. 3-23) as data with exact derivatives, its Ipopt
 # adapter (the only file that includes Ipopt), the controller with its
-# real-time guard and fallback, obstacle selection (cases 1-4), the command
-# guard, and the two baselines.
+# real-time guard and fallback proposal, obstacle selection (cases 1-4), and
+# the two baselines. Every command they propose goes through safety/.
 add_library(vigil_control
   baselines.cc
-  command_guard.cc
   controller_config.cc
   ipopt_solver.cc
   nmpc_controller.cc
@@ -13,4 +12,4 @@ add_library(vigil_control
 )
 add_library(vigil::control ALIAS vigil_control)
 target_include_directories(vigil_control PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
-target_link_libraries(vigil_control PUBLIC vigil::robot vigil::fusion Eigen3::Eigen PRIVATE PkgConfig::IPOPT yaml-cpp)
+target_link_libraries(vigil_control PUBLIC vigil::robot vigil::fusion vigil::safety Eigen3::Eigen PRIVATE PkgConfig::IPOPT yaml-cpp)

@@ -33,7 +33,7 @@ bool Usable(const ControllerInput& input, int n) {
 ControlCommand Brake(const robot::Model& model, const ControllerInput& input, double Ts) {
   ControlCommand command;
   const Eigen::VectorXd v_prev = input.v.allFinite() ? input.v : Eigen::VectorXd::Zero(model.num_dofs());
-  command.source = CommandSource::kBraking;
+  command.proposal = ProposalKind::kBraking;
   command.reason = "unusable input";
   FinishCommand(model, input.q, v_prev, Eigen::VectorXd::Zero(model.num_dofs()), Ts, command);
   return command;

@@ -4,16 +4,16 @@
 /// of the paper and the two baselines it is compared with
 /// (control/baselines.h). Each step takes the measured joint state, the
 /// reference poses of the next Np steps and the current obstacle spheres,
-/// and returns the joint velocities to apply for the next Ts, already
-/// passed through the command guard (control/command_guard.h), plus the
-/// platform's command of eq. (24).
+/// and proposes the joint velocities for the next Ts, already within the
+/// command guard's limits (safety/command_guard.h). A proposal is only a
+/// proposal: the safety shield (safety/shield.h, applied by ApplyShield
+/// below and by the pipeline) decides what is executed.
 ///
 /// The NMPC's real-time guard: Ipopt gets a wall-clock budget (default
 /// 0.8·Ts). When it fails, runs out of time, or returns a point that breaks
-/// a constraint of the full problem, the step falls back to the rest of the
-/// previous plan if that is still collision-free against the current
-/// obstacles, or else to braking at a_max. Every step reports where its
-/// command came from.
+/// a constraint of the full problem, the NMPC proposes the rest of its
+/// previous plan while one is left, or else braking. Whether either is
+/// safe is the shield's question, not the controller's.
 
 #include <memory>
 #include <string>
@@ -22,7 +22,8 @@
 
 #include <Eigen/Core>
 
-#include "control/command_guard.h"
+#include "safety/command_guard.h"
+#include "safety/shield.h"
 #include "control/ipopt_solver.h"
 #include "control/nmpc_problem.h"
 #include "control/obstacle_selection.h"
@@ -43,22 +44,29 @@ struct ControllerInput {
   const fusion::NearestObstacles* obstacles = nullptr;
 };
 
-enum class CommandSource {
-  kController,    ///< The controller's own result (an NMPC solve, a baseline law).
+/// What a controller proposed.
+enum class ProposalKind {
+  kSolve,         ///< The controller's own result (an NMPC solve, a baseline law).
   kPreviousPlan,  ///< NMPC fallback: the next step of the last good plan.
   kBraking,       ///< Fallback: every joint slows down at a_max.
 };
-std::string_view ToString(CommandSource source);
+std::string_view ToString(ProposalKind kind);
 
 struct ControlCommand {
   /// Joint velocities for the next Ts, every joint (a planar base's first
   /// three: world-frame v1, v2 and the yaw rate v3). Within every limit.
+  /// After ApplyShield: what the shield executes; before: the proposal.
   Eigen::VectorXd v;
-  /// The platform's command in its own frame (eq. 24); zero without a base.
-  PlatformVelocity platform;
-  CommandSource source = CommandSource::kController;
-  std::string reason;   ///< Why a fallback was taken (empty otherwise).
-  GuardReport guard;    ///< What the command guard changed.
+  /// The controller's proposal (through the guard), kept by ApplyShield.
+  Eigen::VectorXd proposed;
+  /// The platform's command in its own frame (eq. 24) of v; zero without a base.
+  safety::PlatformVelocity platform;
+  ProposalKind proposal = ProposalKind::kSolve;
+  std::string reason;   ///< Why the controller fell back (empty otherwise).
+  safety::GuardReport guard;  ///< What the command guard changed in the proposal.
+  /// The shield's decision: source (controller / failsafe), why, and
+  /// whether the executed command's failsafe verified.
+  safety::ShieldReport shield;
   int status = 0;       ///< Ipopt's status of the last solve (NMPC).
   int iterations = 0;   ///< Ipopt iterations, summed over this step's solves.
   int solves = 0;       ///< Solves this step (re-solves add rows that were violated).
@@ -68,12 +76,24 @@ struct ControlCommand {
   /// Pairs added to the selection because a solution brought a robot sphere
   /// closer than d_s to an obstacle sphere the selection had not paired it with.
   int added_pairs = 0;
-  double step_ms = 0.0;   ///< Wall time of the whole step.
+  double step_ms = 0.0;   ///< Wall time of the controller's step (the shield's: shield.verify_ms).
 
-  bool is_fallback() const { return source != CommandSource::kController; }
+  /// The controller fell back (its proposal is no solve of its own).
+  bool is_fallback() const { return proposal != ProposalKind::kSolve; }
+  /// The shield refused the proposal and executed its failsafe.
+  bool is_failsafe() const { return shield.source == safety::Source::kFailsafe; }
   /// The arm's joint velocities (the joints after a planar base).
   Eigen::VectorXd arm(const robot::Model& model) const;
 };
+
+/// The shield's decision on a controller's proposal: command.proposed keeps
+/// the proposal, command.v and command.platform become what the shield
+/// executes from the input's measured state, command.shield why.
+void ApplyShield(safety::Shield& shield, const robot::Model& model, const ControllerInput& input,
+                 ControlCommand& command);
+
+/// The shield's options that follow from a controller: its Ts.
+safety::ShieldOptions ShieldOptionsFor(const class Controller& controller);
 
 class Controller {
  public:
@@ -118,16 +138,10 @@ class NmpcController : public Controller {
   const NmpcProblem& problem() const { return problem_; }
 
  private:
-  // The fallback: the previous plan's next step if its remaining poses
-  // stay clear of the current obstacles and of each other, else braking.
+  // The fallback proposal: the previous plan's next step while one is
+  // left, else braking.
   void Fallback(const ControllerInput& input, const Eigen::VectorXd& v_prev, std::string reason,
                 ControlCommand& command);
-  bool PlanStillClear(const ControllerInput& input, int first_pose) const;
-  // The smallest obstacle clearance along braking at a_max from (q, v) to
-  // rest (-inf where two self-collision spheres overlap; +inf with nothing
-  // near).
-  double BrakingClearance(const ControllerInput& input, Eigen::VectorXd q, Eigen::VectorXd v) const;
-  double PoseClearance(const ControllerInput& input, const Eigen::VectorXd& q) const;
   // The selection's pairs are the nearest at q0 (Section V-B); along the
   // plan another obstacle sphere may come closer. Adds to nlp, as new
   // pairs, every robot sphere and nearest obstacle sphere that x's poses

@@ -47,7 +47,8 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
   if (const YAML::Node n = root["nmpc"]) {
     yaml.CheckKeys(n, "nmpc",
                    {"Np", "Qv", "Qq", "Qq_base", "Qe_position", "Qe_orientation", "Re_factor", "Rq",
-                    "c_obstacle", "f_obstacle", "d_safety", "T_safety", "barrier_s_min", "obstacle_cost_range_m",
+                    "c_obstacle", "f_obstacle", "d_safety", "slack_l1", "slack_l2", "T_safety", "barrier_s_min",
+                    "obstacle_cost_range_m",
                     "row_activation_m", "obstacle_selection", "budget_fraction", "max_solves"});
     NmpcSettings& s = config.nmpc.nmpc;
     if (n["Np"]) {
@@ -71,6 +72,8 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     non_negative("c_obstacle", s.c_obstacle);
     non_negative("f_obstacle", s.f_obstacle);
     non_negative("d_safety", s.d_safety);
+    non_negative("slack_l1", s.slack_l1);
+    non_negative("slack_l2", s.slack_l2);
     non_negative("T_safety", s.T_safety);
     if (n["barrier_s_min"]) s.barrier_s_min = yaml.Positive(n["barrier_s_min"], "barrier_s_min");
     if (n["obstacle_cost_range_m"]) {

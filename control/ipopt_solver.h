@@ -14,7 +14,10 @@ namespace vigil::control {
 /// Ipopt's options as Vigil sets them. The defaults are the tuned ones;
 /// `vigil bench control` measures each choice against its alternative.
 struct IpoptOptions {
-  int max_iterations = 100;
+  /// Iterations per solve at most; in the loop the wall-clock budget
+  /// binds first. A cold start from inside an obstacle's safety distance
+  /// took up to 262 (tests/control/controller_test.cc).
+  int max_iterations = 300;
   /// Ipopt's tol. 1e-4 rather than Ipopt's 1e-8 or 1e-6: on `vigil bench
   /// control` static case 4 it saves ~1 iteration per step (4.3 vs 5.3)
   /// with the same largest position error (22.7 mm) and clearance (150 mm)

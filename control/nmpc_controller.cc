@@ -16,11 +16,11 @@ double Seconds(Clock::time_point since) {
 }
 }  // namespace
 
-std::string_view ToString(CommandSource source) {
-  switch (source) {
-    case CommandSource::kController: return "controller";
-    case CommandSource::kPreviousPlan: return "previous_plan";
-    case CommandSource::kBraking: return "braking";
+std::string_view ToString(ProposalKind kind) {
+  switch (kind) {
+    case ProposalKind::kSolve: return "solve";
+    case ProposalKind::kPreviousPlan: return "previous_plan";
+    case ProposalKind::kBraking: return "braking";
   }
   return "unknown";
 }
@@ -38,13 +38,31 @@ bool ReferenceUsable(const std::vector<Eigen::Matrix<double, 7, 1>>& y_ref) {
   return true;
 }
 
+namespace {
+safety::PlatformVelocity PlatformOf(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v) {
+  if (!robot::HasPlanarBase(model.base)) return {};
+  const double yaw = std::isfinite(q[2]) ? q[2] : 0.0;
+  return safety::PlatformCommand(yaw, v[0], v[1], v[2]);
+}
+}  // namespace
+
 void FinishCommand(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,
                    const Eigen::VectorXd& requested, double Ts, ControlCommand& command) {
-  command.v = SafeVelocity(model, q, v_prev, requested, Ts, &command.guard);
-  if (robot::HasPlanarBase(model.base)) {
-    const double yaw = std::isfinite(q[2]) ? q[2] : 0.0;
-    command.platform = PlatformCommand(yaw, command.v[0], command.v[1], command.v[2]);
-  }
+  command.v = safety::SafeVelocity(model, q, v_prev, requested, Ts, &command.guard);
+  command.platform = PlatformOf(model, q, command.v);
+}
+
+void ApplyShield(safety::Shield& shield, const robot::Model& model, const ControllerInput& input,
+                 ControlCommand& command) {
+  command.proposed = command.v;
+  command.v = shield.Step(input.q, input.v, command.proposed, input.obstacles, &command.shield);
+  command.platform = PlatformOf(model, input.q, command.v);
+}
+
+safety::ShieldOptions ShieldOptionsFor(const Controller& controller) {
+  safety::ShieldOptions options;
+  options.Ts = controller.Ts();
+  return options;
 }
 
 NmpcController::NmpcController(const robot::Model& model, const NmpcControllerOptions& options)
@@ -63,41 +81,6 @@ void NmpcController::Reset() {
   resume_.resize(0);
   plan_age_ = 0;
   last_command_.setZero();
-}
-
-double NmpcController::PoseClearance(const ControllerInput& input, const Eigen::VectorXd& q) const {
-  robot::ForwardKinematics(model_, check_data_, q);
-  robot::ComputeSphereCentres(model_, check_data_);
-  for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
-    if ((check_data_.p_WS.col(pair.a) - check_data_.p_WS.col(pair.b)).norm() < pair.min_distance) {
-      return -std::numeric_limits<double>::infinity();
-    }
-  }
-  return input.obstacles ? MinimumClearance(model_, check_data_, *input.obstacles)
-                         : std::numeric_limits<double>::infinity();
-}
-
-bool NmpcController::PlanStillClear(const ControllerInput& input, int first_pose) const {
-  const int n = model_.num_dofs();
-  for (int k = first_pose; k <= options_.nmpc.Np; ++k) {
-    if (PoseClearance(input, plan_.segment(problem_.q_index(k), n)) <= 0.0) return false;
-  }
-  return true;
-}
-
-double NmpcController::BrakingClearance(const ControllerInput& input, Eigen::VectorXd q, Eigen::VectorXd v) const {
-  // Braking takes at most max_i |v_i| / (a_max_i·Ts) steps (plus one for rounding).
-  int steps = 1;
-  for (int i = 0; i < v.size(); ++i) {
-    steps = std::max(steps, 1 + static_cast<int>(std::ceil(std::abs(v[i]) / (model_.dofs[i].a_max * Ts()))));
-  }
-  double worst = std::numeric_limits<double>::infinity();
-  for (int step = 0; step < steps && !v.isZero(); ++step) {
-    v = BrakingVelocity(model_, q, v, Ts());
-    q += Ts() * v;
-    worst = std::min(worst, PoseClearance(input, q));
-  }
-  return worst;
 }
 
 int NmpcController::AddUnselectedPairs(const fusion::NearestObstacles& obstacles, const Eigen::VectorXd& x,
@@ -138,26 +121,12 @@ void NmpcController::Fallback(const ControllerInput& input, const Eigen::VectorX
   command.reason = std::move(reason);
   const int n = model_.num_dofs();
   const int next = plan_age_ + 1;  // the plan's v(next) is this step's command
-  bool follow = plan_.size() && next < options_.nmpc.Np && input.q.allFinite() &&
-                PlanStillClear(input, next + 1);
-  if (follow) {
-    // The plan ends moving, and its horizon covers no stop: when braking
-    // from its end would hit something, braking now, if it stays clearer,
-    // is the safer of the two.
-    const int Np = options_.nmpc.Np;
-    const double after = BrakingClearance(input, plan_.segment(problem_.q_index(Np), n),
-                                          plan_.segment(problem_.v_index(Np - 1), n));
-    if (after <= 0.0 && BrakingClearance(input, input.q, v_prev) > after) {
-      follow = false;
-      command.reason += "; braking now (stopping after the previous plan would collide)";
-    }
-  }
-  if (follow) {
-    command.source = CommandSource::kPreviousPlan;
+  if (plan_.size() && next < options_.nmpc.Np && input.q.allFinite()) {
+    command.proposal = ProposalKind::kPreviousPlan;
     FinishCommand(model_, input.q, v_prev, plan_.segment(problem_.v_index(next), n), Ts(), command);
     plan_age_ = next;
   } else {
-    command.source = CommandSource::kBraking;
+    command.proposal = ProposalKind::kBraking;
     FinishCommand(model_, input.q, v_prev, Eigen::VectorXd::Zero(n), Ts(), command);
     plan_.resize(0);
   }
@@ -202,18 +171,24 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
   problem_.SetInput(nlp);
 
   // Warm start: the last plan, one step on per step since it was made.
-  Eigen::VectorXd x = problem_.InitialGuess();
+  // x: the trajectory [v, q]; each solve adds the slacks of its NLP.
+  const int traj = problem_.num_trajectory_variables();
+  Eigen::VectorXd x = problem_.InitialGuess().head(traj);
   bool warm_start = false;
   if (plan_.size()) {
     x = plan_;
     for (int s = 0; s <= plan_age_; ++s) x = problem_.ShiftedPlan(x);
     warm_start = true;
-  } else if (resume_.size() == x.size()) {
-    x = problem_.ShiftedPlan(resume_);
+  } else if (resume_.size() == traj) {
+    x = resume_;  // the robot braked meanwhile, from rest: where the iterate left off
     warm_start = true;
   }
+  const bool resumed = resume_.size() > 0 && !plan_.size();
   resume_.resize(0);
   problem_.ActivateRows(x);
+  // Without a plan (a cold start, or resuming one) the guess says little
+  // about where the solution accelerates: every acceleration row.
+  if (!warm_start || resumed) problem_.ActivateAllAccelerationRows();
 
   const double budget_s = options_.budget_fraction > 0 ? options_.budget_fraction * Ts() : 0.0;
   bool accepted = false;
@@ -229,14 +204,14 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
     }
     // A cold start (no plan) is far from the solution: Ipopt's usual μ.
     const bool warm = solve > 0 || warm_start;
-    const SolveResult result = solver_.Solve(problem_, x, left_s > 0 ? left_s : 0.0, warm);
+    const SolveResult result = solver_.Solve(problem_, problem_.WithSlacks(x), left_s > 0 ? left_s : 0.0, warm);
     ++command.solves;
     command.iterations += result.iterations;
     command.status = result.status;
     command.active_rows = problem_.num_self_collision_constraints() + problem_.num_obstacle_constraints();
     command.candidate_rows = problem_.num_candidate_rows();
     if (!result.converged) {
-      if (result.x.size() == x.size() && result.x.allFinite()) resume_ = result.x;
+      if (result.x.size() >= traj && result.x.allFinite()) resume_ = result.x.head(traj);
       failure = result.out_of_time ? "out of time" : "solver failed (Ipopt status " + std::to_string(result.status) + ")";
       break;
     }
@@ -244,7 +219,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
       failure = "solver returned a non-finite point";
       break;
     }
-    x = result.x;
+    x = result.x.head(traj);
     const NmpcProblem::RowCheck check = problem_.ActivateRows(x);
     command.violated_rows = check.violated;
     if (check.violated == 0) {
@@ -259,7 +234,9 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
       problem_.ActivateRows(x);
       continue;
     }
-    failure = "solution violates " + std::to_string(check.violated) + " distance rows";
+    failure = "solution violates " + std::to_string(check.violated - check.acceleration_violated) +
+              " distance rows and " + std::to_string(check.acceleration_violated) + " acceleration rows (by up to " +
+              std::to_string(check.worst_acceleration) + ")";
     if (check.added == 0) break;  // an active row itself is violated: no re-solve helps
   }
   if (accepted) {
@@ -268,7 +245,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
     Eigen::VectorXd lo, hi;
     problem_.VariableBounds(lo, hi);
     const double slack = 1e-6;
-    if (((x.array() < lo.array() - slack) || (x.array() > hi.array() + slack)).any()) {
+    if (((x.array() < lo.head(traj).array() - slack) || (x.array() > hi.head(traj).array() + slack)).any()) {
       accepted = false;
       failure = "solution breaks a variable bound";
     }
@@ -279,7 +256,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
   }
   plan_ = x;
   plan_age_ = 0;
-  command.source = CommandSource::kController;
+  command.proposal = ProposalKind::kSolve;
   FinishCommand(model_, input.q, v_prev, x.segment(problem_.v_index(0), n), Ts(), command);
   return finish();
 }

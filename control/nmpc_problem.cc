@@ -1,5 +1,6 @@
 #include "control/nmpc_problem.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -9,6 +10,10 @@ namespace vigil::control {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// An acceleration row counts as violated beyond a_max·Ts by this much
+// [m/s or rad/s]: the command guard clamps anything over 1e-9, and 1e-6
+// of velocity is 1e-7 m of drift per step.
+constexpr double kAccelerationTolerance = 1e-6;
 }  // namespace
 
 Barrier ObstacleBarrier(double s, double c, double s_min, double s_range) {
@@ -93,12 +98,19 @@ void NmpcProblem::SetInput(const NmpcInput& input) {
     for (int p = 0; p < static_cast<int>(input_.obstacles.size()); ++p) {
       const ObstaclePair& pair = input_.obstacles[p];
       if (!ObstacleRowActive(pair.t_reach_s, pair.t_arrive_s, k, settings_)) continue;  // eq. (23)
-      const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;  // (18)
-      candidates_.push_back({k, p, -1, std::min(d_min * d_min, obstacle_now[p]), false});  // (19)
+      const double contact = model_.spheres[pair.robot_sphere].radius + pair.r_O;
+      const double d_min = contact + settings_.d_safety;  // (18)
+      // No penetration: σ_max brings the row down to contact; a pair that
+      // overlaps at q0 may not overlap more.
+      const double hard = std::min(contact, std::sqrt(obstacle_now[p]));
+      candidates_.push_back({k, p, -1, d_min, false, (d_min * d_min - hard * hard) / (2 * d_min)});  // (19), soft
     }
   }
+  // Acceleration along the plan: a candidate row per joint and step k ≥ 1.
+  acc_candidates_.assign((settings_.Np - 1) * n_, false);
   if (settings_.row_activation_m < 0) {
     for (Row& row : candidates_) row.active = true;
+    acc_candidates_.assign(acc_candidates_.size(), true);
     RebuildActiveRows();
   } else {
     ActivateRows(InitialGuess());
@@ -113,6 +125,10 @@ Eigen::Vector3d NmpcProblem::RowDelta(const Row& row) const {
 }
 
 void NmpcProblem::RebuildActiveRows() {
+  acc_active_.clear();
+  for (int c = 0; c < static_cast<int>(acc_candidates_.size()); ++c) {
+    if (acc_candidates_[c]) acc_active_.push_back(c);
+  }
   // Self-collision rows first, then obstacle rows; each by step.
   active_.clear();
   for (int c = 0; c < static_cast<int>(candidates_.size()); ++c) {
@@ -125,7 +141,7 @@ void NmpcProblem::RebuildActiveRows() {
 }
 
 NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double tolerance_m) {
-  VIGIL_DEMAND(x.size() == num_variables(), "a point of this problem's size");
+  VIGIL_DEMAND(x.size() >= num_trajectory_variables(), "a point with this problem's trajectory");
   for (int k = 1; k <= settings_.Np; ++k) {
     robot::ForwardKinematics(model_, data_[k - 1], x.segment(q_index(k), n_));
     robot::ComputeSphereCentres(model_, data_[k - 1]);
@@ -133,18 +149,55 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
   RowCheck check;
   const bool all = settings_.row_activation_m < 0;
   for (Row& row : candidates_) {
-    const double d = RowDelta(row).norm(), d_bound = std::sqrt(row.lower);
-    if (d < d_bound - tolerance_m) {
+    const double d = RowDelta(row).norm();
+    const double d_bound = row.b >= 0 ? std::sqrt(row.lower) : row.lower;
+    // Violated: below a hard bound (self-collision; an obstacle's contact),
+    // or below the soft one while the row is not in the NLP (no slack pays
+    // for it there).
+    const double hard =
+        row.b >= 0 ? d_bound : std::sqrt(std::max(0.0, d_bound * d_bound - 2 * d_bound * row.slack_max));
+    const double binding = row.active ? hard : d_bound;
+    if (d < binding - tolerance_m) {
       ++check.violated;
-      check.worst_m = std::max(check.worst_m, d_bound - d);
+      check.worst_m = std::max(check.worst_m, binding - d);
     }
     if (!row.active && (all || d - d_bound < settings_.row_activation_m)) {
       row.active = true;
       ++check.added;
     }
   }
+  // Acceleration rows, per joint: a joint whose speed stays within
+  // ½·a_max·Ts over the plan cannot break |v(k) − v(k−1)| ≤ a_max·Ts; one
+  // that comes near that speed (0.4·a_max·Ts) at this iterate gets all
+  // its rows.
+  for (int i = 0; i < n_; ++i) {
+    const double limit = settings_.Ts * model_.dofs[i].a_max;
+    double fastest = std::abs(input_.v0[i]);
+    for (int k = 0; k < settings_.Np; ++k) fastest = std::max(fastest, std::abs(x[v_index(k) + i]));
+    for (int k = 1; k < settings_.Np; ++k) {
+      const double dv = std::abs(x[v_index(k) + i] - x[v_index(k - 1) + i]);
+      if (dv > limit + kAccelerationTolerance) {
+        ++check.violated;
+        ++check.acceleration_violated;
+        check.worst_acceleration = std::max(check.worst_acceleration, dv - limit);
+      }
+    }
+    if (!(all || fastest > 0.4 * limit)) continue;
+    for (int k = 1; k < settings_.Np; ++k) {
+      const int c = (k - 1) * n_ + i;
+      if (!acc_candidates_[c]) {
+        acc_candidates_[c] = true;
+        ++check.added;
+      }
+    }
+  }
   if (check.added) RebuildActiveRows();
   return check;
+}
+
+void NmpcProblem::ActivateAllAccelerationRows() {
+  acc_candidates_.assign(acc_candidates_.size(), true);
+  RebuildActiveRows();
 }
 
 int NmpcProblem::num_self_collision_constraints() const { return num_active_self_; }
@@ -155,21 +208,35 @@ int NmpcProblem::num_obstacle_constraints() const {
 
 int NmpcProblem::num_nonholonomic_constraints() const { return nonholonomic_ ? settings_.Np : 0; }
 
-int NmpcProblem::num_constraints() const {
-  return settings_.Np * n_ + num_nonholonomic_constraints() + static_cast<int>(active_.size());
+int NmpcProblem::num_acceleration_constraints() const { return static_cast<int>(acc_active_.size()); }
+
+int NmpcProblem::distance_row_offset() const {
+  return settings_.Np * n_ + num_nonholonomic_constraints() + num_acceleration_constraints();
 }
+
+int NmpcProblem::num_constraints() const { return distance_row_offset() + static_cast<int>(active_.size()); }
 
 void NmpcProblem::VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
   lower.resize(num_variables());
   upper.resize(num_variables());
+  for (int r = num_active_self_, j = num_trajectory_variables(); r < static_cast<int>(active_.size()); ++r, ++j) {
+    lower[j] = 0.0;  // the soft margin's slack
+    upper[j] = candidates_[active_[r]].slack_max;
+  }
   const Eigen::VectorXd v_max = model_.v_max(), a_max = model_.a_max();
   for (int k = 0; k < settings_.Np; ++k) {
     // Eqs. (9)–(10) with (k + 1)·Ts: read literally (k·Ts from k = 0) they
     // pin the applied v(0) to the measured v0, and the robot could never
     // change speed. A measured v0 beyond the limit must not invert them.
     const Eigen::VectorXd ramp = (k + 1) * settings_.Ts * a_max;
-    const Eigen::VectorXd hi = v_max.cwiseMin(input_.v0 + ramp);
-    const Eigen::VectorXd lo = (-v_max).cwiseMax(input_.v0 - ramp).cwiseMin(hi);
+    // The terminal condition: from v(k) the robot can still brake to rest
+    // by the horizon's end, |v(k)| ≤ (Np − k)·a_max·Ts (v(Np) = 0 is one
+    // acceleration step after v(Np − 1)), so every plan ends at rest and is
+    // itself a stop. Implied by the acceleration rows; as bounds it costs
+    // the solver nothing.
+    const Eigen::VectorXd brake = (settings_.Np - k) * settings_.Ts * a_max;
+    const Eigen::VectorXd hi = v_max.cwiseMin(brake).cwiseMin(input_.v0 + ramp);
+    const Eigen::VectorXd lo = (-v_max).cwiseMax(-brake).cwiseMax(input_.v0 - ramp).cwiseMin(hi);
     lower.segment(v_index(k), n_) = lo;
     upper.segment(v_index(k), n_) = hi.cwiseMax(lo);
   }
@@ -183,21 +250,58 @@ void NmpcProblem::ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& uppe
   lower = Eigen::VectorXd::Zero(num_constraints());
   upper = Eigen::VectorXd::Zero(num_constraints());
   int row = settings_.Np * n_ + num_nonholonomic_constraints();
+  for (int c : acc_active_) {  // |v(k) − v(k−1)| ≤ a_max·Ts
+    const double dv = settings_.Ts * model_.dofs[c % n_].a_max;
+    lower[row] = -dv;
+    upper[row++] = dv;
+  }
   for (int c : active_) {
-    lower[row] = candidates_[c].lower;
+    const Row& r = candidates_[c];
+    lower[row] = r.b >= 0 ? r.lower : r.lower * r.lower;
     upper[row++] = kInf;
   }
 }
 
-Eigen::VectorXd NmpcProblem::InitialGuess() const {
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(num_variables());
-  for (int k = 1; k <= settings_.Np; ++k) x.segment(q_index(k), n_) = input_.q0;
-  return x;
+Eigen::VectorXd NmpcProblem::InitialGuess() {
+  // The stop along the path from v0 (every joint scaled alike, m steps at
+  // most a_max·Ts each): within the ramps, the acceleration rows and the
+  // terminal condition. From rest: v = 0, q(k) = q0.
+  double steps = 1.0;
+  for (int i = 0; i < n_; ++i) {
+    if (std::isfinite(input_.v0[i])) steps = std::max(steps, std::abs(input_.v0[i]) / (model_.dofs[i].a_max * settings_.Ts));
+  }
+  const double m = std::ceil(steps - 1e-9);
+  const Eigen::VectorXd v0 = input_.v0.allFinite() ? input_.v0 : Eigen::VectorXd::Zero(n_);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(num_trajectory_variables());
+  Eigen::VectorXd q = input_.q0;
+  for (int k = 0; k < settings_.Np; ++k) {
+    const Eigen::VectorXd v = v0 * std::max(0.0, 1.0 - (k + 1) / m);
+    x.segment(v_index(k), n_) = v;
+    q += settings_.Ts * v;
+    x.segment(q_index(k + 1), n_) = q.cwiseMax(model_.q_min()).cwiseMin(model_.q_max());
+  }
+  return WithSlacks(x);
+}
+
+Eigen::VectorXd NmpcProblem::WithSlacks(const Eigen::VectorXd& x) {
+  const int traj = num_trajectory_variables();
+  VIGIL_DEMAND(x.size() >= traj, "a point with this problem's trajectory");
+  Eigen::VectorXd full(num_variables());
+  full.head(traj) = x.head(traj);
+  for (int k = 1; k <= settings_.Np; ++k) {
+    robot::ForwardKinematics(model_, data_[k - 1], x.segment(q_index(k), n_));
+    robot::ComputeSphereCentres(model_, data_[k - 1]);
+  }
+  for (int r = num_active_self_, j = traj; r < static_cast<int>(active_.size()); ++r, ++j) {
+    const Row& row = candidates_[active_[r]];
+    full[j] = std::clamp((row.lower * row.lower - RowDelta(row).squaredNorm()) / (2 * row.lower), 0.0, row.slack_max);
+  }
+  return full;
 }
 
 Eigen::VectorXd NmpcProblem::ShiftedPlan(const Eigen::VectorXd& x) const {
-  VIGIL_DEMAND(x.size() == num_variables(), "a plan of this problem's size");
-  Eigen::VectorXd shifted = x;
+  VIGIL_DEMAND(x.size() >= num_trajectory_variables(), "a plan with this problem's trajectory");
+  Eigen::VectorXd shifted = x.head(num_trajectory_variables());
   for (int k = 0; k + 1 < settings_.Np; ++k) shifted.segment(v_index(k), n_) = x.segment(v_index(k + 1), n_);
   for (int k = 1; k < settings_.Np; ++k) shifted.segment(q_index(k), n_) = x.segment(q_index(k + 1), n_);
   return shifted;
@@ -237,11 +341,15 @@ double NmpcProblem::Objective(const Eigen::VectorXd& x) {
       f += ObstacleCostWeight(k, settings_) * PairBarrier(data_[k - 1], pair).barrier.value;
     }
   }
+  const auto slack = x.tail(num_obstacle_constraints());
+  f += settings_.slack_l1 * slack.sum() + settings_.slack_l2 * slack.squaredNorm();
   return f;
 }
 
 void NmpcProblem::Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
   grad = Eigen::VectorXd::Zero(num_variables());
+  const int S = num_obstacle_constraints();
+  grad.tail(S) = Eigen::VectorXd::Constant(S, settings_.slack_l1) + 2 * settings_.slack_l2 * x.tail(S);
   for (int k = 0; k < settings_.Np; ++k) {
     grad.segment(v_index(k), n_) = 2 * settings_.Qv * x.segment(v_index(k), n_);
   }
@@ -277,8 +385,16 @@ void NmpcProblem::Constraints(const Eigen::VectorXd& x, Eigen::VectorXd& g) {
       g[row++] = -std::sin(yaw) * x[v_index(k)] + std::cos(yaw) * x[v_index(k) + 1];
     }
   }
+  for (int c : acc_active_) {
+    const int k = c / n_ + 1, i = c % n_;
+    g[row++] = x[v_index(k) + i] - x[v_index(k - 1) + i];
+  }
   for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
-  for (int c : active_) g[row++] = RowDelta(candidates_[c]).squaredNorm();  // eqs. (15), (17)
+  for (int r = 0; r < static_cast<int>(active_.size()); ++r) {
+    const Row& c = candidates_[active_[r]];
+    g[row++] = c.b >= 0 ? RowDelta(c).squaredNorm()  // eqs. (15)
+                        : RowDelta(c).squaredNorm() + 2 * c.lower * x[num_trajectory_variables() + r - num_active_self_];  // (17), soft
+  }
 }
 
 void NmpcProblem::JacobianStructure(std::vector<int>& rows, std::vector<int>& cols) const {
@@ -310,12 +426,23 @@ void NmpcProblem::JacobianStructure(std::vector<int>& rows, std::vector<int>& co
       }
     }
   }
-  for (int c : active_) {
+  for (int c : acc_active_) {
+    const int k = c / n_ + 1, i = c % n_;
+    rows.push_back(row);
+    cols.push_back(v_index(k) + i);
+    rows.push_back(row++);
+    cols.push_back(v_index(k - 1) + i);
+  }
+  for (int r = 0; r < static_cast<int>(active_.size()); ++r, ++row) {
+    const Row& c = candidates_[active_[r]];
     for (int i = 0; i < n_; ++i) {
       rows.push_back(row);
-      cols.push_back(q_index(candidates_[c].k) + i);
+      cols.push_back(q_index(c.k) + i);
     }
-    ++row;
+    if (c.b < 0) {  // the slack
+      rows.push_back(row);
+      cols.push_back(num_trajectory_variables() + r - num_active_self_);
+    }
   }
 }
 
@@ -337,6 +464,10 @@ void NmpcProblem::JacobianValues(const Eigen::VectorXd& x, std::vector<double>& 
       if (k >= 1) values.push_back(-c * x[v_index(k)] - s * x[v_index(k) + 1]);
     }
   }
+  for (int r = 0; r < num_acceleration_constraints(); ++r) {
+    values.push_back(1.0);
+    values.push_back(-1.0);
+  }
   for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
   for (int c : active_) {
     const Row& r = candidates_[c];
@@ -344,8 +475,11 @@ void NmpcProblem::JacobianValues(const Eigen::VectorXd& x, std::vector<double>& 
     const int a = r.b >= 0 ? r.a : input_.obstacles[r.a].robot_sphere;
     Eigen::Matrix3Xd J = robot::SphereJacobian(model_, d, a);
     if (r.b >= 0) J -= robot::SphereJacobian(model_, d, r.b);
-    const Eigen::RowVectorXd jac = 2 * RowDelta(r).transpose() * J;
+    const Eigen::Vector3d delta = RowDelta(r);
+    // |Δ|² for self-collision; |Δ| (and the slack's 1) for obstacles.
+    const Eigen::RowVectorXd jac = 2 * delta.transpose() * J;
     for (int i = 0; i < n_; ++i) values.push_back(jac[i]);
+    if (r.b < 0) values.push_back(2 * r.lower);
   }
 }
 
@@ -373,6 +507,10 @@ void NmpcProblem::HessianStructure(std::vector<int>& rows, std::vector<int>& col
         cols.push_back(c);
       }
     }
+  }
+  for (int j = num_trajectory_variables(); j < num_variables(); ++j) {  // the slacks' L2 term
+    rows.push_back(j);
+    cols.push_back(j);
   }
 }
 
@@ -429,11 +567,13 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
       cross.push_back(-lambda[row] * s);
     }
   }
+  row += num_acceleration_constraints();  // linear: no curvature
   for (int c : active_) {
     const Row& r = candidates_[c];
+    const double l = lambda[row++];
     const int a = r.b >= 0 ? r.a : input_.obstacles[r.a].robot_sphere;
     const Eigen::Vector3d p_O = r.b >= 0 ? Eigen::Vector3d::Zero() : input_.obstacles[r.a].p_O;
-    add_distance_hessian(H[r.k - 1], data_[r.k - 1], a, r.b, p_O, lambda[row++]);
+    add_distance_hessian(H[r.k - 1], data_[r.k - 1], a, r.b, p_O, l);
   }
   for (int k = 1; k <= settings_.Np; ++k) {
     for (int i = 0; i < n_; ++i) {
@@ -441,6 +581,7 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     }
   }
   values.insert(values.end(), cross.begin(), cross.end());
+  for (int j = num_trajectory_variables(); j < num_variables(); ++j) values.push_back(sigma * 2 * settings_.slack_l2);
 }
 
 }  // namespace vigil::control

@@ -10,14 +10,31 @@
 ///  - dynamics (6): q(k+1) − q(k) − Ts·v(k) = 0, k = 0 … Np−1 (q(0) = q0);
 ///  - differential-drive bases only: no sideways platform motion,
 ///    −sin(q3(k))·v1(k) + cos(q3(k))·v2(k) = 0, k = 0 … Np−1 (paper, III-A);
+///  - acceleration along the plan, −a_max·Ts ≤ v(k) − v(k−1) ≤ a_max·Ts,
+///    k = 1 … Np−1 (the ramps (9)–(10) bound v(k) only against v0: plans
+///    jumped by up to 4.3·a_max·Ts between steps, and the guard then
+///    clamped the plan the robot was following). Active rows only (below):
+///    all 90 rows cost 54% more time per step for the same iterations;
 ///  - the active distance rows, each one of
 ///    self-collision (14)–(16): |p_a − p_b|² ≥ (r_a + r_b)², or
-///    obstacle (17)–(19): |p_i − p_O|² ≥ (r_i + r_O + d_s)², for a pair that
-///    eq. (23) keeps at step k (T_O ≤ k·Ts + T_safety).
+///    obstacle (17)–(19), softened: |p_i − p_O| + σ ≥ r_i + r_O + d_s, for a
+///    pair that eq. (23) keeps at step k (T_O ≤ k·Ts + T_safety).
 /// Variable bounds: joints (7), velocities (8) with the acceleration ramps
-/// (9)–(10) from the measured v0.
+/// (9)–(10) from the measured v0, and the terminal condition
+/// |v(k)| ≤ (Np − k)·a_max·Ts: every plan ends at rest, so a plan is itself
+/// a stop the safety shield can follow.
 /// Objective: eq. (5) with F (11), E (12), the pose error (13), plus the
 /// obstacle cost (20)–(22) over all pairs, pruned or not.
+///
+/// The safety distance d_s is soft (a robot that may not enter d_s of
+/// obstacles on both sides locks up: a corridor, or a row violated at q0
+/// bounded at its q0 value, made every solve converge to standing still):
+/// each obstacle row is |p_i − p_O| + σ ≥ r_i + r_O + d_s in distance
+/// units, its slack 0 ≤ σ ≤ d_s (so no penetration, |p_i − p_O| ≥ r_i + r_O,
+/// stays hard), with the penalty slack_l1·σ + slack_l2·σ² in the cost. A
+/// pair that overlaps at q0 gets that overlap on top of σ's bound: it may
+/// not overlap more. Whether a command is safe is decided after the solve
+/// by the safety shield (safety/shield.h), never inside it.
 ///
 /// Active rows. Every (step, pair) that the formulation constrains is a
 /// candidate row; only those within `row_activation_m` of their bound at the
@@ -55,10 +72,9 @@
 ///    than the potential field's 0.70 cm at its 0.387 m. `vigil bench
 ///    control` static case 4: 2.6 → 0.2 cm largest error at 0.107 → 0.109 m
 ///    clearance.
-///  - A distance row already violated at q0 (the robot starts inside an
-///    obstacle's safety distance, or an obstacle appeared there) would make
-///    the NLP infeasible; its bound becomes the distance at q0: the robot
-///    may not get closer, and the barrier cost pushes it out.
+///  - A self-collision row already violated at q0 would make the NLP
+///    infeasible; its bound becomes the distance at q0. Obstacle rows have
+///    their slack instead (above).
 
 #include <limits>
 #include <vector>
@@ -84,7 +100,12 @@ struct NmpcSettings {
   double Rq = 0.0;
   double c_obstacle = 0.003;  ///< c_i of eq. (21) (the paper: 0.1; file comment).
   double f_obstacle = 20.0;  ///< f_O of eq. (22).
-  double d_safety = 0.05;    ///< d_s of eq. (18) [m].
+  double d_safety = 0.05;    ///< d_s of eq. (18) [m]: a soft margin (file comment).
+  /// The soft margin's penalty on its slack σ ≥ 0 [m]: slack_l1·σ +
+  /// slack_l2·σ², an exact L1 penalty (above the rows' multipliers) plus a
+  /// small quadratic term.
+  double slack_l1 = 1e3;
+  double slack_l2 = 1e4;
   double T_safety = 0.2;     ///< T_safety of eq. (23) [s].
   double barrier_s_min = 1e-3;  ///< Where the barrier turns into its Taylor expansion [m²].
   /// The obstacle cost acts on pairs closer than this beyond their d_min
@@ -139,7 +160,14 @@ class NmpcProblem {
   /// @pre sizes match the model and settings (VIGIL_DEMAND).
   void SetInput(const NmpcInput& input);
 
-  int num_variables() const { return 2 * settings_.Np * n_; }
+  /// Variables: the trajectory [v, q] (num_trajectory_variables()) and one
+  /// slack per active obstacle row, in row order.
+  int num_variables() const { return num_trajectory_variables() + num_obstacle_constraints(); }
+  int num_trajectory_variables() const { return 2 * settings_.Np * n_; }
+  /// x for this NLP from a trajectory (or a full x of any earlier NLP:
+  /// its trajectory is used): each slack the least that meets its row,
+  /// within its bounds.
+  Eigen::VectorXd WithSlacks(const Eigen::VectorXd& x);
   int num_constraints() const;
   /// Active rows of each kind.
   int num_self_collision_constraints() const;
@@ -148,16 +176,28 @@ class NmpcProblem {
   int num_candidate_rows() const { return static_cast<int>(candidates_.size()); }
   /// Rows of the non-holonomic constraint (differential-drive bases: Np).
   int num_nonholonomic_constraints() const;
+  /// Active rows of the acceleration limit along the plan (of (Np − 1)·n
+  /// candidates; a joint's rows enter once an iterate moves it faster than
+  /// 0.4·a_max·Ts anywhere: slower, |v(k) − v(k−1)| ≤ a_max·Ts holds by
+  /// itself; a solution that breaks an inactive row is re-solved).
+  int num_acceleration_constraints() const;
+  /// The first distance row: after dynamics, non-holonomic and acceleration rows.
+  int distance_row_offset() const;
 
   struct RowCheck {
     int added = 0;     ///< Candidates that became active.
     int violated = 0;  ///< Candidates below their bound by more than the tolerance.
     double worst_m = 0;  ///< The deepest violation, as a distance [m] (≥ 0).
+    int acceleration_violated = 0;  ///< Of `violated`: acceleration rows.
+    double worst_acceleration = 0;  ///< Its largest excess over a_max·Ts [m/s or rad/s].
   };
   /// Checks every candidate row at x: activates those closer to their bound
   /// than row_activation_m, and counts the violated ones (active or not).
   /// Changes the NLP's size: call between solves.
   RowCheck ActivateRows(const Eigen::VectorXd& x, double tolerance_m = 1e-4);
+  /// Every acceleration row (a cold start: its guess, v = 0, says nothing
+  /// about where the solution accelerates).
+  void ActivateAllAccelerationRows();
 
   /// Index of v(k) (k = 0 … Np−1) and q(k) (k = 1 … Np) in x.
   int v_index(int k) const { return k * n_; }
@@ -165,10 +205,12 @@ class NmpcProblem {
 
   void VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
   void ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
-  /// A start without a previous plan: v = 0, q(k) = q0.
-  Eigen::VectorXd InitialGuess() const;
+  /// A start without a previous plan: the stop along the path from v0
+  /// (from rest: v = 0, q(k) = q0), with its slacks.
+  Eigen::VectorXd InitialGuess();
   /// The warm start from the previous step's solution x: every v(k) and
-  /// q(k) moved one step earlier, the last ones repeated.
+  /// q(k) moved one step earlier, the last ones repeated (the trajectory
+  /// only; WithSlacks adds them).
   Eigen::VectorXd ShiftedPlan(const Eigen::VectorXd& x) const;
 
   double Objective(const Eigen::VectorXd& x);
@@ -194,8 +236,13 @@ class NmpcProblem {
   struct Row {
     int k;  ///< Prediction step 1 … Np.
     int a, b;
-    double lower;  ///< Bound on the squared distance [m²].
+    /// Self-collision: the bound on the squared distance [m²]. Obstacle:
+    /// d_min = r_i + r_O + d_s, the soft bound on the distance [m].
+    double lower;
     bool active;
+    /// Obstacle rows: the slack's upper bound [m], d_s, plus how far the
+    /// spheres overlap at q0 (they may not overlap more).
+    double slack_max = 0.0;
   };
   Eigen::Vector3d RowDelta(const Row& row) const;  // p_a − p_b at data_[k − 1]
   double BarrierRange(double d_min) const;         // s_range of a pair
@@ -217,6 +264,10 @@ class NmpcProblem {
   Eigen::VectorXd home_weight_;  // diag Q_q
   std::vector<Row> candidates_;
   std::vector<int> active_;  // indices into candidates_, in row order
+  // Acceleration rows: candidate (k − 1)·n + i is |v(k)_i − v(k−1)_i| ≤
+  // a_max·Ts; active ones in row order.
+  std::vector<bool> acc_candidates_;
+  std::vector<int> acc_active_;
   int num_active_self_ = 0;
   bool nonholonomic_ = false;
   std::vector<robot::Data> data_;  // per step k = 1 … Np

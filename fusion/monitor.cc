@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -210,7 +211,9 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
     for (const std::vector<ObstacleSphere>& list : per_slab) spheres.insert(spheres.end(), list.begin(), list.end());
   }
   const double r_o = 0.5 * std::sqrt(3.0) * grid.resolution_m;  // Section IV-C: r_O = (√3/2)·r
-  out.nearest = std::make_shared<const NearestObstacles>(std::move(spheres), r_o, 4 * grid.resolution_m);
+  // Free cells whose T_A lies beyond the sphere horizon have no sphere.
+  const double horizon_s = evidence_only ? std::numeric_limits<double>::infinity() : options_.fusion.sphere_horizon_s;
+  out.nearest = std::make_shared<const NearestObstacles>(std::move(spheres), r_o, 4 * grid.resolution_m, horizon_s);
   out.timings.spheres = MsSince(t);
 
   t = Clock::now();

@@ -17,8 +17,8 @@ inline Eigen::Vector3i NearestObstacles::BucketOf(const Eigen::Vector3d& p) cons
 }
 
 NearestObstacles::NearestObstacles(std::vector<ObstacleSphere> obstacles, double radius_m,
-                                   double bucket_m)
-    : obstacles_(std::move(obstacles)), radius_m_(radius_m), bucket_m_(bucket_m) {
+                                   double bucket_m, double horizon_s)
+    : obstacles_(std::move(obstacles)), radius_m_(radius_m), bucket_m_(bucket_m), horizon_s_(horizon_s) {
   if (obstacles_.empty()) return;
   Eigen::Vector3d lo = obstacles_[0].p_W, hi = lo;
   for (const ObstacleSphere& o : obstacles_) {
@@ -98,6 +98,36 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
     if (best >= 0 && margin > 0 && best_sq <= margin * margin) break;
   }
   return {best, std::sqrt(best_sq)};
+}
+
+double NearestObstacles::NearestArrivedBy(const Eigen::Vector3d& p, double t_by_s, double within_m) const {
+  double best_sq = std::numeric_limits<double>::infinity();
+  if (obstacles_.empty() || !(within_m >= 0)) return best_sq;
+  // Most queries end here: nothing within reach, or the nearest of all can
+  // be there by then (so it is the nearest of those that can).
+  const auto [nearest, d_nearest] = Nearest(p);
+  if (nearest < 0 || d_nearest > within_m) return best_sq;
+  if (!(obstacles_[nearest].t_arrive_s > t_by_s)) return d_nearest;
+  const double limit_sq = within_m * within_m;
+  const Eigen::Vector3d r = Eigen::Vector3d::Constant(within_m);
+  // One bucket more on each side: BucketOf's rounding at the faces.
+  const Eigen::Vector3i b0 = (BucketOf(p - r) - Eigen::Vector3i::Ones()).cwiseMax(lo_);
+  const Eigen::Vector3i b1 = (BucketOf(p + r) + Eigen::Vector3i::Ones()).cwiseMin(hi_);
+  for (int k = b0.z(); k <= b1.z(); ++k) {
+    for (int j = b0.y(); j <= b1.y(); ++j) {
+      for (int i = b0.x(); i <= b1.x(); ++i) {
+        const int b = (i - lo_.x()) + dims_.x() * ((j - lo_.y()) + dims_.y() * (k - lo_.z()));
+        for (int n = start_[b]; n < start_[b + 1]; ++n) {
+          const ObstacleSphere& o = obstacles_[order_[n]];
+          // NaN arrival: may be there now (the safe side).
+          if (o.t_arrive_s > t_by_s) continue;
+          const double d = (o.p_W - p).squaredNorm();
+          if (d <= limit_sq && d < best_sq) best_sq = d;
+        }
+      }
+    }
+  }
+  return std::sqrt(best_sq);
 }
 
 std::vector<SpherePair> NearestObstacles::PerSphere(const robot::Model& model,

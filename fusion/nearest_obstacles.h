@@ -58,14 +58,27 @@ class NearestObstacles {
   /// @param radius_m r_O of every obstacle sphere.
   /// @param bucket_m the edge of the search buckets (a few cells); grown
   ///   when the obstacles span more than 2²⁴ buckets.
-  NearestObstacles(std::vector<ObstacleSphere> obstacles, double radius_m, double bucket_m);
+  /// @param horizon_s arrivals up to this far ahead are among the spheres
+  ///   (cells whose obstacle can arrive later have none; +inf: every cell).
+  NearestObstacles(std::vector<ObstacleSphere> obstacles, double radius_m, double bucket_m,
+                   double horizon_s = std::numeric_limits<double>::infinity());
 
   const std::vector<ObstacleSphere>& obstacles() const { return obstacles_; }
   double radius_m() const { return radius_m_; }
+  /// How far ahead the spheres cover arrivals [s]: a check at a later time
+  /// cannot rely on them (safety/shield.h).
+  double horizon_s() const { return horizon_s_; }
 
   /// The nearest obstacle centre to p_W: its index (or -1 if there are
   /// none) and distance between centres.
   std::pair<int, double> Nearest(const Eigen::Vector3d& p_W) const;
+
+  /// The time-indexed query of the safety shield (safety/shield.h): the
+  /// distance from p_W to the nearest centre of an obstacle sphere whose
+  /// obstacle can be there by t_by_s (t_arrive_s ≤ t_by_s), if one lies
+  /// within within_m; +inf otherwise. Searches only the buckets the ball
+  /// of within_m touches.
+  double NearestArrivedBy(const Eigen::Vector3d& p_W, double t_by_s, double within_m) const;
 
   /// Case 4: per robot sphere (model order), its nearest obstacle sphere.
   std::vector<SpherePair> PerSphere(const robot::Model& model, const robot::Data& data) const;
@@ -81,6 +94,7 @@ class NearestObstacles {
   std::vector<ObstacleSphere> obstacles_;
   double radius_m_;
   double bucket_m_;
+  double horizon_s_;
   double inverse_bucket_ = 0.0;  // 1 / bucket_m_
   Eigen::Vector3i lo_ = Eigen::Vector3i::Zero(), hi_ = Eigen::Vector3i::Zero();  // bucket bounds
   Eigen::Vector3i dims_ = Eigen::Vector3i::Zero();

@@ -23,6 +23,7 @@ std::vector<std::pair<std::string, double>> StageTimings::Named() const {
     out.emplace_back(std::string(name) == "total" ? "monitoring" : name, ms);
   }
   out.emplace_back("control", control);
+  out.emplace_back("shield", shield);
   out.emplace_back("total", total);
   return out;
 }
@@ -39,7 +40,7 @@ std::shared_ptr<const fusion::NearestObstacles> Aged(const fusion::NearestObstac
     s.t_arrive_s = std::max(0.0f, s.t_arrive_s - static_cast<float>(age_s));
   }
   return std::make_shared<const fusion::NearestObstacles>(std::move(spheres), map.radius_m() + speed_mps * age_s,
-                                                          bucket_m);
+                                                          bucket_m, map.horizon_s() - age_s);
 }
 
 }  // namespace
@@ -50,11 +51,17 @@ Pipeline::Pipeline(const robot::Model& model, const perception::SensorRig& rig,
   VIGIL_DEMAND(options.obstacle_speed_mps > 0, "obstacle_speed_mps must be > 0");
   robot_scene_ = std::make_unique<raycast::RobotScene>(device_, model);
   controller_ = control::MakeController(model, controller);
+  safety::ShieldOptions shield = control::ShieldOptionsFor(*controller_);
+  shield.margin_m = options.shield_margin_m;
+  shield_ = std::make_unique<safety::Shield>(model, shield);
   // One obstacle speed for the field and the aged spheres; spheres over the
-  // controller's whole horizon (plus T_safety's default 0.2 s).
+  // controller's whole horizon (plus T_safety's default 0.2 s) and the
+  // shield's longest failsafe, with a step of map age to spare.
   fusion::MonitorOptions monitor = options.monitor;
   monitor.fusion.obstacle_speed_mps = options.obstacle_speed_mps;
-  monitor.fusion.sphere_horizon_s = std::max(monitor.fusion.sphere_horizon_s, controller_->horizon() * controller_->Ts() + 0.2);
+  monitor.fusion.sphere_horizon_s =
+      std::max({monitor.fusion.sphere_horizon_s, controller_->horizon() * controller_->Ts() + 0.2,
+                shield_->MaxFailsafeDuration() + controller_->Ts()});
   monitor_ = std::make_unique<fusion::Monitor>(model, rig, *robot_scene_, monitor);
 }
 
@@ -97,6 +104,9 @@ const StepOutput& Pipeline::Step(const std::vector<perception::DepthFrame>& fram
     throw;
   }
   out_.timings.control = MsSince(control_start);
+  // The shield decides what is executed (safety/shield.h).
+  control::ApplyShield(*shield_, model_, input, out_.command);
+  out_.timings.shield = out_.command.shield.verify_ms;
   if (overlap) {
     monitoring.wait();
     std::swap(out_.monitor, next_);

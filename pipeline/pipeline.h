@@ -3,7 +3,7 @@
 /// Vigil's public entry point: the whole dataflow of one control step, in
 /// the paper's order —
 ///   sensors → self-filter → per-sensor update → fusion → reachability →
-///   nearest pairs → controller —
+///   nearest pairs → controller → safety shield —
 /// with every stage timed. Embed it as a perception front end: feed the
 /// latest frame of each sensor and the joint state; get back the obstacle
 /// map, the robot–obstacle sphere pairs and the velocity command.
@@ -15,7 +15,7 @@
 ///       vigil::control::LoadControllerConfig("nmpc.yaml"));
 ///   // every Ts:
 ///   const vigil::pipeline::StepOutput& out = pipeline.Step(frames, q, v, t, y_ref);
-///   send(out.command.v);                // or out.command.platform + arm
+///   send(out.command.v);                // what the shield lets through
 ///   use(out.monitor.map, out.monitor.pairs);
 /// @endcode
 ///
@@ -47,6 +47,7 @@
 #include "raycast/robot_scene.h"
 #include "raycast/scene.h"
 #include "robot/model.h"
+#include "safety/shield.h"
 
 namespace vigil::pipeline {
 
@@ -54,6 +55,7 @@ namespace vigil::pipeline {
 struct StageTimings {
   fusion::MonitorTimings monitoring;  ///< self-filter … nearest pairs.
   double control = 0.0;
+  double shield = 0.0;  ///< The safety shield's verification.
   double total = 0.0;
 
   std::vector<std::pair<std::string, double>> Named() const;
@@ -73,6 +75,9 @@ struct PipelineOptions {
   /// The fastest any obstacle moves [m/s]: 1.6, the walking speed of
   /// ISO 13855's separation distance.
   double obstacle_speed_mps = 1.6;
+  /// The safety shield's clearance to every obstacle sphere [m] (its Ts is
+  /// the controller's).
+  double shield_margin_m = 0.05;
 };
 
 class Pipeline {
@@ -95,6 +100,7 @@ class Pipeline {
   int horizon() const { return controller_->horizon(); }
   double Ts() const { return controller_->Ts(); }
   const control::Controller& controller() const { return *controller_; }
+  const safety::Shield& shield() const { return *shield_; }
   raycast::RobotScene& robot_scene() { return *robot_scene_; }
   /// The Embree device of the robot's scene (a simulated world shares it).
   const raycast::Device& device() const { return device_; }
@@ -108,6 +114,7 @@ class Pipeline {
   std::unique_ptr<raycast::RobotScene> robot_scene_;
   std::unique_ptr<fusion::Monitor> monitor_;
   std::unique_ptr<control::Controller> controller_;
+  std::unique_ptr<safety::Shield> shield_;
   PipelineOptions options_;
   StepOutput out_;
   fusion::MonitorResult next_;  // overlap: this step's map, filled while the controller runs

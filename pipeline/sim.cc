@@ -1,6 +1,7 @@
 #include "pipeline/sim.h"
 
 #include <algorithm>
+#include <cctype>
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -243,6 +244,28 @@ perception::World RandomWorld(const Scenario& scenario, const Eigen::Vector3d& e
   return world;
 }
 
+namespace {
+
+// A shield reason with its numbers replaced by '#', so that steps refused
+// for the same kind of reason count together.
+std::string ReasonKey(const std::string& reason) {
+  std::string key;
+  for (size_t i = 0; i < reason.size(); ++i) {
+    const char c = reason[i];
+    const bool number = std::isdigit(static_cast<unsigned char>(c)) ||
+                        ((c == '.' || c == '-' || c == 'e') && i + 1 < reason.size() &&
+                         std::isdigit(static_cast<unsigned char>(reason[i + 1])) && !key.empty() && key.back() == '#');
+    if (number) {
+      if (key.empty() || key.back() != '#') key += '#';
+    } else {
+      key += c;
+    }
+  }
+  return key;
+}
+
+}  // namespace
+
 std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions& options) {
   const robot::Model model = robot::LoadRobot(scenario.robot);
   const perception::SensorRig rig = perception::LoadSensorRig(scenario.rig, model);
@@ -297,6 +320,9 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     summary.controller = config.type;
     summary.obstacle_spheres = scenario.obstacle_spheres;
     summary.min_distance_m = std::numeric_limits<double>::infinity();
+    summary.min_failsafe_distance_m = std::numeric_limits<double>::infinity();
+    int still_steps = 0;  // the current stretch of a moving reference and a robot at rest
+    robot::Data failsafe_data(model);
     std::vector<std::vector<double>> stage_ms;
     std::vector<std::string> stage_names;
     ReportData report;
@@ -334,6 +360,33 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       summary.min_distance_m = std::min(summary.min_distance_m, distance);
       summary.collisions += distance < 0;
       summary.fallbacks += out.command.is_fallback();
+      summary.failsafe_steps += out.command.is_failsafe();
+      summary.unverified_steps += !out.command.shield.verified;
+      if (out.command.is_failsafe()) ++summary.failsafe_reasons[ReasonKey(out.command.shield.reason)];
+      // Stuck: the reference moves (> 1 mm this step) and the robot is at rest.
+      const bool reference_moves = (target.head<3>() - scenario.Reference(y0, t).head<3>()).norm() > 1e-3;
+      const int one_second = static_cast<int>(std::ceil(1.0 / Ts - 1e-9));
+      if (reference_moves && v.cwiseAbs().maxCoeff() < 1e-3) {
+        // The whole stretch counts once it is longer than 1 s.
+        if (++still_steps > one_second) summary.stuck_steps += still_steps == one_second + 1 ? still_steps : 1;
+      } else {
+        still_steps = 0;
+      }
+      // The failsafe the shield now holds, against the true world at the
+      // times it would run (truth for the invariant, not the map).
+      {
+        Eigen::VectorXd q_f = q;
+        double worst = std::numeric_limits<double>::infinity();
+        const auto& failsafe = pipeline.shield().failsafe();
+        for (size_t j = 0; j < failsafe.size(); ++j) {
+          q_f += Ts * failsafe[j];
+          robot::ForwardKinematics(model, failsafe_data, q_f);
+          robot::ComputeSphereCentres(model, failsafe_data);
+          worst = std::min(worst, TrueMinimumDistance(model, failsafe_data, world, t + Ts * (j + 2)));
+        }
+        summary.min_failsafe_distance_m = std::min(summary.min_failsafe_distance_m, worst);
+        summary.failsafe_collisions += worst < 0;
+      }
       for (const int s : out.monitor.map.blinded_sensors) ++summary.blinded_steps[rig.sensors[s].name];
       for (const int s : out.monitor.map.stale_sensors) ++summary.stale_steps[rig.sensors[s].name];
       summary.base_path.emplace_back(q[0], q[1]);
@@ -345,14 +398,16 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       }
       for (size_t i = 0; i < named.size(); ++i) stage_ms[i].push_back(named[i].second);
       if (!header) {
-        csv << "run,t,position_error_m,orientation_error_deg,min_distance_m,closest,source,ipopt_status,iterations,"
+        csv << "run,t,position_error_m,orientation_error_deg,min_distance_m,closest,source,proposal,verified,"
+               "ipopt_status,iterations,"
                "obstacle_spheres,base_x,base_y,base_yaw";
         for (const std::string& name : stage_names) csv << ',' << name << "_ms";
         csv << '\n';
         header = true;
       }
       csv << run << ',' << t + Ts << ',' << position_error << ',' << orientation_error << ',' << distance << ','
-          << ClosestLabel(model, world, closest) << ',' << control::ToString(out.command.source) << ','
+          << ClosestLabel(model, world, closest) << ',' << safety::ToString(out.command.shield.source) << ','
+          << control::ToString(out.command.proposal) << ',' << out.command.shield.verified << ','
           << out.command.status << ',' << out.command.iterations << ',' << out.monitor.obstacle_spheres().size() << ','
           << q[0] << ',' << q[1] << ',' << q[2];
       for (const auto& [name, ms] : named) csv << ',' << ms;
@@ -414,6 +469,14 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     r["min_distance_m"] = s.min_distance_m;
     r["collisions"] = s.collisions;
     r["fallbacks"] = s.fallbacks;
+    r["failsafe_steps"] = s.failsafe_steps;
+    r["unverified_failsafe_steps"] = s.unverified_steps;
+    r["stuck_steps"] = s.stuck_steps;
+    r["min_true_distance_m"] = s.min_distance_m;
+    r["min_failsafe_true_distance_m"] = s.min_failsafe_distance_m;
+    r["failsafe_true_collisions"] = s.failsafe_collisions;
+    r["failsafe_reasons"] = nlohmann::ordered_json::object();
+    for (const auto& [why, n] : s.failsafe_reasons) r["failsafe_reasons"][why] = n;
     r["obstacle_spheres"] = s.obstacle_spheres;
     r["blinded_sensors"] = nlohmann::ordered_json::object();
     for (const auto& [name, n] : s.blinded_steps) r["blinded_sensors"][name] = n;
@@ -425,9 +488,17 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
   if (summaries.size() == 1) {
     j = one(summaries[0]);
   } else {
-    int collisions = 0, runs_with_collision = 0;
+    int collisions = 0, runs_with_collision = 0, failsafe_steps = 0, unverified = 0, stuck = 0, stuck_runs = 0;
+    int failsafe_collisions = 0;
     double max_error = 0, min_distance = std::numeric_limits<double>::infinity();
+    double min_failsafe = std::numeric_limits<double>::infinity();
     for (const SimSummary& s : summaries) {
+      failsafe_steps += s.failsafe_steps;
+      unverified += s.unverified_steps;
+      stuck += s.stuck_steps;
+      stuck_runs += s.stuck_steps > 0;
+      failsafe_collisions += s.failsafe_collisions;
+      min_failsafe = std::min(min_failsafe, s.min_failsafe_distance_m);
       collisions += s.collisions;
       runs_with_collision += s.collisions > 0;
       max_error = std::max(max_error, s.max_position_error_m);
@@ -439,6 +510,13 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     j["runs_with_collision"] = runs_with_collision;
     j["max_position_error_m"] = max_error;
     j["min_distance_m"] = min_distance;
+    j["min_true_distance_m"] = min_distance;
+    j["failsafe_steps"] = failsafe_steps;
+    j["unverified_failsafe_steps"] = unverified;
+    j["stuck_steps"] = stuck;
+    j["stuck_runs"] = stuck_runs;
+    j["min_failsafe_true_distance_m"] = min_failsafe;
+    j["failsafe_true_collisions"] = failsafe_collisions;
     j["per_run"] = nlohmann::ordered_json::array();
     for (const SimSummary& s : summaries) j["per_run"].push_back(one(s));
   }

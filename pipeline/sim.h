@@ -106,7 +106,21 @@ struct SimSummary {
   double max_orientation_error_deg = 0, mean_orientation_error_deg = 0;
   double min_distance_m = 0;  ///< Robot spheres to world objects, true geometry.
   int collisions = 0;         ///< Steps with a true distance below zero.
-  int fallbacks = 0;
+  int fallbacks = 0;          ///< Steps the controller proposed a fallback (no solve).
+  /// Steps the shield refused the proposal and executed its failsafe, and
+  /// those whose failsafe no longer verified (an assumption broke).
+  int failsafe_steps = 0, unverified_steps = 0;
+  /// Steps where the reference moves and the robot does not, in stretches
+  /// longer than 1 s.
+  int stuck_steps = 0;
+  /// Why the shield refused proposals: each reason with its numbers
+  /// replaced by '#', and how many steps gave it.
+  std::map<std::string, int> failsafe_reasons;
+  /// The held failsafe after each step, rolled out against the true world
+  /// at the times it would run: its smallest true distance [m], and the
+  /// steps whose failsafe would touch an object.
+  double min_failsafe_distance_m = 0;
+  int failsafe_collisions = 0;
   std::string obstacle_spheres;  ///< "arrival" or "evidence" (Scenario::obstacle_spheres).
   /// Per sensor name: steps whose frame was blinded (freed nothing) or
   /// dropped for its age.

@@ -67,9 +67,14 @@ vigil_add_test(fusion_test
   LIBS vigil::fusion ${OCTOMAP_LIBRARIES})
 target_include_directories(fusion_test PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
+vigil_add_test(safety_test
+  SOURCES
+    safety/command_guard_test.cc
+    safety/shield_test.cc
+  LIBS vigil::safety vigil::fusion)
+
 vigil_add_test(control_test
   SOURCES
-    control/command_guard_test.cc
     control/controller_test.cc
     control/ipopt_solver_test.cc
     control/nmpc_problem_test.cc

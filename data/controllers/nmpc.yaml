@@ -14,6 +14,8 @@ nmpc:
   c_obstacle: 0.003
   f_obstacle: 20.0
   d_safety: 0.05
+  slack_l1: 1000.0
+  slack_l2: 10000.0
   T_safety: 0.2
   barrier_s_min: 0.001
   obstacle_cost_range_m: 0.4
@@ -22,7 +24,7 @@ nmpc:
   budget_fraction: 0.8
   max_solves: 3
 ipopt:
-  max_iterations: 100
+  max_iterations: 300
   tolerance: 1.0e-4
   hessian: exact
   mu_strategy: monotone

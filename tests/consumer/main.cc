@@ -26,6 +26,6 @@ int main(int argc, char** argv) {
   std::vector<vigil::perception::DepthFrame> frames(rig.sensors.size());  // no data yet
   const auto& out = pipeline.Step(frames, model.home, Eigen::VectorXd::Zero(model.num_dofs()), 0.0, y_ref);
   std::cout << "consumer: " << out.command.v.size() << " joint velocities, source "
-            << vigil::control::ToString(out.command.source) << ", " << out.timings.Named().size() << " stages\n";
+            << vigil::safety::ToString(out.command.shield.source) << ", " << out.timings.Named().size() << " stages\n";
   return out.command.v.allFinite() ? 0 : 1;
 }

@@ -101,7 +101,7 @@ TEST(NmpcControllerTest, FreeSpaceTrackingConvergesBelowOneMillimetre) {
   EXPECT_EQ(fallbacks, 0);
   // The platform command is eq. (24) of the base joints' command.
   const ControlCommand last = loop.Step(target);
-  const PlatformVelocity p = PlatformCommand(loop.q()[2] - controller.Ts() * last.v[2], last.v[0], last.v[1], last.v[2]);
+  const safety::PlatformVelocity p = safety::PlatformCommand(loop.q()[2] - controller.Ts() * last.v[2], last.v[0], last.v[1], last.v[2]);
   EXPECT_NEAR(p.vx, last.platform.vx, 1e-12);
   EXPECT_NEAR(p.vy, last.platform.vy, 1e-12);
   EXPECT_EQ(last.arm(model).size(), 7);
@@ -114,7 +114,7 @@ TEST(NmpcControllerTest, TheFirstStepObeysTheAccelerationLimits) {
   Pose7 target = loop.Pose();
   target.head<3>() += Eigen::Vector3d(0.6, 0.4, -0.3);  // far: every joint wants to go fast
   const ControlCommand first = loop.Step(target);  // ClosedLoop asserts the limits
-  EXPECT_EQ(first.source, CommandSource::kController);
+  EXPECT_EQ(first.proposal, ProposalKind::kSolve);
   // It does accelerate as hard as allowed on some joint.
   double most = 0;
   for (int i = 0; i < model.num_dofs(); ++i) most = std::max(most, std::abs(first.v[i]) / (0.1 * model.dofs[i].a_max));
@@ -174,6 +174,11 @@ TEST(NmpcControllerTest, ObstaclesTheSelectionDidNotPairAreStillKeptAtTheSafetyD
       start.head<3>() + Eigen::Vector3d(0.0, 0.0, 0.30),   // beside (above) it: nearest at q0
       start.head<3>() + Eigen::Vector3d(0.32, 0.0, 0.0)};  // in the path, farther at q0
   const double d_s = controller.options().nmpc.d_safety;
+  {
+    robot::ComputeSphereCentres(model, loop.data());
+    const fusion::NearestObstacles o = Obstacles(model, loop.data(), centres);
+    std::printf("DEBUG home clearance %.4f\n", MinimumClearance(model, loop.data(), o));
+  }
   int added = 0;
   for (int step = 0; step < 40; ++step) {
     robot::ForwardKinematics(model, loop.data(), loop.q());
@@ -183,7 +188,8 @@ TEST(NmpcControllerTest, ObstaclesTheSelectionDidNotPairAreStillKeptAtTheSafetyD
     added += command.added_pairs;
     robot::ForwardKinematics(model, loop.data(), loop.q());
     robot::ComputeSphereCentres(model, loop.data());
-    ASSERT_GE(MinimumClearance(model, loop.data(), obstacles), d_s - 1e-4) << "step " << step;
+    ASSERT_GE(MinimumClearance(model, loop.data(), obstacles), d_s - 1e-4)
+        << "step " << step << " " << ToString(command.proposal) << ": " << command.reason << " moved " << (loop.q() - model.home).norm() << " v " << command.v.norm();
   }
   EXPECT_GT(added, 0);
 }
@@ -206,7 +212,7 @@ TEST(NmpcControllerTest, SolverFailureWithoutAPlanBrakes) {
   failing_loop.v() = Eigen::VectorXd::Zero(model.num_dofs());
   // First step: there is no plan yet, so it brakes (from rest: zero).
   ControlCommand c = failing_loop.Step(target);
-  EXPECT_EQ(c.source, CommandSource::kBraking);
+  EXPECT_EQ(c.proposal, ProposalKind::kBraking);
   EXPECT_NE(c.reason.find("solver failed"), std::string::npos) << c.reason;
   EXPECT_TRUE(c.v.isZero());
 }
@@ -226,76 +232,58 @@ TEST(NmpcControllerTest, FailuresAfterAGoodSolveFollowThePreviousPlan) {
   broken[0] = std::numeric_limits<double>::quiet_NaN();
   for (int k = 1; k < controller.horizon(); ++k) {
     const ControlCommand c = loop.Step(broken);
-    ASSERT_EQ(c.source, CommandSource::kPreviousPlan) << "step " << k;
-    EXPECT_TRUE(c.v.isApprox(plan.segment(controller.problem().v_index(k), n), 1e-12) || c.guard.clamped);
+    ASSERT_EQ(c.proposal, ProposalKind::kPreviousPlan) << "step " << k;
+    // The plan keeps |v(k) − v(k−1)| ≤ a_max·Ts, so the guard lets every
+    // step through unchanged and the robot moves as the plan says (the
+    // review of the landed code found the guard clamping 6–7 of 9 such
+    // steps, 8.9 cm of drift; this short move does not reproduce that on
+    // the landed NLP: PlansKeepTheAccelerationLimitAndEndAtRest is the
+    // test that fails on it).
+    EXPECT_FALSE(c.guard.clamped) << "step " << k << ": " << c.guard.what;
+    EXPECT_TRUE(c.v.isApprox(plan.segment(controller.problem().v_index(k), n), 1e-12)) << "step " << k;
   }
   // The plan is used up: braking, down to rest.
   for (int k = 0; k < 30; ++k) {
     const ControlCommand c = loop.Step(broken);
-    ASSERT_EQ(c.source, CommandSource::kBraking);
+    ASSERT_EQ(c.proposal, ProposalKind::kBraking);
   }
   EXPECT_TRUE(loop.v().isZero());
 }
 
-TEST(NmpcControllerTest, APlanThatNowHitsAnObstacleIsNotFollowed) {
+// Every accepted plan keeps |v(k) − v(k−1)| ≤ a_max·Ts along its whole
+// horizon and ends at rest (the terminal condition), also when every joint
+// wants to go fast. Catches: a terminal condition off by one step, and the
+// landed NLP (its plans end at speed). Not caught: acceleration rows that
+// never activate — on this run the optimum never jumps between steps even
+// without them (the review found jumps of up to 4.3·a_max·Ts elsewhere);
+// a scenario that reproduces those jumps is still to be found.
+TEST(NmpcControllerTest, PlansKeepTheAccelerationLimitAndEndAtRest) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   NmpcController controller(model, TestOptions());
   ClosedLoop loop(model, controller);
   Pose7 target = loop.Pose();
-  target.head<3>() += Eigen::Vector3d(0.2, 0.0, 0.0);
-  ASSERT_FALSE(loop.Step(target).is_fallback());
-  // An obstacle appears on the end-effector's planned path.
-  robot::ForwardKinematics(model, loop.data(), loop.q());
-  robot::ComputeSphereCentres(model, loop.data());
-  const Eigen::Vector3d ahead = loop.Pose().head<3>() + Eigen::Vector3d(0.05, 0, 0);
-  const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), {ahead});
-  Pose7 broken = target;
-  broken[3] = std::numeric_limits<double>::quiet_NaN();
-  const ControlCommand c = loop.Step(broken, &obstacles);
-  EXPECT_EQ(c.source, CommandSource::kBraking);
-}
-
-// The plan's horizon ends with the robot still moving. A wall just beyond
-// the plan's last poses leaves the rest of the plan clear, but the stop
-// after it would run into the wall: the fallback must brake now instead,
-// and braking must stay clear of the wall.
-TEST(NmpcControllerTest, TheFallbackBrakesNowWhenStoppingAfterThePlanWouldCollide) {
-  const robot::Model model = testing::DefaultRobotWithoutMeshes();
-  NmpcController controller(model, TestOptions());
-  ClosedLoop loop(model, controller);
-  Pose7 target = loop.Pose();
-  target.head<3>() += Eigen::Vector3d(2.0, 0.0, 0.0);  // far ahead: the plan ends at speed
-  for (int step = 0; step < 8; ++step) ASSERT_FALSE(loop.Step(target).is_fallback());
+  target.head<3>() += Eigen::Vector3d(0.8, -0.5, -0.3);
   const int n = model.num_dofs(), Np = controller.horizon();
-  const Eigen::VectorXd plan = controller.plan();
-  ASSERT_GT(plan.segment(controller.problem().v_index(Np - 1), n).head<2>().norm(), 0.1);
-  // The foremost sphere surface over the plan's remaining poses.
-  robot::Data data(model);
-  double front = -std::numeric_limits<double>::infinity();
-  for (int k = 2; k <= Np; ++k) {
-    robot::ForwardKinematics(model, data, plan.segment(controller.problem().q_index(k), n));
-    robot::ComputeSphereCentres(model, data);
-    for (int s = 0; s < model.num_spheres(); ++s) front = std::max(front, data.p_WS(0, s) + model.spheres[s].radius);
+  double worst = 0.0;  // the largest |v(k) − v(k−1)| / (a_max·Ts) of any plan
+  for (int step = 0; step < 15; ++step) {
+    const ControlCommand c = loop.Step(target);
+    ASSERT_EQ(c.proposal, ProposalKind::kSolve) << c.reason;
+    const Eigen::VectorXd& plan = controller.plan();
+    for (int k = 1; k < Np; ++k) {
+      for (int i = 0; i < n; ++i) {
+        const double dv = plan[controller.problem().v_index(k) + i] - plan[controller.problem().v_index(k - 1) + i];
+        const double ratio = std::abs(dv) / (model.dofs[i].a_max * controller.Ts());
+        worst = std::max(worst, ratio);
+        ASSERT_LE(ratio, 1.0 + 1e-5) << "step " << step << " k " << k << " " << model.dofs[i].name;
+      }
+    }
+    // From v(Np − 1) one more step of a_max·Ts reaches rest.
+    for (int i = 0; i < n; ++i) {
+      EXPECT_LE(std::abs(plan[controller.problem().v_index(Np - 1) + i]), model.dofs[i].a_max * controller.Ts() + 1e-6);
+    }
   }
-  const double r_O = 0.5 * std::sqrt(3.0) * 0.1;
-  std::vector<Eigen::Vector3d> wall;
-  for (double y = -1.0; y <= 1.0; y += 0.1) {
-    for (double z = 0.05; z <= 1.6; z += 0.1) wall.emplace_back(front + r_O + 0.02, y, z);
-  }
-  Pose7 broken = target;
-  broken[0] = std::numeric_limits<double>::quiet_NaN();  // the solver is never asked
-  robot::ForwardKinematics(model, loop.data(), loop.q());
-  robot::ComputeSphereCentres(model, loop.data());
-  const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), wall);
-  const ControlCommand first = loop.Step(broken, &obstacles);
-  EXPECT_EQ(first.source, CommandSource::kBraking) << first.reason;
-  for (int step = 0; step < 30; ++step) {
-    loop.Step(broken, &obstacles);
-    robot::ForwardKinematics(model, loop.data(), loop.q());
-    robot::ComputeSphereCentres(model, loop.data());
-    ASSERT_GT(MinimumClearance(model, loop.data(), obstacles), 0.0) << "step " << step;
-  }
-  EXPECT_TRUE(loop.v().isZero());
+  EXPECT_GT(worst, 0.9);  // the limit binds somewhere: the test is not vacuous
+  std::printf("largest plan acceleration %.3f of a_max\n", worst);
 }
 
 // A cold start that needs more iterations than one step allows: the
@@ -311,14 +299,14 @@ TEST(NmpcControllerTest, AnUnfinishedColdStartResumesOnTheNextStep) {
   Pose7 target = probe_loop.Pose();
   target.head<3>() += Eigen::Vector3d(0.6, 0.4, -0.3);
   const ControlCommand cold = probe_loop.Step(target);
-  ASSERT_EQ(cold.source, CommandSource::kController);
+  ASSERT_EQ(cold.proposal, ProposalKind::kSolve);
   ASSERT_GE(cold.iterations, 8);  // the cold start's own count (at rest, far target)
 
   options.ipopt.max_iterations = cold.iterations / 2;  // not enough for one cold solve
   NmpcController controller(model, options);
   ClosedLoop loop(model, controller);
   const ControlCommand first = loop.Step(target);
-  EXPECT_EQ(first.source, CommandSource::kBraking) << first.reason;
+  EXPECT_EQ(first.proposal, ProposalKind::kBraking) << first.reason;
   EXPECT_TRUE(first.v.isZero());
   int step = 1;
   while (step < 4 && loop.Step(target).is_fallback()) ++step;
@@ -337,14 +325,21 @@ TEST(NmpcControllerTest, TimeoutsFollowThePlanThenBrake) {
   const int n = model.num_dofs();
   for (int k = 1; k < controller.horizon(); ++k) {
     const ControlCommand c = loop.Step(target);
-    ASSERT_EQ(c.source, CommandSource::kPreviousPlan) << "step " << k;
+    ASSERT_EQ(c.proposal, ProposalKind::kPreviousPlan) << "step " << k;
     EXPECT_EQ(c.reason, "out of time");
-    EXPECT_TRUE(c.v.isApprox(plan.segment(controller.problem().v_index(k), n), 1e-12) || c.guard.clamped);
+    // The plan keeps |v(k) − v(k−1)| ≤ a_max·Ts, so the guard lets every
+    // step through unchanged and the robot moves as the plan says (the
+    // review of the landed code found the guard clamping 6–7 of 9 such
+    // steps, 8.9 cm of drift; this short move does not reproduce that on
+    // the landed NLP: PlansKeepTheAccelerationLimitAndEndAtRest is the
+    // test that fails on it).
+    EXPECT_FALSE(c.guard.clamped) << "step " << k << ": " << c.guard.what;
+    EXPECT_TRUE(c.v.isApprox(plan.segment(controller.problem().v_index(k), n), 1e-12)) << "step " << k;
   }
-  EXPECT_EQ(loop.Step(target).source, CommandSource::kBraking);
+  EXPECT_EQ(loop.Step(target).proposal, ProposalKind::kBraking);
   // With time again, it solves from where it is.
   controller.set_budget_fraction(0);
-  EXPECT_EQ(loop.Step(target).source, CommandSource::kController);
+  EXPECT_EQ(loop.Step(target).proposal, ProposalKind::kSolve);
 }
 
 TEST(NmpcControllerTest, NonFiniteStateNeverCommandsNaN) {
@@ -360,7 +355,7 @@ TEST(NmpcControllerTest, NonFiniteStateNeverCommandsNaN) {
   input.q[4] = std::numeric_limits<double>::quiet_NaN();
   ControlCommand c = controller.Step(input);
   EXPECT_TRUE(c.v.allFinite());
-  EXPECT_EQ(c.source, CommandSource::kBraking);
+  EXPECT_EQ(c.proposal, ProposalKind::kBraking);
   for (int i = 0; i < n; ++i) EXPECT_LE(std::abs(c.v[i] - input.v[i]), 0.1 * model.dofs[i].a_max + 1e-12);
   // A NaN velocity measurement: the last command stands in for it.
   input.q = model.home;
@@ -388,7 +383,7 @@ TEST(NmpcControllerTest, StartingInsideAnObstacleMovesOutSafely) {
   int solved = 0;
   for (int step = 0; step < 20; ++step) {
     const ControlCommand c = loop.Step(start, &obstacles);
-    solved += c.source == CommandSource::kController;
+    solved += c.proposal == ProposalKind::kSolve;
     robot::ForwardKinematics(model, loop.data(), loop.q());
     robot::ComputeSphereCentres(model, loop.data());
     const double now = MinimumClearance(model, loop.data(), obstacles);

@@ -1,5 +1,6 @@
 #include "control/nmpc_problem.h"
 
+#include <functional>
 #include <limits>
 #include <random>
 
@@ -53,17 +54,35 @@ class NmpcProblemTest : public ::testing::Test {
 
 TEST_F(NmpcProblemTest, SizesAndPruning) {
   const int n = model_.num_dofs();
-  EXPECT_EQ(problem_->num_variables(), 2 * 3 * n);
+  EXPECT_EQ(problem_->num_trajectory_variables(), 2 * 3 * n);
+  EXPECT_EQ(problem_->num_variables(), 2 * 3 * n + 8);  // a slack per obstacle row
   EXPECT_EQ(problem_->num_self_collision_constraints(), 3 * 1044);
   // Eq. (23) with Ts = 0.1, T_safety = 0.2: T_O = 0 constrains k = 1..3,
   // T_O = 0.35 only k = 2, 3.
   EXPECT_EQ(problem_->num_obstacle_constraints(), 3 + 2 + 3);
-  EXPECT_EQ(problem_->num_constraints(), 3 * n + 3 * 1044 + 8);
+  // Every row (row_activation_m < 0): the acceleration rows of k = 1, 2.
+  EXPECT_EQ(problem_->num_acceleration_constraints(), 2 * n);
+  EXPECT_EQ(problem_->num_constraints(), 3 * n + 2 * n + 3 * 1044 + 8);
   std::vector<int> rows, cols;
   problem_->JacobianStructure(rows, cols);
   std::vector<double> values;
   problem_->JacobianValues(problem_->InitialGuess(), values);
   EXPECT_EQ(rows.size(), values.size());
+  // With activation, a joint's rows enter once an iterate moves it faster
+  // than 0.4·a_max·Ts (the fixture's v0 = 0.05 is slower for every joint).
+  NmpcSettings lazy = settings_;
+  lazy.row_activation_m = 0.02;
+  NmpcProblem problem(model_, lazy);
+  problem.SetInput(input_);
+  // The base joints (a_max·Ts = 0.1 m/s; v0 = 0.05 > 0.04) from the start.
+  EXPECT_EQ(problem.num_acceleration_constraints(), 3 * 2);
+  Eigen::VectorXd x = problem.InitialGuess();
+  x[problem.v_index(1) + 4] = 0.5 * 0.1 * model_.dofs[4].a_max;
+  const NmpcProblem::RowCheck check = problem.ActivateRows(x);
+  EXPECT_EQ(problem.num_acceleration_constraints(), 3 * 2 + 2);  // and joint 4's two
+  EXPECT_EQ(check.violated, 0);
+  x[problem.v_index(1) + 4] = 1.01 * 0.1 * model_.dofs[4].a_max;
+  EXPECT_EQ(problem.ActivateRows(x).violated, 2);
 }
 
 TEST_F(NmpcProblemTest, VelocityBoundsRampFromTheMeasuredVelocity) {
@@ -71,11 +90,14 @@ TEST_F(NmpcProblemTest, VelocityBoundsRampFromTheMeasuredVelocity) {
   problem_->VariableBounds(lo, hi);
   const int n = model_.num_dofs();
   for (int i = 0; i < n; ++i) {
-    // Eqs. (9)-(10) with (k + 1)·Ts: the applied v(0) is within Ts·a_max of v0.
+    // Eqs. (9)-(10) with (k + 1)·Ts: the applied v(0) is within Ts·a_max of
+    // v0; the terminal condition |v(k)| ≤ (Np − k)·a_max·Ts (Np = 3).
     const double a = model_.dofs[i].a_max, vm = model_.dofs[i].v_max;
-    EXPECT_NEAR(lo[problem_->v_index(0) + i], std::max(-vm, 0.05 - 0.1 * a), 1e-12);
-    EXPECT_NEAR(hi[problem_->v_index(0) + i], std::min(vm, 0.05 + 0.1 * a), 1e-12);
-    EXPECT_NEAR(hi[problem_->v_index(1) + i], std::min(vm, 0.05 + 0.2 * a), 1e-12);
+    EXPECT_NEAR(lo[problem_->v_index(0) + i], std::max({-vm, -0.3 * a, 0.05 - 0.1 * a}), 1e-12);
+    EXPECT_NEAR(hi[problem_->v_index(0) + i], std::min({vm, 0.3 * a, 0.05 + 0.1 * a}), 1e-12);
+    EXPECT_NEAR(hi[problem_->v_index(1) + i], std::min({vm, 0.2 * a, 0.05 + 0.2 * a}), 1e-12);
+    EXPECT_NEAR(hi[problem_->v_index(2) + i], std::min({vm, 0.1 * a, 0.05 + 0.3 * a}), 1e-12);
+    EXPECT_NEAR(lo[problem_->v_index(2) + i], std::max({-vm, -0.1 * a, 0.05 - 0.3 * a}), 1e-12);
     EXPECT_EQ(lo[problem_->q_index(1) + i], model_.dofs[i].q_min);
   }
   // A measured velocity beyond the limit cannot invert the bounds.
@@ -158,6 +180,113 @@ TEST_F(NmpcProblemTest, HessianMatchesFiniteDifferences) {
       ASSERT_LE(std::abs(H(i, j) - expected(i, j)), 1e-7 * std::abs(expected(i, j)) + 0.1)
           << "entry " << i << ", " << j << ": " << H(i, j) << " vs " << expected(i, j);
     }
+  }
+}
+
+// Each cost term alone (every other weight zero), and each constraint
+// kind alone (σ = 0, random multipliers on its rows only), against finite
+// differences with a tolerance relative to the largest entry (1e-5): a
+// term whose gradient or Hessian is dropped leaves the analytic side zero
+// and fails. The fixture's deep overlap (its Taylor branch reaches 1e9)
+// is left out, so every term's entries are of moderate size. Mutations
+// tried (each failed here): the home-posture term dropped from the
+// gradient, and from the Hessian; the terminal factor R_e dropped from the
+// pose Hessian; the barrier's φ'' term dropped; the slack's L2 term dropped
+// from the Hessian; the obstacle rows' second-derivative term dropped.
+TEST_F(NmpcProblemTest, EveryTermsDerivativesAloneMatchFiniteDifferences) {
+  struct Term {
+    const char* name;
+    std::function<void(NmpcSettings&)> keep;
+  };
+  const auto none = [](NmpcSettings& s) {
+    s.Qv = s.Qq = s.Qq_base = s.Qe_position = s.Qe_orientation = s.Re_factor = s.Rq = 0.0;
+    s.c_obstacle = s.slack_l1 = s.slack_l2 = 0.0;
+  };
+  const std::vector<Term> terms = {
+      {"velocity", [](NmpcSettings& s) { s.Qv = 5.0; }},
+      {"home posture", [](NmpcSettings& s) { s.Qq = 0.01; }},
+      {"position", [](NmpcSettings& s) { s.Qe_position = 200.0; }},
+      {"orientation", [](NmpcSettings& s) { s.Qe_orientation = 150.0; }},
+      {"terminal pose", [](NmpcSettings& s) { s.Qe_position = 200.0, s.Re_factor = 100.0; }},
+      {"terminal posture", [](NmpcSettings& s) { s.Rq = 0.5; }},
+      {"obstacle cost", [](NmpcSettings& s) { s.c_obstacle = 0.1; }},
+      {"slack", [](NmpcSettings& s) { s.slack_l1 = 1e3, s.slack_l2 = 1e4; }},
+  };
+  NmpcInput input = input_;
+  input.obstacles.pop_back();  // the deep overlap
+  // Close enough that the barrier and the soft rows act.
+  input.obstacles[0].p_O -= Eigen::Vector3d(0.08, 0, 0);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> normal;
+  const auto compare = [](const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, const std::string& what) {
+    const double scale = b.cwiseAbs().maxCoeff();
+    ASSERT_GT(scale, 1e-8) << what << ": the term is zero here (the test would be vacuous)";
+    EXPECT_LE((a - b).cwiseAbs().maxCoeff(), 1e-5 * scale) << what;
+  };
+  for (const Term& term : terms) {
+    NmpcSettings settings = settings_;
+    none(settings);
+    term.keep(settings);
+    NmpcProblem problem(model_, settings);
+    problem.SetInput(input);
+    Eigen::VectorXd x = problem.InitialGuess();
+    for (int i = 0; i < x.size(); ++i) x[i] += 0.05 * normal(rng);
+    for (int i = problem.num_trajectory_variables(); i < x.size(); ++i) x[i] = 0.01 + 0.01 * std::abs(normal(rng));
+    Eigen::VectorXd grad;
+    problem.Gradient(x, grad);
+    compare(grad.transpose(), NumericJacobian(x, [&](const Eigen::VectorXd& y) {
+              return Eigen::VectorXd::Constant(1, problem.Objective(y));
+            }),
+            std::string(term.name) + " gradient");
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(problem.num_constraints());
+    std::vector<int> rows, cols;
+    std::vector<double> values;
+    problem.HessianStructure(rows, cols);
+    problem.HessianValues(x, 1.0, zero, values);
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(x.size(), x.size());
+    for (size_t e = 0; e < values.size(); ++e) {
+      H(rows[e], cols[e]) += values[e];
+      if (rows[e] != cols[e]) H(cols[e], rows[e]) += values[e];
+    }
+    compare(H, NumericJacobian(x, [&](const Eigen::VectorXd& y) {
+              Eigen::VectorXd g;
+              problem.Gradient(y, g);
+              return g;
+            }),
+            std::string(term.name) + " Hessian");
+  }
+  // Each constraint kind's curvature: multipliers on its rows only.
+  NmpcProblem problem(model_, settings_);
+  problem.SetInput(input);
+  Eigen::VectorXd x = problem.InitialGuess();
+  for (int i = 0; i < x.size(); ++i) x[i] += 0.05 * normal(rng);
+  const int first_distance = problem.distance_row_offset();
+  const int self_rows = problem.num_self_collision_constraints();
+  struct Kind {
+    const char* name;
+    int begin, end;
+  };
+  for (const Kind& kind : {Kind{"self-collision rows", first_distance, first_distance + self_rows},
+                           Kind{"obstacle rows", first_distance + self_rows, problem.num_constraints()}}) {
+    Eigen::VectorXd lambda = Eigen::VectorXd::Zero(problem.num_constraints());
+    for (int r = kind.begin; r < kind.end; ++r) lambda[r] = normal(rng);
+    std::vector<int> rows, cols, jr, jc;
+    std::vector<double> values, jv;
+    problem.HessianStructure(rows, cols);
+    problem.HessianValues(x, 0.0, lambda, values);
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(x.size(), x.size());
+    for (size_t e = 0; e < values.size(); ++e) {
+      H(rows[e], cols[e]) += values[e];
+      if (rows[e] != cols[e]) H(cols[e], rows[e]) += values[e];
+    }
+    problem.JacobianStructure(jr, jc);
+    compare(H, NumericJacobian(x, [&](const Eigen::VectorXd& y) {
+              Eigen::VectorXd g = Eigen::VectorXd::Zero(y.size());
+              problem.JacobianValues(y, jv);
+              for (size_t e = 0; e < jv.size(); ++e) g[jc[e]] += lambda[jr[e]] * jv[e];
+              return g;
+            }),
+            kind.name);
   }
 }
 

@@ -57,6 +57,45 @@ TEST(NearestObstaclesTest, NearestMatchesBruteForce) {
   EXPECT_EQ(empty.Nearest(Eigen::Vector3d::Zero()).first, -1);
 }
 
+// The shield's time-indexed query against brute force, with arrival times
+// spread over 0–1 s and some NaN (a NaN arrival counts as "there now").
+// Catches: the filter on the wrong side (t_arrive ≥ t), returning the
+// nearest of all, a bucket range that misses the ball's edge.
+TEST(NearestObstaclesTest, NearestArrivedByMatchesBruteForce) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (const double bucket : {0.1, 0.4}) {
+    std::vector<ObstacleSphere> obstacles = RandomObstacles(800, rng);
+    for (size_t o = 0; o < obstacles.size(); ++o) {
+      obstacles[o].t_arrive_s = o % 50 == 7 ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(u(rng));
+    }
+    const NearestObstacles nearest(obstacles, 0.0866, bucket);
+    std::uniform_real_distribution<double> q(-3, 3);
+    int found = 0;
+    for (int i = 0; i < 2000; ++i) {
+      const Eigen::Vector3d p = i % 2 ? Eigen::Vector3d(q(rng), q(rng), 0.5 * q(rng) + 1.0)
+                                      : Eigen::Vector3d(1.2 + 0.3 * q(rng), 0.5 + 0.3 * q(rng), 1.0 + 0.3 * q(rng));
+      const double t_by = u(rng), within = 0.5 * u(rng);
+      double expected = std::numeric_limits<double>::infinity();
+      for (const ObstacleSphere& o : obstacles) {
+        if (o.t_arrive_s > t_by) continue;
+        const double d = (o.p_W - p).norm();
+        if (d <= within) expected = std::min(expected, d);
+      }
+      const double got = nearest.NearestArrivedBy(p, t_by, within);
+      if (std::isinf(expected)) {
+        EXPECT_TRUE(std::isinf(got)) << got;
+      } else {
+        EXPECT_DOUBLE_EQ(got, expected);
+        ++found;
+      }
+    }
+    EXPECT_GT(found, 200);  // the queries do find obstacles
+  }
+  const NearestObstacles empty({}, 0.05, 0.2);
+  EXPECT_TRUE(std::isinf(empty.NearestArrivedBy(Eigen::Vector3d::Zero(), 1.0, 1.0)));
+}
+
 TEST(NearestObstaclesTest, RobotQueriesMatchBruteForce) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   robot::Data data(model);

@@ -1,4 +1,4 @@
-#include "control/command_guard.h"
+#include "safety/command_guard.h"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include "robot/errors.h"
 
-namespace vigil::control {
+namespace vigil::safety {
 
 namespace {
 
@@ -99,4 +99,4 @@ PlatformVelocity PlatformCommand(double yaw, double v1, double v2, double v3) {
   return {c * v1 + s * v2, -s * v1 + c * v2, v3};  // eq. (24)
 }
 
-}  // namespace vigil::control
+}  // namespace vigil::safety

@@ -1,4 +1,4 @@
-#include "control/command_guard.h"
+#include "safety/command_guard.h"
 
 #include <cmath>
 #include <limits>
@@ -8,7 +8,7 @@
 
 #include "tests/default_robot.h"
 
-namespace vigil::control {
+namespace vigil::safety {
 namespace {
 
 constexpr double kTs = 0.1;
@@ -130,4 +130,4 @@ TEST(CommandGuardTest, PlatformCommandRotatesIntoTheBaseFrame) {
 }
 
 }  // namespace
-}  // namespace vigil::control
+}  // namespace vigil::safety

@@ -14,7 +14,7 @@
 
 #include "robot/model.h"
 
-namespace vigil::control {
+namespace vigil::safety {
 
 struct GuardReport {
   bool clamped = false;     ///< Some joint was moved by more than 1e-9.
@@ -51,4 +51,4 @@ struct PlatformVelocity {
 };
 PlatformVelocity PlatformCommand(double yaw, double v1, double v2, double v3);
 
-}  // namespace vigil::control
+}  // namespace vigil::safety

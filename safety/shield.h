@@ -1,0 +1,153 @@
+#pragma once
+/// @file
+/// The safety shield: the one place where Vigil decides whether a command
+/// may be executed. Every controller (the NMPC, the potential field,
+/// separation monitoring) only proposes; the shield disposes (the Simplex
+/// pattern, as sara-shield verifies its failsafe trajectories).
+///
+/// THE INVARIANT. After every executed command, the robot holds a verified
+/// failsafe: a stop from the state the command leads to, ending at rest,
+/// that
+///  (a) keeps every joint within its position, velocity and acceleration
+///      limits (|v| ≤ v_max, |Δv| ≤ a_max·Ts per step, q_min ≤ q ≤ q_max);
+///  (b) keeps every self-collision pair apart (|p_a − p_b| ≥ r_a + r_b);
+///  (c) keeps every robot sphere at least margin_m (d_s) from every obstacle
+///      sphere whose obstacle can be in its cell by the time the robot
+///      sphere passes it: time-indexed, a sphere during [t_j, t_j+1] against
+///      the cells with T_A − t ≤ t_j+1 (fusion/fuse.h's arrival-time field).
+/// A robot at rest moves into nothing: steps of zero velocity are not
+/// checked against obstacles (a person who walks into a robot at rest is
+/// outside what a controller can prevent).
+/// The verification rolls out what the robot executes: the command guard's
+/// output from the measured state (safety/command_guard.h), not a plan's
+/// poses. Between samples each sphere is checked at sub-steps no more than
+/// max_step_m apart and grown by half that step plus 2 mm (the arc's
+/// deviation from its chord).
+///
+/// THE STOP. The failsafe scales every joint by one common time scaling,
+/// v(t_j) = v·(1 − j/m), m whole steps, the fewest that keep every joint
+/// within a_max·Ts per step: the robot stops on the line in joint space it
+/// was moving along, not each joint on its own (a base that braked alone
+/// at its a_max would leave the path that was checked).
+///
+/// THE DECISION, each step:
+///  1. the proposal through the guard, then its stop: verified → executed
+///     (source kController), and this stop becomes the held failsafe;
+///  2. else the next step of the held failsafe, through the guard from the
+///     measured state, with the rest of its stop, verified again against
+///     the new map (source kFailsafe; the reason says why the proposal
+///     was refused);
+///  3. if that no longer verifies, an assumption has broken (an obstacle is
+///     where the field said none could be): the failsafe is still executed
+///     (it is the shortest stop along the path) and reported unverified.
+/// A robot at rest without a held failsafe stays at rest.
+///
+/// THE ASSUMPTIONS (the README's "Why Vigil does not drive into an
+/// obstacle" says what happens when each breaks):
+///  - no obstacle moves faster than v_h (the field's obstacle speed);
+///  - every obstacle is covered: the sensors see it, or the space it is in
+///    is unknown (never proven free) — the monitoring's claim;
+///  - the map is no older than its spheres allow (Pipeline ages them);
+///  - the robot executes each command within one step (kinematic control:
+///    the measured velocity is the command in force);
+///  - the sphere model contains the robot, and the obstacle spheres their
+///    cells;
+///  - the obstacle spheres cover arrivals over the failsafe's duration
+///    (NearestObstacles::horizon_s; a longer stop is not verified).
+
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "fusion/nearest_obstacles.h"
+#include "robot/kinematics.h"
+#include "robot/model.h"
+#include "safety/command_guard.h"
+
+namespace vigil::safety {
+
+struct ShieldOptions {
+  double Ts = 0.1;         ///< Control period [s].
+  double margin_m = 0.05;  ///< d_s: the clearance kept to every obstacle sphere [m].
+  /// Sub-steps of the check: no sphere moves more than this between two
+  /// checked positions [m].
+  double max_step_m = 0.03;
+};
+
+/// Joint velocities, one per control period, starting now.
+using VelocitySequence = std::vector<Eigen::VectorXd>;
+
+/// The stop along the path from velocity v (common time scaling; file
+/// comment): v·(1 − j/m), j = 1 … m, the last one zero. Empty when v is
+/// zero; a non-finite v gives an empty stop (the guard never lets one
+/// through).
+VelocitySequence StopAlongPath(const robot::Model& model, const Eigen::VectorXd& v, double Ts);
+
+/// The result of checking one motion.
+struct Verification {
+  bool ok = false;
+  std::string why;  ///< The first rule it breaks (empty when ok).
+  /// The smallest obstacle clearance along it, less the sub-step growth [m]
+  /// (+inf with no obstacle sphere within reach).
+  double clearance_m = std::numeric_limits<double>::infinity();
+  int positions = 0;  ///< Sphere-model positions checked.
+};
+
+/// Checks the motion that starts at (q, v_prev) and executes `velocities`
+/// one per Ts against rules (a)–(c) of the invariant, ending at rest.
+/// `obstacles` may be null (none). `data` is scratch.
+Verification VerifyMotion(const robot::Model& model, robot::Data& data, const ShieldOptions& options,
+                          const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,
+                          const VelocitySequence& velocities, const fusion::NearestObstacles* obstacles);
+
+enum class Source {
+  kController,  ///< The proposal, verified.
+  kFailsafe,    ///< The held failsafe: the proposal did not verify.
+};
+const char* ToString(Source source);
+
+struct ShieldReport {
+  Source source = Source::kController;
+  /// The executed command's failsafe verified against this step's map
+  /// (false only when an assumption broke: file comment, step 3).
+  bool verified = true;
+  std::string reason;  ///< Why the proposal was refused (empty when executed).
+  GuardReport guard;   ///< What the guard changed in the executed command.
+  int failsafe_steps = 0;  ///< Steps to rest of the failsafe now held.
+  double clearance_m = std::numeric_limits<double>::infinity();  ///< Of the executed motion.
+  int positions = 0;        ///< Sphere-model positions checked this step.
+  double verify_ms = 0.0;   ///< Wall time of the step's verification.
+};
+
+class Shield {
+ public:
+  /// The model must outlive the shield.
+  Shield(const robot::Model& model, const ShieldOptions& options);
+
+  /// The command to execute for the next Ts, given the measured state, the
+  /// controller's proposal and the current obstacle spheres (null: none).
+  /// Always finite and within every joint limit the guard enforces.
+  Eigen::VectorXd Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_measured, const Eigen::VectorXd& proposed,
+                       const fusion::NearestObstacles* obstacles, ShieldReport* report = nullptr);
+
+  /// Forgets the held failsafe and the last command (a new run, at rest).
+  void Reset();
+
+  /// The held failsafe: the velocities after the last executed command.
+  const VelocitySequence& failsafe() const { return failsafe_; }
+  const ShieldOptions& options() const { return options_; }
+  /// The longest stop from any velocity within v_max, plus one step [s]:
+  /// the obstacle horizon the field must cover.
+  double MaxFailsafeDuration() const;
+
+ private:
+  const robot::Model& model_;
+  ShieldOptions options_;
+  robot::Data data_;
+  VelocitySequence failsafe_;
+  Eigen::VectorXd last_command_;
+};
+
+}  // namespace vigil::safety

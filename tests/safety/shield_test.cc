@@ -1,0 +1,424 @@
+#include "safety/shield.h"
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "tests/default_robot.h"
+
+namespace vigil::safety {
+namespace {
+
+constexpr double kTs = 0.1;
+constexpr double kCell = 0.1;
+const double kRadiusO = 0.5 * std::sqrt(3.0) * kCell;
+
+ShieldOptions Options() {
+  ShieldOptions options;
+  options.Ts = kTs;
+  return options;
+}
+
+fusion::NearestObstacles Spheres(const std::vector<Eigen::Vector3d>& centres, const std::vector<float>& arrive = {},
+                                 double horizon_s = std::numeric_limits<double>::infinity()) {
+  std::vector<fusion::ObstacleSphere> spheres;
+  for (size_t i = 0; i < centres.size(); ++i) {
+    spheres.push_back({centres[i], 0.0f, arrive.empty() ? 0.0f : arrive[i]});
+  }
+  return fusion::NearestObstacles(spheres, kRadiusO, 0.3, horizon_s);
+}
+
+// The independent truth for rule (c): the motion sampled densely (every
+// `dense` of a step, far finer than the shield's sub-steps), each sphere
+// against every obstacle that can be there by the end of the step
+// interval, brute force; steps at rest are not motion (the rule's
+// exception). Returns the smallest clearance.
+double DenseClearance(const robot::Model& model, const Eigen::VectorXd& q0, const VelocitySequence& velocities,
+                      const std::vector<Eigen::Vector3d>& centres, const std::vector<float>& arrive, int dense = 60) {
+  robot::Data data(model);
+  double worst = std::numeric_limits<double>::infinity();
+  Eigen::VectorXd q = q0;
+  for (size_t j = 0; j < velocities.size(); ++j) {
+    const double t_by = (j + 1) * kTs;
+    for (int l = 1; l <= dense && !velocities[j].isZero(0.0); ++l) {
+      robot::ForwardKinematics(model, data, q + (kTs * l / dense) * velocities[j]);
+      robot::ComputeSphereCentres(model, data);
+      for (int s = 0; s < model.num_spheres(); ++s) {
+        for (size_t o = 0; o < centres.size(); ++o) {
+          if (arrive[o] > t_by) continue;
+          worst = std::min(worst, (data.p_WS.col(s) - centres[o]).norm() - model.spheres[s].radius - kRadiusO);
+        }
+      }
+    }
+    q += kTs * velocities[j];
+  }
+  return worst;
+}
+
+Eigen::VectorXd BaseVelocity(const robot::Model& model, double vx, double vy) {
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(model.num_dofs());
+  v[0] = vx;
+  v[1] = vy;
+  return v;
+}
+
+// The stop scales every joint by one factor: the base stops on its line.
+// Catches: braking each joint at its own a_max (the landed fallback, which
+// bent the base's path by 6 cm here), a stop one step shorter than the
+// acceleration limit allows, one that does not end at rest.
+TEST(StopAlongPathTest, OneTimeScalingForEveryJoint) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  Eigen::VectorXd v = BaseVelocity(model, 1.0, 0.4);
+  v[5] = -0.8;  // an arm joint too
+  const VelocitySequence stop = StopAlongPath(model, v, kTs);
+  ASSERT_EQ(stop.size(), 10u);  // the base's 1 m/s at 1 m/s² over steps of 0.1 s
+  Eigen::VectorXd before = v;
+  Eigen::Vector2d base(0, 0);
+  for (const Eigen::VectorXd& s : stop) {
+    for (int i = 0; i < model.num_dofs(); ++i) {
+      ASSERT_LE(std::abs(s[i] - before[i]), model.dofs[i].a_max * kTs + 1e-12) << model.dofs[i].name;
+    }
+    // Parallel to v: one factor for every joint.
+    const double factor = s.dot(v) / v.squaredNorm();
+    EXPECT_LT((s - factor * v).norm(), 1e-12);
+    base += kTs * s.head<2>();
+    before = s;
+  }
+  EXPECT_TRUE(stop.back().isZero(0.0));
+  // The base's stop point lies on its line of motion.
+  EXPECT_LT(std::abs(base.x() * 0.4 - base.y() * 1.0), 1e-12);
+
+  // Each joint at its own a_max: y stops first and the path bends.
+  Eigen::VectorXd w = v, q = model.home;
+  Eigen::Vector2d bent(0, 0);
+  while (!w.isZero(0.0)) {
+    w = BrakingVelocity(model, q, w, kTs);
+    bent += kTs * w.head<2>();
+  }
+  const double off_line = std::abs(bent.x() * 0.4 - bent.y() * 1.0) / std::hypot(1.0, 0.4);
+  EXPECT_GT(off_line, 0.05);
+  std::printf("per-joint braking leaves the line by %.3f m\n", off_line);
+  EXPECT_TRUE(StopAlongPath(model, Eigen::VectorXd::Zero(model.num_dofs()), kTs).empty());
+}
+
+// Rule (c) against the dense brute force, over random motions, obstacles
+// and arrival times: the shield never accepts a motion that comes closer
+// than d_s to an obstacle that can be there (soundness), and accepts
+// every motion that stays 4 cm clearer than that (it is not blind).
+// Catches: ignoring arrival times (it then refuses clear motions), the
+// time filter on the wrong side or at the interval's start, no sub-steps
+// (fast motions pass between checks), no growth for the sub-step chord.
+TEST(VerifyMotionTest, AgreesWithDenseBruteForce) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  robot::Data data(model);
+  const ShieldOptions options = Options();
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1), t(0, 1.2);
+  int refused = 0, accepted = 0, clear = 0, unsafe = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    // A command within every limit from rest-or-moving, and its stop.
+    Eigen::VectorXd v(model.num_dofs());
+    for (int i = 0; i < model.num_dofs(); ++i) v[i] = 0.9 * u(rng) * std::min(model.dofs[i].v_max, 1.0);
+    VelocitySequence motion{v};
+    const VelocitySequence stop = StopAlongPath(model, v, kTs);
+    motion.insert(motion.end(), stop.begin(), stop.end());
+    // Obstacles around where the end-effector goes.
+    robot::ForwardKinematics(model, data, model.home + 0.5 * kTs * motion.size() * v);
+    robot::ComputeSphereCentres(model, data);
+    const Eigen::Vector3d around = data.p_WS.col(model.num_spheres() - 1);
+    std::vector<Eigen::Vector3d> centres;
+    std::vector<float> arrive;
+    for (int o = 0; o < 4; ++o) {
+      centres.push_back(around + 0.8 * Eigen::Vector3d(u(rng), u(rng), u(rng)));
+      arrive.push_back(static_cast<float>(o % 3 == 0 ? 0.0 : t(rng)));
+    }
+    const fusion::NearestObstacles spheres = Spheres(centres, arrive);
+    const Verification check = VerifyMotion(model, data, options, model.home, v, motion, &spheres);
+    const double truth = DenseClearance(model, model.home, motion, centres, arrive);
+    if (truth < options.margin_m) {
+      ++unsafe;
+      EXPECT_FALSE(check.ok) << "trial " << trial << ": accepted at a true clearance of " << truth;
+    }
+    if (truth > options.margin_m + 0.04) {
+      ++clear;
+      EXPECT_TRUE(check.ok) << "trial " << trial << ": refused at a true clearance of " << truth << ": " << check.why;
+    }
+    (check.ok ? accepted : refused) += 1;
+  }
+  // Both verdicts occur, on both kinds of motion.
+  EXPECT_GT(unsafe, 20);
+  EXPECT_GT(clear, 20);
+  std::printf("%d accepted, %d refused; %d truly unsafe, %d clear by 4 cm\n", accepted, refused, unsafe, clear);
+}
+
+// A fast base motion whose sphere passes through a small obstacle between
+// two step positions: caught by the sub-steps. Catches: checking only the
+// step-end positions (the landed PlanStillClear and braking checks did).
+TEST(VerifyMotionTest, ObstaclesBetweenStepPositionsAreSeen) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  robot::Data data(model);
+  // Backwards: every other sphere is behind the tip and moves away from it.
+  const Eigen::VectorXd v = BaseVelocity(model, -1.0, 0.0);
+  VelocitySequence motion{v};
+  const VelocitySequence stop = StopAlongPath(model, v, kTs);
+  motion.insert(motion.end(), stop.begin(), stop.end());
+  // The end-effector sphere's position halfway through step 0; an obstacle
+  // below it that overlaps it there by 5 mm, while at both step ends
+  // (5 cm along x) the spheres are 2 mm apart. Margin 0: contact alone.
+  robot::ForwardKinematics(model, data, model.home + 0.5 * kTs * v);
+  robot::ComputeSphereCentres(model, data);
+  const int tip = model.num_spheres() - 1;
+  const Eigen::Vector3d mid = data.p_WS.col(tip);
+  const double R = model.spheres[tip].radius + kRadiusO;
+  const Eigen::Vector3d centre = mid - Eigen::Vector3d(0, 0, R - 0.005);
+  ASSERT_GT(std::hypot(0.05, R - 0.005) - R, 0.0);
+  const fusion::NearestObstacles spheres = Spheres({centre}, {0.0f});
+  ShieldOptions options = Options();
+  options.margin_m = 0.0;
+  const Verification check = VerifyMotion(model, data, options, model.home, v, motion, &spheres);
+  EXPECT_FALSE(check.ok);
+  EXPECT_NE(check.why.find("obstacle"), std::string::npos) << check.why;
+}
+
+// An obstacle sphere on the path that can arrive only after the robot has
+// passed is no obstacle to it; the same sphere arriving earlier is.
+// Catches: ignoring T_A (every sphere "now"), or checking a step against
+// the arrivals by its start instead of its end.
+TEST(VerifyMotionTest, TimeIndexedArrival) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  robot::Data data(model);
+  const Eigen::VectorXd v = BaseVelocity(model, 0.0, 1.0);  // sideways: spheres do not trail each other
+  VelocitySequence motion{v, v, v};
+  const VelocitySequence stop = StopAlongPath(model, v, kTs);
+  motion.insert(motion.end(), stop.begin(), stop.end());
+  // The obstacle sits on the path of the robot's widest sphere on +y, where
+  // that sphere is at the end of step 1 (t = 0.2 s).
+  Eigen::VectorXd q = model.home + 2 * kTs * v;
+  robot::ForwardKinematics(model, data, q);
+  robot::ComputeSphereCentres(model, data);
+  int widest = 0;
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    if (data.p_WS(1, s) + model.spheres[s].radius > data.p_WS(1, widest) + model.spheres[widest].radius) widest = s;
+  }
+  const Eigen::Vector3d p = data.p_WS.col(widest);
+  // Above the widest sphere by its radius and r_O: on the path of the
+  // sphere at every time (the robot moves along y, the obstacle is fixed).
+  const Eigen::Vector3d centre = p + Eigen::Vector3d(0, 0, model.spheres[widest].radius + kRadiusO + 0.01);
+  const ShieldOptions options = Options();
+  for (const auto& [arrive, ok] : std::vector<std::pair<float, bool>>{{0.0f, false}, {0.15f, false}, {5.0f, true}}) {
+    const fusion::NearestObstacles spheres = Spheres({centre}, {arrive});
+    const Verification check = VerifyMotion(model, data, options, model.home, v, motion, &spheres);
+    EXPECT_EQ(check.ok, ok) << "arrival " << arrive << ": " << check.why;
+    const double truth = DenseClearance(model, model.home, motion, {centre}, {arrive});
+    EXPECT_EQ(truth >= options.margin_m, ok) << "the truth at arrival " << arrive << ": " << truth;
+  }
+  // A field that covers arrivals only 0.3 s ahead cannot verify a 1 s stop.
+  const fusion::NearestObstacles short_field = Spheres({centre}, {5.0f}, 0.3);
+  const Verification check = VerifyMotion(model, data, options, model.home, v, motion, &short_field);
+  EXPECT_FALSE(check.ok);
+  EXPECT_NE(check.why.find("horizon"), std::string::npos) << check.why;
+}
+
+// The limits of rule (a): speed, acceleration, position and ending at rest.
+// Catches: any of those checks missing.
+TEST(VerifyMotionTest, LimitsAndRest) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  robot::Data data(model);
+  const ShieldOptions options = Options();
+  const int n = model.num_dofs();
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
+  const auto verify = [&](const Eigen::VectorXd& q, const VelocitySequence& m) {
+    return VerifyMotion(model, data, options, q, zero, m, nullptr);
+  };
+  Eigen::VectorXd fast = zero;
+  fast[4] = 0.1 * model.dofs[4].a_max + 1e-6;  // one step's acceleration, and a bit
+  EXPECT_FALSE(verify(model.home, {fast, zero}).ok);
+  Eigen::VectorXd ok = zero;
+  ok[4] = 0.1 * model.dofs[4].a_max;
+  EXPECT_TRUE(verify(model.home, {ok, zero}).ok);
+  EXPECT_FALSE(verify(model.home, {ok}).ok);  // does not end at rest
+  Eigen::VectorXd at_limit = model.home;
+  at_limit[4] = model.dofs[4].q_max - 1e-4;
+  EXPECT_FALSE(verify(at_limit, {ok, zero}).ok);  // runs past q_max
+  EXPECT_TRUE(verify(model.home, {}).ok);         // at rest, staying there
+}
+
+// The shield's decision when the proposal's stop would hit an obstacle: it
+// refuses, runs its held failsafe, and whatever it executes from then on
+// (the failsafe, or proposals whose own stop verifies as the robot slows)
+// keeps d_s at every instant, down to rest (dense truth over the executed
+// motion and the last held stop). Catches: braking that is never checked
+// (the landed fallback), accepting the proposal when the clearance is
+// above zero but below d_s, a failsafe that is re-planned instead of
+// continued.
+TEST(ShieldTest, ARefusedProposalStopsOnTheVerifiedFailsafe) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  const ShieldOptions options = Options();
+  Shield shield(model, options);
+  const int n = model.num_dofs();
+  Eigen::VectorXd q = model.home, v = Eigen::VectorXd::Zero(n);
+  const Eigen::VectorXd cruise = BaseVelocity(model, 1.0, 0.0);
+  for (int step = 0; step < 12; ++step) {  // up to 1 m/s with nothing near
+    ShieldReport report;
+    v = shield.Step(q, v, cruise, nullptr, &report);
+    ASSERT_EQ(report.source, Source::kController);
+    q += kTs * v;
+  }
+  ASSERT_NEAR(v[0], 1.0, 1e-12);
+  // A wall just beyond where the held failsafe stops: its foremost sphere
+  // surface plus d_s, r_O and 3 cm.
+  robot::Data data(model);
+  Eigen::VectorXd q_f = q;
+  double front = -std::numeric_limits<double>::infinity();
+  for (const Eigen::VectorXd& f : shield.failsafe()) {
+    q_f += kTs * f;
+    robot::ForwardKinematics(model, data, q_f);
+    robot::ComputeSphereCentres(model, data);
+    for (int s = 0; s < model.num_spheres(); ++s) front = std::max(front, data.p_WS(0, s) + model.spheres[s].radius);
+  }
+  std::vector<Eigen::Vector3d> wall;
+  for (double y = -1.0; y <= 1.0; y += kCell) {
+    for (double z = 0.05; z <= 1.6; z += kCell) wall.emplace_back(front + options.margin_m + kRadiusO + 0.03, y, z);
+  }
+  const std::vector<float> now(wall.size(), 0.0f);
+  const fusion::NearestObstacles spheres = Spheres(wall, now);
+  const VelocitySequence held = shield.failsafe();
+  VelocitySequence executed;
+  const Eigen::VectorXd q_start = q;
+  int refused = 0;
+  for (int step = 0; step < 60; ++step) {
+    ShieldReport report;
+    const Eigen::VectorXd command = shield.Step(q, v, cruise, &spheres, &report);
+    if (step == 0) {
+      EXPECT_EQ(report.source, Source::kFailsafe);
+      EXPECT_NE(report.reason.find("proposal refused"), std::string::npos) << report.reason;
+      EXPECT_LT((command - held.front()).norm(), 1e-12);
+    }
+    EXPECT_TRUE(report.verified) << report.reason;
+    refused += report.source == Source::kFailsafe;
+    executed.push_back(command);
+    v = command;
+    q += kTs * v;
+  }
+  EXPECT_GT(refused, 5);
+  // The executed motion, then the stop the shield holds now.
+  VelocitySequence whole = executed;
+  whole.insert(whole.end(), shield.failsafe().begin(), shield.failsafe().end());
+  const double truth = DenseClearance(model, q_start, whole, wall, now);
+  EXPECT_GE(truth, options.margin_m - 1e-9);
+  EXPECT_LT(v[0], 0.1);  // it crept up to the wall, slowly
+  std::printf("%d of 60 steps refused; closest %.3f m to the wall's spheres (d_s %.2f), v %.3f m/s\n", refused,
+              truth, options.margin_m, v[0]);
+}
+
+// The verification rolls out what the guard lets through, not the request:
+// a request far beyond the acceleration limit towards a wall is judged by
+// the one step of a_max the robot will execute. Catches: verifying the raw
+// request (the landed code checked the plan's poses while the robot
+// executed the guard's clamped velocities, 8.9 cm apart).
+TEST(ShieldTest, TheCheckedMotionIsTheGuardsOutput) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  const ShieldOptions options = Options();
+  Shield shield(model, options);
+  const int n = model.num_dofs();
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
+  const Eigen::VectorXd request = BaseVelocity(model, 1.0, 0.0);  // from rest: 10× a_max·Ts
+  // The guard's command is 0.1 m/s; its stop goes 1 cm. The raw request's
+  // stop would go about 0.55 m. A wall 20 cm ahead of the foremost sphere.
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  robot::ComputeSphereCentres(model, data);
+  double front = -std::numeric_limits<double>::infinity();
+  for (int s = 0; s < model.num_spheres(); ++s) front = std::max(front, data.p_WS(0, s) + model.spheres[s].radius);
+  std::vector<Eigen::Vector3d> wall;
+  for (double y = -1.0; y <= 1.0; y += kCell) {
+    for (double z = 0.05; z <= 1.6; z += kCell) wall.emplace_back(front + 0.2 + kRadiusO, y, z);
+  }
+  const fusion::NearestObstacles spheres = Spheres(wall);
+  ShieldReport report;
+  const Eigen::VectorXd command = shield.Step(model.home, zero, request, &spheres, &report);
+  EXPECT_EQ(report.source, Source::kController) << report.reason;
+  EXPECT_TRUE(report.guard.clamped);
+  EXPECT_NEAR(command[0], 0.1, 1e-12);
+  // The raw request and its stop would not verify.
+  VelocitySequence raw{request};
+  const VelocitySequence stop = StopAlongPath(model, request, kTs);
+  raw.insert(raw.end(), stop.begin(), stop.end());
+  robot::Data scratch(model);
+  EXPECT_FALSE(VerifyMotion(model, scratch, options, model.home, request, raw, &spheres).ok);
+}
+
+// Assumption broken: an obstacle appears inside the held failsafe's path
+// (where the field said none could be). The shield still runs the stop
+// along the path, reports it unverified, and says why. Catches: silently
+// reporting the failsafe as verified, or abandoning the stop.
+TEST(ShieldTest, AnObstacleInsideTheFailsafeIsReportedNotIgnored) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  Shield shield(model, Options());
+  const int n = model.num_dofs();
+  Eigen::VectorXd q = model.home, v = Eigen::VectorXd::Zero(n);
+  const Eigen::VectorXd cruise = BaseVelocity(model, 1.0, 0.0);
+  for (int step = 0; step < 12; ++step) {
+    v = shield.Step(q, v, cruise, nullptr);
+    q += kTs * v;
+  }
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, q);
+  robot::ComputeSphereCentres(model, data);
+  const int tip = model.num_spheres() - 1;
+  const fusion::NearestObstacles spheres = Spheres({data.p_WS.col(tip) + Eigen::Vector3d(0.15, 0, 0)});
+  const VelocitySequence held = shield.failsafe();
+  ShieldReport report;
+  const Eigen::VectorXd command = shield.Step(q, v, cruise, &spheres, &report);
+  EXPECT_EQ(report.source, Source::kFailsafe);
+  EXPECT_FALSE(report.verified);
+  EXPECT_NE(report.reason.find("failsafe no longer verifies"), std::string::npos) << report.reason;
+  EXPECT_LT((command - held.front()).norm(), 1e-12);
+}
+
+// A non-finite joint state (an encoder dropout): the held failsafe runs on
+// as verified, never NaN, reported unverified against this map. At rest
+// without a failsafe, a refused proposal keeps the robot at rest.
+// Catches: commanding NaN, braking each joint on its own, claiming a
+// verification that could not be made.
+TEST(ShieldTest, NonFiniteStateContinuesTheHeldFailsafe) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  Shield shield(model, Options());
+  const int n = model.num_dofs();
+  Eigen::VectorXd q = model.home, v = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd cruise = BaseVelocity(model, 0.6, 0.3);
+  for (int step = 0; step < 8; ++step) {
+    v = shield.Step(q, v, cruise, nullptr);
+    q += kTs * v;
+  }
+  VelocitySequence held = shield.failsafe();
+  Eigen::VectorXd broken = q;
+  broken[6] = std::numeric_limits<double>::quiet_NaN();
+  for (size_t j = 0; j < held.size(); ++j) {
+    ShieldReport report;
+    const Eigen::VectorXd command = shield.Step(broken, v, cruise, nullptr, &report);
+    ASSERT_TRUE(command.allFinite());
+    EXPECT_EQ(report.source, Source::kFailsafe);
+    EXPECT_FALSE(report.verified);
+    EXPECT_LT((command - held[j]).norm(), 1e-12) << "step " << j;
+    v = command;
+  }
+  EXPECT_TRUE(v.isZero(0.0));
+
+  // At rest, nothing held, the proposal refused (a wall in contact): rest.
+  Shield fresh(model, Options());
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  robot::ComputeSphereCentres(model, data);
+  const fusion::NearestObstacles touching = Spheres({data.p_WS.col(model.num_spheres() - 1)});
+  ShieldReport report;
+  const Eigen::VectorXd command = fresh.Step(model.home, Eigen::VectorXd::Zero(n), cruise, &touching, &report);
+  EXPECT_EQ(report.source, Source::kFailsafe);
+  EXPECT_TRUE(report.verified) << report.reason;
+  EXPECT_TRUE(command.isZero(0.0));
+}
+
+}  // namespace
+}  // namespace vigil::safety
