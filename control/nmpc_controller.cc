@@ -54,9 +54,19 @@ void FinishCommand(const robot::Model& model, const Eigen::VectorXd& q, const Ei
 
 void ApplyShield(safety::Shield& shield, const robot::Model& model, const ControllerInput& input,
                  ControlCommand& command) {
+  // Where the shield predicted the robot to be now: the yaw for eq. (24)
+  // when the measured one is not finite.
+  const Eigen::VectorXd predicted = shield.predicted_q();
   command.proposed = command.v;
   command.v = shield.Step(input.q, input.v, command.proposed, input.obstacles, &command.shield);
   command.platform = PlatformOf(model, input.q, command.v);
+  if (robot::HasPlanarBase(model.base) && !std::isfinite(input.q[2])) {
+    if (predicted.size() == input.q.size() && std::isfinite(predicted[2])) {
+      command.platform = safety::PlatformCommand(predicted[2], command.v[0], command.v[1], command.v[2]);
+    } else {
+      command.platform = {};  // no yaw to turn the world-frame command with: the platform stops
+    }
+  }
 }
 
 safety::ShieldOptions ShieldOptionsFor(const Controller& controller) {

@@ -68,7 +68,7 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
   if (!velocities.back().isZero(0.0)) return fail("does not end at rest");
   const bool have_obstacles = obstacles && !obstacles->obstacles().empty();
   const double r_O = have_obstacles ? obstacles->radius_m() : 0.0;
-  if (have_obstacles && static_cast<double>(velocities.size() - 1) * Ts > obstacles->horizon_s()) {
+  if (obstacles && static_cast<double>(velocities.size() - 1) * Ts > obstacles->horizon_s()) {
     return fail("the stop outlasts the obstacle field's horizon");
   }
 
@@ -82,6 +82,7 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
     self_bound.push_back(std::min(pair.min_distance, (data.p_WS.col(pair.a) - data.p_WS.col(pair.b)).norm()));
   }
   Eigen::Matrix3Xd p_prev = data.p_WS;  // sphere centres at the last checked position
+  Eigen::Matrix3Xd axis_prev = data.axis_W, origin_prev = data.origin_W;  // its joint axes
   Eigen::VectorXd q_j = q, v_before = start_v;
   for (int j = 0; j < static_cast<int>(velocities.size()); ++j) {
     const Eigen::VectorXd& v = velocities[j];
@@ -114,10 +115,7 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
     robot::ComputeSphereCentres(model, data);
     const double chord = (data.p_WS - p_prev).colwise().norm().maxCoeff();
     const int sub = std::max(1, static_cast<int>(std::ceil(chord / options.max_step_m)));
-    // The rotation of one sub-step, bounding each arc's bulge off its chord:
-    // a chord c turned through θ bulges by about c·θ/8; twice that is taken.
-    double turn = 0.0;
-    for (int i = 0; i < n; ++i) turn += model.dofs[i].type == robot::DofType::kRevolute ? std::abs(v[i]) * Ts / sub : 0.0;
+    const Eigen::VectorXd dq_sub = (q_next - q_j) / sub;
     const double t_by = (j + 1) * Ts;  // the interval's end: every arrival by then
     for (int l = 1; l <= sub; ++l) {
       if (l < sub) {
@@ -139,10 +137,29 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
         for (int s = 0; s < num_spheres; ++s) {
           const Eigen::Vector3d a = p_prev.col(s), b = data.p_WS.col(s);
           const double c = (b - a).norm();
-          const double grow = 0.5 * c + c * turn / 4.0 + 5e-4;
-          const double surface = model.spheres[s].radius + r_O + grow;
+          const double r_s = model.spheres[s].radius + r_O;
           const Eigen::Vector3d mid = 0.5 * (a + b);
-          const double d = obstacles->NearestArrivedBy(mid, t_by, surface + options.margin_m + 0.1);
+          // Any point of a path of length L from a to b lies within L/2 of
+          // their midpoint. First the chord (L ≥ c) for a cheap look; near
+          // an obstacle, L's bound: Σ|Δq_i|·ρ_i over the joints that move
+          // the sphere, ρ_i its distance to joint i's axis (the larger at
+          // the two ends, plus the chord for the change in between; 1 for
+          // a prismatic joint).
+          double grow = 0.5 * c + 5e-4;
+          double d = obstacles->NearestArrivedBy(mid, t_by, r_s + grow + options.margin_m + 0.1);
+          if (d - r_s - grow < options.margin_m + 0.05) {
+            double length = 0.0;
+            for (int i : model.links[model.spheres[s].link].support) {
+              double rho = 1.0;
+              if (model.dofs[i].type == robot::DofType::kRevolute) {
+                rho = std::max(axis_prev.col(i).cross(a - origin_prev.col(i)).norm(),
+                               data.axis_W.col(i).cross(b - data.origin_W.col(i)).norm()) + c;
+              }
+              length += std::abs(dq_sub[i]) * rho;
+            }
+            grow = 0.5 * std::max(c, length) + 5e-4;
+          }
+          const double surface = r_s + grow;
           out.clearance_m = std::min(out.clearance_m, d - surface);
           if (d - surface < options.margin_m) {
             std::ostringstream why;
@@ -153,6 +170,8 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
         }
       }
       p_prev = data.p_WS;
+      axis_prev = data.axis_W;
+      origin_prev = data.origin_W;
     }
     q_j = q_next;
     v_before = v;
@@ -163,6 +182,13 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
 
 Shield::Shield(const robot::Model& model, const ShieldOptions& options)
     : model_(model), options_(options), data_(model), last_command_(Eigen::VectorXd::Zero(model.num_dofs())) {
+  for (const robot::Dof& dof : model.dofs) {
+    if (!(std::isfinite(dof.a_max) && dof.a_max > 0)) {
+      throw InputError("joint " + dof.name +
+                       ": no finite acceleration limit (a bare URDF has none); the safety shield needs one for "
+                       "every joint: give it in the robot YAML (vigil robot init writes one to edit)");
+    }
+  }
   VIGIL_DEMAND(options.Ts > 0 && options.margin_m >= 0 && options.max_step_m > 0,
                "shield needs Ts > 0, margin_m >= 0 and max_step_m > 0");
 }
@@ -170,6 +196,8 @@ Shield::Shield(const robot::Model& model, const ShieldOptions& options)
 void Shield::Reset() {
   failsafe_.clear();
   last_command_.setZero();
+  velocity_known_ = false;
+  predicted_q_.resize(0);
 }
 
 double Shield::MaxFailsafeDuration() const {
@@ -201,6 +229,11 @@ Eigen::VectorXd Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_
   const auto finish = [&](const Eigen::VectorXd& command, const VelocitySequence& held, const Verification& check) {
     failsafe_.assign(held.begin() + 1, held.end());
     last_command_ = command;
+    velocity_known_ = true;
+    // Where the robot will be: from the measured q, or on from the last
+    // prediction when q is not finite.
+    const Eigen::VectorXd& from = q.allFinite() ? q : predicted_q_;
+    if (from.size() == n) predicted_q_ = from + options_.Ts * command;
     r.failsafe_steps = static_cast<int>(failsafe_.size());
     r.clearance_m = check.clearance_m;
     r.positions += check.positions;
@@ -208,57 +241,86 @@ Eigen::VectorXd Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_
     return command;
   };
 
-  // 1. The proposal, as the guard lets it through, and its stop.
-  GuardReport guard;
-  const Eigen::VectorXd command = SafeVelocity(model_, q, v_prev, proposed, options_.Ts, &guard);
-  const VelocitySequence proposal = motion(command);
-  const Verification check = VerifyMotion(model_, data_, options_, q, v_prev, proposal, obstacles);
-  if (check.ok) {
-    r.source = Source::kController;
-    r.guard = guard;
-    return finish(command, proposal, check);
+  // 1. The proposal, as the guard lets it through, and its stop. Not when
+  // the robot's velocity is unknown (no measurement, nothing commanded
+  // since the reset): no rollout can start from it.
+  const bool velocity_unknown = !v_measured.allFinite() && !velocity_known_;
+  if (!velocity_unknown) {
+    GuardReport guard;
+    const Eigen::VectorXd command = SafeVelocity(model_, q, v_prev, proposed, options_.Ts, &guard);
+    const VelocitySequence proposal = motion(command);
+    const Verification check = VerifyMotion(model_, data_, options_, q, v_prev, proposal, obstacles);
+    if (check.ok) {
+      r.source = Source::kController;
+      r.guard = guard;
+      return finish(command, proposal, check);
+    }
+    r.positions += check.positions;
+    r.reason = "proposal refused: " + check.why;
+  } else {
+    r.reason = "proposal refused: the robot's velocity is unknown";
   }
-  r.positions += check.positions;
   r.source = Source::kFailsafe;
-  r.reason = "proposal refused: " + check.why;
 
-  // 2. The held failsafe's next step from the measured state. Without one
-  // (the first step, after a reset): the stop along the path from the
-  // measured velocity; at rest, staying at rest.
-  const VelocitySequence base = failsafe_.empty() ? StopAlongPath(model_, v_prev, options_.Ts) : failsafe_;
-  const Eigen::VectorXd next = base.empty() ? Eigen::VectorXd::Zero(n) : base.front();
+  // 2. Candidates, in order, each verified from the measured state; the
+  // first that verifies is executed. None of them accelerates:
+  //  a. the held failsafe, as it was verified, while the guard lets its
+  //     next step through unchanged (the robot is where it was predicted);
+  //  b. the stop along the path from the measured velocity (at rest:
+  //     staying at rest).
+  std::vector<VelocitySequence> candidates;
+  if (!failsafe_.empty()) {
+    GuardReport held_guard;
+    const Eigen::VectorXd next = SafeVelocity(model_, q, v_prev, failsafe_.front(), options_.Ts, &held_guard);
+    if (!held_guard.clamped && q.allFinite()) candidates.push_back(failsafe_);
+  }
+  VelocitySequence stop = StopAlongPath(model_, v_prev, options_.Ts);
+  if (stop.empty()) stop.push_back(Eigen::VectorXd::Zero(n));
+  candidates.push_back(stop);
   if (!q.allFinite()) {
     // Without a joint state neither the guard nor the check can place the
     // robot: the held failsafe continues as it was verified (from where the
     // robot was predicted to be), while its next step is within the
-    // acceleration limit of the command in force; else the guard brakes.
+    // acceleration limit of the command in force; else the stop from the
+    // command in force.
     r.verified = false;
-    r.reason += "; the held failsafe continues unverified against this map";
-    bool within = true;
-    for (int i = 0; i < n; ++i) {
-      within = within && std::abs(next[i] - v_prev[i]) <= model_.dofs[i].a_max * options_.Ts + kLimitTolerance;
+    r.reason += "; non-finite joint state: the failsafe continues unverified against this map";
+    const VelocitySequence held = !failsafe_.empty() && WithinAcceleration(failsafe_.front(), v_prev) ? failsafe_ : stop;
+    return finish(held.front(), held, Verification{});
+  }
+  if (velocity_unknown) {
+    // Taken as rest: the best guess, and no claim.
+    r.verified = false;
+    r.reason += " (no measurement, no command since the reset): commanding rest, unverified";
+    return finish(Eigen::VectorXd::Zero(n), VelocitySequence{Eigen::VectorXd::Zero(n)}, Verification{});
+  }
+  Verification again;
+  for (VelocitySequence& candidate : candidates) {
+    // Through the guard; where it changes the first step (beyond 1e-9),
+    // the stop from the guarded command instead.
+    const Eigen::VectorXd first = SafeVelocity(model_, q, v_prev, candidate.front(), options_.Ts, &r.guard);
+    if (r.guard.clamped) {
+      candidate = motion(first);
+    } else {
+      candidate.front() = first;
     }
-    const Eigen::VectorXd command = within ? next : SafeVelocity(model_, q, v_prev, next, options_.Ts, &r.guard);
-    VelocitySequence held = within && !base.empty() ? base : StopAlongPath(model_, command, options_.Ts);
-    if (held.empty() || !within) held.insert(held.begin(), command);
-    return finish(command, held, Verification{});
+    if (!candidate.back().isZero(0.0)) candidate.push_back(Eigen::VectorXd::Zero(n));
+    again = VerifyMotion(model_, data_, options_, q, v_prev, candidate, obstacles);
+    r.positions += again.positions;
+    if (again.ok) return finish(candidate.front(), candidate, again);
   }
-  const Eigen::VectorXd fallback = SafeVelocity(model_, q, v_prev, next, options_.Ts, &r.guard);
-  VelocitySequence held;
-  if (!r.guard.clamped && !base.empty()) {
-    held = base;  // the failsafe as it was verified
-  } else {
-    held = motion(fallback);  // the robot is not where the failsafe expected: its stop from here
+  // 3. An assumption broke: still the stop along the path (the first
+  // candidate: the verified failsafe when there is one).
+  r.verified = false;
+  r.reason += "; failsafe no longer verifies: " + again.why;
+  return finish(candidates.front().front(), candidates.front(), again);
+}
+
+bool Shield::WithinAcceleration(const Eigen::VectorXd& v, const Eigen::VectorXd& v_prev) const {
+  for (int i = 0; i < v.size(); ++i) {
+    if (!(std::abs(v[i] - v_prev[i]) <= model_.dofs[i].a_max * options_.Ts + kLimitTolerance)) return false;
   }
-  held.front() = fallback;
-  if (!held.back().isZero(0.0)) held.push_back(Eigen::VectorXd::Zero(n));
-  const Verification again = VerifyMotion(model_, data_, options_, q, v_prev, held, obstacles);
-  if (!again.ok) {
-    // 3. An assumption broke: still the stop along the path.
-    r.verified = false;
-    r.reason += "; failsafe no longer verifies: " + again.why;
-  }
-  return finish(fallback, held, again);
+  return true;
 }
 
 }  // namespace vigil::safety

@@ -21,8 +21,10 @@
 /// The verification rolls out what the robot executes: the command guard's
 /// output from the measured state (safety/command_guard.h), not a plan's
 /// poses. Between samples each sphere is checked at sub-steps no more than
-/// max_step_m apart and grown by half that step plus 2 mm (the arc's
-/// deviation from its chord).
+/// about max_step_m apart, at the sub-step's midpoint, grown by half a bound
+/// on its path's length (Σ|Δq_i|·ρ_i, ρ_i its distance to joint i's axis)
+/// plus 0.5 mm: any point of a path of length L lies within L/2 of the
+/// midpoint of its ends.
 ///
 /// THE STOP. The failsafe scales every joint by one common time scaling,
 /// v(t_j) = v·(1 − j/m), m whole steps, the fewest that keep every joint
@@ -33,14 +35,19 @@
 /// THE DECISION, each step:
 ///  1. the proposal through the guard, then its stop: verified → executed
 ///     (source kController), and this stop becomes the held failsafe;
-///  2. else the next step of the held failsafe, through the guard from the
-///     measured state, with the rest of its stop, verified again against
-///     the new map (source kFailsafe; the reason says why the proposal
-///     was refused);
-///  3. if that no longer verifies, an assumption has broken (an obstacle is
-///     where the field said none could be): the failsafe is still executed
-///     (it is the shortest stop along the path) and reported unverified.
-/// A robot at rest without a held failsafe stays at rest.
+///  2. else (source kFailsafe; the reason says why the proposal was
+///     refused) the first of these that verifies against the new map, from
+///     the measured state — neither accelerates:
+///     a. the held failsafe, as verified, while the guard lets its next step
+///        through unchanged (the robot is where it was predicted);
+///     b. the stop along the path from the measured velocity (a robot at
+///        rest stays at rest);
+///  3. if neither verifies, an assumption has broken (an obstacle is where
+///     the field said none could be): the first candidate is still
+///     executed (it is the stop along the path) and reported unverified.
+/// Without a finite joint state the held failsafe continues as verified
+/// (reported unverified); with neither a velocity measurement nor a
+/// command since the reset, the stop is from rest, reported unverified.
 ///
 /// THE ASSUMPTIONS (the README's "Why Vigil does not drive into an
 /// obstacle" says what happens when each breaks):
@@ -137,6 +144,9 @@ class Shield {
 
   /// The held failsafe: the velocities after the last executed command.
   const VelocitySequence& failsafe() const { return failsafe_; }
+  /// Where the last command leads: the measured q (or, without one, the
+  /// previous prediction) plus Ts times the command; empty before the first.
+  const Eigen::VectorXd& predicted_q() const { return predicted_q_; }
   const ShieldOptions& options() const { return options_; }
   /// The longest stop from any velocity within v_max, plus one step [s]:
   /// the obstacle horizon the field must cover.
@@ -146,8 +156,12 @@ class Shield {
   const robot::Model& model_;
   ShieldOptions options_;
   robot::Data data_;
+  bool WithinAcceleration(const Eigen::VectorXd& v, const Eigen::VectorXd& v_prev) const;
+
   VelocitySequence failsafe_;
   Eigen::VectorXd last_command_;
+  bool velocity_known_ = false;  // a command was executed since the reset
+  Eigen::VectorXd predicted_q_;
 };
 
 }  // namespace vigil::safety

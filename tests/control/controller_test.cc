@@ -416,6 +416,45 @@ TEST(NmpcControllerTest, ReferenceQuaternionSignDoesNotChangeTheCommand) {
   EXPECT_LT((ca.v - cb.v).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+// With the base's yaw measurement lost, the platform command (eq. 24) is
+// turned by the yaw the shield predicted, not by 0: the held failsafe
+// then drives the platform the way it was verified. Catches: turning the
+// world-frame command by yaw 0 (at yaw 90° a failsafe of (0.6, 0.3) m/s
+// would drive (−0.3, 0.6) in the world).
+TEST(NmpcControllerTest, ANonFiniteYawTurnsThePlatformCommandByThePredictedYaw) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  safety::Shield shield(model, ShieldOptionsFor(controller));
+  robot::Data data(model);
+  Eigen::VectorXd q = model.home, v = Eigen::VectorXd::Zero(model.num_dofs());
+  q[2] = M_PI / 2;
+  robot::ForwardKinematics(model, data, q);
+  Pose7 target = robot::EndEffectorPoseVector(model, data);
+  target.head<3>() += Eigen::Vector3d(0.4, 0.2, 0.0);
+  ControllerInput input;
+  input.y_ref.assign(controller.horizon(), target);
+  for (int step = 0; step < 6; ++step) {
+    input.q = q;
+    input.v = v;
+    ControlCommand c = controller.Step(input);
+    ApplyShield(shield, model, input, c);
+    v = c.v;
+    q += controller.Ts() * v;
+  }
+  ASSERT_GT(v.head<2>().norm(), 0.05);  // the base is moving
+  const double predicted_yaw = shield.predicted_q()[2];
+  input.q = q;
+  input.q[2] = std::numeric_limits<double>::quiet_NaN();
+  input.v = v;
+  ControlCommand c = controller.Step(input);
+  ApplyShield(shield, model, input, c);
+  ASSERT_TRUE(c.v.allFinite());
+  const safety::PlatformVelocity expected = safety::PlatformCommand(predicted_yaw, c.v[0], c.v[1], c.v[2]);
+  EXPECT_NEAR(c.platform.vx, expected.vx, 1e-12);
+  EXPECT_NEAR(c.platform.vy, expected.vy, 1e-12);
+  EXPECT_GT(std::abs(c.platform.vx - c.v[0]) + std::abs(c.platform.vy - c.v[1]), 0.01);  // not yaw 0
+}
+
 TEST(NmpcControllerTest, DifferentialDriveNeverMovesSideways) {
   robot::Model model = testing::DefaultRobotWithoutMeshes();
   model.base = robot::BaseType::kDifferential;

@@ -420,5 +420,100 @@ TEST(ShieldTest, NonFiniteStateContinuesTheHeldFailsafe) {
   EXPECT_TRUE(command.isZero(0.0));
 }
 
+// The review's counterexample to a chord-based growth: a motion whose
+// spheres turn back within a sub-step (the chord far shorter than the
+// path), accepted by the shield while its dense truth came 0.25 mm inside
+// d_s, and 39 jittered copies of its obstacle. Whatever the shield
+// executes, the command and its held stop must keep d_s at 400 samples a
+// step (the path-length bound refuses all 40 here; the chord growth
+// accepted some that fail). Catches: growing by the chord instead of a
+// bound on the path's length.
+TEST(ShieldTest, AcceptedMotionsKeepTheMarginAtDenseSamples) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  const ShieldOptions options = Options();
+  Eigen::VectorXd q(10), v(10);
+  q << -0.9103, -2.5928, -1.1943, -1.4082, -0.1814, 1.5629, 1.1206, 1.9405, -0.3048, 0.0799;
+  v << -0.0107, -0.0035, 0.0029, 0.6688, 0.5515, -1.7453, -0.0506, -0.0052, -1.2685, 0;
+  const std::vector<Eigen::Vector3d> near = {Eigen::Vector3d(-1.1227, -2.0207, 1.2009)};
+  std::mt19937_64 rng(21);
+  std::normal_distribution<double> jitter(0, 0.02);
+  int accepted = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    std::vector<Eigen::Vector3d> centres = near;
+    if (trial > 0) centres[0] += Eigen::Vector3d(jitter(rng), jitter(rng), jitter(rng));
+    const std::vector<float> now(1, 0.0f);
+    const fusion::NearestObstacles spheres = Spheres(centres, now);
+    Shield shield(model, options);
+    ShieldReport report;
+    const Eigen::VectorXd command = shield.Step(q, v, v, &spheres, &report);  // cruising at v
+    if (report.source != Source::kController) continue;
+    ++accepted;
+    VelocitySequence executed{command};
+    executed.insert(executed.end(), shield.failsafe().begin(), shield.failsafe().end());
+    EXPECT_GE(DenseClearance(model, q, executed, centres, now, 400), options.margin_m - 1e-9) << "trial " << trial;
+  }
+  std::printf("%d of 40 accepted\n", accepted);
+}
+
+// A robot stopped from outside (measured v = 0 while the held failsafe
+// expects it moving) next to a wall it could not approach: the shield
+// keeps it at rest, verified, rather than resuming the failsafe from
+// rest. Catches: the first commit's order (the stale failsafe through the
+// guard and nothing else: it started the robot towards the wall,
+// unverified).
+TEST(ShieldTest, AStoppedRobotIsNotStartedByAStaleFailsafe) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  const ShieldOptions options = Options();
+  Shield shield(model, options);
+  const int n = model.num_dofs();
+  Eigen::VectorXd q = model.home, v = Eigen::VectorXd::Zero(n);
+  const Eigen::VectorXd cruise = BaseVelocity(model, 1.0, 0.0);
+  for (int step = 0; step < 12; ++step) {
+    v = shield.Step(q, v, cruise, nullptr);
+    q += kTs * v;
+  }
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, q);
+  robot::ComputeSphereCentres(model, data);
+  double front = -std::numeric_limits<double>::infinity();
+  for (int s = 0; s < model.num_spheres(); ++s) front = std::max(front, data.p_WS(0, s) + model.spheres[s].radius);
+  std::vector<Eigen::Vector3d> wall;
+  for (double y = -1.0; y <= 1.0; y += kCell) {
+    for (double z = 0.05; z <= 1.6; z += kCell) wall.emplace_back(front + options.margin_m + kRadiusO + 0.005, y, z);
+  }
+  const fusion::NearestObstacles spheres = Spheres(wall);
+  ShieldReport report;
+  const Eigen::VectorXd command = shield.Step(q, Eigen::VectorXd::Zero(n), cruise, &spheres, &report);
+  EXPECT_EQ(report.source, Source::kFailsafe);
+  EXPECT_TRUE(report.verified) << report.reason;
+  EXPECT_TRUE(command.isZero(0.0)) << command.transpose();
+}
+
+// Nothing known about the velocity (a NaN measurement right after a reset):
+// no proposal is verified from a guess; rest is commanded and reported
+// unverified. A field covering 0.3 s cannot verify a 1 s stop even when it
+// holds no sphere. Catches: taking the unknown velocity for rest and
+// verifying from it; skipping the horizon check for an empty set.
+TEST(ShieldTest, UnknownVelocityAndShortFields) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  const int n = model.num_dofs();
+  Shield shield(model, Options());
+  ShieldReport report;
+  const Eigen::VectorXd nan = Eigen::VectorXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
+  const Eigen::VectorXd command = shield.Step(model.home, nan, BaseVelocity(model, 0.1, 0.0), nullptr, &report);
+  EXPECT_EQ(report.source, Source::kFailsafe);
+  EXPECT_FALSE(report.verified);
+  EXPECT_TRUE(command.isZero(0.0));
+
+  robot::Data data(model);
+  const fusion::NearestObstacles empty = Spheres({}, {}, 0.3);
+  const Eigen::VectorXd v = BaseVelocity(model, 1.0, 0.0);
+  VelocitySequence motion{v};
+  const VelocitySequence stop = StopAlongPath(model, v, kTs);
+  motion.insert(motion.end(), stop.begin(), stop.end());
+  const Verification check = VerifyMotion(model, data, Options(), model.home, v, motion, &empty);
+  EXPECT_FALSE(check.ok);
+}
+
 }  // namespace
 }  // namespace vigil::safety
