@@ -39,9 +39,9 @@ bool ReferenceUsable(const std::vector<Eigen::Matrix<double, 7, 1>>& y_ref) {
 }
 
 namespace {
-safety::PlatformVelocity PlatformOf(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v) {
-  if (!robot::HasPlanarBase(model.base)) return {};
-  const double yaw = std::isfinite(q[2]) ? q[2] : 0.0;
+// Eq. (24) at `yaw`; zero without a planar base or a finite yaw.
+safety::PlatformVelocity PlatformOf(const robot::Model& model, double yaw, const Eigen::VectorXd& v) {
+  if (!robot::HasPlanarBase(model.base) || !std::isfinite(yaw)) return {};
   return safety::PlatformCommand(yaw, v[0], v[1], v[2]);
 }
 }  // namespace
@@ -49,24 +49,22 @@ safety::PlatformVelocity PlatformOf(const robot::Model& model, const Eigen::Vect
 void FinishCommand(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,
                    const Eigen::VectorXd& requested, double Ts, ControlCommand& command) {
   command.v = safety::SafeVelocity(model, q, v_prev, requested, Ts, &command.guard);
-  command.platform = PlatformOf(model, q, command.v);
+  if (robot::HasPlanarBase(model.base)) command.platform = PlatformOf(model, std::isfinite(q[2]) ? q[2] : 0.0, command.v);
 }
 
 void ApplyShield(safety::Shield& shield, const robot::Model& model, const ControllerInput& input,
                  ControlCommand& command) {
-  // Where the shield predicted the robot to be now: the yaw for eq. (24)
-  // when the measured one is not finite.
-  const Eigen::VectorXd predicted = shield.predicted_q();
+  // The yaw for eq. (24): measured, else where the shield predicted the
+  // robot to be now; without either, the platform command is zero (no yaw
+  // to turn the world-frame command with).
+  double yaw = std::numeric_limits<double>::quiet_NaN();
+  if (robot::HasPlanarBase(model.base)) {
+    const Eigen::VectorXd& predicted = shield.predicted_q();
+    yaw = std::isfinite(input.q[2]) ? input.q[2] : predicted.size() == input.q.size() ? predicted[2] : yaw;
+  }
   command.proposed = command.v;
   command.v = shield.Step(input.q, input.v, command.proposed, input.obstacles, &command.shield);
-  command.platform = PlatformOf(model, input.q, command.v);
-  if (robot::HasPlanarBase(model.base) && !std::isfinite(input.q[2])) {
-    if (predicted.size() == input.q.size() && std::isfinite(predicted[2])) {
-      command.platform = safety::PlatformCommand(predicted[2], command.v[0], command.v[1], command.v[2]);
-    } else {
-      command.platform = {};  // no yaw to turn the world-frame command with: the platform stops
-    }
-  }
+  command.platform = PlatformOf(model, yaw, command.v);
 }
 
 safety::ShieldOptions ShieldOptionsFor(const Controller& controller) {

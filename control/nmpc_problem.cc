@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "robot/errors.h"
+#include "safety/shield.h"
 
 namespace vigil::control {
 
@@ -103,7 +104,7 @@ void NmpcProblem::SetInput(const NmpcInput& input) {
       // No penetration: σ_max brings the row down to contact; a pair that
       // overlaps at q0 may not overlap more.
       const double hard = std::min(contact, std::sqrt(obstacle_now[p]));
-      candidates_.push_back({k, p, -1, d_min, false, (d_min * d_min - hard * hard) / (2 * d_min)});  // (19), soft
+      candidates_.push_back({k, p, -1, d_min, false, (d_min * d_min - hard * hard) / (2 * d_min), hard});  // (19), soft
     }
   }
   // Acceleration along the plan: a candidate row per joint and step k ≥ 1.
@@ -154,8 +155,7 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
     // Violated: below a hard bound (self-collision; an obstacle's contact),
     // or below the soft one while the row is not in the NLP (no slack pays
     // for it there).
-    const double hard =
-        row.b >= 0 ? d_bound : std::sqrt(std::max(0.0, d_bound * d_bound - 2 * d_bound * row.slack_max));
+    const double hard = row.b >= 0 ? d_bound : row.hard_m;
     const double binding = row.active ? hard : d_bound;
     if (d < binding - tolerance_m) {
       ++check.violated;
@@ -263,21 +263,15 @@ void NmpcProblem::ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& uppe
 }
 
 Eigen::VectorXd NmpcProblem::InitialGuess() {
-  // The stop along the path from v0 (every joint scaled alike, m steps at
-  // most a_max·Ts each): within the ramps, the acceleration rows and the
-  // terminal condition. From rest: v = 0, q(k) = q0.
-  double steps = 1.0;
-  for (int i = 0; i < n_; ++i) {
-    if (std::isfinite(input_.v0[i])) steps = std::max(steps, std::abs(input_.v0[i]) / (model_.dofs[i].a_max * settings_.Ts));
-  }
-  const double m = std::ceil(steps - 1e-9);
-  const Eigen::VectorXd v0 = input_.v0.allFinite() ? input_.v0 : Eigen::VectorXd::Zero(n_);
+  // The shield's stop along the path from v0 (every joint scaled alike,
+  // at most a_max·Ts a step): within the ramps, the acceleration rows and
+  // the terminal condition. From rest (or a non-finite v0): v = 0, q(k) = q0.
+  const safety::VelocitySequence stop = safety::StopAlongPath(model_, input_.v0, settings_.Ts);
   Eigen::VectorXd x = Eigen::VectorXd::Zero(num_trajectory_variables());
   Eigen::VectorXd q = input_.q0;
   for (int k = 0; k < settings_.Np; ++k) {
-    const Eigen::VectorXd v = v0 * std::max(0.0, 1.0 - (k + 1) / m);
-    x.segment(v_index(k), n_) = v;
-    q += settings_.Ts * v;
+    if (k < static_cast<int>(stop.size())) x.segment(v_index(k), n_) = stop[k];
+    q += settings_.Ts * x.segment(v_index(k), n_);
     x.segment(q_index(k + 1), n_) = q.cwiseMax(model_.q_min()).cwiseMin(model_.q_max());
   }
   return WithSlacks(x);
@@ -475,9 +469,8 @@ void NmpcProblem::JacobianValues(const Eigen::VectorXd& x, std::vector<double>& 
     const int a = r.b >= 0 ? r.a : input_.obstacles[r.a].robot_sphere;
     Eigen::Matrix3Xd J = robot::SphereJacobian(model_, d, a);
     if (r.b >= 0) J -= robot::SphereJacobian(model_, d, r.b);
-    const Eigen::Vector3d delta = RowDelta(r);
-    // |Δ|² for self-collision; |Δ| (and the slack's 1) for obstacles.
-    const Eigen::RowVectorXd jac = 2 * delta.transpose() * J;
+    // |Δ|² in both kinds; an obstacle row's slack enters as 2·d_min·σ.
+    const Eigen::RowVectorXd jac = 2 * RowDelta(r).transpose() * J;
     for (int i = 0; i < n_; ++i) values.push_back(jac[i]);
     if (r.b < 0) values.push_back(2 * r.lower);
   }

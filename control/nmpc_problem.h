@@ -17,8 +17,9 @@
 ///    all 90 rows cost 54% more time per step for the same iterations;
 ///  - the active distance rows, each one of
 ///    self-collision (14)–(16): |p_a − p_b|² ≥ (r_a + r_b)², or
-///    obstacle (17)–(19), softened: |p_i − p_O| + σ ≥ r_i + r_O + d_s, for a
-///    pair that eq. (23) keeps at step k (T_O ≤ k·Ts + T_safety).
+///    obstacle (17)–(19), softened: |p_i − p_O|² + 2·d_min·σ ≥ d_min²,
+///    d_min = r_i + r_O + d_s, for a pair that eq. (23) keeps at step k
+///    (T_O ≤ k·Ts + T_safety).
 /// Variable bounds: joints (7), velocities (8) with the acceleration ramps
 /// (9)–(10) from the measured v0, and the terminal condition
 /// |v(k)| ≤ (Np − k)·a_max·Ts: every plan ends at rest, so a plan is itself
@@ -29,11 +30,14 @@
 /// The safety distance d_s is soft (a robot that may not enter d_s of
 /// obstacles on both sides locks up: a corridor, or a row violated at q0
 /// bounded at its q0 value, made every solve converge to standing still):
-/// each obstacle row is |p_i − p_O| + σ ≥ r_i + r_O + d_s in distance
-/// units, its slack 0 ≤ σ ≤ d_s (so no penetration, |p_i − p_O| ≥ r_i + r_O,
-/// stays hard), with the penalty slack_l1·σ + slack_l2·σ² in the cost. A
-/// pair that overlaps at q0 gets that overlap on top of σ's bound: it may
-/// not overlap more. Whether a command is safe is decided after the solve
+/// each obstacle row is |p_i − p_O|² + 2·d_min·σ ≥ d_min², d_min = r_i + r_O +
+/// d_s: to first order |p_i − p_O| + σ ≥ d_min, σ in metres (the squared
+/// form took ~100 Ipopt iterations a step where the distance form took
+/// ~120, on tests/control's static obstacle started inside d_s). Its slack
+/// is 0 ≤ σ ≤ (d_min² − hard²)/(2·d_min), which takes the row down to
+/// hard = r_i + r_O exactly (no penetration stays hard), with the penalty
+/// slack_l1·σ + slack_l2·σ² in the cost. A pair that overlaps at q0 has
+/// hard = its distance at q0: it may not overlap more. Whether a command is safe is decided after the solve
 /// by the safety shield (safety/shield.h), never inside it.
 ///
 /// Active rows. Every (step, pair) that the formulation constrains is a
@@ -240,9 +244,12 @@ class NmpcProblem {
     /// d_min = r_i + r_O + d_s, the soft bound on the distance [m].
     double lower;
     bool active;
-    /// Obstacle rows: the slack's upper bound [m], d_s, plus how far the
-    /// spheres overlap at q0 (they may not overlap more).
+    /// Obstacle rows: the slack's upper bound [m], (d_min² − hard²)/(2·d_min),
+    /// which takes the row down to `hard_m` exactly.
     double slack_max = 0.0;
+    /// Obstacle rows: the distance no solution may go below [m], contact
+    /// r_i + r_O, or the distance at q0 where the spheres overlap already.
+    double hard_m = 0.0;
   };
   Eigen::Vector3d RowDelta(const Row& row) const;  // p_a − p_b at data_[k − 1]
   double BarrierRange(double d_min) const;         // s_range of a pair

@@ -322,6 +322,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     summary.min_distance_m = std::numeric_limits<double>::infinity();
     summary.min_failsafe_distance_m = std::numeric_limits<double>::infinity();
     int still_steps = 0;  // the current stretch of a moving reference and a robot at rest
+    const int one_second = static_cast<int>(std::ceil(1.0 / Ts - 1e-9));
     robot::Data failsafe_data(model);
     std::vector<std::vector<double>> stage_ms;
     std::vector<std::string> stage_names;
@@ -365,7 +366,6 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       if (out.command.is_failsafe()) ++summary.failsafe_reasons[ReasonKey(out.command.shield.reason)];
       // Stuck: the reference moves (> 1 mm this step) and the robot is at rest.
       const bool reference_moves = (target.head<3>() - scenario.Reference(y0, t).head<3>()).norm() > 1e-3;
-      const int one_second = static_cast<int>(std::ceil(1.0 / Ts - 1e-9));
       if (reference_moves && v.cwiseAbs().maxCoeff() < 1e-3) {
         // The whole stretch counts once it is longer than 1 s.
         if (++still_steps > one_second) summary.stuck_steps += still_steps == one_second + 1 ? still_steps : 1;

@@ -201,9 +201,8 @@ void Shield::Reset() {
 }
 
 double Shield::MaxFailsafeDuration() const {
-  double steps = 1.0;
-  for (const robot::Dof& dof : model_.dofs) steps = std::max(steps, std::ceil(dof.v_max / (dof.a_max * options_.Ts) - 1e-9));
-  return (steps + 1) * options_.Ts;
+  // The stop from every joint at v_max is the longest; one step before it.
+  return static_cast<double>(StopAlongPath(model_, model_.v_max(), options_.Ts).size() + 1) * options_.Ts;
 }
 
 Eigen::VectorXd Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_measured, const Eigen::VectorXd& proposed,
@@ -236,7 +235,6 @@ Eigen::VectorXd Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_
     if (from.size() == n) predicted_q_ = from + options_.Ts * command;
     r.failsafe_steps = static_cast<int>(failsafe_.size());
     r.clearance_m = check.clearance_m;
-    r.positions += check.positions;
     r.verify_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
     return command;
   };
@@ -250,33 +248,27 @@ Eigen::VectorXd Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_
     const Eigen::VectorXd command = SafeVelocity(model_, q, v_prev, proposed, options_.Ts, &guard);
     const VelocitySequence proposal = motion(command);
     const Verification check = VerifyMotion(model_, data_, options_, q, v_prev, proposal, obstacles);
+    r.positions += check.positions;
     if (check.ok) {
       r.source = Source::kController;
       r.guard = guard;
       return finish(command, proposal, check);
     }
-    r.positions += check.positions;
     r.reason = "proposal refused: " + check.why;
   } else {
     r.reason = "proposal refused: the robot's velocity is unknown";
   }
   r.source = Source::kFailsafe;
 
-  // 2. Candidates, in order, each verified from the measured state; the
-  // first that verifies is executed. None of them accelerates:
-  //  a. the held failsafe, as it was verified, while the guard lets its
-  //     next step through unchanged (the robot is where it was predicted);
-  //  b. the stop along the path from the measured velocity (at rest:
-  //     staying at rest).
-  std::vector<VelocitySequence> candidates;
-  if (!failsafe_.empty()) {
-    GuardReport held_guard;
-    const Eigen::VectorXd next = SafeVelocity(model_, q, v_prev, failsafe_.front(), options_.Ts, &held_guard);
-    if (!held_guard.clamped && q.allFinite()) candidates.push_back(failsafe_);
+  if (velocity_unknown) {
+    // Taken as rest: the best guess, and no claim.
+    r.verified = false;
+    r.reason += " (no measurement, no command since the reset): commanding rest, unverified";
+    return finish(Eigen::VectorXd::Zero(n), VelocitySequence{Eigen::VectorXd::Zero(n)}, Verification{});
   }
+  // The stop along the path from the measured velocity (at rest: rest).
   VelocitySequence stop = StopAlongPath(model_, v_prev, options_.Ts);
   if (stop.empty()) stop.push_back(Eigen::VectorXd::Zero(n));
-  candidates.push_back(stop);
   if (!q.allFinite()) {
     // Without a joint state neither the guard nor the check can place the
     // robot: the held failsafe continues as it was verified (from where the
@@ -288,32 +280,49 @@ Eigen::VectorXd Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_
     const VelocitySequence held = !failsafe_.empty() && WithinAcceleration(failsafe_.front(), v_prev) ? failsafe_ : stop;
     return finish(held.front(), held, Verification{});
   }
-  if (velocity_unknown) {
-    // Taken as rest: the best guess, and no claim.
-    r.verified = false;
-    r.reason += " (no measurement, no command since the reset): commanding rest, unverified";
-    return finish(Eigen::VectorXd::Zero(n), VelocitySequence{Eigen::VectorXd::Zero(n)}, Verification{});
-  }
+  // 2. Candidates, in order, each through the guard and verified from the
+  // measured state; the first that verifies is executed. Neither
+  // accelerates:
+  //  a. the held failsafe, as it was verified, only while the guard lets
+  //     its next step through unchanged (the robot is where it was
+  //     predicted; else it is skipped, not restarted from here);
+  //  b. the stop along the path, where the guard changes its first step
+  //     (beyond 1e-9) the stop from the guarded command instead.
+  std::vector<VelocitySequence> candidates;
+  if (!failsafe_.empty()) candidates.push_back(failsafe_);
+  candidates.push_back(stop);
+  const VelocitySequence* first_tried = nullptr;
+  GuardReport first_guard;
   Verification again;
-  for (VelocitySequence& candidate : candidates) {
-    // Through the guard; where it changes the first step (beyond 1e-9),
-    // the stop from the guarded command instead.
-    const Eigen::VectorXd first = SafeVelocity(model_, q, v_prev, candidate.front(), options_.Ts, &r.guard);
-    if (r.guard.clamped) {
+  for (size_t c = 0; c < candidates.size(); ++c) {
+    VelocitySequence& candidate = candidates[c];
+    const bool held = c + 1 < candidates.size();
+    GuardReport guard;
+    const Eigen::VectorXd first = SafeVelocity(model_, q, v_prev, candidate.front(), options_.Ts, &guard);
+    if (guard.clamped && held) continue;
+    if (guard.clamped) {
       candidate = motion(first);
     } else {
       candidate.front() = first;
     }
     if (!candidate.back().isZero(0.0)) candidate.push_back(Eigen::VectorXd::Zero(n));
+    if (!first_tried) {
+      first_tried = &candidate;
+      first_guard = guard;
+    }
     again = VerifyMotion(model_, data_, options_, q, v_prev, candidate, obstacles);
     r.positions += again.positions;
-    if (again.ok) return finish(candidate.front(), candidate, again);
+    if (again.ok) {
+      r.guard = guard;
+      return finish(candidate.front(), candidate, again);
+    }
   }
   // 3. An assumption broke: still the stop along the path (the first
-  // candidate: the verified failsafe when there is one).
+  // candidate tried: the verified failsafe when the guard let it through).
   r.verified = false;
   r.reason += "; failsafe no longer verifies: " + again.why;
-  return finish(candidates.front().front(), candidates.front(), again);
+  r.guard = first_guard;
+  return finish(first_tried->front(), *first_tried, again);
 }
 
 bool Shield::WithinAcceleration(const Eigen::VectorXd& v, const Eigen::VectorXd& v_prev) const {
