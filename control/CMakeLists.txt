@@ -9,6 +9,7 @@ add_library(vigil_control
   nmpc_controller.cc
   nmpc_problem.cc
   obstacle_selection.cc
+  progress.cc
 )
 add_library(vigil::control ALIAS vigil_control)
 target_include_directories(vigil_control PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)

@@ -130,6 +130,34 @@ double NearestObstacles::NearestArrivedBy(const Eigen::Vector3d& p, double t_by_
   return std::sqrt(best_sq);
 }
 
+double NearestObstacles::NearestToSegmentArrivedBy(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double t_by_s,
+                                                   double within_m) const {
+  double best_sq = std::numeric_limits<double>::infinity();
+  if (obstacles_.empty() || !(within_m >= 0)) return best_sq;
+  const Eigen::Vector3d ab = b - a;
+  const double length_sq = ab.squaredNorm();
+  const double limit_sq = within_m * within_m;
+  const Eigen::Vector3d r = Eigen::Vector3d::Constant(within_m);
+  const Eigen::Vector3i b0 = (BucketOf(a.cwiseMin(b) - r) - Eigen::Vector3i::Ones()).cwiseMax(lo_);
+  const Eigen::Vector3i b1 = (BucketOf(a.cwiseMax(b) + r) + Eigen::Vector3i::Ones()).cwiseMin(hi_);
+  for (int k = b0.z(); k <= b1.z(); ++k) {
+    for (int j = b0.y(); j <= b1.y(); ++j) {
+      for (int i = b0.x(); i <= b1.x(); ++i) {
+        const int bucket = (i - lo_.x()) + dims_.x() * ((j - lo_.y()) + dims_.y() * (k - lo_.z()));
+        for (int n = start_[bucket]; n < start_[bucket + 1]; ++n) {
+          const ObstacleSphere& o = obstacles_[order_[n]];
+          if (o.t_arrive_s > t_by_s) continue;  // NaN: may be there now
+          const Eigen::Vector3d ao = o.p_W - a;
+          const double u = length_sq > 0 ? std::clamp(ao.dot(ab) / length_sq, 0.0, 1.0) : 0.0;
+          const double d = (ao - u * ab).squaredNorm();
+          if (d <= limit_sq && d < best_sq) best_sq = d;
+        }
+      }
+    }
+  }
+  return std::sqrt(best_sq);
+}
+
 std::vector<SpherePair> NearestObstacles::PerSphere(const robot::Model& model,
                                                     const robot::Data& data) const {
   std::vector<SpherePair> out(model.num_spheres());

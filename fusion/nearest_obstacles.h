@@ -79,6 +79,12 @@ class NearestObstacles {
   /// within within_m; +inf otherwise. Searches only the buckets the ball
   /// of within_m touches.
   double NearestArrivedBy(const Eigen::Vector3d& p_W, double t_by_s, double within_m) const;
+  /// The same for the segment from a_W to b_W: the smallest distance from
+  /// a point of it to the centre of an obstacle sphere that can be there by
+  /// t_by_s, if one lies within within_m; +inf otherwise (the shield's
+  /// swept check, safety/shield.h).
+  double NearestToSegmentArrivedBy(const Eigen::Vector3d& a_W, const Eigen::Vector3d& b_W, double t_by_s,
+                                   double within_m) const;
 
   /// Case 4: per robot sphere (model order), its nearest obstacle sphere.
   std::vector<SpherePair> PerSphere(const robot::Model& model, const robot::Data& data) const;

@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <memory>
 
 #include <tbb/task_group.h>
 
+#include "control/obstacle_selection.h"
 #include "robot/errors.h"
 
 namespace vigil::pipeline {
@@ -47,10 +49,14 @@ std::shared_ptr<const fusion::NearestObstacles> Aged(const fusion::NearestObstac
 
 Pipeline::Pipeline(const robot::Model& model, const perception::SensorRig& rig,
                    const control::ControllerConfig& controller, const PipelineOptions& options)
-    : model_(model), rig_(rig), options_(options) {
+    : model_(model),
+      rig_(rig),
+      controller_(control::MakeController(model, controller)),
+      progress_(controller_->Ts()),
+      data_(model),
+      options_(options) {
   VIGIL_DEMAND(options.obstacle_speed_mps > 0, "obstacle_speed_mps must be > 0");
   robot_scene_ = std::make_unique<raycast::RobotScene>(device_, model);
-  controller_ = control::MakeController(model, controller);
   safety::ShieldOptions shield = control::ShieldOptionsFor(*controller_);
   shield.margin_m = options.shield_margin_m;
   shield_ = std::make_unique<safety::Shield>(model, shield);
@@ -107,6 +113,17 @@ const StepOutput& Pipeline::Step(const std::vector<perception::DepthFrame>& fram
   // The shield decides what is executed (safety/shield.h).
   control::ApplyShield(*shield_, model_, input, out_.command);
   out_.timings.shield = out_.command.shield.verify_ms;
+  // Progress: against the reference one step ahead (no joint state: no
+  // end-effector, so the count pauses where it is).
+  if (q.allFinite() && !y_ref.empty()) {
+    robot::ForwardKinematics(model_, data_, q);
+    robot::ComputeSphereCentres(model_, data_);
+    const double clearance = input.obstacles && !input.obstacles->obstacles().empty()
+                                 ? control::MinimumClearance(model_, data_, *input.obstacles)
+                                 : std::numeric_limits<double>::infinity();
+    out_.progress = progress_.Update(y_ref[0].head<3>(), robot::EndEffectorPose(model_, data_).p, out_.command,
+                                     clearance);
+  }
   if (overlap) {
     monitoring.wait();
     std::swap(out_.monitor, next_);

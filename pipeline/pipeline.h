@@ -41,6 +41,7 @@
 
 #include "control/controller.h"
 #include "control/controller_config.h"
+#include "control/progress.h"
 #include "fusion/monitor.h"
 #include "perception/frame.h"
 #include "perception/sensor.h"
@@ -64,6 +65,9 @@ struct StageTimings {
 struct StepOutput {
   fusion::MonitorResult monitor;  ///< Map, obstacle spheres, pairs, per-sensor results.
   control::ControlCommand command;
+  /// Whether the robot is blocked: at rest for over 1 s while the task
+  /// wants motion, and why (control/progress.h).
+  control::Progress progress;
   StageTimings timings;
 };
 
@@ -115,6 +119,8 @@ class Pipeline {
   std::unique_ptr<fusion::Monitor> monitor_;
   std::unique_ptr<control::Controller> controller_;
   std::unique_ptr<safety::Shield> shield_;
+  control::ProgressMonitor progress_;
+  robot::Data data_;  // the end-effector and spheres at the measured q, for progress_
   PipelineOptions options_;
   StepOutput out_;
   fusion::MonitorResult next_;  // overlap: this step's map, filled while the controller runs

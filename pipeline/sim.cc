@@ -363,12 +363,17 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       summary.fallbacks += out.command.is_fallback();
       summary.failsafe_steps += out.command.is_failsafe();
       summary.unverified_steps += !out.command.shield.verified;
+      summary.blocked_steps += out.progress.blocked;
       if (out.command.is_failsafe()) ++summary.failsafe_reasons[ReasonKey(out.command.shield.reason)];
       // Stuck: the reference moves (> 1 mm this step) and the robot is at rest.
       const bool reference_moves = (target.head<3>() - scenario.Reference(y0, t).head<3>()).norm() > 1e-3;
       if (reference_moves && v.cwiseAbs().maxCoeff() < 1e-3) {
         // The whole stretch counts once it is longer than 1 s.
-        if (++still_steps > one_second) summary.stuck_steps += still_steps == one_second + 1 ? still_steps : 1;
+        if (++still_steps > one_second) {
+          const int added = still_steps == one_second + 1 ? still_steps : 1;
+          summary.stuck_steps += added;
+          if (!out.progress.blocked) summary.unreported_stuck_steps += added;
+        }
       } else {
         still_steps = 0;
       }
@@ -399,7 +404,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       for (size_t i = 0; i < named.size(); ++i) stage_ms[i].push_back(named[i].second);
       if (!header) {
         csv << "run,t,position_error_m,orientation_error_deg,min_distance_m,closest,source,proposal,verified,"
-               "ipopt_status,iterations,"
+               "blocked,ipopt_status,iterations,"
                "obstacle_spheres,base_x,base_y,base_yaw";
         for (const std::string& name : stage_names) csv << ',' << name << "_ms";
         csv << '\n';
@@ -408,6 +413,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       csv << run << ',' << t + Ts << ',' << position_error << ',' << orientation_error << ',' << distance << ','
           << ClosestLabel(model, world, closest) << ',' << safety::ToString(out.command.shield.source) << ','
           << control::ToString(out.command.proposal) << ',' << out.command.shield.verified << ','
+          << out.progress.blocked << ','
           << out.command.status << ',' << out.command.iterations << ',' << out.monitor.obstacle_spheres().size() << ','
           << q[0] << ',' << q[1] << ',' << q[2];
       for (const auto& [name, ms] : named) csv << ',' << ms;
@@ -472,6 +478,8 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     r["failsafe_steps"] = s.failsafe_steps;
     r["unverified_failsafe_steps"] = s.unverified_steps;
     r["stuck_steps"] = s.stuck_steps;
+    r["blocked_steps"] = s.blocked_steps;
+    r["unreported_stuck_steps"] = s.unreported_stuck_steps;
     r["min_true_distance_m"] = s.min_distance_m;
     r["min_failsafe_true_distance_m"] = s.min_failsafe_distance_m;
     r["failsafe_true_collisions"] = s.failsafe_collisions;
@@ -489,7 +497,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     j = one(summaries[0]);
   } else {
     int collisions = 0, runs_with_collision = 0, failsafe_steps = 0, unverified = 0, stuck = 0, stuck_runs = 0;
-    int failsafe_collisions = 0;
+    int failsafe_collisions = 0, blocked = 0, unreported = 0, unreported_runs = 0;
     double max_error = 0, min_distance = std::numeric_limits<double>::infinity();
     double min_failsafe = std::numeric_limits<double>::infinity();
     for (const SimSummary& s : summaries) {
@@ -497,6 +505,9 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       unverified += s.unverified_steps;
       stuck += s.stuck_steps;
       stuck_runs += s.stuck_steps > 0;
+      blocked += s.blocked_steps;
+      unreported += s.unreported_stuck_steps;
+      unreported_runs += s.unreported_stuck_steps > 0;
       failsafe_collisions += s.failsafe_collisions;
       min_failsafe = std::min(min_failsafe, s.min_failsafe_distance_m);
       collisions += s.collisions;
@@ -515,6 +526,9 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     j["unverified_failsafe_steps"] = unverified;
     j["stuck_steps"] = stuck;
     j["stuck_runs"] = stuck_runs;
+    j["blocked_steps"] = blocked;
+    j["unreported_stuck_steps"] = unreported;
+    j["unreported_stuck_runs"] = unreported_runs;
     j["min_failsafe_true_distance_m"] = min_failsafe;
     j["failsafe_true_collisions"] = failsafe_collisions;
     j["per_run"] = nlohmann::ordered_json::array();

@@ -113,6 +113,9 @@ struct SimSummary {
   /// Steps where the reference moves and the robot does not, in stretches
   /// longer than 1 s.
   int stuck_steps = 0;
+  /// Steps the pipeline reported the robot blocked (control/progress.h),
+  /// and stuck steps it did not report (0: every stuck stretch was said).
+  int blocked_steps = 0, unreported_stuck_steps = 0;
   /// Why the shield refused proposals: each reason with its numbers
   /// replaced by '#', and how many steps gave it.
   std::map<std::string, int> failsafe_reasons;

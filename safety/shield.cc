@@ -23,6 +23,42 @@ std::string JointLimitWhy(const robot::Dof& dof, int step, const char* what, dou
   return s.str();
 }
 
+// Added to every swept bound: rounding in the kinematics, with room.
+constexpr double kSweptSlack = 1e-6;
+// What a sphere inside the margin may lose to that rounding and slack: a
+// motion straight away from a wall it touches still verifies.
+constexpr double kInsideTolerance = 1e-5;
+
+// A bound on the length of the path of sphere s over a sub-step of joint
+// motion dq (a, b: its centre at the two ends; axis/origin_prev: the joint
+// axes at the start, data at the end): the translation of the prismatic
+// joints that no moving revolute joint precedes, which is a straight line,
+// plus Σ|Δq_i|·ρ_i over the rest (ρ_i the sphere's distance to joint i's
+// axis, the larger at the two ends, plus the chord for the change in
+// between; 1 for a prismatic joint).
+double PathLengthBound(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
+                       const Eigen::Vector3d& b, const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev,
+                       const robot::Data& data) {
+  const double c = (b - a).norm();
+  Eigen::Vector3d straight = Eigen::Vector3d::Zero();
+  double length = 0.0;
+  bool rotated = false;
+  for (int i : model.links[model.spheres[s].link].support) {
+    if (dq[i] == 0.0) continue;
+    if (model.dofs[i].type == robot::DofType::kRevolute) {
+      rotated = true;
+      const double rho = std::max(axis_prev.col(i).cross(a - origin_prev.col(i)).norm(),
+                                  data.axis_W.col(i).cross(b - data.origin_W.col(i)).norm()) + c;
+      length += std::abs(dq[i]) * rho;
+    } else if (!rotated) {
+      straight += dq[i] * data.axis_W.col(i);
+    } else {
+      length += std::abs(dq[i]);
+    }
+  }
+  return length + straight.norm();
+}
+
 }  // namespace
 
 const char* ToString(Source source) {
@@ -81,6 +117,21 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
   for (const robot::SelfCollisionPair& pair : model.self_collision_pairs) {
     self_bound.push_back(std::min(pair.min_distance, (data.p_WS.col(pair.a) - data.p_WS.col(pair.b)).norm()));
   }
+  // Rule (c)'s bound per sphere: d_s; for a sphere that starts closer than
+  // d_s (to the cells that can hold an obstacle before the motion ends), its
+  // start clearance less inside_margin_step_m, never into contact (never
+  // deeper, if it starts overlapping).
+  std::vector<double> bound(num_spheres, options.margin_m);
+  if (have_obstacles) {
+    const double t_end = static_cast<double>(velocities.size()) * Ts;
+    for (int s = 0; s < num_spheres; ++s) {
+      const double r_s = model.spheres[s].radius + r_O;
+      const double start = obstacles->NearestArrivedBy(data.p_WS.col(s), t_end, r_s + options.margin_m + 0.1) - r_s;
+      if (start < options.margin_m) {
+        bound[s] = std::max(std::min(start, 0.0), start - options.inside_margin_step_m) - kInsideTolerance;
+      }
+    }
+  }
   Eigen::Matrix3Xd p_prev = data.p_WS;  // sphere centres at the last checked position
   Eigen::Matrix3Xd axis_prev = data.axis_W, origin_prev = data.origin_W;  // its joint axes
   Eigen::VectorXd q_j = q, v_before = start_v;
@@ -138,33 +189,26 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
           const Eigen::Vector3d a = p_prev.col(s), b = data.p_WS.col(s);
           const double c = (b - a).norm();
           const double r_s = model.spheres[s].radius + r_O;
-          const Eigen::Vector3d mid = 0.5 * (a + b);
+          const double need = bound[s];
+          const double length = std::max(c, PathLengthBound(model, s, dq_sub, a, b, axis_prev, origin_prev, data));
           // Any point of a path of length L from a to b lies within L/2 of
-          // their midpoint. First the chord (L ≥ c) for a cheap look; near
-          // an obstacle, L's bound: Σ|Δq_i|·ρ_i over the joints that move
-          // the sphere, ρ_i its distance to joint i's axis (the larger at
-          // the two ends, plus the chord for the change in between; 1 for
-          // a prismatic joint).
-          double grow = 0.5 * c + 5e-4;
-          double d = obstacles->NearestArrivedBy(mid, t_by, r_s + grow + options.margin_m + 0.1);
-          if (d - r_s - grow < options.margin_m + 0.05) {
-            double length = 0.0;
-            for (int i : model.links[model.spheres[s].link].support) {
-              double rho = 1.0;
-              if (model.dofs[i].type == robot::DofType::kRevolute) {
-                rho = std::max(axis_prev.col(i).cross(a - origin_prev.col(i)).norm(),
-                               data.axis_W.col(i).cross(b - data.origin_W.col(i)).norm()) + c;
-              }
-              length += std::abs(dq_sub[i]) * rho;
-            }
-            grow = 0.5 * std::max(c, length) + 5e-4;
+          // their midpoint, and within √(L² − c²)/2 of the segment ab (it
+          // lies in the ellipsoid with foci a, b and major axis L). The
+          // first is one point query; the second, near an obstacle only,
+          // is exact for a straight path.
+          const double grow = 0.5 * length + kSweptSlack;
+          double clearance = obstacles->NearestArrivedBy(0.5 * (a + b), t_by, r_s + grow + need + 0.1) - r_s - grow;
+          if (clearance < need + 0.02) {
+            const double deviation = 0.5 * std::sqrt(std::max(0.0, length * length - c * c)) + kSweptSlack;
+            clearance = std::max(clearance, obstacles->NearestToSegmentArrivedBy(a, b, t_by,
+                                                                               r_s + deviation + need + 0.1) -
+                                                r_s - deviation);
           }
-          const double surface = r_s + grow;
-          out.clearance_m = std::min(out.clearance_m, d - surface);
-          if (d - surface < options.margin_m) {
+          out.clearance_m = std::min(out.clearance_m, clearance);
+          if (clearance < need) {
             std::ostringstream why;
             why << "sphere " << s << " (link " << model.links[model.spheres[s].link].name << ") comes within "
-                << std::max(0.0, d - surface) << " m of an obstacle at step " << j << " (t = " << t_by << " s)";
+                << std::max(0.0, clearance) << " m of an obstacle at step " << j << " (t = " << t_by << " s)";
             return fail(why.str());
           }
         }
@@ -189,8 +233,8 @@ Shield::Shield(const robot::Model& model, const ShieldOptions& options)
                        "every joint: give it in the robot YAML (vigil robot init writes one to edit)");
     }
   }
-  VIGIL_DEMAND(options.Ts > 0 && options.margin_m >= 0 && options.max_step_m > 0,
-               "shield needs Ts > 0, margin_m >= 0 and max_step_m > 0");
+  VIGIL_DEMAND(options.Ts > 0 && options.margin_m >= 0 && options.max_step_m > 0 && options.inside_margin_step_m >= 0,
+               "shield needs Ts > 0, margin_m >= 0, max_step_m > 0 and inside_margin_step_m >= 0");
 }
 
 void Shield::Reset() {

@@ -15,16 +15,28 @@
 ///      sphere whose obstacle can be in its cell by the time the robot
 ///      sphere passes it: time-indexed, a sphere during [t_j, t_j+1] against
 ///      the cells with T_A − t ≤ t_j+1 (fusion/fuse.h's arrival-time field).
+///      A sphere that starts at a clearance c0 < d_s to the cells that can
+///      hold an obstacle before the motion ends (the map grew next to it,
+///      the robot was placed there, a corridor narrower than the robot plus
+///      2·d_s) is held at max(c0 − inside_margin_step_m, 0) instead (at c0
+///      if it starts overlapping): it may move, and it never touches an
+///      obstacle sphere, but d_s is soft for it, as in the NLP (a margin it
+///      already lacks held the robot still for ever; the step allows for
+///      the bumps of a wall of cell spheres along the path). The NLP's
+///      penalty on d_s (control/nmpc_problem.h) pushes it back out.
 /// A robot at rest moves into nothing: steps of zero velocity are not
 /// checked against obstacles (a person who walks into a robot at rest is
 /// outside what a controller can prevent).
 /// The verification rolls out what the robot executes: the command guard's
 /// output from the measured state (safety/command_guard.h), not a plan's
 /// poses. Between samples each sphere is checked at sub-steps no more than
-/// about max_step_m apart, at the sub-step's midpoint, grown by half a bound
-/// on its path's length (Σ|Δq_i|·ρ_i, ρ_i its distance to joint i's axis)
-/// plus 0.5 mm: any point of a path of length L lies within L/2 of the
-/// midpoint of its ends.
+/// about max_step_m apart. A bound L on the length of its path over a
+/// sub-step (the straight translation of the leading prismatic joints plus
+/// Σ|Δq_i|·ρ_i, ρ_i its distance to joint i's axis) places every point of
+/// the path within L/2 of the midpoint of its ends, and within √(L² − c²)/2
+/// of the chord of length c (the ellipsoid with the ends as foci): the
+/// sphere is grown by the first, and near an obstacle checked as a capsule
+/// around the chord grown by the second (exact for a straight path).
 ///
 /// THE STOP. The failsafe scales every joint by one common time scaling,
 /// v(t_j) = v·(1 − j/m), m whole steps, the fewest that keep every joint
@@ -81,6 +93,9 @@ struct ShieldOptions {
   /// Sub-steps of the check: no sphere moves more than this between two
   /// checked positions [m].
   double max_step_m = 0.03;
+  /// How much closer than it started a sphere that is already inside
+  /// margin_m may come in one checked motion (rule (c)) [m].
+  double inside_margin_step_m = 0.01;
 };
 
 /// Joint velocities, one per control period, starting now.

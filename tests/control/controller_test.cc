@@ -10,6 +10,7 @@
 #include "control/baselines.h"
 #include "robot/errors.h"
 #include "control/controller_config.h"
+#include "control/progress.h"
 #include "fusion/reachability.h"
 #include "tests/default_robot.h"
 #include "tests/test_utils.h"
@@ -41,6 +42,25 @@ class ClosedLoop {
     CheckLimits(command);
     v_ = command.v;
     q_ += controller_.Ts() * v_;
+    return command;
+  }
+
+  // One step through the safety shield: the controller proposes, the
+  // shield's command is executed; the spheres are left at the new q.
+  ControlCommand StepShielded(const Pose7& target, const fusion::NearestObstacles& obstacles,
+                              safety::Shield& shield) {
+    ControllerInput input;
+    input.q = q_;
+    input.v = v_;
+    input.y_ref.assign(controller_.horizon(), target);
+    input.obstacles = &obstacles;
+    ControlCommand command = controller_.Step(input);
+    ApplyShield(shield, model_, input, command);
+    CheckLimits(command);
+    v_ = command.v;
+    q_ += controller_.Ts() * v_;
+    robot::ForwardKinematics(model_, data_, q_);
+    robot::ComputeSphereCentres(model_, data_);
     return command;
   }
 
@@ -517,6 +537,149 @@ TEST(NmpcControllerTest, IpoptDerivativeCheckerFindsNoErrors) {
   const std::string log = testing::ReadFile(dir.path() / "ipopt.log");
   ASSERT_NE(log.find("Starting derivative checker"), std::string::npos) << log.substr(0, 2000);
   EXPECT_NE(log.find("No errors detected by derivative checker"), std::string::npos) << log.substr(0, 4000);
+}
+
+// A corridor: walls of obstacle cells on both sides of the platform, each
+// 3 cm from its nearest base sphere (inside d_s = 5 cm), and a reference
+// that drives along it. The landed NLP bounded rows violated at q0 at their
+// q0 value and the robot stood still (base moved 0.0000 m, no fallback);
+// the shield, holding every sphere at d_s from every cell, then refused
+// every motion that starts inside it (measured: 80 of 80 steps failsafe,
+// base moved 0.000 m). Catches both: the robot must move, every executed
+// step verified, never touching a wall and never more than the shield's
+// inside-margin step (1 cm) closer than it started. Five steps only: the
+// NMPC takes 70–190 Ipopt iterations a step here (3 solves, pairs on the
+// far wall added each time), 0.4–1 s without a budget (the README's
+// "Known limits").
+TEST(NmpcControllerTest, ACorridorNarrowerThanTheSafetyDistanceIsDrivenThrough) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  safety::Shield shield(model, ShieldOptionsFor(controller));
+  ClosedLoop loop(model, controller);
+  const Pose7 start = loop.Pose();
+  robot::ComputeSphereCentres(model, loop.data());
+  double y_edge = 0.0, z = 0.0;
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    if (model.links[model.spheres[s].link].name != "base_link") continue;
+    y_edge = std::max(y_edge, std::abs(loop.data().p_WS(1, s)) + model.spheres[s].radius);
+    z = loop.data().p_WS(2, s);
+  }
+  const double r_O = 0.5 * std::sqrt(3.0) * 0.1, gap = 0.03;
+  std::vector<Eigen::Vector3d> cells;
+  for (double x = -0.8; x <= 1.2; x += 0.1) {
+    for (double side : {-1.0, 1.0}) cells.emplace_back(x, side * (y_edge + r_O + gap), z);
+  }
+  const fusion::NearestObstacles walls = Obstacles(model, loop.data(), cells);
+  const double before = MinimumClearance(model, loop.data(), walls);
+  ASSERT_NEAR(before, gap, 1e-3);
+  int failsafe = 0;
+  double closest = before;
+  for (int step = 0; step < 5; ++step) {
+    Pose7 target = start;
+    target[0] += 0.6 * std::min(1.0, (step + 1) / 6.0);
+    const ControlCommand c = loop.StepShielded(target, walls, shield);
+    EXPECT_TRUE(c.shield.verified) << "step " << step << ": " << c.shield.reason;
+    failsafe += c.is_failsafe();
+    closest = std::min(closest, MinimumClearance(model, loop.data(), walls));
+  }
+  std::printf("corridor: base moved %.3f m, %d failsafe steps, clearance %.4f -> closest %.4f m\n",
+              loop.q()[0] - model.home[0], failsafe, before, closest);
+  EXPECT_GT(loop.q()[0] - model.home[0], 0.08);
+  EXPECT_GE(closest, before - 0.01);
+  EXPECT_GT(closest, 0.0);
+}
+
+// Blocked is said after more than 1 s of rest while the task wants motion,
+// with the reason, and ends with the first motion. Catches: counting from
+// the wrong side of 1 s (blocked at 1.0 s, or only at 1.2 s), a reference
+// at its goal counted as blocked, a moving robot counted, the reason lost.
+TEST(ProgressMonitorTest, BlockedAfterOneSecondOfRestWhileTheTaskWantsMotion) {
+  ProgressMonitor monitor(0.1);
+  ControlCommand rest;
+  rest.v = Eigen::VectorXd::Zero(10);
+  rest.shield.source = safety::Source::kFailsafe;
+  rest.shield.reason = "proposal refused: sphere 3 comes within 0.01 m";
+  const Eigen::Vector3d ee(0.5, 0, 1);
+  // At its goal, at rest: never blocked.
+  for (int k = 0; k < 30; ++k) EXPECT_FALSE(monitor.Update(ee, ee, rest).blocked);
+  monitor.Reset();
+  // The reference moves 1 cm a step; the robot stays.
+  int first_blocked = -1;
+  for (int k = 0; k < 20; ++k) {
+    const Progress& p = monitor.Update(ee + Eigen::Vector3d(0.01 * k, 0, 0), ee, rest, 0.02);
+    if (p.blocked && first_blocked < 0) {
+      first_blocked = k;
+      EXPECT_NE(p.why.find("shield refuses"), std::string::npos) << p.why;
+      EXPECT_NE(p.why.find("sphere 3"), std::string::npos) << p.why;
+      EXPECT_NE(p.why.find("nearest obstacle 0.02"), std::string::npos) << p.why;
+    }
+  }
+  // Step 0 has no previous reference but is 0 m off; steps 1–11: 11 steps
+  // (1.1 s > 1 s) of rest while it moves.
+  EXPECT_EQ(first_blocked, 11);
+  // The first motion ends it.
+  ControlCommand moving = rest;
+  moving.v[0] = 0.05;
+  EXPECT_FALSE(monitor.Update(ee + Eigen::Vector3d(0.2, 0, 0), ee, moving).blocked);
+  // A static reference the robot is 5 cm off, and a controller that
+  // proposes rest: blocked, and said so.
+  ControlCommand proposes_rest;
+  proposes_rest.v = Eigen::VectorXd::Zero(10);
+  Progress last;
+  for (int k = 0; k < 12; ++k) last = monitor.Update(ee + Eigen::Vector3d(0.05, 0, 0), ee, proposes_rest);
+  EXPECT_TRUE(last.blocked);
+  EXPECT_NE(last.why.find("proposes rest"), std::string::npos) << last.why;
+}
+
+// A wall of cells across the base's path: the reference goes on through
+// it; the robot must stop short of the wall, never touch it, and the
+// progress monitor must say it is blocked within about a second of the
+// robot coming to rest. Catches: a shield that lets the base into the wall
+// (closest < 0), and a robot that stops without saying so (the landed
+// code: 40 steps at rest, source "controller", nothing reported).
+TEST(NmpcControllerTest, ADeadEndStopsTheRobotAndSaysBlocked) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcControllerOptions options = TestOptions();
+  // Against the wall every solve is hard (the reference pulls through it):
+  // a cap stands in for the pipeline's time budget.
+  options.ipopt.max_iterations = 40;
+  NmpcController controller(model, options);
+  safety::Shield shield(model, ShieldOptionsFor(controller));
+  ProgressMonitor progress(controller.Ts());
+  ClosedLoop loop(model, controller);
+  const Pose7 start = loop.Pose();
+  robot::ComputeSphereCentres(model, loop.data());
+  double x_front = -1e9;
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    x_front = std::max(x_front, loop.data().p_WS(0, s) + model.spheres[s].radius);
+  }
+  const double r_O = 0.5 * std::sqrt(3.0) * 0.1;
+  std::vector<Eigen::Vector3d> cells;
+  for (double y = -0.8; y <= 0.8; y += 0.1) {
+    for (double z = 0.05; z <= 1.6; z += 0.1) cells.emplace_back(x_front + r_O + 0.12, y, z);
+  }
+  const fusion::NearestObstacles wall = Obstacles(model, loop.data(), cells);
+  double closest = std::numeric_limits<double>::infinity();
+  int blocked_at = -1, rest_since = -1;
+  for (int step = 0; step < 28; ++step) {
+    Pose7 target = start;
+    target[0] += std::min(1.5, 0.05 * (step + 1));  // 0.5 m/s, on through the wall
+    const ControlCommand c = loop.StepShielded(target, wall, shield);
+    closest = std::min(closest, MinimumClearance(model, loop.data(), wall));
+    const bool at_rest = c.v.cwiseAbs().maxCoeff() < 1e-3;
+    if (!at_rest) rest_since = -1;
+    if (at_rest && rest_since < 0) rest_since = step;
+    const Progress& p = progress.Update(target.head<3>(), robot::EndEffectorPose(model, loop.data()).p, c,
+                                        MinimumClearance(model, loop.data(), wall));
+    if (p.blocked && blocked_at < 0) {
+      blocked_at = step;
+      std::printf("blocked at step %d (at rest since %d): %s\n", step, rest_since, p.why.c_str());
+    }
+  }
+  std::printf("dead end: base moved %.3f m, closest %.4f m\n", loop.q()[0] - model.home[0], closest);
+  EXPECT_GT(closest, 0.0);
+  ASSERT_GE(blocked_at, 0) << "the robot stopped without saying so";
+  EXPECT_LE(blocked_at - rest_since, 12);
 }
 
 TEST(BaselineTest, PotentialFieldPushesASphereAwayWhileTracking) {

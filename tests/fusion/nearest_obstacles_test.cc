@@ -96,6 +96,48 @@ TEST(NearestObstaclesTest, NearestArrivedByMatchesBruteForce) {
   EXPECT_TRUE(std::isinf(empty.NearestArrivedBy(Eigen::Vector3d::Zero(), 1.0, 1.0)));
 }
 
+// The shield's swept query: the nearest arrived centre to a segment,
+// against the segment sampled every 0.1 mm (truth within 0.05 mm).
+// Catches: the projection parameter not clamped to the segment (a centre
+// beyond an end measured to the line), the bucket box of one end only,
+// the arrival filter dropped.
+TEST(NearestObstaclesTest, NearestToSegmentArrivedByMatchesBruteForce) {
+  std::mt19937_64 rng(6);
+  std::uniform_real_distribution<double> u(0, 1), q(-3, 3), step(-0.3, 0.3);
+  for (const double bucket : {0.1, 0.4}) {
+    std::vector<ObstacleSphere> obstacles = RandomObstacles(800, rng);
+    for (size_t o = 0; o < obstacles.size(); ++o) {
+      obstacles[o].t_arrive_s = o % 50 == 7 ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(u(rng));
+    }
+    const NearestObstacles nearest(obstacles, 0.0866, bucket);
+    int found = 0;
+    for (int i = 0; i < 400; ++i) {
+      const Eigen::Vector3d a = i % 2 ? Eigen::Vector3d(q(rng), q(rng), 0.5 * q(rng) + 1.0)
+                                      : Eigen::Vector3d(1.2 + 0.3 * q(rng), 0.5 + 0.3 * q(rng), 1.0 + 0.3 * q(rng));
+      const Eigen::Vector3d b = i % 7 == 0 ? a : Eigen::Vector3d(a + Eigen::Vector3d(step(rng), step(rng), step(rng)));
+      const double t_by = u(rng), within = 0.5 * u(rng);
+      const int samples = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 1e-4)));
+      double expected = std::numeric_limits<double>::infinity();
+      for (const ObstacleSphere& o : obstacles) {
+        if (o.t_arrive_s > t_by || (o.p_W - 0.5 * (a + b)).norm() > within + 0.5 * (b - a).norm()) continue;
+        for (int k = 0; k <= samples; ++k) {
+          const double d = (o.p_W - (a + (static_cast<double>(k) / samples) * (b - a))).norm();
+          if (d <= within) expected = std::min(expected, d);
+        }
+      }
+      const double got = nearest.NearestToSegmentArrivedBy(a, b, t_by, within);
+      if (std::isinf(expected)) {
+        if (!std::isinf(got)) EXPECT_GT(got, within - 5e-5);  // within 0.05 mm of the edge
+      } else {
+        EXPECT_LE(got, expected + 1e-12);
+        EXPECT_GE(got, expected - 5e-5);
+        ++found;
+      }
+    }
+    EXPECT_GT(found, 40);
+  }
+}
+
 TEST(NearestObstaclesTest, RobotQueriesMatchBruteForce) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   robot::Data data(model);

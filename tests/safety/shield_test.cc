@@ -34,12 +34,28 @@ fusion::NearestObstacles Spheres(const std::vector<Eigen::Vector3d>& centres, co
 // `dense` of a step, far finer than the shield's sub-steps), each sphere
 // against every obstacle that can be there by the end of the step
 // interval, brute force; steps at rest are not motion (the rule's
-// exception). Returns the smallest clearance.
+// exception). Returns the smallest clearance, where a sphere that starts
+// inside the margin counts by how far it is above its own bound, shifted
+// to the margin (max(c0 − step, 0), c0 its start clearance to every
+// obstacle that can arrive during the motion; c0 when overlapping): below
+// `margin` means the rule is broken, as for the other spheres.
 double DenseClearance(const robot::Model& model, const Eigen::VectorXd& q0, const VelocitySequence& velocities,
-                      const std::vector<Eigen::Vector3d>& centres, const std::vector<float>& arrive, int dense = 60) {
+                      const std::vector<Eigen::Vector3d>& centres, const std::vector<float>& arrive, int dense = 60,
+                      double margin = 0.05, double step = 0.01) {
   robot::Data data(model);
   double worst = std::numeric_limits<double>::infinity();
   Eigen::VectorXd q = q0;
+  std::vector<double> shift(model.num_spheres(), 0.0);
+  robot::ForwardKinematics(model, data, q0);
+  robot::ComputeSphereCentres(model, data);
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    double c0 = std::numeric_limits<double>::infinity();
+    for (size_t o = 0; o < centres.size(); ++o) {
+      if (arrive[o] > velocities.size() * kTs) continue;
+      c0 = std::min(c0, (data.p_WS.col(s) - centres[o]).norm() - model.spheres[s].radius - kRadiusO);
+    }
+    if (c0 < margin) shift[s] = margin - std::max(std::min(c0, 0.0), c0 - step);
+  }
   for (size_t j = 0; j < velocities.size(); ++j) {
     const double t_by = (j + 1) * kTs;
     for (int l = 1; l <= dense && !velocities[j].isZero(0.0); ++l) {
@@ -48,7 +64,8 @@ double DenseClearance(const robot::Model& model, const Eigen::VectorXd& q0, cons
       for (int s = 0; s < model.num_spheres(); ++s) {
         for (size_t o = 0; o < centres.size(); ++o) {
           if (arrive[o] > t_by) continue;
-          worst = std::min(worst, (data.p_WS.col(s) - centres[o]).norm() - model.spheres[s].radius - kRadiusO);
+          worst = std::min(worst, (data.p_WS.col(s) - centres[o]).norm() - model.spheres[s].radius - kRadiusO +
+                                      shift[s]);
         }
       }
     }
@@ -180,6 +197,61 @@ TEST(VerifyMotionTest, ObstaclesBetweenStepPositionsAreSeen) {
   const Verification check = VerifyMotion(model, data, options, model.home, v, motion, &spheres);
   EXPECT_FALSE(check.ok);
   EXPECT_NE(check.why.find("obstacle"), std::string::npos) << check.why;
+}
+
+// A wall of cells 3 cm beside the base (inside d_s = 5 cm): driving along
+// it is accepted, into it by more than the inside-margin step is not, and
+// a motion that starts touching it may not go deeper. Catches: holding a
+// sphere that starts inside d_s at d_s (every motion refused: the corridor
+// lock, 80 of 80 steps failsafe in tests/control's corridor), no bound at
+// all for it (the 2 cm approach accepted), and the midpoint check alone
+// (along the wall its growth of half the chord, 1.5 cm, refuses the
+// motion; the capsule around the chord does not).
+TEST(VerifyMotionTest, ASphereInsideTheMarginMovesButComesNoCloser) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  robot::ComputeSphereCentres(model, data);
+  double y_edge = 0.0, z = 0.0;
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    if (model.links[model.spheres[s].link].name != "base_link") continue;
+    y_edge = std::max(y_edge, data.p_WS(1, s) + model.spheres[s].radius);
+    z = data.p_WS(2, s);
+  }
+  const auto wall = [&](double gap) {
+    std::vector<Eigen::Vector3d> cells;
+    for (double x = -1.5; x <= 2.5; x += kCell) cells.emplace_back(x, y_edge + kRadiusO + gap, z);
+    return Spheres(cells);
+  };
+  const auto motion = [&](double vx, double vy) {
+    const Eigen::VectorXd v = BaseVelocity(model, vx, vy);
+    VelocitySequence m{v};
+    const VelocitySequence stop = StopAlongPath(model, v, kTs);
+    m.insert(m.end(), stop.begin(), stop.end());
+    return m;
+  };
+  // Each motion is already under way (v_prev = its first step).
+  const auto verify = [&](double vx, double vy, const fusion::NearestObstacles& cells) {
+    return VerifyMotion(model, data, Options(), model.home, BaseVelocity(model, vx, vy), motion(vx, vy), &cells);
+  };
+  const fusion::NearestObstacles near = wall(0.03);
+  const Verification along = verify(0.2, 0.0, near);
+  EXPECT_TRUE(along.ok) << along.why;
+  EXPECT_GT(along.clearance_m, 0.02);
+  // 0.2 m/s towards it: 2 cm in the step, 1 cm more in its stop.
+  EXPECT_FALSE(verify(0.0, 0.2, near).ok);
+  // 0.05 m/s: 5 mm in the step and none in its stop, within the 1 cm step.
+  EXPECT_TRUE(verify(0.0, 0.05, near).ok);
+  const Verification away = verify(0.0, -0.2, near);
+  EXPECT_TRUE(away.ok) << away.why;
+  // Touching (−1 mm): away is allowed, no deeper.
+  const fusion::NearestObstacles touching = wall(-0.001);
+  EXPECT_TRUE(verify(0.0, -0.2, touching).ok);
+  EXPECT_FALSE(verify(0.0, 0.02, touching).ok);
+  // Outside the margin, the margin holds as before: from 6 cm, 3 cm towards it.
+  const fusion::NearestObstacles outside = wall(0.06);
+  EXPECT_FALSE(verify(0.0, 0.2, outside).ok);
+  EXPECT_TRUE(verify(0.2, 0.0, outside).ok);
 }
 
 // An obstacle sphere on the path that can arrive only after the robot has
