@@ -6,6 +6,8 @@
 // the potential field can be compared at equal or larger clearance. The
 // README's tables are this command's output.
 
+#include <algorithm>
+#include <cmath>
 #include <iomanip>
 #include <iostream>
 #include <memory>
@@ -21,7 +23,24 @@ struct PaperArgs {
   std::string out = "out/paper";
   int steps = -1;
   bool tradeoff = true;
+  int seeds = 1;
 };
+
+// Seed k of a --seeds set: the sensor noise's seed (the scenario's + k) and
+// the person's timing, the world's clock shifted within ±1 s (a
+// low-discrepancy sequence; seed 0 keeps the scenario's own timing).
+double WorldOffset(int k) {
+  if (k == 0) return 0.0;
+  const double golden = 0.6180339887498949;
+  const double u = k * golden - std::floor(k * golden);
+  return 2.0 * u - 1.0;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
 
 std::string Cm(double m) {
   std::ostringstream s;
@@ -133,6 +152,10 @@ void RegisterPaperCommand(CLI::App& app) {
   cmd->add_option("--out", args->out, "Folder for each run's metrics and summary");
   cmd->add_option("--steps", args->steps, "Stop every run after this many steps")->check(CLI::Range(1, 1000000));
   cmd->add_flag("!--no-tradeoff", args->tradeoff, "Skip paper_human's clearance trade-off (17 more runs)");
+  cmd->add_option("--seeds", args->seeds,
+                  "Run every row over this many seeds (sensor noise and the person's timing, ±1 s) and print "
+                  "median and worst")
+      ->check(CLI::Range(1, 1000));
   cmd->callback([args] {
     struct Row {
       std::string scenario, controller, paper;
@@ -148,6 +171,43 @@ void RegisterPaperCommand(CLI::App& app) {
         {"paper_human", "potential_field", "–"},
         {"paper_human", "separation_monitoring", "–"},
     };
+    if (args->seeds > 1) {
+      std::cout << "| scenario | controller | max position error: median (best … worst) | min distance: median "
+                   "(worst … best) | colliding steps | failsafe steps | stuck steps |\n"
+                << "|---|---|---|---|---|---|---|\n";
+      for (const Row& row : rows) {
+        pipeline::Scenario scenario = pipeline::LoadScenario(DataPath("scenarios/" + row.scenario + ".yaml"));
+        const std::uint64_t seed = scenario.seed;
+        std::vector<double> error, distance;
+        int collisions = 0, failsafe = 0, stuck = 0;
+        for (int k = 0; k < args->seeds; ++k) {
+          scenario.seed = seed + static_cast<std::uint64_t>(k);
+          pipeline::SimOptions options;
+          options.out = std::filesystem::path(args->out) / (row.scenario + "_" + row.controller) /
+                        ("seed_" + std::to_string(k));
+          if (row.controller != "nmpc") options.controller_override = DataPath("controllers/" + row.controller + ".yaml");
+          options.max_steps = args->steps;
+          options.report = false;
+          options.compare_without_people = false;
+          options.world_time_offset_s = WorldOffset(k);
+          const pipeline::SimSummary s = pipeline::RunSimulation(scenario, options).front();
+          error.push_back(s.max_position_error_m);
+          distance.push_back(s.min_distance_m);
+          collisions += s.collisions;
+          failsafe += s.failsafe_steps;
+          stuck += s.stuck_steps;
+        }
+        const auto [e_lo, e_hi] = std::minmax_element(error.begin(), error.end());
+        const auto [d_lo, d_hi] = std::minmax_element(distance.begin(), distance.end());
+        std::cout << "| `" << row.scenario << "` | " << row.controller << " | " << Cm(Median(error)) << " ("
+                  << Cm(*e_lo) << " … " << Cm(*e_hi) << ") | " << Num(Median(distance), 3) << " m ("
+                  << Num(*d_lo, 3) << " … " << Num(*d_hi, 3) << " m) | " << collisions << " | " << failsafe << " | "
+                  << stuck << " |\n"
+                  << std::flush;
+      }
+      std::cout << "\n" << args->seeds << " seeds per row: sensor noise and the person's timing (±1 s).\n";
+      return;
+    }
     std::cout << "| scenario | controller | max position error | max orientation error | min distance | "
                  "collisions | fallbacks | step median / p99 / max | paper (Section V) |\n"
               << "|---|---|---|---|---|---|---|---|---|\n";

@@ -127,19 +127,27 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     if (n["reuse_structure"]) o.reuse_structure = yaml.Bool(n["reuse_structure"], "reuse_structure");
   }
   if (const YAML::Node n = root["potential_field"]) {
-    yaml.CheckKeys(n, "potential_field", {"k_position", "k_orientation", "damping", "k_home", "eta", "rho0_m"});
+    yaml.CheckKeys(n, "potential_field",
+                   {"k_position", "k_orientation", "damping", "k_home", "eta", "rho0_m", "k_damping", "max_secondary"});
     ReadTracker(yaml, n, config.potential_field.tracker);
     if (n["eta"]) config.potential_field.eta = NonNegative(yaml, n["eta"], "eta");
     if (n["rho0_m"]) config.potential_field.rho0_m = yaml.Positive(n["rho0_m"], "rho0_m");
+    if (n["k_damping"]) config.potential_field.k_damping = NonNegative(yaml, n["k_damping"], "k_damping");
+    if (n["max_secondary"]) config.potential_field.max_secondary = yaml.Positive(n["max_secondary"], "max_secondary");
   }
   if (const YAML::Node n = root["separation_monitoring"]) {
     yaml.CheckKeys(n, "separation_monitoring",
-                   {"k_position", "k_orientation", "damping", "k_home", "d_stop_m", "d_slow_m"});
+                   {"k_position", "k_orientation", "damping", "k_home", "human_speed_mps", "reaction_time_s",
+                    "intrusion_m", "sensing_uncertainty_m", "robot_uncertainty_m"});
     SeparationMonitoringOptions& o = config.separation_monitoring;
     ReadTracker(yaml, n, o.tracker);
-    if (n["d_stop_m"]) o.d_stop_m = NonNegative(yaml, n["d_stop_m"], "d_stop_m");
-    if (n["d_slow_m"]) o.d_slow_m = yaml.Positive(n["d_slow_m"], "d_slow_m");
-    if (o.d_slow_m <= o.d_stop_m) yaml.Fail(n, "separation_monitoring", "d_slow_m must exceed d_stop_m");
+    if (n["human_speed_mps"]) o.human_speed_mps = NonNegative(yaml, n["human_speed_mps"], "human_speed_mps");
+    if (n["reaction_time_s"]) o.reaction_time_s = NonNegative(yaml, n["reaction_time_s"], "reaction_time_s");
+    if (n["intrusion_m"]) o.intrusion_m = NonNegative(yaml, n["intrusion_m"], "intrusion_m");
+    if (n["sensing_uncertainty_m"]) {
+      o.sensing_uncertainty_m = NonNegative(yaml, n["sensing_uncertainty_m"], "sensing_uncertainty_m");
+    }
+    if (n["robot_uncertainty_m"]) o.robot_uncertainty_m = NonNegative(yaml, n["robot_uncertainty_m"], "robot_uncertainty_m");
   }
   return config;
 }

@@ -330,7 +330,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     report.title = "Vigil: " + scenario.name + " (" + config.type + ")";
     for (int step = 0; step < steps; ++step) {
       const double t = step * Ts;
-      scene.SetTime(t);
+      scene.SetTime(t + options.world_time_offset_s);
       robot::ForwardKinematics(model, data, q);
       pipeline.robot_scene().Update(data);
       std::vector<perception::DepthFrame> frames;
@@ -352,7 +352,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       const double position_error = (y.head<3>() - target.head<3>()).norm();
       const double dot = std::clamp(y.tail<4>().dot(target.tail<4>()), -1.0, 1.0);
       const double orientation_error = std::acos(std::clamp(2 * dot * dot - 1, -1.0, 1.0)) * 180.0 / M_PI;
-      const TrueClosest closest = TrueClosestPair(model, data, world, t + Ts);
+      const TrueClosest closest = TrueClosestPair(model, data, world, t + Ts + options.world_time_offset_s);
       const double distance = closest.distance_m;
       summary.max_position_error_m = std::max(summary.max_position_error_m, position_error);
       summary.mean_position_error_m += position_error;
@@ -387,7 +387,8 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
           q_f += Ts * failsafe[j];
           robot::ForwardKinematics(model, failsafe_data, q_f);
           robot::ComputeSphereCentres(model, failsafe_data);
-          worst = std::min(worst, TrueMinimumDistance(model, failsafe_data, world, t + Ts * (j + 2)));
+          worst = std::min(worst, TrueMinimumDistance(model, failsafe_data, world,
+                                                      t + Ts * (j + 2) + options.world_time_offset_s));
         }
         summary.min_failsafe_distance_m = std::min(summary.min_failsafe_distance_m, worst);
         summary.failsafe_collisions += worst < 0;

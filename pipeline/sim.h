@@ -96,6 +96,10 @@ struct SimOptions {
   /// The controller on the previous map while this step's frames are
   /// processed (PipelineOptions::overlap).
   bool overlap = false;
+  /// The world's clock runs this far ahead of the robot's [s] (negative:
+  /// behind): its people walk the same paths earlier or later (`vigil
+  /// paper-table --seeds`: the person's timing as a seed).
+  double world_time_offset_s = 0.0;
 };
 
 /// Per-run summary (also summary.json).

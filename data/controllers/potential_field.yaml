@@ -8,3 +8,5 @@ potential_field:
   k_home: 0.5
   eta: 0.02
   rho0_m: 0.4
+  k_damping: 1.0
+  max_secondary: 0.5

@@ -709,16 +709,59 @@ TEST(BaselineTest, PotentialFieldPushesASphereAwayWhileTracking) {
   EXPECT_LT(drift, 0.05);
 }
 
-TEST(BaselineTest, SeparationMonitoringStopsNearAnObstacle) {
+// Task-priority saturation: the secondary motion gives way first, then
+// the task by one common factor, its direction kept. Catches: clamping
+// joint by joint (the landed potential field: the task's direction bends),
+// scaling the task while the secondary motion alone is what exceeds.
+TEST(BaselineTest, SaturationGivesWayByPriority) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  const int n = model.num_dofs();
+  Eigen::VectorXd task = Eigen::VectorXd::Zero(n), null = Eigen::VectorXd::Zero(n);
+  task[4] = 0.5 * model.dofs[4].v_max;
+  task[5] = 0.2 * model.dofs[5].v_max;
+  null[4] = model.dofs[4].v_max;  // together 1.5·v_max on joint 4
+  null[6] = 0.3;
+  Eigen::VectorXd v = SaturateByPriority(model, task, null);
+  EXPECT_NEAR(v[4], model.dofs[4].v_max, 1e-12);
+  EXPECT_NEAR(v[5], task[5], 1e-12);          // the task untouched
+  EXPECT_NEAR(v[6], 0.5 * null[6], 1e-12);    // the secondary motion scaled by 0.5 throughout
+  // The task alone beyond the limit: scaled as a whole, secondary dropped.
+  task[4] = 2.0 * model.dofs[4].v_max;
+  v = SaturateByPriority(model, task, null);
+  EXPECT_NEAR(v[4], model.dofs[4].v_max, 1e-12);
+  EXPECT_NEAR(v[5], 0.5 * task[5], 1e-12);
+  EXPECT_EQ(v[6], 0.0);
+  for (int i = 0; i < n; ++i) EXPECT_LE(std::abs(v[i]), model.dofs[i].v_max + 1e-12);
+}
+
+// ISO/TS 15066's protective separation distance, term by term: v_h 1.6 m/s,
+// T_r 0.1 s, a robot at 1 m/s that stops in 0.5 s: S_h = 1.6·0.6, S_r =
+// 0.1, S_s = 0.25, plus Z_d + Z_r = 0.03. Catches a term dropped or
+// halved, T_s missing from S_h.
+TEST(BaselineTest, SeparationDistanceIsIsoTs15066sProtectiveDistance) {
+  const SeparationMonitoringOptions options;
+  EXPECT_NEAR(SeparationDistance(options, 0.1, 1.0, 0.5), 0.96 + 0.1 + 0.25 + 0.03, 1e-12);
+  EXPECT_NEAR(SeparationDistance(options, 0.1, 0.0, 0.0), 0.16 + 0.03, 1e-12);  // at rest: the person's T_r
+}
+
+// Separation monitoring drives towards a target behind an obstacle: it
+// slows down and stops with at least the protective distance of a robot
+// at rest left, v_h·(T_r + Ts) + Z_d + Z_r = 0.35 m, less what the
+// acceleration limit keeps it moving while it brakes. Catches: S_h
+// dropped (it then stops about 5 cm from the obstacle), the speed scaled
+// by a fixed ramp instead of S_p (the landed d_slow/d_stop ramp stopped
+// at 0.10 m), no scaling.
+TEST(BaselineTest, SeparationMonitoringKeepsTheProtectiveSeparationDistance) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   SeparationMonitoringController controller(model);
   ClosedLoop loop(model, controller);
   Pose7 target = loop.Pose();
   robot::ComputeSphereCentres(model, loop.data());
   // The obstacle sits on the way to the target; tracking would run into it.
-  const Eigen::Vector3d obstacle = target.head<3>() + Eigen::Vector3d(0.45, 0, 0);
-  target.head<3>() += Eigen::Vector3d(0.6, 0, 0);
+  const Eigen::Vector3d obstacle = target.head<3>() + Eigen::Vector3d(0.9, 0, 0);
+  target.head<3>() += Eigen::Vector3d(1.2, 0, 0);
   const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), {obstacle});
+  const double before = MinimumClearance(model, loop.data(), obstacles);
   double closest = std::numeric_limits<double>::infinity();
   for (int step = 0; step < 80; ++step) {
     loop.Step(target, &obstacles);
@@ -726,10 +769,12 @@ TEST(BaselineTest, SeparationMonitoringStopsNearAnObstacle) {
     robot::ComputeSphereCentres(model, loop.data());
     closest = std::min(closest, MinimumClearance(model, loop.data(), obstacles));
   }
-  EXPECT_LT(loop.v().cwiseAbs().maxCoeff(), 1e-3);  // stopped
-  EXPECT_GT(closest, 0.0);             // before touching
+  std::printf("clearance %.3f m, stopped at %.3f m\n", before, closest);
+  // Stopped, or creeping towards S_p(0) from above.
+  EXPECT_LT(loop.v().cwiseAbs().maxCoeff(), 0.01);
+  EXPECT_LT(closest, before - 0.1);  // after moving towards it
+  EXPECT_GT(closest, 0.33);
   EXPECT_GT((loop.Pose().head<3>() - target.head<3>()).norm(), 0.1);  // and the task halted
-  std::printf("stopped at clearance %.3f m\n", closest);
 }
 
 TEST(ControllerConfigTest, TheShippedFilesLoadAndBadKeysNameTheLine) {
