@@ -24,6 +24,7 @@ struct PaperArgs {
   int steps = -1;
   bool tradeoff = true;
   int seeds = 1;
+  std::string only;  // run only the rows of this scenario
 };
 
 // Seed k of a --seeds set: the sensor noise's seed (the scenario's + k) and
@@ -156,6 +157,7 @@ void RegisterPaperCommand(CLI::App& app) {
                   "Run every row over this many seeds (sensor noise and the person's timing, ±1 s) and print "
                   "median and worst")
       ->check(CLI::Range(1, 1000));
+  cmd->add_option("--scenario", args->only, "Only the rows of this scenario (e.g. paper_human)");
   cmd->callback([args] {
     struct Row {
       std::string scenario, controller, paper;
@@ -176,6 +178,7 @@ void RegisterPaperCommand(CLI::App& app) {
                    "(worst … best) | colliding steps | failsafe steps | stuck steps |\n"
                 << "|---|---|---|---|---|---|---|\n";
       for (const Row& row : rows) {
+        if (!args->only.empty() && row.scenario != args->only) continue;
         pipeline::Scenario scenario = pipeline::LoadScenario(DataPath("scenarios/" + row.scenario + ".yaml"));
         const std::uint64_t seed = scenario.seed;
         std::vector<double> error, distance;
@@ -212,6 +215,7 @@ void RegisterPaperCommand(CLI::App& app) {
                  "collisions | fallbacks | step median / p99 / max | paper (Section V) |\n"
               << "|---|---|---|---|---|---|---|---|---|\n";
     for (const Row& row : rows) {
+      if (!args->only.empty() && row.scenario != args->only) continue;
       const pipeline::Scenario scenario = pipeline::LoadScenario(DataPath("scenarios/" + row.scenario + ".yaml"));
       pipeline::SimOptions options;
       options.out = std::filesystem::path(args->out) / (row.scenario + "_" + row.controller);

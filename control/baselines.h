@@ -52,9 +52,9 @@ struct TrackerGains {
 
 struct PotentialFieldOptions {
   TrackerGains tracker;
-  double eta = 0.02;          ///< Repulsion gain η [m³/s].
+  double eta = 0.01;          ///< Repulsion gain η [m³/s] (tuned: data/controllers/potential_field.yaml).
   double rho0_m = 0.4;        ///< Influence distance ρ0 [m].
-  double k_damping = 1.0;     ///< k_d: repulsion per approach speed [1/s · (m/s)⁻¹ · m/s].
+  double k_damping = 0.0;     ///< k_d: added repulsion per approach speed [1/s] (tuned to 0).
   double max_secondary = 0.5; ///< Bound on the secondary joint velocity's largest joint [rad/s, m/s].
 };
 

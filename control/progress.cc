@@ -8,37 +8,61 @@
 namespace vigil::control {
 
 ProgressMonitor::ProgressMonitor(double Ts, const ProgressOptions& options) : Ts_(Ts), options_(options) {
-  VIGIL_DEMAND(Ts > 0 && options.after_s >= 0 && options.rest_speed > 0, "progress monitor needs Ts > 0");
+  VIGIL_DEMAND(Ts > 0 && options.after_s >= 0 && options.still_m > 0, "progress monitor needs Ts > 0, still_m > 0");
 }
 
 void ProgressMonitor::Reset() {
-  still_steps_ = 0;
+  window_.clear();
   have_reference_ = false;
   progress_ = Progress{};
 }
 
 const Progress& ProgressMonitor::Update(const Eigen::Vector3d& reference_p, const Eigen::Vector3d& ee_p,
-                                        const ControlCommand& command, double clearance_m) {
+                                        const ControlCommand& command, double clearance_m,
+                                        const Eigen::Vector3d* previous_reference) {
+  if (!have_reference_ && previous_reference && previous_reference->allFinite()) {
+    last_reference_ = *previous_reference;
+    have_reference_ = true;
+  }
+  const bool known = ee_p.allFinite();
+  Sample sample;
+  sample.ee = ee_p;
+  sample.error = known ? (reference_p - ee_p).norm() : std::numeric_limits<double>::infinity();
   const bool moves = have_reference_ && (reference_p - last_reference_).norm() > options_.reference_step_m;
-  const bool off = (reference_p - ee_p).norm() > options_.error_m;
-  last_reference_ = reference_p;
-  have_reference_ = reference_p.allFinite();
-  const bool rest = command.v.size() > 0 && command.v.allFinite() && command.v.cwiseAbs().maxCoeff() < options_.rest_speed;
-  still_steps_ = rest && (moves || off) ? still_steps_ + 1 : 0;
-  progress_.still_s = still_steps_ * Ts_;
-  // More than after_s: the same count of whole steps as `vigil sim`'s stuck_steps.
-  progress_.blocked = still_steps_ > static_cast<int>(std::ceil(options_.after_s / Ts_ - 1e-9));
+  sample.wants_motion = moves || sample.error > options_.error_m;
+  if (reference_p.allFinite()) {
+    last_reference_ = reference_p;
+    have_reference_ = true;
+  }
+  window_.push_back(sample);
+  // ⌈after_s/Ts⌉ + 1 samples: more than after_s, the count of `vigil sim`'s stuck_steps.
+  const size_t length = static_cast<size_t>(std::ceil(options_.after_s / Ts_ - 1e-9)) + 1;
+  while (window_.size() > length) window_.pop_front();
+
+  bool blocked = window_.size() == length;
+  double moved = 0.0;
+  for (const Sample& s : window_) {
+    blocked = blocked && s.wants_motion;
+    if (s.ee.allFinite() && window_.front().ee.allFinite()) moved = std::max(moved, (s.ee - window_.front().ee).norm());
+  }
+  // Progress: the end-effector moved, or its error shrank.
+  blocked = blocked && moved < options_.still_m && !(window_.back().error < window_.front().error - options_.still_m);
+  progress_.blocked = blocked;
   progress_.why.clear();
-  if (progress_.blocked) {
+  if (blocked) {
     std::ostringstream why;
-    why << "at rest for " << progress_.still_s << " s while the end-effector should move ("
-        << (reference_p - ee_p).norm() << " m off its reference): ";
-    if (command.is_failsafe()) {
-      why << "the shield refuses the proposal (" << command.shield.reason << ")";
-    } else if (command.is_fallback()) {
-      why << "the controller falls back (" << command.reason << ")";
+    why << "no progress for " << length * Ts_ << " s: ";
+    if (!known) {
+      why << "no joint state";
     } else {
-      why << "the controller proposes rest";
+      why << "the end-effector moved " << moved << " m and is " << sample.error << " m off its reference; ";
+      if (command.is_failsafe()) {
+        why << "the shield refuses the proposal (" << command.shield.reason << ")";
+      } else if (command.is_fallback()) {
+        why << "the controller falls back (" << command.reason << ")";
+      } else {
+        why << "the controller proposes too little motion";
+      }
     }
     if (std::isfinite(clearance_m)) why << "; nearest obstacle " << clearance_m << " m";
     progress_.why = why.str();

@@ -16,6 +16,12 @@ inline Eigen::Vector3i NearestObstacles::BucketOf(const Eigen::Vector3d& p) cons
           kernels::FloorToInt(p.z() * inverse_bucket_)};
 }
 
+void NearestObstacles::BucketRange(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, Eigen::Vector3i& b0,
+                                   Eigen::Vector3i& b1) const {
+  b0 = (BucketOf(lo) - Eigen::Vector3i::Ones()).cwiseMax(lo_);
+  b1 = (BucketOf(hi) + Eigen::Vector3i::Ones()).cwiseMin(hi_);
+}
+
 NearestObstacles::NearestObstacles(std::vector<ObstacleSphere> obstacles, double radius_m,
                                    double bucket_m, double horizon_s)
     : obstacles_(std::move(obstacles)), radius_m_(radius_m), bucket_m_(bucket_m), horizon_s_(horizon_s) {
@@ -101,61 +107,23 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
 }
 
 double NearestObstacles::NearestArrivedBy(const Eigen::Vector3d& p, double t_by_s, double within_m) const {
-  double best_sq = std::numeric_limits<double>::infinity();
-  if (obstacles_.empty() || !(within_m >= 0)) return best_sq;
+  double best = std::numeric_limits<double>::infinity();
+  if (obstacles_.empty() || !(within_m >= 0)) return best;
   // Most queries end here: nothing within reach, or the nearest of all can
   // be there by then (so it is the nearest of those that can).
   const auto [nearest, d_nearest] = Nearest(p);
-  if (nearest < 0 || d_nearest > within_m) return best_sq;
+  if (nearest < 0 || d_nearest > within_m) return best;
   if (!(obstacles_[nearest].t_arrive_s > t_by_s)) return d_nearest;
-  const double limit_sq = within_m * within_m;
-  const Eigen::Vector3d r = Eigen::Vector3d::Constant(within_m);
-  // One bucket more on each side: BucketOf's rounding at the faces.
-  const Eigen::Vector3i b0 = (BucketOf(p - r) - Eigen::Vector3i::Ones()).cwiseMax(lo_);
-  const Eigen::Vector3i b1 = (BucketOf(p + r) + Eigen::Vector3i::Ones()).cwiseMin(hi_);
-  for (int k = b0.z(); k <= b1.z(); ++k) {
-    for (int j = b0.y(); j <= b1.y(); ++j) {
-      for (int i = b0.x(); i <= b1.x(); ++i) {
-        const int b = (i - lo_.x()) + dims_.x() * ((j - lo_.y()) + dims_.y() * (k - lo_.z()));
-        for (int n = start_[b]; n < start_[b + 1]; ++n) {
-          const ObstacleSphere& o = obstacles_[order_[n]];
-          // NaN arrival: may be there now (the safe side).
-          if (o.t_arrive_s > t_by_s) continue;
-          const double d = (o.p_W - p).squaredNorm();
-          if (d <= limit_sq && d < best_sq) best_sq = d;
-        }
-      }
-    }
-  }
-  return std::sqrt(best_sq);
+  // Else every bucket the ball touches (a segment of length zero).
+  ForEachArrivedNearSegment(p, p, t_by_s, within_m, [&](const ObstacleSphere&, double d) { best = std::min(best, d); });
+  return best;
 }
 
 double NearestObstacles::NearestToSegmentArrivedBy(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double t_by_s,
                                                    double within_m) const {
-  double best_sq = std::numeric_limits<double>::infinity();
-  if (obstacles_.empty() || !(within_m >= 0)) return best_sq;
-  const Eigen::Vector3d ab = b - a;
-  const double length_sq = ab.squaredNorm();
-  const double limit_sq = within_m * within_m;
-  const Eigen::Vector3d r = Eigen::Vector3d::Constant(within_m);
-  const Eigen::Vector3i b0 = (BucketOf(a.cwiseMin(b) - r) - Eigen::Vector3i::Ones()).cwiseMax(lo_);
-  const Eigen::Vector3i b1 = (BucketOf(a.cwiseMax(b) + r) + Eigen::Vector3i::Ones()).cwiseMin(hi_);
-  for (int k = b0.z(); k <= b1.z(); ++k) {
-    for (int j = b0.y(); j <= b1.y(); ++j) {
-      for (int i = b0.x(); i <= b1.x(); ++i) {
-        const int bucket = (i - lo_.x()) + dims_.x() * ((j - lo_.y()) + dims_.y() * (k - lo_.z()));
-        for (int n = start_[bucket]; n < start_[bucket + 1]; ++n) {
-          const ObstacleSphere& o = obstacles_[order_[n]];
-          if (o.t_arrive_s > t_by_s) continue;  // NaN: may be there now
-          const Eigen::Vector3d ao = o.p_W - a;
-          const double u = length_sq > 0 ? std::clamp(ao.dot(ab) / length_sq, 0.0, 1.0) : 0.0;
-          const double d = (ao - u * ab).squaredNorm();
-          if (d <= limit_sq && d < best_sq) best_sq = d;
-        }
-      }
-    }
-  }
-  return std::sqrt(best_sq);
+  double best = std::numeric_limits<double>::infinity();
+  ForEachArrivedNearSegment(a, b, t_by_s, within_m, [&](const ObstacleSphere&, double d) { best = std::min(best, d); });
+  return best;
 }
 
 std::vector<SpherePair> NearestObstacles::PerSphere(const robot::Model& model,

@@ -13,6 +13,8 @@
 /// bucket can hold a nearer one, so results are exact
 /// (tests/fusion/nearest_obstacles_test.cc compares against brute force).
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -85,6 +87,13 @@ class NearestObstacles {
   /// swept check, safety/shield.h).
   double NearestToSegmentArrivedBy(const Eigen::Vector3d& a_W, const Eigen::Vector3d& b_W, double t_by_s,
                                    double within_m) const;
+  /// Calls visit(sphere, distance) for every obstacle sphere that can be
+  /// there by t_by_s and whose centre lies within within_m of the segment
+  /// from a_W to b_W (distance: centre to segment). Same buckets as
+  /// NearestToSegmentArrivedBy.
+  template <typename Visit>
+  void ForEachArrivedNearSegment(const Eigen::Vector3d& a_W, const Eigen::Vector3d& b_W, double t_by_s,
+                                 double within_m, Visit&& visit) const;
 
   /// Case 4: per robot sphere (model order), its nearest obstacle sphere.
   std::vector<SpherePair> PerSphere(const robot::Model& model, const robot::Data& data) const;
@@ -96,6 +105,9 @@ class NearestObstacles {
 
  private:
   Eigen::Vector3i BucketOf(const Eigen::Vector3d& p) const;
+  // The buckets that can hold a centre in the box [lo, hi] (one more on
+  // each side: BucketOf's rounding at the faces), clipped to the grid.
+  void BucketRange(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, Eigen::Vector3i& b0, Eigen::Vector3i& b1) const;
 
   std::vector<ObstacleSphere> obstacles_;
   double radius_m_;
@@ -108,6 +120,33 @@ class NearestObstacles {
   std::vector<int> start_;
   std::vector<int> order_;
 };
+
+template <typename Visit>
+void NearestObstacles::ForEachArrivedNearSegment(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double t_by_s,
+                                                 double within_m, Visit&& visit) const {
+  if (obstacles_.empty() || !(within_m >= 0)) return;
+  const Eigen::Vector3d ab = b - a;
+  const double length_sq = ab.squaredNorm();
+  const double limit_sq = within_m * within_m;
+  const Eigen::Vector3d r = Eigen::Vector3d::Constant(within_m);
+  Eigen::Vector3i b0, b1;
+  BucketRange(a.cwiseMin(b) - r, a.cwiseMax(b) + r, b0, b1);
+  for (int k = b0.z(); k <= b1.z(); ++k) {
+    for (int j = b0.y(); j <= b1.y(); ++j) {
+      for (int i = b0.x(); i <= b1.x(); ++i) {
+        const int bucket = (i - lo_.x()) + dims_.x() * ((j - lo_.y()) + dims_.y() * (k - lo_.z()));
+        for (int n = start_[bucket]; n < start_[bucket + 1]; ++n) {
+          const ObstacleSphere& o = obstacles_[order_[n]];
+          if (o.t_arrive_s > t_by_s) continue;  // NaN: may be there now
+          const Eigen::Vector3d ao = o.p_W - a;
+          const double u = length_sq > 0 ? std::clamp(ao.dot(ab) / length_sq, 0.0, 1.0) : 0.0;
+          const double d_sq = (ao - u * ab).squaredNorm();
+          if (d_sq <= limit_sq) visit(o, std::sqrt(d_sq));
+        }
+      }
+    }
+  }
+}
 
 /// Cases 1–2 from the case-4 pairs (PerSphere): per link that has spheres,
 /// its sphere's pair of smallest distance (what PerLink computes).

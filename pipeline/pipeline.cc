@@ -114,15 +114,22 @@ const StepOutput& Pipeline::Step(const std::vector<perception::DepthFrame>& fram
   control::ApplyShield(*shield_, model_, input, out_.command);
   out_.timings.shield = out_.command.shield.verify_ms;
   // Progress: against the reference one step ahead (no joint state: no
-  // end-effector, so the count pauses where it is).
-  if (q.allFinite() && !y_ref.empty()) {
-    robot::ForwardKinematics(model_, data_, q);
-    robot::ComputeSphereCentres(model_, data_);
-    const double clearance = input.obstacles && !input.obstacles->obstacles().empty()
-                                 ? control::MinimumClearance(model_, data_, *input.obstacles)
-                                 : std::numeric_limits<double>::infinity();
-    out_.progress = progress_.Update(y_ref[0].head<3>(), robot::EndEffectorPose(model_, data_).p, out_.command,
-                                     clearance);
+  // end-effector, which counts as still). On the first step the reference
+  // before it is extrapolated from the next two.
+  if (!y_ref.empty()) {
+    Eigen::Vector3d ee = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    double clearance = std::numeric_limits<double>::infinity();
+    if (q.allFinite()) {
+      robot::ForwardKinematics(model_, data_, q);
+      robot::ComputeSphereCentres(model_, data_);
+      ee = robot::EndEffectorPose(model_, data_).p;
+      if (input.obstacles && !input.obstacles->obstacles().empty()) {
+        clearance = control::MinimumClearance(model_, data_, *input.obstacles);
+      }
+    }
+    const Eigen::Vector3d before =
+        y_ref.size() >= 2 ? Eigen::Vector3d(2 * y_ref[0].head<3>() - y_ref[1].head<3>()) : y_ref[0].head<3>();
+    out_.progress = progress_.Update(y_ref[0].head<3>(), ee, out_.command, clearance, &before);
   }
   if (overlap) {
     monitoring.wait();

@@ -24,10 +24,11 @@ std::string JointLimitWhy(const robot::Dof& dof, int step, const char* what, dou
 }
 
 // Added to every swept bound: rounding in the kinematics, with room.
-constexpr double kSweptSlack = 1e-6;
+constexpr double kSweptSlack = 1e-9;
 // What a sphere inside the margin may lose to that rounding and slack: a
-// motion straight away from a wall it touches still verifies.
-constexpr double kInsideTolerance = 1e-5;
+// motion straight away from a wall it touches still verifies (at most
+// 10 nm a step: 1 µm in 10 s).
+constexpr double kInsideTolerance = 1e-8;
 
 // A bound on the length of the path of sphere s over a sub-step of joint
 // motion dq (a, b: its centre at the two ends; axis/origin_prev: the joint
@@ -117,18 +118,29 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
   for (const robot::SelfCollisionPair& pair : model.self_collision_pairs) {
     self_bound.push_back(std::min(pair.min_distance, (data.p_WS.col(pair.a) - data.p_WS.col(pair.b)).norm()));
   }
-  // Rule (c)'s bound per sphere: d_s; for a sphere that starts closer than
-  // d_s (to the cells that can hold an obstacle before the motion ends), its
-  // start clearance less inside_margin_step_m, never into contact (never
-  // deeper, if it starts overlapping).
+  // Rule (c) for a sphere that starts closer than d_s to a cell that can
+  // hold an obstacle before the motion ends ("inside"; safety/shield.h):
+  // a cell it overlaps at the start may not be entered deeper; every other
+  // cell is held at bound_s = max(c0 − step, min(c0, d_s/2)), c0 its start
+  // clearance to the cells it does not overlap that can be occupied now
+  // (d_s when that is no less): never into contact, and never below
+  // min(c0, d_s/2) however many steps it takes.
+  std::vector<char> inside(num_spheres, 0);
   std::vector<double> bound(num_spheres, options.margin_m);
+  const Eigen::Matrix3Xd p_start = data.p_WS;
   if (have_obstacles) {
     const double t_end = static_cast<double>(velocities.size()) * Ts;
     for (int s = 0; s < num_spheres; ++s) {
       const double r_s = model.spheres[s].radius + r_O;
-      const double start = obstacles->NearestArrivedBy(data.p_WS.col(s), t_end, r_s + options.margin_m + 0.1) - r_s;
-      if (start < options.margin_m) {
-        bound[s] = std::max(std::min(start, 0.0), start - options.inside_margin_step_m) - kInsideTolerance;
+      double c0 = std::numeric_limits<double>::infinity();
+      obstacles->ForEachArrivedNearSegment(p_start.col(s), p_start.col(s), t_end, r_s + options.margin_m,
+                                           [&](const fusion::ObstacleSphere& o, double d) {
+                                             inside[s] = 1;
+                                             // NaN arrival: may be there now.
+                                             if (d >= r_s && !(o.t_arrive_s > 0)) c0 = std::min(c0, d - r_s);
+                                           });
+      if (inside[s] && c0 < options.margin_m) {
+        bound[s] = std::max(c0 - options.inside_margin_step_m, std::min(c0, 0.5 * options.margin_m)) - kInsideTolerance;
       }
     }
   }
@@ -189,28 +201,47 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
           const Eigen::Vector3d a = p_prev.col(s), b = data.p_WS.col(s);
           const double c = (b - a).norm();
           const double r_s = model.spheres[s].radius + r_O;
-          const double need = bound[s];
           const double length = std::max(c, PathLengthBound(model, s, dq_sub, a, b, axis_prev, origin_prev, data));
           // Any point of a path of length L from a to b lies within L/2 of
           // their midpoint, and within √(L² − c²)/2 of the segment ab (it
           // lies in the ellipsoid with foci a, b and major axis L). The
           // first is one point query; the second, near an obstacle only,
           // is exact for a straight path.
+          const double deviation = 0.5 * std::sqrt(std::max(0.0, length * length - c * c)) + kSweptSlack;
+          const auto refuse = [&](double clearance, double need) {
+            std::ostringstream why;
+            why << "sphere " << s << " (link " << model.links[model.spheres[s].link].name << ") comes within "
+                << std::max(0.0, clearance) << " m of an obstacle (needs " << std::max(0.0, need) << ") at step " << j
+                << " (t = " << t_by << " s)";
+            return fail(why.str());
+          };
+          if (inside[s]) {
+            // Cell by cell, each against its own bound.
+            double worst = std::numeric_limits<double>::infinity(), worst_need = 0.0;
+            obstacles->ForEachArrivedNearSegment(
+                a, b, t_by, r_s + deviation + options.margin_m + 0.1, [&](const fusion::ObstacleSphere& o, double d) {
+                  const double clearance = d - r_s - deviation;
+                  const double start = (p_start.col(s) - o.p_W).norm() - r_s;
+                  const double need = start < 0 ? start - kInsideTolerance : bound[s];
+                  out.clearance_m = std::min(out.clearance_m, clearance);
+                  if (clearance - need < worst - worst_need) {
+                    worst = clearance;
+                    worst_need = need;
+                  }
+                });
+            if (worst < worst_need) return refuse(worst, worst_need);
+            continue;
+          }
+          const double need = options.margin_m;
           const double grow = 0.5 * length + kSweptSlack;
           double clearance = obstacles->NearestArrivedBy(0.5 * (a + b), t_by, r_s + grow + need + 0.1) - r_s - grow;
           if (clearance < need + 0.02) {
-            const double deviation = 0.5 * std::sqrt(std::max(0.0, length * length - c * c)) + kSweptSlack;
             clearance = std::max(clearance, obstacles->NearestToSegmentArrivedBy(a, b, t_by,
                                                                                r_s + deviation + need + 0.1) -
                                                 r_s - deviation);
           }
           out.clearance_m = std::min(out.clearance_m, clearance);
-          if (clearance < need) {
-            std::ostringstream why;
-            why << "sphere " << s << " (link " << model.links[model.spheres[s].link].name << ") comes within "
-                << std::max(0.0, clearance) << " m of an obstacle at step " << j << " (t = " << t_by << " s)";
-            return fail(why.str());
-          }
+          if (clearance < need) return refuse(clearance, need);
         }
       }
       p_prev = data.p_WS;

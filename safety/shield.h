@@ -15,15 +15,20 @@
 ///      sphere whose obstacle can be in its cell by the time the robot
 ///      sphere passes it: time-indexed, a sphere during [t_j, t_j+1] against
 ///      the cells with T_A − t ≤ t_j+1 (fusion/fuse.h's arrival-time field).
-///      A sphere that starts at a clearance c0 < d_s to the cells that can
-///      hold an obstacle before the motion ends (the map grew next to it,
-///      the robot was placed there, a corridor narrower than the robot plus
-///      2·d_s) is held at max(c0 − inside_margin_step_m, 0) instead (at c0
-///      if it starts overlapping): it may move, and it never touches an
-///      obstacle sphere, but d_s is soft for it, as in the NLP (a margin it
-///      already lacks held the robot still for ever; the step allows for
-///      the bumps of a wall of cell spheres along the path). The NLP's
-///      penalty on d_s (control/nmpc_problem.h) pushes it back out.
+///      A sphere that starts within d_s of a cell that can hold an obstacle
+///      before the motion ends (the map grew next to it, the robot was
+///      placed there, a corridor narrower than the robot plus 2·d_s) may
+///      move, with d_s soft for it, as in the NLP: a cell it overlaps at
+///      the start may not be entered deeper; every other cell is held at
+///      max(c0 − inside_margin_step_m, min(c0, d_s/2)), c0 its start
+///      clearance to the cells it does not overlap that can be occupied
+///      now. So it never touches a cell it did not touch, and its clearance
+///      never falls below min(c0, d_s/2) however many steps it takes (a
+///      margin it already lacked held the robot still for ever; the step
+///      allows for the bumps of a wall of cell spheres along the path).
+///      Cells that can only arrive later never lower the bound. Only a
+///      robot that starts inside is relaxed: one outside still cannot
+///      drive into a corridor narrower than the robot plus 2·d_s.
 /// A robot at rest moves into nothing: steps of zero velocity are not
 /// checked against obstacles (a person who walks into a robot at rest is
 /// outside what a controller can prevent).

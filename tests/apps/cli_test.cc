@@ -221,6 +221,20 @@ TEST_F(CliTest, SimWithOverlapKeepsThePersonAtTheSafetyDistance) {
   EXPECT_GE(j["min_distance_m"].get<double>(), 0.05);  // d_s
 }
 
+// --seeds: one row per controller with median and range over the seeds,
+// each seed's run in its own folder; --scenario keeps only its rows.
+TEST_F(CliTest, PaperTableOverSeedsPrintsMedianAndRange) {
+  const Output output =
+      Run("paper-table --seeds 2 --steps 2 --scenario paper_human --out " + (dir_.path() / "seeds").string());
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  for (const char* row : {"`paper_human` | nmpc |", "`paper_human` | potential_field |",
+                          "`paper_human` | separation_monitoring |", "2 seeds per row"}) {
+    EXPECT_NE(output.out.find(row), std::string::npos) << row << "\n" << output.out;
+  }
+  EXPECT_EQ(output.out.find("paper_static"), std::string::npos) << output.out;
+  EXPECT_TRUE(std::filesystem::exists(dir_.path() / "seeds" / "paper_human_nmpc" / "seed_1" / "summary.json"));
+}
+
 TEST_F(CliTest, PaperTablePrintsARowPerRun) {
   const Output output = Run("paper-table --steps 1 --out " + (dir_.path() / "paper").string());
   ASSERT_EQ(output.exit_code, 0) << output.err;
@@ -232,7 +246,7 @@ TEST_F(CliTest, PaperTablePrintsARowPerRun) {
   // The clearance trade-off: both shipped settings are among the swept
   // ones, and every potential-field row gets a verdict.
   for (const char* row : {"| nmpc | c_obstacle 0.003, range 0.4 m (shipped) |",
-                          "| potential_field | eta 0.02, rho0 0.4 m (shipped) |"}) {
+                          "| potential_field | eta 0.01, rho0 0.4 m (shipped) |"}) {
     EXPECT_NE(output.out.find(row), std::string::npos) << row << "\n" << output.out;
   }
   size_t verdicts = 0;

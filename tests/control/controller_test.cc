@@ -589,46 +589,66 @@ TEST(NmpcControllerTest, ACorridorNarrowerThanTheSafetyDistanceIsDrivenThrough) 
   EXPECT_GT(closest, 0.0);
 }
 
-// Blocked is said after more than 1 s of rest while the task wants motion,
-// with the reason, and ends with the first motion. Catches: counting from
-// the wrong side of 1 s (blocked at 1.0 s, or only at 1.2 s), a reference
-// at its goal counted as blocked, a moving robot counted, the reason lost.
-TEST(ProgressMonitorTest, BlockedAfterOneSecondOfRestWhileTheTaskWantsMotion) {
-  ProgressMonitor monitor(0.1);
+// Blocked is said after more than 1 s without progress while the task
+// wants motion, with the reason, and ends with the first progress.
+// Catches: counting from the wrong side of 1 s (blocked at 1.0 s, or only
+// at 1.2 s), a reference at its goal counted as blocked, a moving robot
+// counted, the reason lost; and the hostile review's false negatives:
+// the first step unseen (11 of 30 stuck steps unreported), a wrist that
+// creeps at 1.1e-3 rad/s (above a "rest" threshold of 1e-3) or stops and
+// goes, and a lost joint state never reported.
+TEST(ProgressMonitorTest, BlockedAfterOneSecondWithoutProgressWhileTheTaskWantsMotion) {
   ControlCommand rest;
   rest.v = Eigen::VectorXd::Zero(10);
   rest.shield.source = safety::Source::kFailsafe;
   rest.shield.reason = "proposal refused: sphere 3 comes within 0.01 m";
-  const Eigen::Vector3d ee(0.5, 0, 1);
-  // At its goal, at rest: never blocked.
-  for (int k = 0; k < 30; ++k) EXPECT_FALSE(monitor.Update(ee, ee, rest).blocked);
-  monitor.Reset();
-  // The reference moves 1 cm a step; the robot stays.
-  int first_blocked = -1;
-  for (int k = 0; k < 20; ++k) {
-    const Progress& p = monitor.Update(ee + Eigen::Vector3d(0.01 * k, 0, 0), ee, rest, 0.02);
-    if (p.blocked && first_blocked < 0) {
-      first_blocked = k;
-      EXPECT_NE(p.why.find("shield refuses"), std::string::npos) << p.why;
-      EXPECT_NE(p.why.find("sphere 3"), std::string::npos) << p.why;
-      EXPECT_NE(p.why.find("nearest obstacle 0.02"), std::string::npos) << p.why;
-    }
+  const Eigen::Vector3d ee(0.5, 0, 1), dx(0.01, 0, 0);
+  {
+    ProgressMonitor monitor(0.1);  // at its goal, at rest: never blocked
+    for (int k = 0; k < 30; ++k) EXPECT_FALSE(monitor.Update(ee, ee, rest).blocked);
   }
-  // Step 0 has no previous reference but is 0 m off; steps 1–11: 11 steps
-  // (1.1 s > 1 s) of rest while it moves.
-  EXPECT_EQ(first_blocked, 11);
-  // The first motion ends it.
-  ControlCommand moving = rest;
-  moving.v[0] = 0.05;
-  EXPECT_FALSE(monitor.Update(ee + Eigen::Vector3d(0.2, 0, 0), ee, moving).blocked);
-  // A static reference the robot is 5 cm off, and a controller that
-  // proposes rest: blocked, and said so.
-  ControlCommand proposes_rest;
-  proposes_rest.v = Eigen::VectorXd::Zero(10);
-  Progress last;
-  for (int k = 0; k < 12; ++k) last = monitor.Update(ee + Eigen::Vector3d(0.05, 0, 0), ee, proposes_rest);
-  EXPECT_TRUE(last.blocked);
-  EXPECT_NE(last.why.find("proposes rest"), std::string::npos) << last.why;
+  {
+    // The reference moves 1 cm a step from step 0 on (the one before it
+    // given); the robot stays: 11 steps (1.1 s > 1 s) make it blocked.
+    ProgressMonitor monitor(0.1);
+    int first_blocked = -1;
+    for (int k = 0; k < 20; ++k) {
+      const Eigen::Vector3d before = ee + (k - 1.0) * dx;
+      const Progress& p = monitor.Update(ee + k * dx, ee, rest, 0.02, &before);
+      if (p.blocked && first_blocked < 0) {
+        first_blocked = k;
+        EXPECT_NE(p.why.find("shield refuses"), std::string::npos) << p.why;
+        EXPECT_NE(p.why.find("sphere 3"), std::string::npos) << p.why;
+        EXPECT_NE(p.why.find("nearest obstacle 0.02"), std::string::npos) << p.why;
+      }
+    }
+    EXPECT_EQ(first_blocked, 10);
+    // Progress (the end-effector catches up 10 cm) ends it.
+    ControlCommand moving = rest;
+    moving.v[0] = 0.5;
+    EXPECT_FALSE(monitor.Update(ee + 20 * dx, ee + 10 * dx, moving).blocked);
+  }
+  {
+    // A robot that creeps (every joint at 1.1e-3 rad/s, the end-effector
+    // 0.3 mm a step) behind a reference that moves 1 cm a step: 3 mm in the
+    // window is no progress.
+    ProgressMonitor monitor(0.1);
+    ControlCommand creep;
+    creep.v = Eigen::VectorXd::Constant(10, 1.1e-3);
+    bool blocked = false;
+    for (int k = 0; k < 15; ++k) blocked = monitor.Update(ee + k * dx, ee + 0.0003 * k * Eigen::Vector3d::UnitX(), creep).blocked;
+    EXPECT_TRUE(blocked);
+    EXPECT_NE(monitor.progress().why.find("proposes too little"), std::string::npos) << monitor.progress().why;
+  }
+  {
+    // No joint state for 1.1 s: blocked, and said so.
+    ProgressMonitor monitor(0.1);
+    const Eigen::Vector3d unknown = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    Progress last;
+    for (int k = 0; k < 11; ++k) last = monitor.Update(ee + 0.05 * Eigen::Vector3d::UnitX(), unknown, rest);
+    EXPECT_TRUE(last.blocked);
+    EXPECT_NE(last.why.find("no joint state"), std::string::npos) << last.why;
+  }
 }
 
 // A wall of cells across the base's path: the reference goes on through

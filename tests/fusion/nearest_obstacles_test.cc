@@ -127,7 +127,9 @@ TEST(NearestObstaclesTest, NearestToSegmentArrivedByMatchesBruteForce) {
       }
       const double got = nearest.NearestToSegmentArrivedBy(a, b, t_by, within);
       if (std::isinf(expected)) {
-        if (!std::isinf(got)) EXPECT_GT(got, within - 5e-5);  // within 0.05 mm of the edge
+        if (!std::isinf(got)) {
+          EXPECT_GT(got, within - 5e-5);  // within 0.05 mm of the edge
+        }
       } else {
         EXPECT_LE(got, expected + 1e-12);
         EXPECT_GE(got, expected - 5e-5);

@@ -34,38 +34,48 @@ fusion::NearestObstacles Spheres(const std::vector<Eigen::Vector3d>& centres, co
 // `dense` of a step, far finer than the shield's sub-steps), each sphere
 // against every obstacle that can be there by the end of the step
 // interval, brute force; steps at rest are not motion (the rule's
-// exception). Returns the smallest clearance, where a sphere that starts
-// inside the margin counts by how far it is above its own bound, shifted
-// to the margin (max(c0 − step, 0), c0 its start clearance to every
-// obstacle that can arrive during the motion; c0 when overlapping): below
-// `margin` means the rule is broken, as for the other spheres.
+// exception). Returns the smallest clearance less the bound of its
+// (sphere, obstacle) pair, plus the margin: below `margin` means the rule
+// is broken. The bound (safety/shield.h, rule (c)): d_s; for a sphere that
+// starts within d_s of an obstacle that can arrive during the motion, an
+// obstacle it overlaps at the start may not be entered deeper, and every
+// other one is held at max(c0 − step, min(c0, d_s/2)), c0 its start
+// clearance to the obstacles it does not overlap that can be there now.
 double DenseClearance(const robot::Model& model, const Eigen::VectorXd& q0, const VelocitySequence& velocities,
                       const std::vector<Eigen::Vector3d>& centres, const std::vector<float>& arrive, int dense = 60,
                       double margin = 0.05, double step = 0.01) {
   robot::Data data(model);
-  double worst = std::numeric_limits<double>::infinity();
-  Eigen::VectorXd q = q0;
-  std::vector<double> shift(model.num_spheres(), 0.0);
+  const int S = model.num_spheres();
   robot::ForwardKinematics(model, data, q0);
   robot::ComputeSphereCentres(model, data);
-  for (int s = 0; s < model.num_spheres(); ++s) {
+  const Eigen::Matrix3Xd p0 = data.p_WS;
+  const auto clearance0 = [&](int s, size_t o) {
+    return (p0.col(s) - centres[o]).norm() - model.spheres[s].radius - kRadiusO;
+  };
+  std::vector<double> bound(S, margin);
+  for (int s = 0; s < S; ++s) {
+    bool inside = false;
     double c0 = std::numeric_limits<double>::infinity();
     for (size_t o = 0; o < centres.size(); ++o) {
       if (arrive[o] > velocities.size() * kTs) continue;
-      c0 = std::min(c0, (data.p_WS.col(s) - centres[o]).norm() - model.spheres[s].radius - kRadiusO);
+      inside |= clearance0(s, o) < margin;
+      if (arrive[o] <= 0 && clearance0(s, o) >= 0) c0 = std::min(c0, clearance0(s, o));
     }
-    if (c0 < margin) shift[s] = margin - std::max(std::min(c0, 0.0), c0 - step);
+    if (inside && c0 < margin) bound[s] = std::max(c0 - step, std::min(c0, 0.5 * margin));
   }
+  double worst = std::numeric_limits<double>::infinity();
+  Eigen::VectorXd q = q0;
   for (size_t j = 0; j < velocities.size(); ++j) {
     const double t_by = (j + 1) * kTs;
     for (int l = 1; l <= dense && !velocities[j].isZero(0.0); ++l) {
       robot::ForwardKinematics(model, data, q + (kTs * l / dense) * velocities[j]);
       robot::ComputeSphereCentres(model, data);
-      for (int s = 0; s < model.num_spheres(); ++s) {
+      for (int s = 0; s < S; ++s) {
         for (size_t o = 0; o < centres.size(); ++o) {
           if (arrive[o] > t_by) continue;
-          worst = std::min(worst, (data.p_WS.col(s) - centres[o]).norm() - model.spheres[s].radius - kRadiusO +
-                                      shift[s]);
+          const double need = clearance0(s, o) < 0 ? clearance0(s, o) : bound[s];
+          worst = std::min(worst, (data.p_WS.col(s) - centres[o]).norm() - model.spheres[s].radius - kRadiusO -
+                                      need + margin);
         }
       }
     }
@@ -252,6 +262,70 @@ TEST(VerifyMotionTest, ASphereInsideTheMarginMovesButComesNoCloser) {
   const fusion::NearestObstacles outside = wall(0.06);
   EXPECT_FALSE(verify(0.0, 0.2, outside).ok);
   EXPECT_TRUE(verify(0.2, 0.0, outside).ok);
+}
+
+// The hostile review of the relaxed rule (c), as regressions. (1) A cell
+// that can arrive only late in the motion, sitting on a base sphere, made
+// the sphere's start clearance negative and so its bound: the shield then
+// accepted driving that sphere 3 cm (up to 38 cm) into a cell occupied
+// now. (2) "1 cm closer per motion" let a controller that always takes the
+// fastest motion that verifies reach contact in five steps and then creep
+// 9 µm a step deeper. Catches: the bound from cells that arrive later, a
+// bound per sphere applied to cells it overlaps, no floor at min(c0, d_s/2).
+TEST(VerifyMotionTest, TheRelaxedRuleNeitherLeaksNorRatchets) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  robot::Data data(model);
+  const int sphere = 2;  // base_link, +y side
+  const auto motion = [&](double vy) {
+    const Eigen::VectorXd v = BaseVelocity(model, 0.0, vy);
+    VelocitySequence m{v};
+    const VelocitySequence stop = StopAlongPath(model, v, kTs);
+    m.insert(m.end(), stop.begin(), stop.end());
+    return m;
+  };
+  const auto centre_after = [&](const Eigen::VectorXd& q) {
+    robot::ForwardKinematics(model, data, q);
+    robot::ComputeSphereCentres(model, data);
+    return Eigen::Vector3d(data.p_WS.col(sphere));
+  };
+  const double R = model.spheres[sphere].radius + kRadiusO;
+  {
+    const VelocitySequence m = motion(0.5);
+    Eigen::VectorXd q_end = model.home;
+    for (const Eigen::VectorXd& v : m) q_end += kTs * v;
+    const Eigen::Vector3d start = centre_after(model.home), end = centre_after(q_end);
+    const Eigen::Vector3d y_cell = end + Eigen::Vector3d(0, R - 0.03, 0);  // ends 3 cm into it
+    const float late = static_cast<float>(m.size() * kTs - 0.05);
+    const fusion::NearestObstacles now_only = Spheres({y_cell}, {0.0f});
+    const fusion::NearestObstacles with_late = Spheres({y_cell, start}, {0.0f, late});
+    const Eigen::VectorXd v0 = BaseVelocity(model, 0.0, 0.5);
+    EXPECT_FALSE(VerifyMotion(model, data, Options(), model.home, v0, m, &now_only).ok);
+    const Verification leak = VerifyMotion(model, data, Options(), model.home, v0, m, &with_late);
+    EXPECT_FALSE(leak.ok) << "a late cell on the sphere let it drive 3 cm into a cell occupied now";
+    EXPECT_LT(leak.clearance_m, Options().margin_m) << leak.why;  // reported where it broke, not +inf
+  }
+  {
+    // One static cell 4.9 cm beside the sphere; each step the fastest
+    // motion towards it (from rest, 5 mm/s steps) that verifies.
+    const Eigen::Vector3d cell = centre_after(model.home) + Eigen::Vector3d(0, R + 0.049, 0);
+    const fusion::NearestObstacles spheres = Spheres({cell}, {0.0f});
+    Eigen::VectorXd q = model.home;
+    double closest = std::numeric_limits<double>::infinity();
+    const Eigen::VectorXd rest = Eigen::VectorXd::Zero(model.num_dofs());
+    for (int step = 0; step < 40; ++step) {
+      double best = 0.0;
+      for (double vy = 0.1; vy > 0; vy -= 0.005) {
+        if (VerifyMotion(model, data, Options(), q, rest, motion(vy), &spheres).ok) {
+          best = vy;
+          break;
+        }
+      }
+      q += kTs * BaseVelocity(model, 0.0, best);
+      closest = std::min(closest, (centre_after(q) - cell).norm() - R);
+    }
+    std::printf("greedy approach from 4.9 cm: closest %.5f m\n", closest);
+    EXPECT_GE(closest, 0.025 - 1e-6);
+  }
 }
 
 // An obstacle sphere on the path that can arrive only after the robot has
