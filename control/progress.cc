@@ -46,7 +46,8 @@ const Progress& ProgressMonitor::Update(const Eigen::Vector3d& reference_p, cons
     if (s.ee.allFinite() && window_.front().ee.allFinite()) moved = std::max(moved, (s.ee - window_.front().ee).norm());
   }
   // Progress: the end-effector moved, or its error shrank.
-  blocked = blocked && moved < options_.still_m && !(window_.back().error < window_.front().error - options_.still_m);
+  const bool gained = std::isfinite(window_.front().error) && window_.back().error < window_.front().error - options_.still_m;
+  blocked = blocked && moved < options_.still_m && !gained;
   progress_.blocked = blocked;
   progress_.why.clear();
   if (blocked) {

@@ -216,20 +216,35 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
             return fail(why.str());
           };
           if (inside[s]) {
-            // Cell by cell, each against its own bound.
+            // Cell by cell, each against its own bound, on the chord (the
+            // checked positions are on it, exact): the curved path between
+            // them may dip below the bound by its deviation from the chord,
+            // but never into a cell it did not start in.
             double worst = std::numeric_limits<double>::infinity(), worst_need = 0.0;
+            bool touches = false;
             obstacles->ForEachArrivedNearSegment(
                 a, b, t_by, r_s + deviation + options.margin_m + 0.1, [&](const fusion::ObstacleSphere& o, double d) {
-                  const double clearance = d - r_s - deviation;
+                  const double chord = d - r_s;
                   const double start = (p_start.col(s) - o.p_W).norm() - r_s;
-                  const double need = start < 0 ? start - kInsideTolerance : bound[s];
-                  out.clearance_m = std::min(out.clearance_m, clearance);
-                  if (clearance - need < worst - worst_need) {
-                    worst = clearance;
+                  double need = start - kInsideTolerance;  // overlapped at the start: no deeper
+                  if (start >= 0) {
+                    // Its own bound (a cell that arrives later and is near
+                    // lowers only its own), never above the sphere's.
+                    const double own = start >= options.margin_m
+                                           ? options.margin_m
+                                           : std::max(start - options.inside_margin_step_m,
+                                                      std::min(start, 0.5 * options.margin_m));
+                    need = std::min(bound[s], own - kInsideTolerance);
+                    touches = touches || chord - deviation < 0;
+                  }
+                  out.clearance_m = std::min(out.clearance_m, chord - deviation);
+                  if (chord - need < worst - worst_need) {
+                    worst = chord;
                     worst_need = need;
                   }
                 });
             if (worst < worst_need) return refuse(worst, worst_need);
+            if (touches) return refuse(0.0, 0.0);
             continue;
           }
           const double need = options.margin_m;

@@ -22,13 +22,18 @@
 ///      the start may not be entered deeper; every other cell is held at
 ///      max(c0 − inside_margin_step_m, min(c0, d_s/2)), c0 its start
 ///      clearance to the cells it does not overlap that can be occupied
-///      now. So it never touches a cell it did not touch, and its clearance
-///      never falls below min(c0, d_s/2) however many steps it takes (a
-///      margin it already lacked held the robot still for ever; the step
-///      allows for the bumps of a wall of cell spheres along the path).
-///      Cells that can only arrive later never lower the bound. Only a
-///      robot that starts inside is relaxed: one outside still cannot
-///      drive into a corridor narrower than the robot plus 2·d_s.
+///      now (a cell that can only arrive later, and starts nearer, is held
+///      at the same of its own start clearance instead). These bounds hold
+///      at every checked position (on the chord of each sub-step, exact);
+///      between them the path may dip below them by its deviation from the
+///      chord, but never into a cell it did not start in. So it never
+///      touches a cell it did not touch, and its clearance never falls
+///      below min(c0, d_s/2) however many steps it takes, up to a rounding
+///      allowance of 10 nm a step (a margin it already lacked held the
+///      robot still for ever; the step allows for the bumps of a wall of
+///      cell spheres along the path). Relaxed is per sphere: a robot whose
+///      spheres are all outside d_s still cannot drive into a corridor
+///      narrower than the robot plus 2·d_s.
 /// A robot at rest moves into nothing: steps of zero velocity are not
 /// checked against obstacles (a person who walks into a robot at rest is
 /// outside what a controller can prevent).

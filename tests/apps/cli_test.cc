@@ -261,6 +261,26 @@ TEST_F(CliTest, PaperTablePrintsARowPerRun) {
 // report.html opens offline in Debian's headless Chromium: no console
 // errors, the page's script reports every plot and the 3D view drawn, and
 // a screenshot is not blank.
+// The adversarial set's person who stops in the path, the whole run: the
+// robot must stop short of them without touching (true geometry), its held
+// failsafe never touching either, and say it is blocked — every stuck step
+// reported. Catches: a robot that drives into a person standing in its
+// path, and one that stops without saying so (the landed pipeline had no
+// blocked report: unreported_stuck_steps would equal stuck_steps).
+TEST_F(CliTest, SimAPersonWhoStopsInThePathBlocksTheRobotAndIsSaid) {
+  const std::filesystem::path out = dir_.path() / "stops";
+  const Output output =
+      Run(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/adversarial_stops_in_path.yaml --out " + out.string());
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(testing::ReadFile(out / "summary.json"));
+  EXPECT_EQ(j["collisions"], 0);
+  EXPECT_EQ(j["failsafe_true_collisions"], 0);
+  EXPECT_GT(j["min_true_distance_m"].get<double>(), 0.0);
+  EXPECT_GT(j["stuck_steps"].get<int>(), 0);  // the person does block it
+  EXPECT_GT(j["blocked_steps"].get<int>(), 0);
+  EXPECT_EQ(j["unreported_stuck_steps"], 0);
+}
+
 TEST_F(CliTest, SimReportDrawsInHeadlessChromium) {
   if (std::system("command -v chromium >/dev/null 2>&1") != 0) {
     GTEST_SKIP() << "chromium is not installed (scripts/install-deps installs it)";

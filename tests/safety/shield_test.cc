@@ -37,10 +37,13 @@ fusion::NearestObstacles Spheres(const std::vector<Eigen::Vector3d>& centres, co
 // exception). Returns the smallest clearance less the bound of its
 // (sphere, obstacle) pair, plus the margin: below `margin` means the rule
 // is broken. The bound (safety/shield.h, rule (c)): d_s; for a sphere that
-// starts within d_s of an obstacle that can arrive during the motion, an
-// obstacle it overlaps at the start may not be entered deeper, and every
-// other one is held at max(c0 − step, min(c0, d_s/2)), c0 its start
-// clearance to the obstacles it does not overlap that can be there now.
+// starts within d_s of an obstacle that can arrive during the motion
+// ("inside"), at the end of every step an obstacle it overlaps at the start
+// may not be entered deeper and every other one is held at
+// min(bound_s, own), bound_s = max(c0 − step, min(c0, d_s/2)) with c0 its
+// start clearance to the obstacles it does not overlap that can be there
+// now, own the same of that obstacle's own start clearance (d_s from d_s
+// on); between step ends it may not touch one it did not start in.
 double DenseClearance(const robot::Model& model, const Eigen::VectorXd& q0, const VelocitySequence& velocities,
                       const std::vector<Eigen::Vector3d>& centres, const std::vector<float>& arrive, int dense = 60,
                       double margin = 0.05, double step = 0.01) {
@@ -53,15 +56,16 @@ double DenseClearance(const robot::Model& model, const Eigen::VectorXd& q0, cons
     return (p0.col(s) - centres[o]).norm() - model.spheres[s].radius - kRadiusO;
   };
   std::vector<double> bound(S, margin);
+  std::vector<char> inside(S, 0);
+  const auto relaxed = [&](double c) { return c >= margin ? margin : std::max(c - step, std::min(c, 0.5 * margin)); };
   for (int s = 0; s < S; ++s) {
-    bool inside = false;
     double c0 = std::numeric_limits<double>::infinity();
     for (size_t o = 0; o < centres.size(); ++o) {
       if (arrive[o] > velocities.size() * kTs) continue;
-      inside |= clearance0(s, o) < margin;
+      inside[s] |= clearance0(s, o) < margin;
       if (arrive[o] <= 0 && clearance0(s, o) >= 0) c0 = std::min(c0, clearance0(s, o));
     }
-    if (inside && c0 < margin) bound[s] = std::max(c0 - step, std::min(c0, 0.5 * margin));
+    if (inside[s]) bound[s] = relaxed(c0);
   }
   double worst = std::numeric_limits<double>::infinity();
   Eigen::VectorXd q = q0;
@@ -73,9 +77,17 @@ double DenseClearance(const robot::Model& model, const Eigen::VectorXd& q0, cons
       for (int s = 0; s < S; ++s) {
         for (size_t o = 0; o < centres.size(); ++o) {
           if (arrive[o] > t_by) continue;
-          const double need = clearance0(s, o) < 0 ? clearance0(s, o) : bound[s];
-          worst = std::min(worst, (data.p_WS.col(s) - centres[o]).norm() - model.spheres[s].radius - kRadiusO -
-                                      need + margin);
+          const double clearance = (data.p_WS.col(s) - centres[o]).norm() - model.spheres[s].radius - kRadiusO;
+          if (!inside[s]) {
+            worst = std::min(worst, clearance);
+            continue;
+          }
+          const double c = clearance0(s, o);
+          if (c >= 0) worst = std::min(worst, clearance + margin);  // never touches
+          if (l == dense) {  // a step's end
+            const double need = c < 0 ? c : std::min(bound[s], relaxed(c));
+            worst = std::min(worst, clearance - need + margin);
+          }
         }
       }
     }
@@ -325,6 +337,52 @@ TEST(VerifyMotionTest, TheRelaxedRuleNeitherLeaksNorRatchets) {
     }
     std::printf("greedy approach from 4.9 cm: closest %.5f m\n", closest);
     EXPECT_GE(closest, 0.025 - 1e-6);
+  }
+}
+
+// The second hostile review's locks, as regressions: a sphere 1 cm from a
+// cell (inside d_s/2) turning straight away on an arm joint was refused
+// (the capsule's growth for a curved path, millimetres, against a bound of
+// its start clearance), and a sphere within d_s only of a cell that can
+// arrive in 50 ms could not back away (held at d_s). Catches: the relaxed
+// bound checked on the grown capsule instead of the chord, late cells held
+// at the sphere's bound alone.
+TEST(VerifyMotionTest, ASphereInsideTheMarginCanTurnOrBackAway) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  robot::Data data(model);
+  const Eigen::VectorXd rest = Eigen::VectorXd::Zero(model.num_dofs());
+  const auto stop_after = [&](const Eigen::VectorXd& v) {
+    VelocitySequence m{v};
+    const VelocitySequence stop = StopAlongPath(model, v, kTs);
+    m.insert(m.end(), stop.begin(), stop.end());
+    return m;
+  };
+  {
+    const int tip = model.num_spheres() - 1, joint = 6;  // iiwa_joint_4
+    Eigen::VectorXd v = rest;
+    v[joint] = 0.9 * model.dofs[joint].a_max * kTs;
+    robot::ForwardKinematics(model, data, model.home);
+    robot::ComputeSphereCentres(model, data);
+    const Eigen::Vector3d p0 = data.p_WS.col(tip);
+    robot::ForwardKinematics(model, data, model.home + 1e-4 * v);
+    robot::ComputeSphereCentres(model, data);
+    const Eigen::Vector3d ahead = (data.p_WS.col(tip) - p0).normalized();
+    const double R = model.spheres[tip].radius + kRadiusO;
+    const fusion::NearestObstacles behind = Spheres({p0 - (R + 0.01) * ahead}, {0.0f});
+    const Verification turn = VerifyMotion(model, data, Options(), model.home, rest, stop_after(v), &behind);
+    EXPECT_TRUE(turn.ok) << turn.why;
+    const fusion::NearestObstacles in_front = Spheres({p0 + (R + 0.01) * ahead}, {0.0f});
+    EXPECT_FALSE(VerifyMotion(model, data, Options(), model.home, rest, stop_after(v), &in_front).ok);
+  }
+  {
+    const int sphere = 2;  // base_link, +y side
+    robot::ForwardKinematics(model, data, model.home);
+    robot::ComputeSphereCentres(model, data);
+    const double R = model.spheres[sphere].radius + kRadiusO;
+    const fusion::NearestObstacles late = Spheres({data.p_WS.col(sphere) + Eigen::Vector3d(0, R + 0.03, 0)}, {0.05f});
+    const Verification away =
+        VerifyMotion(model, data, Options(), model.home, rest, stop_after(BaseVelocity(model, 0.0, -0.05)), &late);
+    EXPECT_TRUE(away.ok) << away.why;
   }
 }
 
