@@ -173,23 +173,31 @@ void RegisterPaperCommand(CLI::App& app) {
         {"paper_human", "potential_field", "–"},
         {"paper_human", "separation_monitoring", "–"},
     };
+    std::vector<Row> selected;
+    for (const Row& row : rows) {
+      if (args->only.empty() || row.scenario == args->only) selected.push_back(row);
+    }
+    // A row's run: its folder, its controller, the step cap.
+    const auto row_options = [&args](const Row& row) {
+      pipeline::SimOptions options;
+      options.out = std::filesystem::path(args->out) / (row.scenario + "_" + row.controller);
+      if (row.controller != "nmpc") options.controller_override = DataPath("controllers/" + row.controller + ".yaml");
+      options.max_steps = args->steps;
+      return options;
+    };
     if (args->seeds > 1) {
       std::cout << "| scenario | controller | max position error: median (best … worst) | min distance: median "
                    "(worst … best) | colliding steps | failsafe steps | stuck steps |\n"
                 << "|---|---|---|---|---|---|---|\n";
-      for (const Row& row : rows) {
-        if (!args->only.empty() && row.scenario != args->only) continue;
+      for (const Row& row : selected) {
         pipeline::Scenario scenario = pipeline::LoadScenario(DataPath("scenarios/" + row.scenario + ".yaml"));
         const std::uint64_t seed = scenario.seed;
         std::vector<double> error, distance;
         int collisions = 0, failsafe = 0, stuck = 0;
         for (int k = 0; k < args->seeds; ++k) {
           scenario.seed = seed + static_cast<std::uint64_t>(k);
-          pipeline::SimOptions options;
-          options.out = std::filesystem::path(args->out) / (row.scenario + "_" + row.controller) /
-                        ("seed_" + std::to_string(k));
-          if (row.controller != "nmpc") options.controller_override = DataPath("controllers/" + row.controller + ".yaml");
-          options.max_steps = args->steps;
+          pipeline::SimOptions options = row_options(row);
+          options.out /= "seed_" + std::to_string(k);
           options.report = false;
           options.compare_without_people = false;
           options.world_time_offset_s = WorldOffset(k);
@@ -214,14 +222,9 @@ void RegisterPaperCommand(CLI::App& app) {
     std::cout << "| scenario | controller | max position error | max orientation error | min distance | "
                  "collisions | fallbacks | step median / p99 / max | paper (Section V) |\n"
               << "|---|---|---|---|---|---|---|---|---|\n";
-    for (const Row& row : rows) {
-      if (!args->only.empty() && row.scenario != args->only) continue;
+    for (const Row& row : selected) {
       const pipeline::Scenario scenario = pipeline::LoadScenario(DataPath("scenarios/" + row.scenario + ".yaml"));
-      pipeline::SimOptions options;
-      options.out = std::filesystem::path(args->out) / (row.scenario + "_" + row.controller);
-      if (row.controller != "nmpc") options.controller_override = DataPath("controllers/" + row.controller + ".yaml");
-      options.max_steps = args->steps;
-      const pipeline::SimSummary s = pipeline::RunSimulation(scenario, options).front();
+      const pipeline::SimSummary s = pipeline::RunSimulation(scenario, row_options(row)).front();
       std::array<double, 3> total{0, 0, 0};
       for (const auto& [name, st] : s.stages) {
         if (name == "total") total = st;

@@ -103,6 +103,13 @@ Eigen::VectorXd BaseVelocity(const robot::Model& model, double vx, double vy) {
   return v;
 }
 
+// The given steps, then the stop along the path from the last of them.
+VelocitySequence ThenStop(const robot::Model& model, VelocitySequence steps) {
+  const VelocitySequence stop = StopAlongPath(model, steps.back(), kTs);
+  steps.insert(steps.end(), stop.begin(), stop.end());
+  return steps;
+}
+
 // The stop scales every joint by one factor: the base stops on its line.
 // Catches: braking each joint at its own a_max (the landed fallback, which
 // bent the base's path by 6 cm here), a stop one step shorter than the
@@ -160,9 +167,7 @@ TEST(VerifyMotionTest, AgreesWithDenseBruteForce) {
     // A command within every limit from rest-or-moving, and its stop.
     Eigen::VectorXd v(model.num_dofs());
     for (int i = 0; i < model.num_dofs(); ++i) v[i] = 0.9 * u(rng) * std::min(model.dofs[i].v_max, 1.0);
-    VelocitySequence motion{v};
-    const VelocitySequence stop = StopAlongPath(model, v, kTs);
-    motion.insert(motion.end(), stop.begin(), stop.end());
+    const VelocitySequence motion = ThenStop(model, {v});
     // Obstacles around where the end-effector goes.
     robot::ForwardKinematics(model, data, model.home + 0.5 * kTs * motion.size() * v);
     robot::ComputeSphereCentres(model, data);
@@ -200,9 +205,7 @@ TEST(VerifyMotionTest, ObstaclesBetweenStepPositionsAreSeen) {
   robot::Data data(model);
   // Backwards: every other sphere is behind the tip and moves away from it.
   const Eigen::VectorXd v = BaseVelocity(model, -1.0, 0.0);
-  VelocitySequence motion{v};
-  const VelocitySequence stop = StopAlongPath(model, v, kTs);
-  motion.insert(motion.end(), stop.begin(), stop.end());
+  const VelocitySequence motion = ThenStop(model, {v});
   // The end-effector sphere's position halfway through step 0; an obstacle
   // below it that overlaps it there by 5 mm, while at both step ends
   // (5 cm along x) the spheres are 2 mm apart. Margin 0: contact alone.
@@ -245,13 +248,7 @@ TEST(VerifyMotionTest, ASphereInsideTheMarginMovesButComesNoCloser) {
     for (double x = -1.5; x <= 2.5; x += kCell) cells.emplace_back(x, y_edge + kRadiusO + gap, z);
     return Spheres(cells);
   };
-  const auto motion = [&](double vx, double vy) {
-    const Eigen::VectorXd v = BaseVelocity(model, vx, vy);
-    VelocitySequence m{v};
-    const VelocitySequence stop = StopAlongPath(model, v, kTs);
-    m.insert(m.end(), stop.begin(), stop.end());
-    return m;
-  };
+  const auto motion = [&](double vx, double vy) { return ThenStop(model, {BaseVelocity(model, vx, vy)}); };
   // Each motion is already under way (v_prev = its first step).
   const auto verify = [&](double vx, double vy, const fusion::NearestObstacles& cells) {
     return VerifyMotion(model, data, Options(), model.home, BaseVelocity(model, vx, vy), motion(vx, vy), &cells);
@@ -288,13 +285,7 @@ TEST(VerifyMotionTest, TheRelaxedRuleNeitherLeaksNorRatchets) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   robot::Data data(model);
   const int sphere = 2;  // base_link, +y side
-  const auto motion = [&](double vy) {
-    const Eigen::VectorXd v = BaseVelocity(model, 0.0, vy);
-    VelocitySequence m{v};
-    const VelocitySequence stop = StopAlongPath(model, v, kTs);
-    m.insert(m.end(), stop.begin(), stop.end());
-    return m;
-  };
+  const auto motion = [&](double vy) { return ThenStop(model, {BaseVelocity(model, 0.0, vy)}); };
   const auto centre_after = [&](const Eigen::VectorXd& q) {
     robot::ForwardKinematics(model, data, q);
     robot::ComputeSphereCentres(model, data);
@@ -351,12 +342,7 @@ TEST(VerifyMotionTest, ASphereInsideTheMarginCanTurnOrBackAway) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   robot::Data data(model);
   const Eigen::VectorXd rest = Eigen::VectorXd::Zero(model.num_dofs());
-  const auto stop_after = [&](const Eigen::VectorXd& v) {
-    VelocitySequence m{v};
-    const VelocitySequence stop = StopAlongPath(model, v, kTs);
-    m.insert(m.end(), stop.begin(), stop.end());
-    return m;
-  };
+  const auto stop_after = [&](const Eigen::VectorXd& v) { return ThenStop(model, {v}); };
   {
     const int tip = model.num_spheres() - 1, joint = 6;  // iiwa_joint_4
     Eigen::VectorXd v = rest;
@@ -394,9 +380,7 @@ TEST(VerifyMotionTest, TimeIndexedArrival) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   robot::Data data(model);
   const Eigen::VectorXd v = BaseVelocity(model, 0.0, 1.0);  // sideways: spheres do not trail each other
-  VelocitySequence motion{v, v, v};
-  const VelocitySequence stop = StopAlongPath(model, v, kTs);
-  motion.insert(motion.end(), stop.begin(), stop.end());
+  const VelocitySequence motion = ThenStop(model, {v, v, v});
   // The obstacle sits on the path of the robot's widest sphere on +y, where
   // that sphere is at the end of step 1 (t = 0.2 s).
   Eigen::VectorXd q = model.home + 2 * kTs * v;
@@ -547,9 +531,7 @@ TEST(ShieldTest, TheCheckedMotionIsTheGuardsOutput) {
   EXPECT_TRUE(report.guard.clamped);
   EXPECT_NEAR(command[0], 0.1, 1e-12);
   // The raw request and its stop would not verify.
-  VelocitySequence raw{request};
-  const VelocitySequence stop = StopAlongPath(model, request, kTs);
-  raw.insert(raw.end(), stop.begin(), stop.end());
+  const VelocitySequence raw = ThenStop(model, {request});
   robot::Data scratch(model);
   EXPECT_FALSE(VerifyMotion(model, scratch, options, model.home, request, raw, &spheres).ok);
 }
@@ -712,9 +694,7 @@ TEST(ShieldTest, UnknownVelocityAndShortFields) {
   robot::Data data(model);
   const fusion::NearestObstacles empty = Spheres({}, {}, 0.3);
   const Eigen::VectorXd v = BaseVelocity(model, 1.0, 0.0);
-  VelocitySequence motion{v};
-  const VelocitySequence stop = StopAlongPath(model, v, kTs);
-  motion.insert(motion.end(), stop.begin(), stop.end());
+  const VelocitySequence motion = ThenStop(model, {v});
   const Verification check = VerifyMotion(model, data, Options(), model.home, v, motion, &empty);
   EXPECT_FALSE(check.ok);
 }
