@@ -47,7 +47,7 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
   if (const YAML::Node n = root["nmpc"]) {
     yaml.CheckKeys(n, "nmpc",
                    {"Np", "Qv", "Qq", "Qq_base", "Qe_position", "Qe_orientation", "Re_factor", "Rq",
-                    "c_obstacle", "f_obstacle", "d_safety", "slack_l1", "slack_l2", "T_safety", "barrier_s_min",
+                    "c_obstacle", "f_obstacle", "d_safety", "slack_l1", "slack_l2", "T_safety", "barrier_delta_m",
                     "obstacle_cost_range_m",
                     "row_activation_m", "obstacle_selection", "budget_fraction", "max_solves"});
     NmpcSettings& s = config.nmpc.nmpc;
@@ -75,7 +75,7 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     non_negative("slack_l1", s.slack_l1);
     non_negative("slack_l2", s.slack_l2);
     non_negative("T_safety", s.T_safety);
-    if (n["barrier_s_min"]) s.barrier_s_min = yaml.Positive(n["barrier_s_min"], "barrier_s_min");
+    if (n["barrier_delta_m"]) s.barrier_delta_m = yaml.Positive(n["barrier_delta_m"], "barrier_delta_m");
     if (n["obstacle_cost_range_m"]) {
       s.obstacle_cost_range_m = yaml.Number(n["obstacle_cost_range_m"], "obstacle_cost_range_m");
     }

@@ -243,7 +243,8 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
       continue;
     }
     failure = "solution violates " + std::to_string(check.violated - check.acceleration_violated) +
-              " distance rows and " + std::to_string(check.acceleration_violated) + " acceleration rows (by up to " +
+              " distance rows (by up to " + std::to_string(check.worst_m) + " m) and " +
+              std::to_string(check.acceleration_violated) + " acceleration rows (by up to " +
               std::to_string(check.worst_acceleration) + ")";
     if (check.added == 0) break;  // an active row itself is violated: no re-solve helps
   }

@@ -15,12 +15,14 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // [m/s or rad/s]: the command guard clamps anything over 1e-9, and 1e-6
 // of velocity is 1e-7 m of drift per step.
 constexpr double kAccelerationTolerance = 1e-6;
+// The least centre distance the obstacle cost divides by [m].
+constexpr double kMinCentreDistance = 1e-9;
 }  // namespace
 
 Barrier ObstacleBarrier(double s, double c, double s_min, double s_range) {
-  // φ(s) = c/s − c/s_r + c(s − s_r)/s_r² below s_r, 0 beyond: eq. (21) less
+  // φ(s) = c/s − c/s_r + c(s − s_r)/s_r² below s_r, 0 beyond: c/s less
   // its first-order Taylor expansion at s_r, so it and its slope vanish
-  // there (s_r = ∞ is the literal c/s).
+  // there (s_r = ∞ is the plain c/s).
   const bool ranged = std::isfinite(s_range);
   if (ranged && s >= s_range) return {0.0, 0.0, 0.0};
   const auto phi = [&](double x) -> Barrier {
@@ -42,14 +44,13 @@ Barrier ObstacleBarrier(double s, double c, double s_min, double s_range) {
 NmpcProblem::PairCost NmpcProblem::PairBarrier(const robot::Data& d, const ObstaclePair& pair) const {
   const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;  // (18)
   const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
-  return {delta, ObstacleBarrier(delta.squaredNorm() - d_min * d_min, settings_.c_obstacle, settings_.barrier_s_min,
-                                 BarrierRange(d_min))};  // (21)
-}
-
-double NmpcProblem::BarrierRange(double d_min) const {
-  if (settings_.obstacle_cost_range_m < 0) return std::numeric_limits<double>::infinity();
-  const double d = d_min + settings_.obstacle_cost_range_m;
-  return d * d - d_min * d_min;
+  // The centres coincide only deep inside a collision the hard rows forbid;
+  // the floor keeps the normal finite there.
+  const double distance = std::max(delta.norm(), kMinCentreDistance);
+  return {delta / distance, distance,
+          ObstacleBarrier(distance - d_min, settings_.c_obstacle, settings_.barrier_delta_m,
+                          settings_.obstacle_cost_range_m < 0 ? std::numeric_limits<double>::infinity()
+                                                              : settings_.obstacle_cost_range_m)};  // (21)
 }
 
 NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings)
@@ -158,6 +159,7 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
     const double hard = row.b >= 0 ? d_bound : row.hard_m;
     const double binding = row.active ? hard : d_bound;
     if (d < binding - tolerance_m) {
+
       ++check.violated;
       check.worst_m = std::max(check.worst_m, binding - d);
     }
@@ -358,10 +360,11 @@ void NmpcProblem::Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
     for (int r = 0; r < 7; ++r) we[r] *= 2 * PoseWeight(r, k);
     g += d.J_ee.transpose() * we;
     for (const ObstaclePair& pair : input_.obstacles) {
-      const auto [delta, b] = PairBarrier(d, pair);
+      const auto [normal, distance, b] = PairBarrier(d, pair);
       if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
-      g += ObstacleCostWeight(k, settings_) * b.d1 * 2 *
-           (robot::SphereJacobian(model_, d, pair.robot_sphere).transpose() * delta);
+      // ∇h = Jᵀ n: h = |p_i − p_O| − d_min.
+      g += ObstacleCostWeight(k, settings_) * b.d1 *
+           (robot::SphereJacobian(model_, d, pair.robot_sphere).transpose() * normal);
     }
   }
 }
@@ -537,15 +540,18 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     for (int r = 0; r < 7; ++r) w[r] = PoseWeight(r, k);
     h += sigma * 2 * d.J_ee.transpose() * w.asDiagonal() * d.J_ee;
     robot::AddEndEffectorHessian(model_, d, sigma * 2 * w.cwiseProduct(PoseError(k)), h);
-    // Obstacle cost: φ''∇s∇sᵀ + φ'∇²s.
+    // Obstacle cost: φ''∇h∇hᵀ + φ'∇²h, with ∇h = Jᵀn and
+    // ∇²h = Jᵀ(I − nnᵀ)J/|Δ| + Σ_c n_c ∇²p_c (h = |Δ| − d_min).
     for (const ObstaclePair& pair : input_.obstacles) {
-      const auto [delta, b] = PairBarrier(d, pair);
+      const auto [normal, distance, b] = PairBarrier(d, pair);
       if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
       const double weight = sigma * ObstacleCostWeight(k, settings_);
-      const Eigen::VectorXd grad_s =
-          2 * robot::SphereJacobian(model_, d, pair.robot_sphere).transpose() * delta;
-      h += weight * b.d2 * grad_s * grad_s.transpose();
-      add_distance_hessian(h, d, pair.robot_sphere, -1, pair.p_O, weight * b.d1);
+      const Eigen::Matrix3Xd J = robot::SphereJacobian(model_, d, pair.robot_sphere);
+      const Eigen::VectorXd grad_h = J.transpose() * normal;
+      const Eigen::Matrix3d tangent = (Eigen::Matrix3d::Identity() - normal * normal.transpose()) / distance;
+      h += weight * b.d2 * grad_h * grad_h.transpose() + weight * b.d1 * J.transpose() * tangent * J;
+      robot::AddPointHessian(model_, d, model_.spheres[pair.robot_sphere].link, d.p_WS.col(pair.robot_sphere),
+                             weight * b.d1 * normal, h);
     }
   }
   int row = settings_.Np * n_;

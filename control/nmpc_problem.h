@@ -54,10 +54,15 @@
 ///  - The reference quaternion of every step is flipped to the hemisphere of
 ///    the current end-effector quaternion when the input is set: q and −q
 ///    are the same orientation, but (13) is not sign-invariant.
-///  - The barrier c/s of eq. (21), s = d² − d_min², is singular at s = 0
-///    and has the wrong sign beyond it; below s_min it continues as its
-///    second-order Taylor expansion at s_min, so the cost stays finite,
-///    smooth and growing into violation.
+///  - The barrier of eq. (21) is stated in distance units: c/h with
+///    h = |p_i − p_O| − d_min [m], not c/s with s = d² − d_min² [m²] (whose
+///    steepness depends on d_min: a base sphere and a finger sphere at the
+///    same clearance were pushed unequally). c/h is singular at h = 0 and
+///    has the wrong sign beyond it; below δ = barrier_delta_m (1 cm) it
+///    continues as its second-order Taylor expansion at δ, a quadratic, so
+///    the cost stays finite, smooth and growing into violation: the relaxed
+///    barrier of OCS2's RelaxedBarrierPenalty, applied to c/h instead of
+///    −μ·ln h.
 ///  - Summed over every pair at every distance, eq. (20) pulls the robot
 ///    off its task while obstacles are still far: 58 spheres × 10 steps of
 ///    c/s (the terminal one ×21) outweigh a centimetre of pose error, and
@@ -65,17 +70,16 @@
 ///    away (measured: `vigil bench control`, variant obstacle_cost_literal).
 ///    The cost ends at obstacle_cost_range_m beyond d_min instead, with
 ///    its value and slope going to zero there (ObstacleBarrier).
-///  - c_i is 0.003, not the paper's 0.1, and the cost reaches 0.4 m beyond
-///    d_min: a weak push with a long reach. Where the end-effector need not
-///    move, the push moves the platform and the arm's posture away (which
-///    costs only velocity), while it pulls the end-effector off its pose in
-///    proportion to c_i. `paper_human` (`vigil sim`, minimum true distance,
+///  - c_i is 0.003 m (c/h, in distance units), not the paper's 0.1 (of
+///    c/s), and the cost reaches 0.4 m beyond d_min: a weak push with a
+///    long reach. Where the end-effector need not move, the push moves the
+///    platform and the arm's posture away (which costs only velocity),
+///    while it pulls the end-effector off its pose in proportion to c_i.
+///    `paper_human` (`vigil paper-table`, one seed, minimum true distance,
 ///    largest position error): c_i 0.1 ended at 0.1 m: 0.382 m, 0.36 cm;
-///    0.01 at 0.5 m: 0.420 m, 3.96 cm; 0.003 at 0.4 m: 0.388 m, 0.67 cm,
-///    the one setting of the sweep (`vigil paper-table`) that is closer
-///    than the potential field's 0.70 cm at its 0.387 m. `vigil bench
-///    control` static case 4: 2.6 → 0.2 cm largest error at 0.107 → 0.109 m
-///    clearance.
+///    0.01 at 0.5 m: 0.393 m, 1.09 cm; 0.02 at 0.4 m: 0.400 m, 2.18 cm;
+///    0.003 at 0.4 m: 0.384 m, 0.36 cm, as close as the potential field's
+///    0.49 cm at its 0.384 m.
 ///  - A self-collision row already violated at q0 would make the NLP
 ///    infeasible; its bound becomes the distance at q0. Obstacle rows have
 ///    their slack instead (above).
@@ -102,7 +106,7 @@ struct NmpcSettings {
   double Qe_orientation = 150.0;
   double Re_factor = 100.0;  ///< R_e = Re_factor · Q_e.
   double Rq = 0.0;
-  double c_obstacle = 0.003;  ///< c_i of eq. (21) (the paper: 0.1; file comment).
+  double c_obstacle = 0.006;  ///< c_i of eq. (21) [m] (the paper: 0.1, of c/s; file comment).
   double f_obstacle = 20.0;  ///< f_O of eq. (22).
   double d_safety = 0.05;    ///< d_s of eq. (18) [m]: a soft margin (file comment).
   /// The soft margin's penalty on its slack σ ≥ 0 [m]: slack_l1·σ +
@@ -111,7 +115,9 @@ struct NmpcSettings {
   double slack_l1 = 1e3;
   double slack_l2 = 1e4;
   double T_safety = 0.2;     ///< T_safety of eq. (23) [s].
-  double barrier_s_min = 1e-3;  ///< Where the barrier turns into its Taylor expansion [m²].
+  /// δ: below this clearance beyond d_min the barrier continues as its
+  /// second-order Taylor expansion, a quadratic (the relaxed barrier) [m].
+  double barrier_delta_m = 0.01;
   /// The obstacle cost acts on pairs closer than this beyond their d_min
   /// [m]; negative: every pair at any distance, the literal eq. (20).
   double obstacle_cost_range_m = 0.4;
@@ -151,7 +157,8 @@ struct NmpcInput {
 
 /// The barrier of eq. (21) for one pair, φ(s) = c/s, ended at s_range (its
 /// value and slope reach zero there) and continued below s_min by its
-/// Taylor expansion; value and first two derivatives.
+/// second-order Taylor expansion; value and first two derivatives. The
+/// problem calls it in distance units: s = h = |p_i − p_O| − d_min [m].
 struct Barrier {
   double value, d1, d2;
 };
@@ -252,10 +259,10 @@ class NmpcProblem {
     double hard_m = 0.0;
   };
   Eigen::Vector3d RowDelta(const Row& row) const;  // p_a − p_b at data_[k − 1]
-  double BarrierRange(double d_min) const;         // s_range of a pair
   struct PairCost {
-    Eigen::Vector3d delta;  // p_i − p_O
-    Barrier barrier;        // φ(s) and its derivatives in s
+    Eigen::Vector3d normal;  // (p_i − p_O)/|p_i − p_O|
+    double distance;         // |p_i − p_O| [m]
+    Barrier barrier;         // φ(h) and its derivatives in h = distance − d_min
   };
   PairCost PairBarrier(const robot::Data& d, const ObstaclePair& pair) const;
   void RebuildActiveRows();
@@ -280,7 +287,7 @@ class NmpcProblem {
   std::vector<robot::Data> data_;  // per step k = 1 … Np
 };
 
-/// s_range: where the cost ends (+inf: the literal c/s, eq. 21).
+/// s_range: where the cost ends (+inf: the plain c/s).
 Barrier ObstacleBarrier(double s, double c, double s_min,
                         double s_range = std::numeric_limits<double>::infinity());
 

@@ -11,13 +11,13 @@ nmpc:
   Qe_orientation: 150.0
   Re_factor: 100.0
   Rq: 0.0
-  c_obstacle: 0.003
+  c_obstacle: 0.006
   f_obstacle: 20.0
   d_safety: 0.05
   slack_l1: 1000.0
   slack_l2: 10000.0
   T_safety: 0.2
-  barrier_s_min: 0.001
+  barrier_delta_m: 0.01
   obstacle_cost_range_m: 0.4
   row_activation_m: 0.02
   obstacle_selection: case4

@@ -245,7 +245,7 @@ TEST_F(CliTest, PaperTablePrintsARowPerRun) {
   EXPECT_TRUE(std::filesystem::exists(dir_.path() / "paper" / "paper_human_nmpc" / "summary.json"));
   // The clearance trade-off: both shipped settings are among the swept
   // ones, and every potential-field row gets a verdict.
-  for (const char* row : {"| nmpc | c_obstacle 0.003, range 0.4 m (shipped) |",
+  for (const char* row : {"| nmpc | c_obstacle 0.006, range 0.4 m (shipped) |",
                           "| potential_field | eta 0.01, rho0 0.4 m (shipped) |"}) {
     EXPECT_NE(output.out.find(row), std::string::npos) << row << "\n" << output.out;
   }

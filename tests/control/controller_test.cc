@@ -88,6 +88,38 @@ class ClosedLoop {
   Eigen::VectorXd q_, v_;
 };
 
+// The platform's footprint at `data`: its front edge x, its half width
+// |y| and its spheres' height z [m].
+struct BaseExtent {
+  double x_edge = -1e9, y_edge = 0.0, z = 0.0;
+};
+BaseExtent BaseExtentOf(const robot::Model& model, const robot::Data& data) {
+  BaseExtent e;
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    if (model.links[model.spheres[s].link].name != "base_link") continue;
+    e.x_edge = std::max(e.x_edge, data.p_WS(0, s) + model.spheres[s].radius);
+    e.y_edge = std::max(e.y_edge, std::abs(data.p_WS(1, s)) + model.spheres[s].radius);
+    e.z = data.p_WS(2, s);
+  }
+  return e;
+}
+
+// The largest |v(k) − v(k−1)| / (a_max·Ts) of the controller's plan;
+// fails the test where one exceeds 1.
+double PlanAccelerationRatio(const robot::Model& model, const NmpcController& controller, int step) {
+  const Eigen::VectorXd& plan = controller.plan();
+  double worst = 0.0;
+  for (int k = 1; k < controller.horizon(); ++k) {
+    for (int i = 0; i < model.num_dofs(); ++i) {
+      const double dv = plan[controller.problem().v_index(k) + i] - plan[controller.problem().v_index(k - 1) + i];
+      const double ratio = std::abs(dv) / (model.dofs[i].a_max * controller.Ts());
+      worst = std::max(worst, ratio);
+      EXPECT_LE(ratio, 1.0 + 1e-5) << "step " << step << " k " << k << " " << model.dofs[i].name;
+    }
+  }
+  return worst;
+}
+
 NmpcControllerOptions TestOptions() {
   NmpcControllerOptions options;
   options.budget_fraction = 0;  // tests measure no time
@@ -147,14 +179,16 @@ TEST(NmpcControllerTest, StaticObstacleIsAvoidedWithEveryConstraintMet) {
   ClosedLoop loop(model, controller);
   const Pose7 start = loop.Pose();
   Pose7 target = start;
-  target.head<3>() += Eigen::Vector3d(0.0, 0.3, 0.0);
+  target.head<3>() += Eigen::Vector3d(0.0, 0.48, 0.0);
   robot::ComputeSphereCentres(model, loop.data());
-  // A 2×2 block of cells 15 cm above the middle of the straight path.
+  // A column of two cells across the middle of the straight path, level
+  // with the hand.
   std::vector<Eigen::Vector3d> centres;
-  for (double dy : {-0.05, 0.05}) {
-    for (double dz : {-0.05, 0.05}) centres.push_back(start.head<3>() + Eigen::Vector3d(0, 0.15 + dy, 0.2 + dz));
-  }
+  for (double dz : {-0.05, 0.05}) centres.push_back(start.head<3>() + Eigen::Vector3d(0, 0.24, 0.2 + dz));
   const double d_s = controller.options().nmpc.d_safety;
+  // It starts outside d_s: the test is about keeping it, not regaining it
+  // (StartingInsideAnObstacleMovesOutSafely).
+  ASSERT_GE(MinimumClearance(model, loop.data(), Obstacles(model, loop.data(), centres)), d_s + 0.01);
   double closest = std::numeric_limits<double>::infinity();
   int fallbacks = 0;
   for (int step = 0; step < 50; ++step) {
@@ -191,14 +225,13 @@ TEST(NmpcControllerTest, ObstaclesTheSelectionDidNotPairAreStillKeptAtTheSafetyD
   Pose7 target = start;
   target.head<3>() += Eigen::Vector3d(0.5, 0.0, 0.0);
   const std::vector<Eigen::Vector3d> centres = {
-      start.head<3>() + Eigen::Vector3d(0.0, 0.0, 0.30),   // beside (above) it: nearest at q0
+      start.head<3>() + Eigen::Vector3d(0.0, 0.0, 0.40),   // beside (above) it: nearest at q0
       start.head<3>() + Eigen::Vector3d(0.32, 0.0, 0.0)};  // in the path, farther at q0
   const double d_s = controller.options().nmpc.d_safety;
-  {
-    robot::ComputeSphereCentres(model, loop.data());
-    const fusion::NearestObstacles o = Obstacles(model, loop.data(), centres);
-    std::printf("DEBUG home clearance %.4f\n", MinimumClearance(model, loop.data(), o));
-  }
+  robot::ComputeSphereCentres(model, loop.data());
+  const fusion::NearestObstacles at_home = Obstacles(model, loop.data(), centres);
+  // It starts outside d_s: the test is about keeping it, not regaining it.
+  ASSERT_GE(MinimumClearance(model, loop.data(), at_home), d_s + 0.01);
   int added = 0;
   for (int step = 0; step < 40; ++step) {
     robot::ForwardKinematics(model, loop.data(), loop.q());
@@ -209,7 +242,7 @@ TEST(NmpcControllerTest, ObstaclesTheSelectionDidNotPairAreStillKeptAtTheSafetyD
     robot::ForwardKinematics(model, loop.data(), loop.q());
     robot::ComputeSphereCentres(model, loop.data());
     ASSERT_GE(MinimumClearance(model, loop.data(), obstacles), d_s - 1e-4)
-        << "step " << step << " " << ToString(command.proposal) << ": " << command.reason << " moved " << (loop.q() - model.home).norm() << " v " << command.v.norm();
+        << "step " << step << " " << ToString(command.proposal) << ": " << command.reason;
   }
   EXPECT_GT(added, 0);
 }
@@ -272,11 +305,11 @@ TEST(NmpcControllerTest, FailuresAfterAGoodSolveFollowThePreviousPlan) {
 
 // Every accepted plan keeps |v(k) − v(k−1)| ≤ a_max·Ts along its whole
 // horizon and ends at rest (the terminal condition), also when every joint
-// wants to go fast. Catches: a terminal condition off by one step, and the
-// landed NLP (its plans end at speed). Not caught: acceleration rows that
-// never activate — on this run the optimum never jumps between steps even
-// without them (the review found jumps of up to 4.3·a_max·Ts elsewhere);
-// a scenario that reproduces those jumps is still to be found.
+// wants to go fast. Catches: a terminal condition off by one step, the
+// landed NLP (its plans end at speed), and acceleration rows that never
+// activate: without them the plans here jump by up to 3.44·a_max·Ts at the
+// base (measured with the rows off and the controller's row check off; with
+// the check on, it refuses those plans and the kSolve assertion fails).
 TEST(NmpcControllerTest, PlansKeepTheAccelerationLimitAndEndAtRest) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   NmpcController controller(model, TestOptions());
@@ -288,22 +321,102 @@ TEST(NmpcControllerTest, PlansKeepTheAccelerationLimitAndEndAtRest) {
   for (int step = 0; step < 15; ++step) {
     const ControlCommand c = loop.Step(target);
     ASSERT_EQ(c.proposal, ProposalKind::kSolve) << c.reason;
-    const Eigen::VectorXd& plan = controller.plan();
-    for (int k = 1; k < Np; ++k) {
-      for (int i = 0; i < n; ++i) {
-        const double dv = plan[controller.problem().v_index(k) + i] - plan[controller.problem().v_index(k - 1) + i];
-        const double ratio = std::abs(dv) / (model.dofs[i].a_max * controller.Ts());
-        worst = std::max(worst, ratio);
-        ASSERT_LE(ratio, 1.0 + 1e-5) << "step " << step << " k " << k << " " << model.dofs[i].name;
-      }
-    }
+    worst = std::max(worst, PlanAccelerationRatio(model, controller, step));
     // From v(Np − 1) one more step of a_max·Ts reaches rest.
     for (int i = 0; i < n; ++i) {
-      EXPECT_LE(std::abs(plan[controller.problem().v_index(Np - 1) + i]), model.dofs[i].a_max * controller.Ts() + 1e-6);
+      EXPECT_LE(std::abs(controller.plan()[controller.problem().v_index(Np - 1) + i]), model.dofs[i].a_max * controller.Ts() + 1e-6);
     }
   }
   EXPECT_GT(worst, 0.9);  // the limit binds somewhere: the test is not vacuous
   std::printf("largest plan acceleration %.3f of a_max\n", worst);
+}
+
+// The base drives at 0.6 m/s at a wall 17 cm ahead: braking at a_max takes
+// 15 cm, so the robot cannot stay outside d_s = 5 cm. The review: with d_s
+// hard, or a row violated at q0 bounded at its q0 value, the NLP was
+// infeasible whenever the robot approached a row faster than a_max·Ts
+// allows. Now (1) the stop along the path, with its slacks, meets every row
+// and bound of the NLP, with every candidate row active, and (2) through
+// the shield every step keeps the limits, never touches, and the base
+// stops (or backs away); every accepted plan keeps the acceleration rows. (The start is
+// outside the shield's invariant, no stop from it keeps d_s: its steps are
+// executed but reported unverified.) Catches: a hard d_s (slack_max 0:
+// the stop breaks the rows, part 1). Not fixed: Ipopt needs 300 and more
+// iterations on most of these steps (a feasible NLP, but its steps are cut
+// to 1e-3 of the Newton step), so the shield's failsafe drives most of the
+// stop (printed).
+TEST(NmpcControllerTest, ApproachingAWallFasterThanItCanBrakeOutsideTheMarginStaysFeasible) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  safety::Shield shield(model, ShieldOptionsFor(controller));
+  ClosedLoop loop(model, controller);
+  const Pose7 start = loop.Pose();
+  robot::ComputeSphereCentres(model, loop.data());
+  const auto [x_edge, y_edge, z] = BaseExtentOf(model, loop.data());
+  const double r_O = 0.5 * std::sqrt(3.0) * 0.1, gap = 0.17, v0 = 0.6;
+  std::vector<Eigen::Vector3d> cells;
+  for (double y = -y_edge; y <= y_edge + 1e-9; y += 0.1) cells.emplace_back(x_edge + r_O + gap, y, z);
+  const fusion::NearestObstacles wall = Obstacles(model, loop.data(), cells);
+  const double d_s = controller.options().nmpc.d_safety;
+  ASSERT_NEAR(MinimumClearance(model, loop.data(), wall), gap, 0.01);
+  loop.v()[0] = v0;
+  const auto target_at = [&](int step) {
+    Pose7 target = start;
+    target[0] += v0 * controller.Ts() * (step + controller.horizon());  // the task drives on into the wall
+    return target;
+  };
+
+  // (1) The NLP of the first step, every candidate row in it.
+  {
+    NmpcSettings settings = controller.options().nmpc;
+    settings.row_activation_m = -1.0;
+    NmpcProblem problem(model, settings);
+    NmpcInput input;
+    input.q0 = loop.q();
+    input.v0 = loop.v();
+    input.y_ref.assign(settings.Np, target_at(0));
+    input.obstacles = SelectObstacles(ObstacleSelection::kCase4, model, loop.data(), wall);
+    problem.SetInput(input);
+    Eigen::VectorXd x = problem.InitialGuess();
+    problem.ActivateRows(x);
+    x = problem.WithSlacks(x);
+    ASSERT_GT(problem.num_obstacle_constraints(), 0);
+    Eigen::VectorXd g, g_lo, g_hi, x_lo, x_hi;
+    problem.Constraints(x, g);
+    problem.ConstraintBounds(g_lo, g_hi);
+    problem.VariableBounds(x_lo, x_hi);
+    for (int r = 0; r < g.size(); ++r) {
+      ASSERT_GE(g[r], g_lo[r] - 1e-9) << "row " << r;
+      ASSERT_LE(g[r], g_hi[r] + 1e-9) << "row " << r;
+    }
+    for (int j = 0; j < x.size(); ++j) {
+      ASSERT_GE(x[j], x_lo[j] - 1e-9) << "variable " << j;
+      ASSERT_LE(x[j], x_hi[j] + 1e-9) << "variable " << j;
+    }
+    double deepest = 0.0;  // the stop does need the soft margin
+    for (int j = problem.num_trajectory_variables(); j < x.size(); ++j) deepest = std::max(deepest, x[j]);
+    EXPECT_GT(deepest, 0.01);
+  }
+
+  // (2) The closed loop through the shield.
+  double closest = gap, worst = 0.0;
+  int solved = 0, unverified = 0;
+  double slowest = v0;  // the base's least forward speed
+  for (int step = 0; step < 8; ++step) {
+    const ControlCommand c = loop.StepShielded(target_at(step), wall, shield);
+    unverified += !c.shield.verified;
+    slowest = std::min(slowest, loop.v()[0]);
+    closest = std::min(closest, MinimumClearance(model, loop.data(), wall));
+    ASSERT_GT(closest, 0.0) << "step " << step;  // no penetration stays hard
+    if (c.proposal != ProposalKind::kSolve) continue;
+    ++solved;
+    worst = std::max(worst, PlanAccelerationRatio(model, controller, step));
+  }
+  std::printf("wall: closest %.4f m (d_s %.2f), base speed %.3f m/s, %d of 8 steps solved, %d unverified, "
+              "largest plan acceleration %.3f of a_max\n",
+              closest, d_s, loop.v()[0], solved, unverified, worst);
+  EXPECT_LT(closest, d_s);  // the margin was truly out of reach: not vacuous
+  EXPECT_LE(slowest, 1e-9);
 }
 
 // A cold start that needs more iterations than one step allows: the
@@ -558,12 +671,8 @@ TEST(NmpcControllerTest, ACorridorNarrowerThanTheSafetyDistanceIsDrivenThrough) 
   ClosedLoop loop(model, controller);
   const Pose7 start = loop.Pose();
   robot::ComputeSphereCentres(model, loop.data());
-  double y_edge = 0.0, z = 0.0;
-  for (int s = 0; s < model.num_spheres(); ++s) {
-    if (model.links[model.spheres[s].link].name != "base_link") continue;
-    y_edge = std::max(y_edge, std::abs(loop.data().p_WS(1, s)) + model.spheres[s].radius);
-    z = loop.data().p_WS(2, s);
-  }
+  const BaseExtent base = BaseExtentOf(model, loop.data());
+  const double y_edge = base.y_edge, z = base.z;
   const double r_O = 0.5 * std::sqrt(3.0) * 0.1, gap = 0.03;
   std::vector<Eigen::Vector3d> cells;
   for (double x = -0.8; x <= 1.2; x += 0.1) {

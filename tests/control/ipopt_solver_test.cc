@@ -68,7 +68,11 @@ TEST(IpoptSolverTest, FreeSpaceTrackingConvergesWithinTheLimits) {
 // scenarios still have to address.)
 TEST(IpoptSolverTest, StaticObstacleConstraintsHoldAtEveryStep) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
-  const NmpcSettings settings;
+  NmpcSettings settings;
+  // One solve has no re-solve that adds the rows violated at its solution
+  // (the controller's): every row within 10 cm of its bound enters the NLP,
+  // more than a sphere moves in a step.
+  settings.row_activation_m = 0.1;
   NmpcProblem problem(model, settings);
   IpoptOptions options;
   options.wall_budget_s = 0;
