@@ -79,6 +79,12 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     if (n["obstacle_cost_range_m"]) {
       s.obstacle_cost_range_m = yaml.Number(n["obstacle_cost_range_m"], "obstacle_cost_range_m");
     }
+    if (s.obstacle_cost_range_m >= 0 && s.obstacle_cost_range_m <= s.barrier_delta_m) {
+      const char* key = n["obstacle_cost_range_m"] ? "obstacle_cost_range_m" : "barrier_delta_m";
+      yaml.Fail(n[key], key,
+                "obstacle_cost_range_m must be negative (every distance) or larger than barrier_delta_m (" +
+                    std::to_string(s.barrier_delta_m) + " m)");
+    }
     if (n["row_activation_m"]) s.row_activation_m = yaml.Number(n["row_activation_m"], "row_activation_m");
     if (n["obstacle_selection"]) {
       try {

@@ -232,7 +232,7 @@ IpoptSolver::IpoptSolver(const IpoptOptions& options) : impl_(new Impl) {
     o.SetStringValue("derivative_test", "second-order");
     o.SetNumericValue("derivative_test_tol", 1e-4);
     // At the given point: Ipopt's default random perturbation (radius 10)
-    // lands in the barrier's Taylor branch, where the curvature 2c/s_min³
+    // lands in the barrier's Taylor branch, where the curvature 2c/δ³
     // swamps forward differences.
     o.SetNumericValue("point_perturbation_radius", 0.0);
     o.SetStringValue("output_file", options.derivative_test_file);

@@ -15,8 +15,10 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // [m/s or rad/s]: the command guard clamps anything over 1e-9, and 1e-6
 // of velocity is 1e-7 m of drift per step.
 constexpr double kAccelerationTolerance = 1e-6;
-// The least centre distance the obstacle cost divides by [m].
-constexpr double kMinCentreDistance = 1e-9;
+// The least centre distance the obstacle cost's tangential curvature
+// φ'·(I − nnᵀ)/|Δ| divides by [m]: closer, the Hessian is not exact (it
+// would grow without bound as the centres meet).
+constexpr double kMinCentreDistance = 1e-3;
 }  // namespace
 
 Barrier ObstacleBarrier(double s, double c, double s_min, double s_range) {
@@ -44,10 +46,11 @@ Barrier ObstacleBarrier(double s, double c, double s_min, double s_range) {
 NmpcProblem::PairCost NmpcProblem::PairBarrier(const robot::Data& d, const ObstaclePair& pair) const {
   const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;  // (18)
   const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
-  // The centres coincide only deep inside a collision the hard rows forbid;
-  // the floor keeps the normal finite there.
-  const double distance = std::max(delta.norm(), kMinCentreDistance);
-  return {delta / distance, distance,
+  // Coinciding centres (an overlap at q0, or an infeasible iterate) have no
+  // direction: any unit vector is a subgradient of |Δ| there.
+  const double distance = delta.norm();
+  const Eigen::Vector3d normal = distance > 0 ? Eigen::Vector3d(delta / distance) : Eigen::Vector3d::UnitZ();
+  return {normal, distance,
           ObstacleBarrier(distance - d_min, settings_.c_obstacle, settings_.barrier_delta_m,
                           settings_.obstacle_cost_range_m < 0 ? std::numeric_limits<double>::infinity()
                                                               : settings_.obstacle_cost_range_m)};  // (21)
@@ -56,6 +59,9 @@ NmpcProblem::PairCost NmpcProblem::PairBarrier(const robot::Data& d, const Obsta
 NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings)
     : model_(model), settings_(settings), n_(model.num_dofs()) {
   VIGIL_DEMAND(settings.Np >= 1 && settings.Ts > 0, "NMPC needs Np >= 1 and Ts > 0");
+  VIGIL_DEMAND(settings.barrier_delta_m > 0 &&
+                   (settings.obstacle_cost_range_m < 0 || settings.obstacle_cost_range_m > settings.barrier_delta_m),
+               "the obstacle cost's range must be negative or beyond its quadratic part barrier_delta_m");
   home_weight_ = Eigen::VectorXd::Constant(n_, settings.Qq);
   if (robot::HasPlanarBase(model.base)) home_weight_.head(3).setConstant(settings.Qq_base);
   data_.assign(settings.Np, robot::Data(model));
@@ -159,7 +165,6 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
     const double hard = row.b >= 0 ? d_bound : row.hard_m;
     const double binding = row.active ? hard : d_bound;
     if (d < binding - tolerance_m) {
-
       ++check.violated;
       check.worst_m = std::max(check.worst_m, binding - d);
     }
@@ -548,7 +553,8 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
       const double weight = sigma * ObstacleCostWeight(k, settings_);
       const Eigen::Matrix3Xd J = robot::SphereJacobian(model_, d, pair.robot_sphere);
       const Eigen::VectorXd grad_h = J.transpose() * normal;
-      const Eigen::Matrix3d tangent = (Eigen::Matrix3d::Identity() - normal * normal.transpose()) / distance;
+      const Eigen::Matrix3d tangent =
+          (Eigen::Matrix3d::Identity() - normal * normal.transpose()) / std::max(distance, kMinCentreDistance);
       h += weight * b.d2 * grad_h * grad_h.transpose() + weight * b.d1 * J.transpose() * tangent * J;
       robot::AddPointHessian(model_, d, model_.spheres[pair.robot_sphere].link, d.p_WS.col(pair.robot_sphere),
                              weight * b.d1 * normal, h);

@@ -65,21 +65,24 @@
 ///    −μ·ln h.
 ///  - Summed over every pair at every distance, eq. (20) pulls the robot
 ///    off its task while obstacles are still far: 58 spheres × 10 steps of
-///    c/s (the terminal one ×21) outweigh a centimetre of pose error, and
+///    c/s (the terminal one ×21; measured with the literal c/s and c_i
+///    0.1) outweigh a centimetre of pose error, and
 ///    the end-effector drifted 7 cm before a block that was still 0.3 m
 ///    away (measured: `vigil bench control`, variant obstacle_cost_literal).
 ///    The cost ends at obstacle_cost_range_m beyond d_min instead, with
 ///    its value and slope going to zero there (ObstacleBarrier).
-///  - c_i is 0.003 m (c/h, in distance units), not the paper's 0.1 (of
+///  - c_i is 0.006 m (of c/h, in distance units), not the paper's 0.1 (of
 ///    c/s), and the cost reaches 0.4 m beyond d_min: a weak push with a
 ///    long reach. Where the end-effector need not move, the push moves the
 ///    platform and the arm's posture away (which costs only velocity),
 ///    while it pulls the end-effector off its pose in proportion to c_i.
 ///    `paper_human` (`vigil paper-table`, one seed, minimum true distance,
 ///    largest position error): c_i 0.1 ended at 0.1 m: 0.382 m, 0.36 cm;
-///    0.01 at 0.5 m: 0.393 m, 1.09 cm; 0.02 at 0.4 m: 0.400 m, 2.18 cm;
-///    0.003 at 0.4 m: 0.384 m, 0.36 cm, as close as the potential field's
-///    0.49 cm at its 0.384 m.
+///    0.003 at 0.4 m: 0.384 m, 0.36 cm; 0.006 at 0.4 m: 0.386 m, 0.56 cm;
+///    0.02 at 0.4 m: 0.400 m, 2.18 cm (the potential field: 0.49 cm at
+///    0.384 m). 0.006, not 0.003: `vigil bench control`'s approaching block
+///    came to 0.039 m with 0.003, inside d_s (2 steps refused by the
+///    shield), and stays at 0.060 m with 0.006.
 ///  - A self-collision row already violated at q0 would make the NLP
 ///    infeasible; its bound becomes the distance at q0. Obstacle rows have
 ///    their slack instead (above).

@@ -226,12 +226,22 @@ TEST(NmpcControllerTest, ObstaclesTheSelectionDidNotPairAreStillKeptAtTheSafetyD
   target.head<3>() += Eigen::Vector3d(0.5, 0.0, 0.0);
   const std::vector<Eigen::Vector3d> centres = {
       start.head<3>() + Eigen::Vector3d(0.0, 0.0, 0.40),   // beside (above) it: nearest at q0
-      start.head<3>() + Eigen::Vector3d(0.32, 0.0, 0.0)};  // in the path, farther at q0
+      start.head<3>() + Eigen::Vector3d(0.37, 0.0, 0.0)};  // in the path, farther at q0
   const double d_s = controller.options().nmpc.d_safety;
   robot::ComputeSphereCentres(model, loop.data());
   const fusion::NearestObstacles at_home = Obstacles(model, loop.data(), centres);
   // It starts outside d_s: the test is about keeping it, not regaining it.
   ASSERT_GE(MinimumClearance(model, loop.data(), at_home), d_s + 0.01);
+  // The premise: the sphere nearest the end-effector point is paired with
+  // the cell above, not with the one in the path.
+  int ee_sphere = 0;
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    if ((loop.data().p_WS.col(s) - start.head<3>()).norm() <
+        (loop.data().p_WS.col(ee_sphere) - start.head<3>()).norm()) {
+      ee_sphere = s;
+    }
+  }
+  ASSERT_EQ(at_home.PerSphere(model, loop.data())[ee_sphere].obstacle, 0) << "sphere " << ee_sphere;
   int added = 0;
   for (int step = 0; step < 40; ++step) {
     robot::ForwardKinematics(model, loop.data(), loop.q());
@@ -417,6 +427,7 @@ TEST(NmpcControllerTest, ApproachingAWallFasterThanItCanBrakeOutsideTheMarginSta
               closest, d_s, loop.v()[0], solved, unverified, worst);
   EXPECT_LT(closest, d_s);  // the margin was truly out of reach: not vacuous
   EXPECT_LE(slowest, 1e-9);
+  EXPECT_GE(solved, 1);  // the plan checks above ran
 }
 
 // A cold start that needs more iterations than one step allows: the
@@ -927,6 +938,12 @@ TEST(ControllerConfigTest, TheShippedFilesLoadAndBadKeysNameTheLine) {
   VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("nmpc:\n  Np: 10\n  Qx: 3\n")), InputError, "c.yaml:3");
   VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("nmpc:\n  obstacle_selection: case7\n")), InputError, "case1");
   VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("nmpc:\n  Np: 0\n")), InputError, "Np");
+  // A range inside the barrier's quadratic part: a cost that jumps at its
+  // end (0: NaN).
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("nmpc:\n  obstacle_cost_range_m: 0.005\n")), InputError,
+                              "c.yaml:2");
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("nmpc:\n  barrier_delta_m: 0.5\n")), InputError,
+                              "barrier_delta_m");
   VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("controller: pid\n")), InputError, "pid");
   VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(tmp.path() / "missing.yaml"), InputError, "missing.yaml");
 }

@@ -82,14 +82,19 @@ TEST(IpoptSolverTest, StaticObstacleConstraintsHoldAtEveryStep) {
   robot::ComputeSphereCentres(model, data);
   const Eigen::Matrix<double, 7, 1> start = robot::EndEffectorPoseVector(model, data);
   Eigen::Matrix<double, 7, 1> target = start;
-  target.head<3>() += Eigen::Vector3d(0.0, 0.3, 0.0);  // 30 cm to the left
-  // The obstacle, a 10 cm cell's sphere, 15 cm above the middle of the
-  // straight path: that path comes 4.7 cm too close (d_min = 0.197 m for the
-  // flange sphere); the target itself is clear.
-  const Eigen::Vector3d p_O = start.head<3>() + Eigen::Vector3d(0.0, 0.15, 0.15);
+  target.head<3>() += Eigen::Vector3d(0.0, 0.48, 0.0);  // 48 cm to the left
+  // The obstacle, a 10 cm cell's sphere, 24 cm along and 20 cm above the
+  // end-effector point: on the wrist's straight path, clear of the start
+  // and of the target.
+  const Eigen::Vector3d p_O = start.head<3>() + Eigen::Vector3d(0.0, 0.24, 0.2);
   const double r_O = 0.5 * std::sqrt(3.0) * 0.1;
 
   const int n = model.num_dofs();
+  // It starts outside d_s of the cell: the test is about keeping it.
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    const double d_min = model.spheres[s].radius + r_O + settings.d_safety;
+    ASSERT_GE((data.p_WS.col(s) - p_O).norm(), d_min + 0.005) << "sphere " << s;
+  }
   Eigen::VectorXd q = model.home, v = Eigen::VectorXd::Zero(n), warm;
   double closest = std::numeric_limits<double>::infinity();
   for (int step = 0; step < 50; ++step) {

@@ -173,8 +173,9 @@ TEST_F(NmpcProblemTest, HessianMatchesFiniteDifferences) {
     for (size_t e = 0; e < jv.size(); ++e) grad[jc[e]] += lambda[jr[e]] * jv[e];
     return grad;
   });
-  // Entries span 1e-2 … 1e9 (the barrier's Taylor branch of the overlapping
-  // pair): compare each entry to its own size. Measured worst error 0.016.
+  // Entries span many orders of magnitude (the barrier's Taylor branch of
+  // the overlapping pair, the slacks' L2 term): compare each entry to its
+  // own size.
   for (int i = 0; i < H.rows(); ++i) {
     for (int j = 0; j < H.cols(); ++j) {
       ASSERT_LE(std::abs(H(i, j) - expected(i, j)), 1e-7 * std::abs(expected(i, j)) + 0.1)
@@ -187,12 +188,15 @@ TEST_F(NmpcProblemTest, HessianMatchesFiniteDifferences) {
 // kind alone (σ = 0, random multipliers on its rows only), against finite
 // differences with a tolerance relative to the largest entry (1e-5): a
 // term whose gradient or Hessian is dropped leaves the analytic side zero
-// and fails. The fixture's deep overlap (its Taylor branch reaches 1e9)
-// is left out, so every term's entries are of moderate size. Mutations
-// tried (each failed here): the home-posture term dropped from the
-// gradient, and from the Hessian; the terminal factor R_e dropped from the
-// pose Hessian; the barrier's φ'' term dropped; the slack's L2 term dropped
-// from the Hessian; the obstacle rows' second-derivative term dropped.
+// and fails. The fixture's deep overlap (its Taylor branch dominates the
+// entries) is left out, so every term's entries are of moderate size.
+// Mutations tried (each failed here): the home-posture term dropped from
+// the gradient, and from the Hessian; the terminal factor R_e dropped from
+// the pose Hessian; the slack's L2 term dropped from the Hessian; the
+// obstacle rows' second-derivative term dropped; and, of the barrier in
+// distance units, each of its three Hessian terms dropped (φ''∇h∇hᵀ, the
+// tangential φ'·Jᵀ(I − nnᵀ)J/|Δ|, the kinematic φ'·Σ n_c∇²p_c; each also
+// fails HessianMatchesFiniteDifferences).
 TEST_F(NmpcProblemTest, EveryTermsDerivativesAloneMatchFiniteDifferences) {
   struct Term {
     const char* name;
