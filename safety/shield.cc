@@ -30,6 +30,14 @@ constexpr double kSweptSlack = 1e-9;
 // 10 nm a step: 1 µm in 10 s).
 constexpr double kInsideTolerance = 1e-8;
 
+// Rule (c)'s relaxed bound for a sphere whose start clearance is c0 (to a
+// cell, or to the cells occupied now): max(c0 − step, min(c0, d_s/2)),
+// and d_s from d_s on (safety/shield.h).
+double RelaxedBound(double c0, const ShieldOptions& options) {
+  if (c0 >= options.margin_m) return options.margin_m;
+  return std::max(c0 - options.inside_margin_step_m, std::min(c0, 0.5 * options.margin_m));
+}
+
 // A bound on the length of the path of sphere s over a sub-step of joint
 // motion dq (a, b: its centre at the two ends; axis/origin_prev: the joint
 // axes at the start, data at the end): the translation of the prismatic
@@ -140,7 +148,7 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
                                              if (d >= r_s && !(o.t_arrive_s > 0)) c0 = std::min(c0, d - r_s);
                                            });
       if (inside[s] && c0 < options.margin_m) {
-        bound[s] = std::max(c0 - options.inside_margin_step_m, std::min(c0, 0.5 * options.margin_m)) - kInsideTolerance;
+        bound[s] = RelaxedBound(c0, options) - kInsideTolerance;
       }
     }
   }
@@ -230,11 +238,7 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
                   if (start >= 0) {
                     // Its own bound (a cell that arrives later and is near
                     // lowers only its own), never above the sphere's.
-                    const double own = start >= options.margin_m
-                                           ? options.margin_m
-                                           : std::max(start - options.inside_margin_step_m,
-                                                      std::min(start, 0.5 * options.margin_m));
-                    need = std::min(bound[s], own - kInsideTolerance);
+                    need = std::min(bound[s], RelaxedBound(start, options) - kInsideTolerance);
                     touches = touches || chord - deviation < 0;
                   }
                   out.clearance_m = std::min(out.clearance_m, chord - deviation);

@@ -127,13 +127,16 @@ NmpcControllerOptions TestOptions() {
   return options;
 }
 
+// The sphere of a 10 cm cell, r_O = √3/2·r [m].
+const double kCellSphereRadius = 0.5 * std::sqrt(3.0) * 0.1;
+
 // Obstacle spheres of 10 cm cells at the given centres, T_O from the
 // reachability bound of the robot at `data`.
 fusion::NearestObstacles Obstacles(const robot::Model& model, const robot::Data& data,
                                    const std::vector<Eigen::Vector3d>& centres) {
   std::vector<fusion::ObstacleSphere> spheres;
   const std::vector<double> speed = fusion::SphereSpeedBounds(model);
-  const double r_O = 0.5 * std::sqrt(3.0) * 0.1;
+  const double r_O = kCellSphereRadius;
   for (const Eigen::Vector3d& c : centres) {
     spheres.push_back({c, static_cast<float>(fusion::BallReachTime(model, speed, data, c, r_O))});
   }
@@ -363,7 +366,7 @@ TEST(NmpcControllerTest, ApproachingAWallFasterThanItCanBrakeOutsideTheMarginSta
   const Pose7 start = loop.Pose();
   robot::ComputeSphereCentres(model, loop.data());
   const auto [x_edge, y_edge, z] = BaseExtentOf(model, loop.data());
-  const double r_O = 0.5 * std::sqrt(3.0) * 0.1, gap = 0.17, v0 = 0.6;
+  const double r_O = kCellSphereRadius, gap = 0.17, v0 = 0.6;
   std::vector<Eigen::Vector3d> cells;
   for (double y = -y_edge; y <= y_edge + 1e-9; y += 0.1) cells.emplace_back(x_edge + r_O + gap, y, z);
   const fusion::NearestObstacles wall = Obstacles(model, loop.data(), cells);
@@ -684,7 +687,7 @@ TEST(NmpcControllerTest, ACorridorNarrowerThanTheSafetyDistanceIsDrivenThrough) 
   robot::ComputeSphereCentres(model, loop.data());
   const BaseExtent base = BaseExtentOf(model, loop.data());
   const double y_edge = base.y_edge, z = base.z;
-  const double r_O = 0.5 * std::sqrt(3.0) * 0.1, gap = 0.03;
+  const double r_O = kCellSphereRadius, gap = 0.03;
   std::vector<Eigen::Vector3d> cells;
   for (double x = -0.8; x <= 1.2; x += 0.1) {
     for (double side : {-1.0, 1.0}) cells.emplace_back(x, side * (y_edge + r_O + gap), z);
@@ -793,7 +796,7 @@ TEST(NmpcControllerTest, ADeadEndStopsTheRobotAndSaysBlocked) {
   for (int s = 0; s < model.num_spheres(); ++s) {
     x_front = std::max(x_front, loop.data().p_WS(0, s) + model.spheres[s].radius);
   }
-  const double r_O = 0.5 * std::sqrt(3.0) * 0.1;
+  const double r_O = kCellSphereRadius;
   std::vector<Eigen::Vector3d> cells;
   for (double y = -0.8; y <= 0.8; y += 0.1) {
     for (double z = 0.05; z <= 1.6; z += 0.1) cells.emplace_back(x_front + r_O + 0.12, y, z);
