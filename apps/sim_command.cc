@@ -23,6 +23,7 @@ struct SimArgs {
   std::string out;
   std::string controller;
   int runs = 1;
+  int first_run = 0;
   int steps = -1;
   bool overlap = false;
 };
@@ -37,6 +38,9 @@ void RegisterSimCommand(CLI::App& app) {
   sim->add_option("--out", args->out, "Output folder")->required();
   sim->add_option("--controller", args->controller, "Controller YAML instead of the scenario's");
   sim->add_option("--runs", args->runs, "Seeded runs of a random scenario")->check(CLI::Range(1, 100000));
+  sim->add_option("--first-run", args->first_run,
+                  "Start a random set at this run (reproduces one run of a set: --first-run 8 --runs 1)")
+      ->check(CLI::Range(0, 100000));
   sim->add_option("--steps", args->steps, "Stop after this many steps")->check(CLI::Range(1, 10000000));
   sim->add_flag("--overlap", args->overlap,
                 "Run the controller on the previous step's map, aged, while this step's frames are processed");
@@ -46,6 +50,7 @@ void RegisterSimCommand(CLI::App& app) {
     options.out = args->out;
     options.controller_override = args->controller;
     options.runs = args->runs;
+    options.first_run = args->first_run;
     options.max_steps = args->steps;
     options.overlap = args->overlap;
     options.progress = isatty(STDERR_FILENO);

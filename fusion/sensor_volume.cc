@@ -1,6 +1,7 @@
 #include "fusion/sensor_volume.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -263,11 +264,18 @@ bool IsClear(float obstacle, float robot, float limit, const Footprint& f) {
 
 // Both classifiers set *out_of_view when the cell lies wholly outside the
 // sensor's view (range, image, scan plane): then so does every part of it.
+//
+// A camera's footprint is the bounding rectangle of the projected corners
+// of the cell (the cell is a convex box, so its projection is their convex
+// hull), and its depth interval the corners' depths. `corners_S` holds the
+// corners' offsets from the centre, in the sensor frame; `h` is the cell's
+// half diagonal, used only where the cell reaches the lens plane.
 CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScratch& s,
-                             const Eigen::Vector3d& p_S, double h, double sigmas, bool known_clear,
-                             bool* out_of_view, Footprint* footprint) {
+                             const Eigen::Vector3d& p_S, const Eigen::Matrix<double, 3, 8>& corners_S, double h,
+                             double sigmas, bool known_clear, bool* out_of_view, Footprint* footprint) {
   const perception::PinholeIntrinsics& cam = sensor.camera;
-  const double near = p_S.z() - h, far = p_S.z() + h;
+  const double reach_z = corners_S.row(2).maxCoeff();  // the corners come in ± pairs
+  const double near = p_S.z() - reach_z, far = p_S.z() + reach_z;
   footprint->valid = false;
   // Cells inside min_range are in view: a blocked ray (a reading nearer
   // than min_range) makes them obstacles; they are never free.
@@ -284,14 +292,23 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
                    cam.fy * y + t * z < -h * std::hypot(cam.fy, t) || -cam.fy * y + b * z < -h * std::hypot(cam.fy, b);
     return CellClass::kUnseen;
   }
-  // x/z and y/z over the cube [x ± h] × [y ± h] × [z ± h], which holds the cell.
-  // (Reciprocals: two divisions instead of eight. A last-bit difference
-  // cannot drop a pixel the cell covers, as the cube overhangs the cell.)
-  const double inv_near = 1.0 / near, inv_far = 1.0 / far;
-  const double ax0 = std::min((p_S.x() - h) * inv_near, (p_S.x() - h) * inv_far);
-  const double ax1 = std::max((p_S.x() + h) * inv_near, (p_S.x() + h) * inv_far);
-  const double ay0 = std::min((p_S.y() - h) * inv_near, (p_S.y() - h) * inv_far);
-  const double ay1 = std::max((p_S.y() + h) * inv_near, (p_S.y() + h) * inv_far);
+  // x/z and y/z over the corners (all in front of the lens: near > 0),
+  // widened by far more than their rounding so that no pixel the cell
+  // covers is dropped at an edge.
+  double ax0 = kInf, ax1 = -kInf, ay0 = kInf, ay1 = -kInf;
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d p = p_S + corners_S.col(c);
+    const double inv_z = 1.0 / p.z();
+    ax0 = std::min(ax0, p.x() * inv_z);
+    ax1 = std::max(ax1, p.x() * inv_z);
+    ay0 = std::min(ay0, p.y() * inv_z);
+    ay1 = std::max(ay1, p.y() * inv_z);
+  }
+  constexpr double kWiden = 1e-9;
+  ax0 -= kWiden;
+  ay0 -= kWiden;
+  ax1 += kWiden;
+  ay1 += kWiden;
   // Pixel k covers [k − ½, k + ½).
   const int u0 = kernels::FloorToInt(cam.fx * ax0 + cam.cx + 0.5);
   const int u1 = kernels::FloorToInt(cam.fx * ax1 + cam.cx + 0.5);
@@ -314,11 +331,14 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
 // The min-mipmap level L whose texels every cell of a block holds whole
 // (-1: none), so that over the part of the block's footprint `rect` the
 // largest level-L minimum bounds each cell's own minimum from above
-// (MinMaxPyramid). `cell_h` is a cell's half diagonal. Each cell's
-// footprint lies inside the block's and spans at least fx·2h / far_block
-// pixels per axis (fy for v); with 2^(L+1) − 1 of them it holds a whole
-// level-L texel. A laser likewise: a cell's beams lie inside its block's,
-// and a cell no farther than far_block spans at least
+// (MinMaxPyramid). `cell_h` is the radius of a sphere about the cell's
+// centre whose projection each cell's footprint holds: for a camera the
+// cell's inscribed sphere (r/2; the footprint bounds the projected
+// corners), for a laser its bounding sphere (the half diagonal). Each
+// cell's footprint lies inside the block's and spans at least
+// fx·2h / far_block pixels per axis (fy for v); with 2^(L+1) − 1 of them it
+// holds a whole level-L texel. A laser likewise: a cell's beams lie inside
+// its block's, and a cell no farther than far_block spans at least
 // 2·asin(h / far_block) / increment beams (its disk of radius h seen from
 // the scanner).
 int WholeTexelLevel(const perception::Sensor& sensor, const kernels::MinMaxPyramid& pyramid, const Footprint& f,
@@ -448,9 +468,24 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   // centre lies within (r/2)·(|n_x| + |n_y| + |n_z|) of it.
   const double plane_reach = 0.5 * grid.resolution_m * labelled.X_WS.linear().col(2).cwiseAbs().sum();
   const double sigmas = options.noise_sigmas;
-  const auto classify = [&](const Eigen::Vector3d& p_S, double half_diagonal, double reach, bool known_clear,
-                            bool* out, Footprint* footprint) {
-    return camera ? ClassifyCameraCell(sensor, scratch, p_S, half_diagonal, sigmas, known_clear, out, footprint)
+  // A camera's footprint and depth interval come from the cell's corners
+  // (ClassifyCameraCell): their offsets for a block of 1, 2 and 4 cells.
+  // Its footprint then holds the projection of the cell's inscribed sphere
+  // (radius r/2), which is what the whole-block tests may count on; a
+  // laser's holds the bounding sphere's (radius h).
+  std::array<Eigen::Matrix<double, 3, 8>, 3> corners_S;
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d unit((c & 1) ? 0.5 : -0.5, (c & 2) ? 0.5 : -0.5, (c & 4) ? 0.5 : -0.5);
+    corners_S[0].col(c) = X_SW.linear() * (grid.resolution_m * unit);
+  }
+  corners_S[1] = 2 * corners_S[0];
+  corners_S[2] = 4 * corners_S[0];
+  const double footprint_radius = camera ? 0.5 * grid.resolution_m : h;
+  const auto classify = [&](const Eigen::Vector3d& p_S, int size, double half_diagonal, double reach,
+                            bool known_clear, bool* out, Footprint* footprint) {
+    const int shape = size == 1 ? 0 : size == 2 ? 1 : 2;
+    return camera ? ClassifyCameraCell(sensor, scratch, p_S, corners_S[shape], half_diagonal, sigmas, known_clear,
+                                       out, footprint)
                   : ClassifyLaserCell(sensor, scratch, p_S, half_diagonal, reach, sigmas, known_clear, out,
                                       footprint);
   };
@@ -465,6 +500,7 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   // (options.blocks = false), only faster.
   constexpr int kLevels = 2;
   constexpr int kTop = 1 << kLevels;
+  static_assert(kLevels + 1 == std::tuple_size_v<decltype(corners_S)>, "one corner set per block size");
   const double r = grid.resolution_m;
   const auto masked_in = [&](int i0, int j0, int k0, int size) {
     if (!cell_mask) return true;
@@ -486,7 +522,7 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
     if (size == 1 && cell_mask && !(*cell_mask)[grid.Index(i0, j0, k0)]) return;  // stays kUnseen
     bool out_of_view = false;
     Footprint footprint;
-    const CellClass c = classify(p_S, size * h, size * plane_reach, known_clear, &out_of_view, &footprint);
+    const CellClass c = classify(p_S, size, size * h, size * plane_reach, known_clear, &out_of_view, &footprint);
     if (size == 1) {
       out.cells[grid.Index(i0, j0, k0)] = c;
       return;
@@ -495,11 +531,11 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
     // (a laser's plane misses most blocks).
     if (out_of_view || (size == kTop && !masked_in(i0, j0, k0, size))) return;
     if (c == CellClass::kUnseen && !footprint.clear &&
-        WholeBlockUnseen(sensor, scratch, footprint, h)) {
+        WholeBlockUnseen(sensor, scratch, footprint, footprint_radius)) {
       return;  // every cell stays kUnseen
     }
     const bool occluded =
-        c == CellClass::kOccludedByObstacle && WholeBlockOccluded(sensor, scratch, footprint, h);
+        c == CellClass::kOccludedByObstacle && WholeBlockOccluded(sensor, scratch, footprint, footprint_radius);
     if (occluded || c == CellClass::kFree) {
       // A laser sees only the cells its plane passes through: those whose
       // centre's z_S (from the block's, by steps) is within plane_reach.

@@ -3,11 +3,14 @@
 /// Per-sensor classification of the monitored cells (paper, Section II):
 /// what one sensor's self-filtered frame says about each cell of the grid.
 ///
-/// Projective and conservative. Each cell is wrapped in its bounding sphere
-/// (centre, radius h = half the cell diagonal), then in the cube of edge 2h
-/// around it in the sensor frame. For a camera the cube's projection gives a
-/// pixel rectangle and its depth interval [z − h, z + h]; for a laser the
-/// sphere gives a bearing interval and a range interval. Over the rectangle
+/// Projective and conservative. For a camera the bounding rectangle of the
+/// cell's projected corners gives a pixel rectangle (the cell is convex, so
+/// its projection is their hull) and the corners' depths its depth
+/// interval; for a laser the cell's bounding sphere (radius h, half the
+/// cell diagonal) gives a bearing interval and a range interval. (The
+/// camera once used the cube of edge 2h around the bounding sphere: its
+/// rectangle, √3 wider, took returns 20 cm beside a cell for its own and
+/// walled the platform in beside tall boxes.) Over the rectangle
 /// (with MinPyramid, a superset of its pixels) three minima decide, with the
 /// interval widened by the sensor's noise (ClassifyOptions):
 ///  - the nearest obstacle return: within the interval → kOccupied; nearer

@@ -2,15 +2,18 @@
 /// @file
 /// A min-mipmap of an image: level 0 is the image, each level above holds
 /// the minimum of 2×2 blocks of the one below. A rectangle query returns the
-/// minimum over at most 4×4 blocks of the lowest level at which the
-/// rectangle spans no more than four blocks per axis. Those blocks cover the
-/// rectangle, so the result is never larger than the true minimum: for
+/// minimum over at most 8×8 blocks of the lowest level at which the
+/// rectangle spans no more than eight blocks per axis. Those blocks cover
+/// the rectangle, so the result is never larger than the true minimum: for
 /// monitoring, a conservative answer (a superset of the pixels can only make
-/// space look less free). Header-only: no TBB, Embree or OctoMap.
+/// space look less free). The blocks overhang the rectangle by less than a
+/// quarter of its size per side (with four blocks per axis, by up to half:
+/// a 10 cm cell beside the platform then took a box 20 cm away for its own).
+/// Header-only: no TBB, Embree or OctoMap.
 ///
-/// Above the base level each level also keeps the minima of its overlapping
-/// 2×2 windows, so that a query of 2–4 × 2–4 blocks reads four windows
-/// instead of up to sixteen blocks (the same blocks, the same minimum).
+/// Each level also keeps the minima of its overlapping 2×2 and 4×4 windows,
+/// so that a query of 2–4 × 2–4 blocks, or 4–8 × 4–8, reads four windows
+/// instead of up to 64 blocks (the same blocks, the same minimum).
 ///
 /// The texel is a float (MinPyramid) or several channels taken together
 /// (MinTexel<N>, minimum per channel): one query then finds the level and
@@ -54,20 +57,24 @@ T InfiniteTexel() {
 }
 
 /// The level a rectangle query reads: the lowest in [lowest, num_levels)
-/// at which pixels [u0, u1] × [v0, v1] (non-empty) span at most kSpan = 4
-/// blocks per axis, or the top level. With 4 the blocks overhang the
-/// rectangle by less than its own size on each axis (with 2 they could
-/// cover 4× its width). No search: with s = max(u1 − u0, v1 − v0) and b its
-/// bit width, every level below b − 2 spans more (the span at l is at least
-/// ⌊s / 2^l⌋ ≥ 4) and level b − 1 spans at most ⌊s / 2^l⌋ + 1 ≤ 2, so the
-/// answer is b − 2 or b − 1 (or `lowest`, if higher).
-inline size_t SpanLevel(int u0, int v0, int u1, int v1, size_t lowest, size_t num_levels) {
-  constexpr int kSpan = 4;
+/// at which pixels [u0, u1] × [v0, v1] (non-empty) span at most `span`
+/// (4 or 8) blocks per axis, or the top level. With 4 the blocks overhang
+/// the rectangle by less than its own size on each axis, with 8 by less
+/// than half of it. No search: with s = max(u1 − u0, v1 − v0), b its bit
+/// width and k = log2(span), every level below b − k spans more (the span
+/// at l is at least ⌊s / 2^l⌋ ≥ span) and level b − k + 1 spans at most
+/// ⌊s / 2^l⌋ + 1 ≤ span / 2, so the answer is b − k or b − k + 1 (or
+/// `lowest`, if higher).
+inline size_t SpanLevel(int u0, int v0, int u1, int v1, size_t lowest, size_t num_levels, int span = 4) {
+  const int k = span == 8 ? 3 : 2;
   const int bits = std::bit_width(static_cast<unsigned>(std::max(u1 - u0, v1 - v0)));
-  size_t l = std::max(lowest, static_cast<size_t>(std::max(bits - 2, 0)));
-  if (l + 1 < num_levels && ((u1 >> l) - (u0 >> l) >= kSpan || (v1 >> l) - (v0 >> l) >= kSpan)) ++l;
+  size_t l = std::max(lowest, static_cast<size_t>(std::max(bits - k, 0)));
+  if (l + 1 < num_levels && ((u1 >> l) - (u0 >> l) >= span || (v1 >> l) - (v0 >> l) >= span)) ++l;
   return std::min(l, num_levels - 1);
 }
+
+/// The span of Query's blocks per axis (SpanLevel's `span`).
+inline constexpr int kQuerySpan = 8;
 
 template <typename T>
 class BasicMinPyramid {
@@ -105,17 +112,27 @@ class BasicMinPyramid {
         }
       }
     }
-    // Above the base: the minima of overlapping 2×2 windows (window (u, v)
-    // covers texels u..u+1 × v..v+1, clamped at the edges).
-    for (size_t l = base_ + 1; l < levels_.size(); ++l) {
+    // The minima of overlapping 2×2 windows (window (u, v) covers texels
+    // u..u+1 × v..v+1, clamped at the edges), and of 4×4 windows from them
+    // (u..u+3 × v..v+3: the 2×2 windows at u and u + 2, clamped).
+    for (size_t l = base_; l < levels_.size(); ++l) {
       const std::vector<T>& here = levels_[l];
       std::vector<T>& window = windows_[l];
+      std::vector<T>& window4 = windows4_[l];
       const int w = width_[l], h = height_[l];
       for (int v = 0; v < h; ++v) {
         const int v1 = std::min(v + 1, h - 1);
         for (int u = 0; u < w; ++u) {
           const int u1 = std::min(u + 1, w - 1);
           window[v * w + u] = Min(Min(here[v * w + u], here[v * w + u1]), Min(here[v1 * w + u], here[v1 * w + u1]));
+        }
+      }
+      for (int v = 0; v < h; ++v) {
+        const int v2 = std::min(v + 2, h - 1);
+        for (int u = 0; u < w; ++u) {
+          const int u2 = std::min(u + 2, w - 1);
+          window4[v * w + u] =
+              Min(Min(window[v * w + u], window[v * w + u2]), Min(window[v2 * w + u], window[v2 * w + u2]));
         }
       }
     }
@@ -129,14 +146,20 @@ class BasicMinPyramid {
     u1 = std::min(u1, width_[0] - 1);
     v1 = std::min(v1, height_[0] - 1);
     if (u0 > u1 || v0 > v1) return InfiniteTexel<T>();
-    const size_t l = SpanLevel(u0, v0, u1, v1, base_, levels_.size());
+    const size_t l = SpanLevel(u0, v0, u1, v1, base_, levels_.size(), kQuerySpan);
     const int a0 = u0 >> l, a1 = u1 >> l, b0 = v0 >> l, b1 = v1 >> l;
     const int w = width_[l];
-    if (l > base_ && a0 < a1 && b0 < b1 && a1 - a0 < 4 && b1 - b0 < 4) {
+    if (a0 < a1 && b0 < b1 && a1 - a0 < 4 && b1 - b0 < 4) {
       // Four overlapping 2×2 windows cover exactly the 2–4 × 2–4 texels.
       const std::vector<T>& window = windows_[l];
       return Min(Min(window[b0 * w + a0], window[b0 * w + a1 - 1]),
                  Min(window[(b1 - 1) * w + a0], window[(b1 - 1) * w + a1 - 1]));
+    }
+    if (a1 - a0 >= 3 && b1 - b0 >= 3 && a1 - a0 < 8 && b1 - b0 < 8) {
+      // Four overlapping 4×4 windows cover exactly the 4–8 × 4–8 texels.
+      const std::vector<T>& window = windows4_[l];
+      return Min(Min(window[b0 * w + a0], window[b0 * w + a1 - 3]),
+                 Min(window[(b1 - 3) * w + a0], window[(b1 - 3) * w + a1 - 3]));
     }
     const std::vector<T>& here = levels_[l];
     T m = InfiniteTexel<T>();
@@ -170,16 +193,20 @@ class BasicMinPyramid {
     }
     requested_base_ = base;
     base_ = std::min(static_cast<size_t>(std::max(base, 0)), width_.size() - 1);
-    // Levels below the base stay empty; windows exist above it.
+    // Levels below the base stay empty, and so do their windows.
     windows_.clear();
+    windows4_.clear();
     for (size_t l = 0; l < width_.size(); ++l) {
-      levels_.emplace_back(l >= base_ ? static_cast<size_t>(width_[l]) * height_[l] : 0);
-      windows_.emplace_back(l > base_ ? static_cast<size_t>(width_[l]) * height_[l] : 0);
+      const size_t size = l >= base_ ? static_cast<size_t>(width_[l]) * height_[l] : 0;
+      levels_.emplace_back(size);
+      windows_.emplace_back(size);
+      windows4_.emplace_back(size);
     }
   }
 
   std::vector<std::vector<T>> levels_;
-  std::vector<std::vector<T>> windows_;  // per level above the base: 2×2 window minima
+  std::vector<std::vector<T>> windows_;   // per level from the base: 2×2 window minima
+  std::vector<std::vector<T>> windows4_;  // per level from the base: 4×4 window minima
   std::vector<int> width_, height_;
   size_t base_ = 0;
   int requested_base_ = 0;

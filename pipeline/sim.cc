@@ -288,7 +288,8 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
   const int runs = scenario.random.enabled ? std::max(1, options.runs) : 1;
   std::vector<SimSummary> summaries;
   bool header = false;
-  for (int run = 0; run < runs; ++run) {
+  for (int i = 0; i < runs; ++i) {
+    const int run = (scenario.random.enabled ? options.first_run : 0) + i;
     perception::World world = scenario.random.enabled ? RandomWorld(scenario, y0.head<3>(), run) : file_world;
     if (scenario.remove_people) {
       std::erase_if(world.objects, [](const perception::WorldObject& o) { return o.animated(); });
@@ -318,6 +319,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     SimSummary summary;
     summary.scenario = scenario.name;
     summary.controller = config.type;
+    summary.run = run;
     summary.obstacle_spheres = scenario.obstacle_spheres;
     summary.min_distance_m = std::numeric_limits<double>::infinity();
     summary.min_failsafe_distance_m = std::numeric_limits<double>::infinity();
@@ -419,7 +421,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
           << q[0] << ',' << q[1] << ',' << q[2];
       for (const auto& [name, ms] : named) csv << ',' << ms;
       csv << '\n';
-      if (run == 0) {
+      if (i == 0) {
         const auto ms_of = [&](const char* stage) {
           for (const auto& [name, ms] : named) {
             if (name == stage) return ms;
@@ -431,7 +433,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
         if (step % options.report_frame_every == 0) report.frames.push_back(MakeReportFrame(model, data, out.monitor, t + Ts));
       }
       if (options.progress && (step % 10 == 0 || step + 1 == steps)) {
-        std::cerr << "\r" << scenario.name << " run " << run + 1 << "/" << runs << "  step " << step + 1 << "/"
+        std::cerr << "\r" << scenario.name << " run " << i + 1 << "/" << runs << "  step " << step + 1 << "/"
                   << steps << "  error " << std::fixed << std::setprecision(3) << position_error << " m  distance "
                   << distance << " m   " << std::flush;
         std::cerr.unsetf(std::ios::fixed);
@@ -443,7 +445,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     }
     for (size_t i = 0; i < stage_names.size(); ++i) summary.stages.emplace_back(stage_names[i], Stats(stage_ms[i]));
     summaries.push_back(summary);
-    if (run == 0 && options.report) {
+    if (i == 0 && options.report) {
       // Fig. 8: the platform's path without the people, same everything else.
       perception::World alone = world;
       std::erase_if(alone.objects, [](const perception::WorldObject& o) { return o.animated(); });
@@ -468,6 +470,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
     nlohmann::ordered_json r;
     r["scenario"] = s.scenario;
     r["controller"] = s.controller;
+    r["run"] = s.run;
     r["steps"] = s.steps;
     r["max_position_error_m"] = s.max_position_error_m;
     r["mean_position_error_m"] = s.mean_position_error_m;

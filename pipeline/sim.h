@@ -85,7 +85,10 @@ struct SimOptions {
   /// Changes the loaded controller settings before the run (parameter
   /// sweeps: `vigil paper-table`'s clearance trade-off).
   std::function<void(control::ControllerConfig&)> adjust_controller;
-  int runs = 1;                ///< Random scenarios: seeded runs seed … seed + runs − 1.
+  /// Random scenarios: runs first_run … first_run + runs − 1 of the set
+  /// (run r's world is seeded by seed + 7919·r, its noise by seed + r).
+  int runs = 1;
+  int first_run = 0;
   int max_steps = -1;          ///< < 0: the whole duration.
   bool progress = false;       ///< A progress line on stderr.
   bool report = true;          ///< Write report.html (pipeline/report.h) for the first run.
@@ -105,6 +108,7 @@ struct SimOptions {
 /// Per-run summary (also summary.json).
 struct SimSummary {
   std::string scenario, controller;
+  int run = 0;  ///< Index in a random set (SimOptions::first_run + i).
   int steps = 0;
   double max_position_error_m = 0, mean_position_error_m = 0;
   double max_orientation_error_deg = 0, mean_orientation_error_deg = 0;

@@ -7,7 +7,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <set>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -377,6 +379,44 @@ TEST_F(CliTest, RandomScenariosRunWithoutCollisions) {
   EXPECT_EQ(j["collisions"], 0);
   ASSERT_EQ(j["per_run"].size(), 2u);
   EXPECT_NE(j["per_run"][0]["min_distance_m"], j["per_run"][1]["min_distance_m"]);  // two layouts
+}
+
+// Random runs 8 and 149, where boxes stand 0.29 m beside the platform on
+// both sides: the platform follows its reference (0.3 m in 3 s) and is
+// never stuck. Before the camera footprint bounded the cell's own
+// projection, both walls' faces were taken for the cells between them and
+// the base, the base stood inside d_s of map obstacles on both sides and
+// never moved (110 of 120 steps blocked, every solve out of time).
+// `--first-run` reproduces one run of the set alone: same world, same noise.
+TEST_F(CliTest, RandomRunsWithBoxesBesideThePlatformMove) {
+  for (const int run : {8, 149}) {
+    SCOPED_TRACE(run);
+    const std::filesystem::path out = dir_.path() / ("random" + std::to_string(run));
+    const Output output = Run(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/random.yaml --first-run " +
+                              std::to_string(run) + " --runs 1 --steps 30 --out " + out.string());
+    ASSERT_EQ(output.exit_code, 0) << output.err;
+    const json j = json::parse(testing::ReadFile(out / "summary.json"));
+    EXPECT_EQ(j["run"], run);
+    EXPECT_EQ(j["collisions"], 0);
+    EXPECT_EQ(j["stuck_steps"], 0);
+    EXPECT_EQ(j["blocked_steps"], 0);
+    EXPECT_LT(j["max_position_error_m"].get<double>(), 0.05);
+    // The platform's x after the last step (metrics.csv's base_x).
+    std::istringstream csv(testing::ReadFile(out / "metrics.csv"));
+    std::string line, last;
+    const auto fields = [](const std::string& row) {
+      std::vector<std::string> out;
+      std::istringstream in(row);
+      for (std::string field; std::getline(in, field, ',');) out.push_back(field);
+      return out;
+    };
+    std::getline(csv, line);
+    const auto header = fields(line);
+    const auto column = std::find(header.begin(), header.end(), "base_x") - header.begin();
+    ASSERT_LT(column, static_cast<long>(header.size()));
+    while (std::getline(csv, line)) last = line;
+    EXPECT_GT(std::stod(fields(last).at(column)), 0.2);
+  }
 }
 
 TEST_F(CliTest, SimBadScenariosGiveOneLine) {

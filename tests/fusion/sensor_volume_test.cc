@@ -45,8 +45,10 @@ class SensorVolumeTest : public ::testing::Test {
 };
 
 // Against the rays themselves: every obstacle return lies in an obstacle
-// cell, and every point sampled inside a free cell is seen free by the ray
-// through it.
+// cell, and every point sampled in a free cell (its corners, edge and face
+// midpoints and centre) is seen free by the ray through it. Catches a
+// camera footprint 6% narrower than the cell's projected corners (corners
+// at ±0.47 r: a free cell's corner outside the image).
 TEST_F(SensorVolumeTest, ConsistentWithTheRays) {
   const perception::SelfFilter filter(*model_, *rig_);
   ClassifyScratch scratch;
@@ -82,7 +84,7 @@ TEST_F(SensorVolumeTest, ConsistentWithTheRays) {
         for (int b = 0; b < 3; ++b) {
           for (int d = 0; d < 3; ++d) {
             const Eigen::Vector3d q_W = grid_.origin_W + grid_.resolution_m * Eigen::Vector3d(
-                cell[0] + 0.05 + 0.45 * a, cell[1] + 0.05 + 0.45 * b, cell[2] + 0.05 + 0.45 * d);
+                cell[0] + 0.5 * a, cell[1] + 0.5 * b, cell[2] + 0.5 * d);
             const Eigen::Vector3d q = X_SW * q_W;
             int ray = -1;
             double value = 0;
@@ -202,6 +204,58 @@ TEST_F(SensorVolumeTest, BlocksMatchThePerCellReference) {
       }
     }
   }
+}
+
+// A tall box 0.29 m beside the platform (random run 8's box0, where the
+// base's spheres stand 0.26 m from it): the cells between the platform and
+// the box's face, 0.155 m and more from it, are not taken for the box.
+// Before, a camera cell's footprint was the projection of the cube around
+// its bounding sphere (√3 wider than the cell) read through min-mipmap
+// blocks spanning up to four per axis (overhanging by up to half the
+// footprint): it took the box's face for the cell's own return, and cells
+// like these on both sides walled the base in: runs 8 and 149 never moved
+// (110 of 120 steps blocked). Mutations that fail it: kQuerySpan = 4 (8
+// cells occupied), the footprint from the bounding cube again (7).
+TEST_F(SensorVolumeTest, ABoxBesideACellIsNotTheCellsReturn) {
+  perception::World world;
+  perception::WorldObject floor;
+  floor.kind = perception::WorldObject::Kind::kPlane;
+  world.objects.push_back(floor);
+  perception::WorldObject box;
+  box.kind = perception::WorldObject::Kind::kBox;
+  box.size = Eigen::Vector3d(0.65, 0.59, 1.14);
+  box.X_WO = Eigen::Translation3d(0.08, 1.15, 0.57) * Eigen::Isometry3d::Identity();
+  world.objects.push_back(box);
+  const perception::WorldScene scene(device_, world);
+  const perception::SelfFilter filter(*model_, *rig_);
+  ClassifyScratch scratch;
+  ClassifyOptions options;
+  options.floor_plane_z_m = rig_->floor_z_m;
+  const int s = 0;  // kinect_left: it looks over the platform's left side
+  const perception::Sensor& camera = rig_->sensors[s];
+  const Eigen::Isometry3d X_WS = perception::SensorPose(camera, data_);
+  const perception::SimulatedFrame sim = perception::SimulateFrame(*rig_, s, X_WS, scene, robot_, 0.0, 3);
+  perception::LabelledFrame labelled;
+  filter.Apply(sim.frame, X_WS, robot_, data_, labelled);
+  SensorVolume volume;
+  ClassifyCells(camera, sim.frame, labelled, grid_, nullptr, options, scratch, volume);
+  const double face_y = 1.15 - 0.5 * 0.59;
+  int checked = 0, free = 0;
+  for (std::int64_t c = 0; c < grid_.num_cells(); ++c) {
+    const auto cell = grid_.Cell(c);
+    const Eigen::Vector3d lo = grid_.origin_W + grid_.resolution_m * Eigen::Vector3d(cell[0], cell[1], cell[2]);
+    const Eigen::Vector3d hi = lo + Eigen::Vector3d::Constant(grid_.resolution_m);
+    if (!(lo.y() > 0.55 && hi.y() < face_y - 0.15 && lo.z() > 0.05 && hi.z() < 0.45 && lo.x() > -0.3 &&
+          hi.x() < 0.45)) {
+      continue;
+    }
+    ++checked;
+    free += volume.cells[c] == CellClass::kFree;
+    EXPECT_NE(volume.cells[c], CellClass::kOccupied) << "cell " << lo.transpose() << " to " << hi.transpose();
+    EXPECT_NE(volume.cells[c], CellClass::kOccludedByObstacle) << "cell " << lo.transpose();
+  }
+  EXPECT_GE(checked, 20);
+  EXPECT_GE(free, 3) << checked << " cells";  // not vacuous: the camera does see them (4 of 48)
 }
 
 TEST_F(SensorVolumeTest, TheRobotOccludesAndTheMaskRestricts) {

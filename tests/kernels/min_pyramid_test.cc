@@ -83,7 +83,7 @@ TEST(MinPyramidTest, TexelChannelsMatchSingleChannelPyramids) {
     for (int c = 0; c < 4; ++c) {
       ASSERT_LE(m.v[c], fine.v[c]);
       const int su = std::min(u1, w - 1) - std::max(u0, 0), sv = std::min(v1, h - 1) - std::max(v0, 0);
-      if (su >= 4 || sv >= 4) {
+      if (su >= kQuerySpan || sv >= kQuerySpan) {
         ASSERT_EQ(m.v[c], fine.v[c]);
       }
     }
@@ -91,7 +91,7 @@ TEST(MinPyramidTest, TexelChannelsMatchSingleChannelPyramids) {
 }
 
 // A query is exactly the minimum over the blocks of the level it picks,
-// whether it reads them one by one or as overlapping 2×2 windows.
+// whether it reads them one by one or as overlapping 2×2 or 4×4 windows.
 TEST(MinPyramidTest, QueryIsTheMinimumOverItsLevelsBlocks) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<float> value(0.5f, 5.0f);
@@ -110,7 +110,8 @@ TEST(MinPyramidTest, QueryIsTheMinimumOverItsLevelsBlocks) {
         u1 = std::min(u0 + static_cast<int>(rng() % 48), w - 1);
         v1 = std::min(v0 + static_cast<int>(rng() % 48), h - 1);
       }
-      const size_t l = SpanLevel(u0, v0, u1, v1, pyramid.base(), pyramid.num_levels());
+      const size_t l = SpanLevel(u0, v0, u1, v1, pyramid.base(), pyramid.num_levels(), kQuerySpan);
+      ASSERT_LE((u1 >> l) - (u0 >> l), 7);
       float m = std::numeric_limits<float>::infinity();
       for (int b = v0 >> l; b <= v1 >> l; ++b) {
         for (int a = u0 >> l; a <= u1 >> l; ++a) m = std::min(m, pyramid.level(l)[b * pyramid.level_width(l) + a]);
@@ -130,9 +131,12 @@ TEST(MinPyramidTest, SpanLevelIsTheLowestLevelThatFits) {
     if (v0 > v1) std::swap(v0, v1);
     if (q % 3 == 0) u1 = u0 + static_cast<int>(rng() % 40);  // small ones too
     const size_t lowest = rng() % 3, num_levels = 4 + rng() % 8;
-    size_t l = lowest;
-    while (l + 1 < num_levels && ((u1 >> l) - (u0 >> l) >= 4 || (v1 >> l) - (v0 >> l) >= 4)) ++l;
-    ASSERT_EQ(SpanLevel(u0, v0, u1, v1, lowest, num_levels), l) << u0 << " " << u1 << " " << v0 << " " << v1;
+    for (const int span : {4, 8}) {
+      size_t l = lowest;
+      while (l + 1 < num_levels && ((u1 >> l) - (u0 >> l) >= span || (v1 >> l) - (v0 >> l) >= span)) ++l;
+      ASSERT_EQ(SpanLevel(u0, v0, u1, v1, lowest, num_levels, span), l)
+          << u0 << " " << u1 << " " << v0 << " " << v1 << " span " << span;
+    }
   }
 }
 
