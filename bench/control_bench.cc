@@ -267,6 +267,7 @@ Report RunControlBench(const ControlBenchOptions& options) {
         {"rows_within_0.1", [](control::NmpcControllerOptions& o) { o.nmpc.row_activation_m = 0.1; }},
         {"no_structure_reuse", [](control::NmpcControllerOptions& o) { o.ipopt.reuse_structure = false; }},
         {"mumps_scaling_77", [](control::NmpcControllerOptions& o) { o.ipopt.mumps_scaling = 77; }},
+        {"least_square_multipliers", [](control::NmpcControllerOptions& o) { o.ipopt.least_square_multipliers = true; }},
         {"tolerance_1e-6", [](control::NmpcControllerOptions& o) { o.ipopt.tolerance = 1e-6; }},
     };
     // Round robin, `variant_rounds` times, so that the machine's drift

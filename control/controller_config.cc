@@ -103,7 +103,8 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
   }
   if (const YAML::Node n = root["ipopt"]) {
     yaml.CheckKeys(n, "ipopt", {"max_iterations", "tolerance", "hessian", "mu_strategy", "mu_init",
-                                "bound_push", "fast_steps", "mumps_scaling", "reuse_structure", "mu_oracle", "cold_mu_init"});
+                                "bound_push", "fast_steps", "mumps_scaling", "reuse_structure", "mu_oracle", "cold_mu_init",
+                                "least_square_multipliers"});
     IpoptOptions& o = config.nmpc.ipopt;
     if (n["max_iterations"]) o.max_iterations = yaml.IntegerIn(n["max_iterations"], 1, 100000, "max_iterations");
     if (n["tolerance"]) o.tolerance = yaml.Positive(n["tolerance"], "tolerance");
@@ -131,6 +132,9 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     if (n["fast_steps"]) o.fast_steps = yaml.Bool(n["fast_steps"], "fast_steps");
     if (n["mumps_scaling"]) o.mumps_scaling = yaml.Integer(n["mumps_scaling"], "mumps_scaling");
     if (n["reuse_structure"]) o.reuse_structure = yaml.Bool(n["reuse_structure"], "reuse_structure");
+    if (n["least_square_multipliers"]) {
+      o.least_square_multipliers = yaml.Bool(n["least_square_multipliers"], "least_square_multipliers");
+    }
   }
   if (const YAML::Node n = root["potential_field"]) {
     yaml.CheckKeys(n, "potential_field",

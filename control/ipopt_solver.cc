@@ -223,6 +223,7 @@ IpoptSolver::IpoptSolver(const IpoptOptions& options) : impl_(new Impl) {
   // automatic); Vigil's KKT systems are already well scaled (Qe, Qv and
   // the metre-sized distances), and skipping it is ~15% of a step.
   o.SetIntegerValue("mumps_scaling", options.mumps_scaling);
+  o.SetNumericValue("constr_mult_init_max", options.least_square_multipliers ? 1000.0 : 0.0);
   if (options.fast_steps) {
     o.SetStringValue("fast_step_computation", "yes");
     o.SetIntegerValue("min_refinement_steps", 0);

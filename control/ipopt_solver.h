@@ -70,6 +70,15 @@ struct IpoptOptions {
   /// (variant no_structure_reuse): within this machine's noise, since the
   /// setup it saves is small against Ipopt's per-iteration cost.
   bool reuse_structure = true;
+  /// Ipopt's least-squares estimate of the constraint multipliers at the
+  /// start of every solve (constr_mult_init_max: Ipopt's 1000 when on, 0
+  /// off: they start at zero). The estimate is one more factorisation of an
+  /// augmented system of its own, with its own symbolic analysis: 11% of
+  /// the instructions of `vigil bench control` static case 4 (callgrind,
+  /// 9.42 → 8.36 G), for the same iterations and the same steps — Ipopt had
+  /// discarded the estimates as larger than 1000. Variant
+  /// least_square_multipliers.
+  bool least_square_multipliers = false;
   /// Run Ipopt's second-order derivative checker on every solve and write
   /// its report (and Ipopt's log) to this file; empty: off.
   std::string derivative_test_file;

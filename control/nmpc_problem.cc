@@ -65,6 +65,8 @@ NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings
   home_weight_ = Eigen::VectorXd::Constant(n_, settings.Qq);
   if (robot::HasPlanarBase(model.base)) home_weight_.head(3).setConstant(settings.Qq_base);
   data_.assign(settings.Np, robot::Data(model));
+  data_q_.assign(settings.Np, Eigen::VectorXd());
+  data_jacobians_.assign(settings.Np, false);
 }
 
 void NmpcProblem::SetInput(const NmpcInput& input) {
@@ -150,10 +152,7 @@ void NmpcProblem::RebuildActiveRows() {
 
 NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double tolerance_m) {
   VIGIL_DEMAND(x.size() >= num_trajectory_variables(), "a point with this problem's trajectory");
-  for (int k = 1; k <= settings_.Np; ++k) {
-    robot::ForwardKinematics(model_, data_[k - 1], x.segment(q_index(k), n_));
-    robot::ComputeSphereCentres(model_, data_[k - 1]);
-  }
+  for (int k = 1; k <= settings_.Np; ++k) Positions(x, k);
   RowCheck check;
   const bool all = settings_.row_activation_m < 0;
   for (Row& row : candidates_) {
@@ -289,10 +288,7 @@ Eigen::VectorXd NmpcProblem::WithSlacks(const Eigen::VectorXd& x) {
   VIGIL_DEMAND(x.size() >= traj, "a point with this problem's trajectory");
   Eigen::VectorXd full(num_variables());
   full.head(traj) = x.head(traj);
-  for (int k = 1; k <= settings_.Np; ++k) {
-    robot::ForwardKinematics(model_, data_[k - 1], x.segment(q_index(k), n_));
-    robot::ComputeSphereCentres(model_, data_[k - 1]);
-  }
+  for (int k = 1; k <= settings_.Np; ++k) Positions(x, k);
   for (int r = num_active_self_, j = traj; r < static_cast<int>(active_.size()); ++r, ++j) {
     const Row& row = candidates_[active_[r]];
     full[j] = std::clamp((row.lower * row.lower - RowDelta(row).squaredNorm()) / (2 * row.lower), 0.0, row.slack_max);
@@ -308,8 +304,22 @@ Eigen::VectorXd NmpcProblem::ShiftedPlan(const Eigen::VectorXd& x) const {
   return shifted;
 }
 
+void NmpcProblem::Positions(const Eigen::VectorXd& x, int k) {
+  const auto q = x.segment(q_index(k), n_);
+  Eigen::VectorXd& held = data_q_[k - 1];
+  if (held.size() == n_ && held == q) return;
+  robot::ForwardKinematics(model_, data_[k - 1], q);
+  robot::ComputeSphereCentres(model_, data_[k - 1]);
+  held = q;
+  data_jacobians_[k - 1] = false;
+}
+
 void NmpcProblem::Kinematics(const Eigen::VectorXd& x, int k) {
-  robot::ComputeAllKinematics(model_, data_[k - 1], x.segment(q_index(k), n_));
+  Positions(x, k);
+  if (data_jacobians_[k - 1]) return;
+  robot::ComputeSphereJacobians(model_, data_[k - 1]);
+  robot::ComputeEndEffectorJacobian(model_, data_[k - 1]);
+  data_jacobians_[k - 1] = true;
 }
 
 Eigen::Matrix<double, 7, 1> NmpcProblem::PoseError(int k) const {
@@ -332,7 +342,7 @@ double NmpcProblem::Objective(const Eigen::VectorXd& x) {
   double f = 0.0;
   for (int k = 0; k < settings_.Np; ++k) f += settings_.Qv * x.segment(v_index(k), n_).squaredNorm();
   for (int k = 1; k <= settings_.Np; ++k) {
-    Kinematics(x, k);
+    Positions(x, k);
     const Eigen::VectorXd dq = x.segment(q_index(k), n_) - model_.home;
     const double rq = k == settings_.Np ? settings_.Rq : 0.0;
     f += dq.cwiseProduct(home_weight_ + Eigen::VectorXd::Constant(n_, rq)).dot(dq);
@@ -391,7 +401,7 @@ void NmpcProblem::Constraints(const Eigen::VectorXd& x, Eigen::VectorXd& g) {
     const int k = c / n_ + 1, i = c % n_;
     g[row++] = x[v_index(k) + i] - x[v_index(k - 1) + i];
   }
-  for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
+  for (int k = 1; k <= settings_.Np; ++k) Positions(x, k);
   for (int r = 0; r < static_cast<int>(active_.size()); ++r) {
     const Row& c = candidates_[active_[r]];
     g[row++] = c.b >= 0 ? RowDelta(c).squaredNorm()  // eqs. (15)

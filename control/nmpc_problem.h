@@ -270,7 +270,12 @@ class NmpcProblem {
   PairCost PairBarrier(const robot::Data& d, const ObstaclePair& pair) const;
   void RebuildActiveRows();
 
-  void Kinematics(const Eigen::VectorXd& x, int k);  // fills data_[k - 1]
+  // Fill data_[k − 1] at q(k) of x: the link poses and sphere centres
+  // (Positions), and their Jacobians too (Kinematics). Each is computed
+  // once per q(k): Ipopt evaluates the objective, constraints and their
+  // derivatives at the same point in turn.
+  void Positions(const Eigen::VectorXd& x, int k);
+  void Kinematics(const Eigen::VectorXd& x, int k);
   Eigen::Matrix<double, 7, 1> PoseError(int k) const;  // e_t(k), eq. (13)
   double PoseWeight(int row, int k) const;             // Q_e, or R_e at k = Np
 
@@ -288,6 +293,10 @@ class NmpcProblem {
   int num_active_self_ = 0;
   bool nonholonomic_ = false;
   std::vector<robot::Data> data_;  // per step k = 1 … Np
+  // What data_[k − 1] holds: the q(k) it was computed at (empty: nothing
+  // yet) and whether its Jacobians are filled.
+  std::vector<Eigen::VectorXd> data_q_;
+  std::vector<bool> data_jacobians_;
 };
 
 /// s_range: where the cost ends (+inf: the plain c/s).
