@@ -46,6 +46,9 @@ void RegisterSimCommand(CLI::App& app) {
                 "Run the controller on the previous step's map, aged, while this step's frames are processed");
   sim->callback([args] {
     const pipeline::Scenario scenario = pipeline::LoadScenario(args->scenario);
+    if (args->first_run > 0 && !scenario.random.enabled) {
+      throw InputError(args->scenario + ": --first-run: the scenario has no random: block, so it has one run");
+    }
     pipeline::SimOptions options;
     options.out = args->out;
     options.controller_override = args->controller;

@@ -282,7 +282,7 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
   *out_of_view = near > sensor.max_range || far <= 1e-3;
   if (*out_of_view) return CellClass::kUnseen;
   if (near <= 1e-3) {
-    // The cube reaches the lens plane: no footprint. Out of view when its
+    // The cell reaches the lens plane: no footprint. Out of view when its
     // bounding sphere lies wholly outside one of the four planes through
     // the lens that bound the view (u = −½, u = width − ½, likewise v):
     // together they are the view's cone, z ≥ 0.
@@ -309,11 +309,16 @@ CellClass ClassifyCameraCell(const perception::Sensor& sensor, const ClassifyScr
   ay0 -= kWiden;
   ax1 += kWiden;
   ay1 += kWiden;
-  // Pixel k covers [k − ½, k + ½).
-  const int u0 = kernels::FloorToInt(cam.fx * ax0 + cam.cx + 0.5);
-  const int u1 = kernels::FloorToInt(cam.fx * ax1 + cam.cx + 0.5);
-  const int v0 = kernels::FloorToInt(cam.fy * ay0 + cam.cy + 0.5);
-  const int v1 = kernels::FloorToInt(cam.fy * ay1 + cam.cy + 0.5);
+  // Ray k passes through pixel k's centre. The footprint holds every ray
+  // less than one pixel from the projection [p0, p1]: floor(p0) … floor(p1
+  // + 1). An obstacle whose image is at least a pixel across and reaches
+  // into the cell's then meets one of its rays (with only the rays whose
+  // pixels meet the projection, it could reach ½ px into the cell unseen:
+  // 4.6 mm at 5 m).
+  const int u0 = kernels::FloorToInt(cam.fx * ax0 + cam.cx);
+  const int u1 = kernels::FloorToInt(cam.fx * ax1 + cam.cx + 1.0);
+  const int v0 = kernels::FloorToInt(cam.fy * ay0 + cam.cy);
+  const int v1 = kernels::FloorToInt(cam.fy * ay1 + cam.cy + 1.0);
   if (u1 < 0 || v1 < 0 || u0 >= cam.width || v0 >= cam.height) {
     *out_of_view = true;
     return CellClass::kUnseen;

@@ -24,6 +24,9 @@
 ///    inside its beam's vertical footprint: never at 5 or 10 cm without
 ///    divergence) → kFree.
 /// Anything else is kUnseen. Obstacle evidence wins over robot occlusion.
+/// A camera's footprint holds every ray less than one pixel from the cell's
+/// projection, so an obstacle whose image is a pixel across and reaches
+/// into the cell's meets one of them.
 /// Assumption: an obstacle spans at least two rays across in a sensor that
 /// frees space around it (2·z/fx: 1.9 cm at 5 m for a Kinect). So a lone
 /// ray without a return between two returns in its row (a random dropout)

@@ -6,9 +6,9 @@
 /// rectangle spans no more than eight blocks per axis. Those blocks cover
 /// the rectangle, so the result is never larger than the true minimum: for
 /// monitoring, a conservative answer (a superset of the pixels can only make
-/// space look less free). The blocks overhang the rectangle by less than a
-/// quarter of its size per side (with four blocks per axis, by up to half:
-/// a 10 cm cell beside the platform then took a box 20 cm away for its own).
+/// space look less free). The blocks overhang the rectangle by less than
+/// 2/7 of its size per side (with four blocks per axis, by up to half: a
+/// 10 cm cell beside the platform then took a box 20 cm away for its own).
 /// Header-only: no TBB, Embree or OctoMap.
 ///
 /// Each level also keeps the minima of its overlapping 2×2 and 4×4 windows,
@@ -22,6 +22,7 @@
 #include <algorithm>
 #include <array>
 #include <bit>
+#include <cassert>
 #include <limits>
 #include <type_traits>
 #include <vector>
@@ -66,6 +67,7 @@ T InfiniteTexel() {
 /// ⌊s / 2^l⌋ + 1 ≤ span / 2, so the answer is b − k or b − k + 1 (or
 /// `lowest`, if higher).
 inline size_t SpanLevel(int u0, int v0, int u1, int v1, size_t lowest, size_t num_levels, int span = 4) {
+  assert(span == 4 || span == 8);
   const int k = span == 8 ? 3 : 2;
   const int bits = std::bit_width(static_cast<unsigned>(std::max(u1 - u0, v1 - v0)));
   size_t l = std::max(lowest, static_cast<size_t>(std::max(bits - k, 0)));

@@ -423,6 +423,10 @@ TEST_F(CliTest, SimBadScenariosGiveOneLine) {
   ExpectOneLineError("sim /nonexistent/s.yaml --out " + (dir_.path() / "x").string(), {"/nonexistent/s.yaml"});
   const std::filesystem::path bad = dir_.Write("bad.yaml", "name: x\nrobot: r.yaml\nrig: s.yaml\ncontroller: c.yaml\nspeed: 3\n");
   ExpectOneLineError("sim " + bad.string() + " --out " + (dir_.path() / "x").string(), {"bad.yaml:5", "speed"});
+  // A run index of a scenario that has one run.
+  ExpectOneLineError(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/paper_human.yaml --first-run 3 --out " +
+                         (dir_.path() / "x").string(),
+                     {"paper_human.yaml", "--first-run"});
 }
 
 TEST_F(CliTest, InspectSummarisesTheRealLaserBag) {
