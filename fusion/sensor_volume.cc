@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <limits>
 
@@ -473,23 +474,25 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   // centre lies within (r/2)·(|n_x| + |n_y| + |n_z|) of it.
   const double plane_reach = 0.5 * grid.resolution_m * labelled.X_WS.linear().col(2).cwiseAbs().sum();
   const double sigmas = options.noise_sigmas;
+  // Blocks of 2^l cells per axis, l = 0 … kLevels (see below).
+  constexpr int kLevels = 2;
+  constexpr int kTop = 1 << kLevels;
   // A camera's footprint and depth interval come from the cell's corners
-  // (ClassifyCameraCell): their offsets for a block of 1, 2 and 4 cells.
-  // Its footprint then holds the projection of the cell's inscribed sphere
+  // (ClassifyCameraCell): their offsets for a block at each level. Its
+  // footprint then holds the projection of the cell's inscribed sphere
   // (radius r/2), which is what the whole-block tests may count on; a
   // laser's holds the bounding sphere's (radius h).
-  std::array<Eigen::Matrix<double, 3, 8>, 3> corners_S;
+  std::array<Eigen::Matrix<double, 3, 8>, kLevels + 1> corners_S;
   for (int c = 0; c < 8; ++c) {
     const Eigen::Vector3d unit((c & 1) ? 0.5 : -0.5, (c & 2) ? 0.5 : -0.5, (c & 4) ? 0.5 : -0.5);
     corners_S[0].col(c) = X_SW.linear() * (grid.resolution_m * unit);
   }
-  corners_S[1] = 2 * corners_S[0];
-  corners_S[2] = 4 * corners_S[0];
+  for (int l = 1; l <= kLevels; ++l) corners_S[l] = (1 << l) * corners_S[0];
   const double footprint_radius = camera ? 0.5 * grid.resolution_m : h;
   const auto classify = [&](const Eigen::Vector3d& p_S, int size, double half_diagonal, double reach,
                             bool known_clear, bool* out, Footprint* footprint) {
-    const int shape = size == 1 ? 0 : size == 2 ? 1 : 2;
-    return camera ? ClassifyCameraCell(sensor, scratch, p_S, corners_S[shape], half_diagonal, sigmas, known_clear,
+    const int level = std::countr_zero(static_cast<unsigned>(size));  // size = 2^level
+    return camera ? ClassifyCameraCell(sensor, scratch, p_S, corners_S[level], half_diagonal, sigmas, known_clear,
                                        out, footprint)
                   : ClassifyLaserCell(sensor, scratch, p_S, half_diagonal, reach, sigmas, known_clear, out,
                                       footprint);
@@ -503,9 +506,6 @@ void ClassifyCells(const perception::Sensor& sensor, const perception::DepthFram
   // keeps from being free (Footprint::clear), no part needs a query. Other
   // blocks split into their eight children. The result is the per-cell one
   // (options.blocks = false), only faster.
-  constexpr int kLevels = 2;
-  constexpr int kTop = 1 << kLevels;
-  static_assert(kLevels + 1 == std::tuple_size_v<decltype(corners_S)>, "one corner set per block size");
   const double r = grid.resolution_m;
   const auto masked_in = [&](int i0, int j0, int k0, int size) {
     if (!cell_mask) return true;

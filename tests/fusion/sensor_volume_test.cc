@@ -28,10 +28,27 @@ class SensorVolumeTest : public ::testing::Test {
       : robot_(device_, *model_),
         scene_(device_, *world_),
         data_(*model_),
-        grid_(kernels::VoxelGrid::Centred({0, 0, 1.25}, {6, 6, 2.5}, 0.1)) {
+        grid_(kernels::VoxelGrid::Centred({0, 0, 1.25}, {6, 6, 2.5}, 0.1)),
+        filter_(*model_, *rig_) {
     robot::ForwardKinematics(*model_, data_, model_->home);
     robot_.Update(data_);
     scene_.SetTime(6.0);
+  }
+
+  // Sensor s's noisy frame (seed 3) of `scene` at time t, self-filtered and
+  // classified on grid_.
+  struct Classified {
+    perception::SimulatedFrame sim;
+    perception::LabelledFrame labelled;
+    SensorVolume volume;
+  };
+  Classified Classify(int s, const perception::WorldScene& scene, double t, const ClassifyOptions& options = {}) {
+    const perception::Sensor& sensor = rig_->sensors[s];
+    const Eigen::Isometry3d X_WS = perception::SensorPose(sensor, data_);
+    Classified out{perception::SimulateFrame(*rig_, s, X_WS, scene, robot_, t, 3), {}, {}};
+    filter_.Apply(out.sim.frame, X_WS, robot_, data_, out.labelled);
+    ClassifyCells(sensor, out.sim.frame, out.labelled, grid_, nullptr, options, scratch_, out.volume);
+    return out;
   }
 
   inline static robot::Model* model_ = nullptr;
@@ -42,6 +59,8 @@ class SensorVolumeTest : public ::testing::Test {
   perception::WorldScene scene_;
   robot::Data data_;
   kernels::VoxelGrid grid_;
+  perception::SelfFilter filter_;
+  ClassifyScratch scratch_;
 };
 
 // Against the rays themselves: every obstacle return lies in an obstacle
@@ -50,17 +69,11 @@ class SensorVolumeTest : public ::testing::Test {
 // camera footprint 6% narrower than the cell's projected corners (corners
 // at ±0.47 r: a free cell's corner outside the image).
 TEST_F(SensorVolumeTest, ConsistentWithTheRays) {
-  const perception::SelfFilter filter(*model_, *rig_);
-  ClassifyScratch scratch;
   for (int s = 0; s < static_cast<int>(rig_->sensors.size()); ++s) {
     SCOPED_TRACE(rig_->sensors[s].name);
     const perception::Sensor& sensor = rig_->sensors[s];
     const Eigen::Isometry3d X_WS = perception::SensorPose(sensor, data_);
-    const perception::SimulatedFrame sim = perception::SimulateFrame(*rig_, s, X_WS, scene_, robot_, 6.0, 3);
-    perception::LabelledFrame labelled;
-    filter.Apply(sim.frame, X_WS, robot_, data_, labelled);
-    SensorVolume volume;
-    ClassifyCells(sensor, sim.frame, labelled, grid_, nullptr, {}, scratch, volume);
+    const auto [sim, labelled, volume] = Classify(s, scene_, 6.0);
 
     int checked_returns = 0;
     for (size_t k = 0; k < labelled.obstacle_points_W.size(); ++k) {
@@ -227,18 +240,10 @@ TEST_F(SensorVolumeTest, ABoxBesideACellIsNotTheCellsReturn) {
   box.X_WO = Eigen::Translation3d(0.08, 1.15, 0.57) * Eigen::Isometry3d::Identity();
   world.objects.push_back(box);
   const perception::WorldScene scene(device_, world);
-  const perception::SelfFilter filter(*model_, *rig_);
-  ClassifyScratch scratch;
   ClassifyOptions options;
   options.floor_plane_z_m = rig_->floor_z_m;
-  const int s = 0;  // kinect_left: it looks over the platform's left side
-  const perception::Sensor& camera = rig_->sensors[s];
-  const Eigen::Isometry3d X_WS = perception::SensorPose(camera, data_);
-  const perception::SimulatedFrame sim = perception::SimulateFrame(*rig_, s, X_WS, scene, robot_, 0.0, 3);
-  perception::LabelledFrame labelled;
-  filter.Apply(sim.frame, X_WS, robot_, data_, labelled);
-  SensorVolume volume;
-  ClassifyCells(camera, sim.frame, labelled, grid_, nullptr, options, scratch, volume);
+  // kinect_left (sensor 0): it looks over the platform's left side.
+  const SensorVolume volume = Classify(0, scene, 0.0, options).volume;
   const double face_y = 1.15 - 0.5 * 0.59;
   int checked = 0, free = 0;
   for (std::int64_t c = 0; c < grid_.num_cells(); ++c) {
@@ -259,22 +264,15 @@ TEST_F(SensorVolumeTest, ABoxBesideACellIsNotTheCellsReturn) {
 }
 
 TEST_F(SensorVolumeTest, TheRobotOccludesAndTheMaskRestricts) {
-  const perception::SelfFilter filter(*model_, *rig_);
-  ClassifyScratch scratch;
   const perception::Sensor& camera = rig_->sensors[0];
-  const Eigen::Isometry3d X_WS = perception::SensorPose(camera, data_);
-  const perception::SimulatedFrame sim = perception::SimulateFrame(*rig_, 0, X_WS, scene_, robot_, 6.0, 3);
-  perception::LabelledFrame labelled;
-  filter.Apply(sim.frame, X_WS, robot_, data_, labelled);
-  SensorVolume volume;
-  ClassifyCells(camera, sim.frame, labelled, grid_, nullptr, {}, scratch, volume);
+  const auto [sim, labelled, volume] = Classify(0, scene_, 6.0);
   EXPECT_GT(std::count(volume.cells.begin(), volume.cells.end(), CellClass::kOccludedByRobot), 50);
   EXPECT_GT(std::count(volume.cells.begin(), volume.cells.end(), CellClass::kOccupied), 100);
 
   std::vector<std::uint8_t> mask(grid_.num_cells(), 0);
   for (std::int64_t c = 0; c < grid_.num_cells(); c += 2) mask[c] = 1;
   SensorVolume masked;
-  ClassifyCells(camera, sim.frame, labelled, grid_, &mask, {}, scratch, masked);
+  ClassifyCells(camera, sim.frame, labelled, grid_, &mask, {}, scratch_, masked);
   for (std::int64_t c = 0; c < grid_.num_cells(); ++c) {
     EXPECT_EQ(masked.cells[c], mask[c] ? volume.cells[c] : CellClass::kUnseen);
   }
