@@ -257,6 +257,7 @@ Report RunControlBench(const ControlBenchOptions& options) {
         {"adaptive_probing", [](control::NmpcControllerOptions& o) { o.ipopt.mu_strategy = "adaptive"; o.ipopt.mu_oracle = "probing"; }},
         {"adaptive_loqo", [](control::NmpcControllerOptions& o) { o.ipopt.mu_strategy = "adaptive"; o.ipopt.mu_oracle = "loqo"; }},
         {"mu_init_0.1", [](control::NmpcControllerOptions& o) { o.ipopt.mu_init = 0.1; }},
+        {"mu_init_1e-3", [](control::NmpcControllerOptions& o) { o.ipopt.mu_init = 1e-3; }},
         {"bound_push_0.01", [](control::NmpcControllerOptions& o) { o.ipopt.bound_push = 0.01; }},
         {"no_fast_steps", [](control::NmpcControllerOptions& o) { o.ipopt.fast_steps = false; }},
         {"obstacle_cost_literal", [](control::NmpcControllerOptions& o) { o.nmpc.obstacle_cost_range_m = -1.0; }},

@@ -146,8 +146,9 @@ class NmpcController : public Controller {
   // plan another obstacle sphere may come closer. Adds to nlp, as new
   // pairs, every robot sphere and nearest obstacle sphere that x's poses
   // bring closer than d_s and that eq. (23) does not prune; returns how many.
-  int AddUnselectedPairs(const fusion::NearestObstacles& obstacles, const Eigen::VectorXd& x,
-                         NmpcInput& nlp) const;
+  // `nearest`: each sphere's nearest obstacle at q0.
+  int AddUnselectedPairs(const fusion::NearestObstacles& obstacles, const std::vector<fusion::SpherePair>& nearest,
+                         const Eigen::VectorXd& x, NmpcInput& nlp) const;
 
   const robot::Model& model_;
   NmpcControllerOptions options_;

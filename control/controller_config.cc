@@ -104,7 +104,7 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
   if (const YAML::Node n = root["ipopt"]) {
     yaml.CheckKeys(n, "ipopt", {"max_iterations", "tolerance", "hessian", "mu_strategy", "mu_init",
                                 "bound_push", "fast_steps", "mumps_scaling", "reuse_structure", "mu_oracle", "cold_mu_init",
-                                "least_square_multipliers"});
+                                "resume_mu_init", "least_square_multipliers"});
     IpoptOptions& o = config.nmpc.ipopt;
     if (n["max_iterations"]) o.max_iterations = yaml.IntegerIn(n["max_iterations"], 1, 100000, "max_iterations");
     if (n["tolerance"]) o.tolerance = yaml.Positive(n["tolerance"], "tolerance");
@@ -128,6 +128,7 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     }
     if (n["mu_init"]) o.mu_init = yaml.Positive(n["mu_init"], "mu_init");
     if (n["cold_mu_init"]) o.cold_mu_init = yaml.Positive(n["cold_mu_init"], "cold_mu_init");
+    if (n["resume_mu_init"]) o.resume_mu_init = yaml.Positive(n["resume_mu_init"], "resume_mu_init");
     if (n["bound_push"]) o.bound_push = yaml.Positive(n["bound_push"], "bound_push");
     if (n["fast_steps"]) o.fast_steps = yaml.Bool(n["fast_steps"], "fast_steps");
     if (n["mumps_scaling"]) o.mumps_scaling = yaml.Integer(n["mumps_scaling"], "mumps_scaling");

@@ -181,8 +181,11 @@ struct IpoptSolver::Impl {
   IpoptOptions options;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
   /// One TNLP for every solve: Ipopt re-solves the same TNLP object with
-  /// its algorithm objects and MUMPS's symbolic analysis kept
-  /// (ReOptimizeTNLP, warm_start_same_structure) while the structure stays.
+  /// its NLP adapter's index maps kept (ReOptimizeTNLP,
+  /// warm_start_same_structure) while the structure stays. Ipopt 3.11.9
+  /// still repeats MUMPS's symbolic analysis on every solve (its MUMPS
+  /// interface resets it on initialisation): 8% of static case 4's
+  /// instructions (callgrind), which no option of 3.11 avoids.
   Ipopt::SmartPtr<NmpcTnlp> tnlp = new NmpcTnlp;
   bool solved_once = false;
 };
@@ -246,13 +249,16 @@ const IpoptOptions& IpoptSolver::options() const { return impl_->options; }
 
 IpoptSolver::~IpoptSolver() { delete impl_; }
 
-SolveResult IpoptSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s, bool warm_start) {
+SolveResult IpoptSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s, Start from) {
   const auto start = Clock::now();
   NmpcTnlp* tnlp = GetRawPtr(impl_->tnlp);
   const bool same = tnlp->Prepare(problem, x0, budget_s < 0 ? impl_->options.wall_budget_s : budget_s) &&
                     impl_->solved_once && impl_->options.reuse_structure;
   impl_->app->Options()->SetStringValue("warm_start_same_structure", same ? "yes" : "no");
-  impl_->app->Options()->SetNumericValue("mu_init", warm_start ? impl_->options.mu_init : impl_->options.cold_mu_init);
+  const IpoptOptions& o = impl_->options;
+  impl_->app->Options()->SetNumericValue("mu_init", from == Start::kNearSolution ? o.mu_init
+                                                    : from == Start::kResumed      ? o.resume_mu_init
+                                                                                   : o.cold_mu_init);
   const Ipopt::SmartPtr<Ipopt::TNLP> as_tnlp(tnlp);
   const Ipopt::ApplicationReturnStatus status =
       same ? impl_->app->ReOptimizeTNLP(as_tnlp) : impl_->app->OptimizeTNLP(as_tnlp);

@@ -43,7 +43,23 @@ struct IpoptOptions {
   /// "probing" or "loqo".
   std::string mu_oracle = "quality-function";
   /// The barrier parameter's start for a warm start (Ipopt's default 0.1).
-  double mu_init = 1e-3;
+  /// Below 4.4e-4 the monotone update's first step, μ^1.5 (Ipopt's
+  /// mu_superlinear_decrease_power), lands on its floor tol/(barrier_tol_factor
+  /// + 1) = 9.1e-6 at once: one barrier subproblem fewer than from 1e-3,
+  /// which passes through 3.2e-5 first. On `vigil bench control`, 3e-4
+  /// against 1e-3 in the same session: static case 4 3.65 vs 4.33 Ipopt
+  /// iterations per step, cases 1–3 11.7 / 11.7 / 7.3 vs 12.4 / 12.4 / 8.0,
+  /// the approach 2.89 vs 2.88, the same largest error (0.32 / 3.9 cm) and
+  /// clearance; 1e-4 and 2e-4 start too far from the warm start's central
+  /// path (3.84 / 3.74 iterations, no faster). Variant mu_init_1e-3.
+  double mu_init = 3e-4;
+  /// ... for a start from a plan more than one step old, from where an
+  /// unconverged solve left off, or a re-solve from a solution that breaks
+  /// rows just added: further from the solution. With mu_init
+  /// there, a base driving at a wall faster than it can brake outside d_s
+  /// (tests/control/controller_test.cc) solved none of its 8 steps, with
+  /// 1e-3 one.
+  double resume_mu_init = 1e-3;
   /// ... and for a cold start (no previous plan), far from the solution.
   double cold_mu_init = 0.1;
   /// How far Ipopt moves a start off its bounds (bound_push, bound_frac);
@@ -64,11 +80,13 @@ struct IpoptOptions {
   /// `vigil bench control` run and 15–20% less time per step (variant
   /// mumps_scaling_77: 0.80–0.86×).
   int mumps_scaling = 0;
-  /// Re-solve with Ipopt's objects and MUMPS's symbolic analysis kept while
-  /// the NLP's structure (sizes, sparsity, fixed variables) is unchanged
-  /// (ReOptimizeTNLP with warm_start_same_structure). Measured 0.83–1.12×
-  /// (variant no_structure_reuse): within this machine's noise, since the
-  /// setup it saves is small against Ipopt's per-iteration cost.
+  /// Re-solve with Ipopt's objects kept while the NLP's structure (sizes,
+  /// sparsity, fixed variables) is unchanged (ReOptimizeTNLP with
+  /// warm_start_same_structure). Measured 0.83–1.12× (variant
+  /// no_structure_reuse): within this machine's noise. It keeps only the
+  /// NLP adapter's index maps: Ipopt 3.11.9 repeats MUMPS's symbolic
+  /// analysis on every solve all the same (callgrind: under ReOptimizeTNLP
+  /// on 198 of static case 4's 200 steps).
   bool reuse_structure = true;
   /// Ipopt's least-squares estimate of the constraint multipliers at the
   /// start of every solve (constr_mult_init_max: Ipopt's 1000 when on, 0
@@ -102,11 +120,17 @@ class IpoptSolver {
   IpoptSolver(const IpoptSolver&) = delete;
   IpoptSolver& operator=(const IpoptSolver&) = delete;
 
+  /// Where a solve starts, which sets Ipopt's mu_init.
+  enum class Start {
+    kNearSolution,  ///< The last step's solution one step on: mu_init.
+    kResumed,       ///< An older plan, an iterate that did not converge, or a re-solve
+                    ///< with rows added that the start breaks: resume_mu_init.
+    kCold,          ///< No plan: cold_mu_init.
+  };
   /// Solves from the initial guess x0 (a shifted previous plan warm-starts)
-  /// within budget_s of wall time (< 0: the options' budget; 0: none);
-  /// warm_start: x0 is near the solution (mu_init, else cold_mu_init).
+  /// within budget_s of wall time (< 0: the options' budget; 0: none).
   SolveResult Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s = -1.0,
-                    bool warm_start = true);
+                    Start start = Start::kNearSolution);
 
   const IpoptOptions& options() const;
 

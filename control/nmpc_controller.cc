@@ -91,22 +91,21 @@ void NmpcController::Reset() {
   last_command_.setZero();
 }
 
-int NmpcController::AddUnselectedPairs(const fusion::NearestObstacles& obstacles, const Eigen::VectorXd& x,
+int NmpcController::AddUnselectedPairs(const fusion::NearestObstacles& obstacles,
+                                       const std::vector<fusion::SpherePair>& nearest, const Eigen::VectorXd& x,
                                        NmpcInput& nlp) const {
   const int n = model_.num_dofs();
   const NmpcSettings& s = options_.nmpc;
   const double r_O = obstacles.radius_m();
-  // Each sphere's nearest obstacle centre at q0 (data_): no obstacle is
-  // nearer to it at q(k) than that distance less how far the sphere moved.
-  std::vector<double> d0(model_.num_spheres());
-  for (int i = 0; i < model_.num_spheres(); ++i) d0[i] = obstacles.Nearest(data_.p_WS.col(i)).second;
   int added = 0;
   for (int k = 1; k <= s.Np; ++k) {
     robot::ForwardKinematics(model_, check_data_, x.segment(problem_.q_index(k), n));
     robot::ComputeSphereCentres(model_, check_data_);
     for (int i = 0; i < model_.num_spheres(); ++i) {
+      // No obstacle comes nearer to the sphere at q(k) than its nearest at
+      // q0 (data_) less how far the sphere moved.
       const double moved = (check_data_.p_WS.col(i) - data_.p_WS.col(i)).norm();
-      if (d0[i] - moved - model_.spheres[i].radius - r_O >= s.d_safety) continue;
+      if (nearest[i].distance_m - moved >= s.d_safety) continue;
       const auto [o, d] = obstacles.Nearest(check_data_.p_WS.col(i));
       if (o < 0 || d - model_.spheres[i].radius - r_O >= s.d_safety - 1e-4) continue;
       const fusion::ObstacleSphere& sphere = obstacles.obstacles()[o];
@@ -175,7 +174,13 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
     unit.tail<4>().normalize();
     nlp.y_ref.push_back(unit);
   }
-  if (input.obstacles) nlp.obstacles = SelectObstacles(options_.selection, model_, data_, *input.obstacles);
+  // Each sphere's nearest obstacle at q0: the selection's start, and the
+  // bound that spares AddUnselectedPairs most of its queries.
+  std::vector<fusion::SpherePair> nearest;
+  if (input.obstacles) {
+    nearest = input.obstacles->PerSphere(model_, data_);
+    nlp.obstacles = SelectObstacles(options_.selection, model_, nearest, *input.obstacles);
+  }
   problem_.SetInput(nlp);
 
   // Warm start: the last plan, one step on per step since it was made.
@@ -183,6 +188,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
   const int traj = problem_.num_trajectory_variables();
   Eigen::VectorXd x = problem_.InitialGuess().head(traj);
   bool warm_start = false;
+  const bool fresh_plan = plan_.size() && plan_age_ == 0;  // the last step solved
   if (plan_.size()) {
     x = plan_;
     for (int s = 0; s <= plan_age_; ++s) x = problem_.ShiftedPlan(x);
@@ -210,9 +216,14 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
         break;
       }
     }
-    // A cold start (no plan) is far from the solution: Ipopt's usual μ.
-    const bool warm = solve > 0 || warm_start;
-    const SolveResult result = solver_.Solve(problem_, problem_.WithSlacks(x), left_s > 0 ? left_s : 0.0, warm);
+    // The last step's plan one step on starts near the solution. An older
+    // plan, an unconverged iterate, or this step's solution that breaks the
+    // rows just added is further from it; a cold start (no plan) far:
+    // Ipopt's usual μ.
+    const IpoptSolver::Start from = solve == 0 && fresh_plan ? IpoptSolver::Start::kNearSolution
+                                    : solve > 0 || warm_start ? IpoptSolver::Start::kResumed
+                                                              : IpoptSolver::Start::kCold;
+    const SolveResult result = solver_.Solve(problem_, problem_.WithSlacks(x), left_s > 0 ? left_s : 0.0, from);
     ++command.solves;
     command.iterations += result.iterations;
     command.status = result.status;
@@ -231,7 +242,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
     const NmpcProblem::RowCheck check = problem_.ActivateRows(x);
     command.violated_rows = check.violated;
     if (check.violated == 0) {
-      const int added = input.obstacles ? AddUnselectedPairs(*input.obstacles, x, nlp) : 0;
+      const int added = input.obstacles ? AddUnselectedPairs(*input.obstacles, nearest, x, nlp) : 0;
       if (added == 0) {
         accepted = true;
         break;

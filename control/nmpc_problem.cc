@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <tuple>
 
 #include "robot/errors.h"
 #include "safety/shield.h"
@@ -67,6 +68,40 @@ NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings
   data_.assign(settings.Np, robot::Data(model));
   data_q_.assign(settings.Np, Eigen::VectorXd());
   data_jacobians_.assign(settings.Np, false);
+  // The self-collision pairs by link pair and sphere (ActivateRows' broad
+  // phase).
+  std::vector<int> first(model.num_links(), -1);
+  std::vector<double> radius(model.num_links(), 0.0);
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    const int link = model.spheres[s].link;
+    if (first[link] < 0) first[link] = s;
+    radius[link] = std::max(radius[link], (model.spheres[s].p_LC - model.spheres[first[link]].p_LC).norm());
+  }
+  // (link A, link B, the pair's sphere on A), A ≤ B.
+  const auto key = [&](int p) {
+    const robot::SelfCollisionPair& pair = model.self_collision_pairs[p];
+    const int la = model.spheres[pair.a].link, lb = model.spheres[pair.b].link;
+    return la <= lb ? std::tuple(la, lb, pair.a) : std::tuple(lb, la, pair.b);
+  };
+  const int P = static_cast<int>(model.self_collision_pairs.size());
+  self_order_.resize(P);
+  for (int p = 0; p < P; ++p) self_order_[p] = p;
+  std::stable_sort(self_order_.begin(), self_order_.end(), [&](int x, int y) { return key(x) < key(y); });
+  for (int p = 0; p < P; ++p) {
+    const auto [la, lb, sphere] = key(self_order_[p]);
+    const bool new_group = p == 0 || std::get<0>(key(self_order_[p - 1])) != la || std::get<1>(key(self_order_[p - 1])) != lb;
+    if (new_group) {
+      const int here = static_cast<int>(self_spheres_.size());
+      self_groups_.push_back({first[la], first[lb], radius[la], radius[lb], 0.0, here, here});
+    }
+    SelfGroup& group = self_groups_.back();
+    if (new_group || self_spheres_.back().sphere != sphere) {
+      self_spheres_.push_back({sphere, p, p});
+      group.end = static_cast<int>(self_spheres_.size());
+    }
+    self_spheres_.back().end = p + 1;
+    group.max_bound = std::max(group.max_bound, model.self_collision_pairs[self_order_[p]].min_distance);
+  }
 }
 
 void NmpcProblem::SetInput(const NmpcInput& input) {
@@ -155,7 +190,7 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
   for (int k = 1; k <= settings_.Np; ++k) Positions(x, k);
   RowCheck check;
   const bool all = settings_.row_activation_m < 0;
-  for (Row& row : candidates_) {
+  const auto visit = [&](Row& row) {
     const double d = RowDelta(row).norm();
     const double d_bound = row.b >= 0 ? std::sqrt(row.lower) : row.lower;
     // Violated: below a hard bound (self-collision; an obstacle's contact),
@@ -171,7 +206,30 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
       row.active = true;
       ++check.added;
     }
+  };
+  // Self-collision rows, by link pair and then by sphere: a group (or a
+  // sphere's rows in it) farther apart than its largest bound plus the
+  // activation distance holds no row to activate and none violated (a
+  // row's bound is at most its pair's min_distance; a hard bound is the
+  // bound itself). Every row is checked when all are active, for its
+  // violation.
+  const int P = static_cast<int>(model_.self_collision_pairs.size());
+  const double skip_beyond = std::max(settings_.row_activation_m, 0.0) + 1e-9;
+  for (int k = 1; k <= settings_.Np; ++k) {
+    const robot::Data& d = data_[k - 1];
+    Row* rows = candidates_.data() + (k - 1) * P;
+    for (const SelfGroup& group : self_groups_) {
+      const double beyond = group.max_bound + skip_beyond;
+      const Eigen::Vector3d anchor_b = d.p_WS.col(group.anchor_b);
+      if (!all && (d.p_WS.col(group.anchor_a) - anchor_b).norm() - group.radius_a - group.radius_b > beyond) continue;
+      for (int e = group.begin; e < group.end; ++e) {
+        const SelfSphere& sphere = self_spheres_[e];
+        if (!all && (d.p_WS.col(sphere.sphere) - anchor_b).norm() - group.radius_b > beyond) continue;
+        for (int g = sphere.begin; g < sphere.end; ++g) visit(rows[self_order_[g]]);
+      }
+    }
   }
+  for (size_t c = static_cast<size_t>(settings_.Np) * P; c < candidates_.size(); ++c) visit(candidates_[c]);
   // Acceleration rows, per joint: a joint whose speed stays within
   // ½·a_max·Ts over the plan cannot break |v(k) − v(k−1)| ≤ a_max·Ts; one
   // that comes near that speed (0.4·a_max·Ts) at this iterate gets all

@@ -284,8 +284,28 @@ class NmpcProblem {
   int n_;
   NmpcInput input_;
   Eigen::VectorXd home_weight_;  // diag Q_q
-  std::vector<Row> candidates_;
+  std::vector<Row> candidates_;  // self-collision rows first: (k − 1)·P + p
   std::vector<int> active_;  // indices into candidates_, in row order
+  // ActivateRows' broad phase for the self-collision rows: the model's
+  // sphere pairs grouped by their two links A < B, and within a group by
+  // their sphere on A. Every sphere centre of a link lies within its
+  // link's `radius` of the link's first sphere (its anchor), so by the
+  // triangle inequality a group's rows at step k are all farther apart
+  // than the anchors' distance less both radii, and a sphere's rows than
+  // its distance to B's anchor less B's radius.
+  struct SelfGroup {
+    int anchor_a, anchor_b;    // the first sphere of A and of B
+    double radius_a, radius_b; // [m]
+    double max_bound;          // the largest min_distance of its pairs [m]
+    int begin, end;            // its spheres on A: self_spheres_[begin, end)
+  };
+  struct SelfSphere {
+    int sphere;      // on link A
+    int begin, end;  // its pairs: self_order_[begin, end)
+  };
+  std::vector<SelfGroup> self_groups_;
+  std::vector<SelfSphere> self_spheres_;
+  std::vector<int> self_order_;  // indices into model_.self_collision_pairs
   // Acceleration rows: candidate (k − 1)·n + i is |v(k)_i − v(k−1)_i| ≤
   // a_max·Ts; active ones in row order.
   std::vector<bool> acc_candidates_;

@@ -31,8 +31,15 @@ std::string_view ToString(ObstacleSelection selection) {
 std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const robot::Model& model,
                                           const robot::Data& data,
                                           const fusion::NearestObstacles& obstacles) {
+  return SelectObstacles(selection, model, obstacles.PerSphere(model, data), obstacles);
+}
+
+std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const robot::Model& model,
+                                          const std::vector<fusion::SpherePair>& nearest,
+                                          const fusion::NearestObstacles& obstacles) {
   std::vector<ObstaclePair> pairs;
   if (obstacles.obstacles().empty()) return pairs;
+  VIGIL_DEMAND(static_cast<int>(nearest.size()) == model.num_spheres(), "one nearest obstacle per robot sphere");
   const double r_O = obstacles.radius_m();
   const auto add = [&](int sphere, int o, bool keep_t_reach) {
     const fusion::ObstacleSphere& obstacle = obstacles.obstacles()[o];
@@ -42,24 +49,28 @@ std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const rob
   switch (selection) {
     case ObstacleSelection::kCase1:
     case ObstacleSelection::kCase2: {
-      std::vector<int> nearest;
-      for (const fusion::LinkPair& p : obstacles.PerLink(model, data)) {
-        if (p.obstacle >= 0) nearest.push_back(p.obstacle);
+      std::vector<int> nearest_to_links;
+      for (const fusion::LinkPair& p : fusion::LinkPairsOf(model, nearest)) {
+        if (p.obstacle >= 0) nearest_to_links.push_back(p.obstacle);
       }
-      std::sort(nearest.begin(), nearest.end());
-      nearest.erase(std::unique(nearest.begin(), nearest.end()), nearest.end());
+      std::sort(nearest_to_links.begin(), nearest_to_links.end());
+      nearest_to_links.erase(std::unique(nearest_to_links.begin(), nearest_to_links.end()), nearest_to_links.end());
       for (int s = 0; s < model.num_spheres(); ++s) {
-        for (int o : nearest) add(s, o, selection == ObstacleSelection::kCase2);
+        for (int o : nearest_to_links) add(s, o, selection == ObstacleSelection::kCase2);
       }
       break;
     }
-    case ObstacleSelection::kCase3:
-      for (const fusion::SpherePair& p : obstacles.PerLinkForAllSpheres(model, data)) {
-        if (p.obstacle >= 0) add(p.robot_sphere, p.obstacle, true);
+    case ObstacleSelection::kCase3: {
+      std::vector<int> link_obstacle(model.num_links(), -1);
+      for (const fusion::LinkPair& p : fusion::LinkPairsOf(model, nearest)) link_obstacle[p.link] = p.obstacle;
+      for (int s = 0; s < model.num_spheres(); ++s) {
+        const int o = link_obstacle[model.spheres[s].link];
+        if (o >= 0) add(s, o, true);
       }
       break;
+    }
     case ObstacleSelection::kCase4:
-      for (const fusion::SpherePair& p : obstacles.PerSphere(model, data)) {
+      for (const fusion::SpherePair& p : nearest) {
         if (p.obstacle >= 0) add(p.robot_sphere, p.obstacle, true);
       }
       break;

@@ -31,6 +31,11 @@ std::string_view ToString(ObstacleSelection selection);
 std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const robot::Model& model,
                                           const robot::Data& data,
                                           const fusion::NearestObstacles& obstacles);
+/// The same from each robot sphere's nearest obstacle at q0
+/// (`obstacles.PerSphere` at `data`), which the controller keeps.
+std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const robot::Model& model,
+                                          const std::vector<fusion::SpherePair>& nearest,
+                                          const fusion::NearestObstacles& obstacles);
 
 /// The smallest clearance |p_i − p_O| − r_i − r_O over every robot sphere
 /// and its nearest obstacle sphere at `data` [m]; +inf without obstacles.

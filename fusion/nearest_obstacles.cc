@@ -64,8 +64,18 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
                                   std::abs(q.z() - lo_.z()), std::abs(q.z() - hi_.z())});
   int best = -1;
   double best_sq = std::numeric_limits<double>::infinity();
+  // A bucket whose box lies farther from p than the best so far holds no
+  // nearer obstacle, nor an equally near one (less BucketOf's rounding).
+  const double slack = 1e-9 * bucket_m_;
+  const auto gap = [&](int i, double x) {  // from x to bucket i's interval, less the slack
+    return std::max(0.0, std::max(i * bucket_m_ - x, x - (i + 1) * bucket_m_) - slack);
+  };
   const auto visit = [&](int i, int j, int k) {
     if (i < lo_.x() || i > hi_.x() || j < lo_.y() || j > hi_.y() || k < lo_.z() || k > hi_.z()) return;
+    if (best >= 0) {
+      const double gx = gap(i, p.x()), gy = gap(j, p.y()), gz = gap(k, p.z());
+      if (gx * gx + gy * gy + gz * gz > best_sq) return;
+    }
     const int b = (i - lo_.x()) + dims_.x() * ((j - lo_.y()) + dims_.y() * (k - lo_.z()));
     for (int n = start_[b]; n < start_[b + 1]; ++n) {
       const int o = order_[n];
@@ -95,10 +105,12 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
       }
     }
     // Every bucket outside the rings searched so far lies at least this far
-    // from p: the distance from p to the faces of the searched cube.
+    // from p: the distance from p to those faces of the searched cube that
+    // the grid reaches beyond (none: every bucket has been searched).
     double margin = std::numeric_limits<double>::infinity();
     for (int a = 0; a < 3; ++a) {
-      margin = std::min({margin, p[a] - (q[a] - r) * bucket_m_, (q[a] + r + 1) * bucket_m_ - p[a]});
+      if (lo_[a] < q[a] - r) margin = std::min(margin, p[a] - (q[a] - r) * bucket_m_);
+      if (hi_[a] > q[a] + r) margin = std::min(margin, (q[a] + r + 1) * bucket_m_ - p[a]);
     }
     margin -= 1e-9 * bucket_m_;  // BucketOf's rounding at the faces
     if (best >= 0 && margin > 0 && best_sq <= margin * margin) break;

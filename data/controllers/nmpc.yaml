@@ -28,7 +28,8 @@ ipopt:
   tolerance: 1.0e-4
   hessian: exact
   mu_strategy: monotone
-  mu_init: 1.0e-3
+  mu_init: 3.0e-4
+  resume_mu_init: 1.0e-3
   cold_mu_init: 0.1
   bound_push: 1.0e-6
   fast_steps: true

@@ -85,6 +85,70 @@ TEST_F(NmpcProblemTest, SizesAndPruning) {
   EXPECT_EQ(problem.ActivateRows(x).violated, 2);
 }
 
+// ActivateRows' broad phase (link pairs, then spheres, by the triangle
+// inequality) against every self-collision pair's distance from the
+// robot's own kinematics: the same rows become active and the same are
+// counted violated, over folded random configurations where many pairs
+// come near. Mutations that fail it: a link's radius left out of either
+// skip test (the sphere test without B's radius: 99 rows active instead of
+// 111 in trial 5; the link test without A's: none), or the skip compared
+// against the group's smallest bound instead of its largest (127 for 129).
+TEST_F(NmpcProblemTest, SelfCollisionRowsActivateAsTheirDistancesSay) {
+  const int n = model_.num_dofs();
+  NmpcSettings lazy = settings_;
+  lazy.row_activation_m = 0.02;
+  NmpcInput input = input_;
+  input.obstacles.clear();
+  input.v0.setZero();  // the initial guess stays at q0; no acceleration row is near
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> fold(0.0, 0.9);
+  robot::Data data(model_);
+  const auto distances = [&](const Eigen::VectorXd& q) {
+    robot::ForwardKinematics(model_, data, q);
+    robot::ComputeSphereCentres(model_, data);
+    std::vector<double> d;
+    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+      d.push_back((data.p_WS.col(pair.a) - data.p_WS.col(pair.b)).norm());
+    }
+    return d;
+  };
+  int near_rows = 0, violated_rows = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    input.q0 = model_.home;
+    for (int i = 3; i < n; ++i) input.q0[i] += fold(rng);
+    input.q0 = input.q0.cwiseMax(model_.q_min()).cwiseMin(model_.q_max());
+    NmpcProblem problem(model_, lazy);
+    problem.SetInput(input);
+    Eigen::VectorXd x = problem.InitialGuess().head(problem.num_trajectory_variables());
+    for (int k = 1; k <= lazy.Np; ++k) {
+      Eigen::VectorXd q = input.q0;
+      for (int i = 3; i < n; ++i) q[i] += 0.3 * fold(rng);
+      x.segment(problem.q_index(k), n) = q.cwiseMax(model_.q_min()).cwiseMin(model_.q_max());
+    }
+    // Brute force: a row's bound is min(min_distance, its distance at q0);
+    // it is active when within 2 cm of it at q0 (the initial guess) or at
+    // x, and violated when more than 1e-4 below it at x.
+    const std::vector<double> now = distances(input.q0);
+    int expected_active = 0, expected_violated = 0;
+    for (int k = 1; k <= lazy.Np; ++k) {
+      const std::vector<double> d = distances(x.segment(problem.q_index(k), n));
+      for (size_t p = 0; p < d.size(); ++p) {
+        const double bound = std::min(model_.self_collision_pairs[p].min_distance, now[p]);
+        expected_active += now[p] - bound < 0.02 || d[p] - bound < 0.02;
+        expected_violated += d[p] < bound - 1e-4;
+      }
+    }
+    const NmpcProblem::RowCheck check = problem.ActivateRows(x);
+    EXPECT_EQ(problem.num_self_collision_constraints(), expected_active) << "trial " << trial;
+    EXPECT_EQ(check.violated, expected_violated) << "trial " << trial;
+    near_rows += expected_active;
+    violated_rows += expected_violated;
+  }
+  // The configurations do bring pairs near (else the test shows nothing).
+  EXPECT_GT(near_rows, 200);
+  EXPECT_GT(violated_rows, 20);
+}
+
 TEST_F(NmpcProblemTest, VelocityBoundsRampFromTheMeasuredVelocity) {
   Eigen::VectorXd lo, hi;
   problem_->VariableBounds(lo, hi);
