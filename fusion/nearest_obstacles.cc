@@ -65,8 +65,12 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
   int best = -1;
   double best_sq = std::numeric_limits<double>::infinity();
   // A bucket whose box lies farther from p than the best so far holds no
-  // nearer obstacle, nor an equally near one (less BucketOf's rounding).
-  const double slack = 1e-9 * bucket_m_;
+  // nearer obstacle, nor an equally near one, less the rounding of
+  // BucketOf's product and of the gaps below: both grow with the
+  // coordinates (a georeferenced world frame reaches 10⁶–10⁷ m).
+  double scale = p.cwiseAbs().maxCoeff();
+  for (int a = 0; a < 3; ++a) scale = std::max({scale, std::abs(lo_[a] * bucket_m_), std::abs((hi_[a] + 1) * bucket_m_)});
+  const double slack = 1e-9 * bucket_m_ + 16 * std::numeric_limits<double>::epsilon() * scale;
   const auto gap = [&](int i, double x) {  // from x to bucket i's interval, less the slack
     return std::max(0.0, std::max(i * bucket_m_ - x, x - (i + 1) * bucket_m_) - slack);
   };
@@ -112,7 +116,7 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
       if (lo_[a] < q[a] - r) margin = std::min(margin, p[a] - (q[a] - r) * bucket_m_);
       if (hi_[a] > q[a] + r) margin = std::min(margin, (q[a] + r + 1) * bucket_m_ - p[a]);
     }
-    margin -= 1e-9 * bucket_m_;  // BucketOf's rounding at the faces
+    margin -= slack;  // the same rounding at the cube's faces
     if (best >= 0 && margin > 0 && best_sq <= margin * margin) break;
   }
   return {best, std::sqrt(best_sq)};

@@ -57,6 +57,54 @@ TEST(NearestObstaclesTest, NearestMatchesBruteForce) {
   EXPECT_EQ(empty.Nearest(Eigen::Vector3d::Zero()).first, -1);
 }
 
+// Far from the origin (a georeferenced world frame: 3·10⁷ and 8·10⁷ m) the
+// rounding of the bucket arithmetic grows with the coordinates: the same
+// nearest obstacle as brute force, tie-break included (the lowest index),
+// with obstacles and queries on bucket faces, duplicates and ties. Fails
+// with a fixed slack of 1e-9·bucket in the bucket skip (5 of 280 000
+// queries differ).
+TEST(NearestObstaclesTest, NearestMatchesBruteForceFarFromTheOrigin) {
+  std::mt19937_64 rng(1);
+  const double bucket = 0.2;
+  int mismatches = 0;
+  for (int trial = 0; trial < 1400; ++trial) {
+    const double offset = trial % 2 ? 3e7 : 8e7;
+    std::uniform_real_distribution<double> u(-2.0, 2.0);
+    std::uniform_int_distribution<int> lattice(-20, 20);
+    std::vector<ObstacleSphere> obstacles;
+    const int n = 1 + static_cast<int>(rng() % 200);
+    for (int i = 0; i < n; ++i) {
+      ObstacleSphere o;
+      o.p_W = rng() % 2 ? Eigen::Vector3d(offset + lattice(rng) * bucket / 2, lattice(rng) * bucket / 2,
+                                          lattice(rng) * bucket / 2)
+                        : Eigen::Vector3d(offset + u(rng), u(rng), u(rng));
+      obstacles.push_back(o);
+    }
+    for (int i = 0; i < n / 4; ++i) obstacles.push_back(obstacles[rng() % obstacles.size()]);  // ties
+    const NearestObstacles nearest(obstacles, 0.05, bucket);
+    for (int i = 0; i < 200; ++i) {
+      Eigen::Vector3d p = rng() % 2 ? Eigen::Vector3d(offset + lattice(rng) * bucket / 4, lattice(rng) * bucket / 4,
+                                                      lattice(rng) * bucket / 4)
+                                    : Eigen::Vector3d(offset + 1.5 * u(rng), 1.5 * u(rng), 1.5 * u(rng));
+      if (i % 7 == 0) p = obstacles[rng() % obstacles.size()].p_W + Eigen::Vector3d(bucket / 2, 0, 0);
+      // Brute force on squared distances, as Nearest compares them (norms
+      // can tie where their squares do not).
+      int expected = -1;
+      double best_sq = std::numeric_limits<double>::infinity();
+      for (int o = 0; o < static_cast<int>(obstacles.size()); ++o) {
+        const double d_sq = (obstacles[o].p_W - p).squaredNorm();
+        if (d_sq < best_sq) {
+          best_sq = d_sq;
+          expected = o;
+        }
+      }
+      const auto [o, distance] = nearest.Nearest(p);
+      mismatches += o != expected || distance != std::sqrt(best_sq);
+    }
+  }
+  EXPECT_EQ(mismatches, 0);
+}
+
 // The shield's time-indexed query against brute force, with arrival times
 // spread over 0–1 s and some NaN (a NaN arrival counts as "there now").
 // Catches: the filter on the wrong side (t_arrive ≥ t), returning the
