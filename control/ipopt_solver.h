@@ -48,7 +48,7 @@ struct IpoptOptions {
   /// + 1) = 9.1e-6 at once: one barrier subproblem fewer than from 1e-3,
   /// which passes through 3.2e-5 first. On `vigil bench control`, 3e-4
   /// against 1e-3 in the same session: static case 4 3.65 vs 4.33 Ipopt
-  /// iterations per step, cases 1–3 11.7 / 11.7 / 7.3 vs 12.4 / 12.4 / 8.0,
+  /// iterations per step, cases 1–3 11.9 / 11.9 / 7.3 vs 12.4 / 12.4 / 8.0,
   /// the approach 2.89 vs 2.88, the same largest error (0.32 / 3.9 cm) and
   /// clearance; 1e-4 and 2e-4 start too far from the warm start's central
   /// path (3.84 / 3.74 iterations, no faster). Variant mu_init_1e-3.
