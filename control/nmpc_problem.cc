@@ -87,10 +87,12 @@ NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings
   self_order_.resize(P);
   for (int p = 0; p < P; ++p) self_order_[p] = p;
   std::stable_sort(self_order_.begin(), self_order_.end(), [&](int x, int y) { return key(x) < key(y); });
+  std::pair<int, int> group_links(-1, -1);
   for (int p = 0; p < P; ++p) {
     const auto [la, lb, sphere] = key(self_order_[p]);
-    const bool new_group = p == 0 || std::get<0>(key(self_order_[p - 1])) != la || std::get<1>(key(self_order_[p - 1])) != lb;
+    const bool new_group = std::pair(la, lb) != group_links;
     if (new_group) {
+      group_links = {la, lb};
       const int here = static_cast<int>(self_spheres_.size());
       self_groups_.push_back({first[la], first[lb], radius[la], radius[lb], 0.0, here, here});
     }

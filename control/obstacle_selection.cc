@@ -50,8 +50,8 @@ std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const rob
     case ObstacleSelection::kCase1:
     case ObstacleSelection::kCase2: {
       std::vector<int> nearest_to_links;
-      for (const fusion::LinkPair& p : fusion::LinkPairsOf(model, nearest)) {
-        if (p.obstacle >= 0) nearest_to_links.push_back(p.obstacle);
+      for (int o : fusion::LinkObstaclesOf(model, nearest)) {
+        if (o >= 0) nearest_to_links.push_back(o);
       }
       std::sort(nearest_to_links.begin(), nearest_to_links.end());
       nearest_to_links.erase(std::unique(nearest_to_links.begin(), nearest_to_links.end()), nearest_to_links.end());
@@ -61,8 +61,7 @@ std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const rob
       break;
     }
     case ObstacleSelection::kCase3: {
-      std::vector<int> link_obstacle(model.num_links(), -1);
-      for (const fusion::LinkPair& p : fusion::LinkPairsOf(model, nearest)) link_obstacle[p.link] = p.obstacle;
+      const std::vector<int> link_obstacle = fusion::LinkObstaclesOf(model, nearest);
       for (int s = 0; s < model.num_spheres(); ++s) {
         const int o = link_obstacle[model.spheres[s].link];
         if (o >= 0) add(s, o, true);

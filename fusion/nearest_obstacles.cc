@@ -38,6 +38,9 @@ NearestObstacles::NearestObstacles(std::vector<ObstacleSphere> obstacles, double
   lo_ = BucketOf(lo);
   hi_ = BucketOf(hi);
   dims_ = hi_ - lo_ + Eigen::Vector3i::Ones();
+  for (int a = 0; a < 3; ++a) {
+    extent_m_ = std::max({extent_m_, std::abs(lo_[a] * bucket_m_), std::abs((hi_[a] + 1) * bucket_m_)});
+  }
   const auto flat = [&](const Eigen::Vector3i& b) {
     const Eigen::Vector3i d = b - lo_;
     return d.x() + dims_.x() * (d.y() + dims_.y() * d.z());
@@ -68,9 +71,8 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
   // nearer obstacle, nor an equally near one, less the rounding of
   // BucketOf's product and of the gaps below: both grow with the
   // coordinates (a georeferenced world frame reaches 10⁶–10⁷ m).
-  double scale = p.cwiseAbs().maxCoeff();
-  for (int a = 0; a < 3; ++a) scale = std::max({scale, std::abs(lo_[a] * bucket_m_), std::abs((hi_[a] + 1) * bucket_m_)});
-  const double slack = 1e-9 * bucket_m_ + 16 * std::numeric_limits<double>::epsilon() * scale;
+  const double slack =
+      1e-9 * bucket_m_ + 16 * std::numeric_limits<double>::epsilon() * std::max(p.cwiseAbs().maxCoeff(), extent_m_);
   const auto gap = [&](int i, double x) {  // from x to bucket i's interval, less the slack
     return std::max(0.0, std::max(i * bucket_m_ - x, x - (i + 1) * bucket_m_) - slack);
   };
@@ -182,10 +184,15 @@ std::vector<LinkPair> LinkPairsOf(const robot::Model& model, const std::vector<S
   return out;
 }
 
+std::vector<int> LinkObstaclesOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere) {
+  std::vector<int> link_obstacle(model.num_links(), -1);
+  for (const LinkPair& p : LinkPairsOf(model, per_sphere)) link_obstacle[p.link] = p.obstacle;
+  return link_obstacle;
+}
+
 std::vector<SpherePair> NearestObstacles::PerLinkForAllSpheres(const robot::Model& model,
                                                                const robot::Data& data) const {
-  std::vector<int> link_obstacle(model.num_links(), -1);
-  for (const LinkPair& p : PerLink(model, data)) link_obstacle[p.link] = p.obstacle;
+  const std::vector<int> link_obstacle = LinkObstaclesOf(model, PerSphere(model, data));
   std::vector<SpherePair> out(model.num_spheres());
   for (int s = 0; s < model.num_spheres(); ++s) {
     out[s].robot_sphere = s;

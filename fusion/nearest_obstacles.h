@@ -114,6 +114,7 @@ class NearestObstacles {
   double bucket_m_;
   double horizon_s_;
   double inverse_bucket_ = 0.0;  // 1 / bucket_m_
+  double extent_m_ = 0.0;        // the largest |coordinate| of the bucket grid's faces [m]
   Eigen::Vector3i lo_ = Eigen::Vector3i::Zero(), hi_ = Eigen::Vector3i::Zero();  // bucket bounds
   Eigen::Vector3i dims_ = Eigen::Vector3i::Zero();
   // Bucket b holds obstacles order_[start_[b] .. start_[b + 1]).
@@ -151,5 +152,9 @@ void NearestObstacles::ForEachArrivedNearSegment(const Eigen::Vector3d& a, const
 /// Cases 1–2 from the case-4 pairs (PerSphere): per link that has spheres,
 /// its sphere's pair of smallest distance (what PerLink computes).
 std::vector<LinkPair> LinkPairsOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere);
+
+/// Per link (indexed by link), the obstacle of its nearest pair among the
+/// case-4 pairs; −1 for a link without spheres or without an obstacle.
+std::vector<int> LinkObstaclesOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere);
 
 }  // namespace vigil::fusion
