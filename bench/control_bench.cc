@@ -136,6 +136,7 @@ ControlRunStats RunControlScenario(const robot::Model& model, control::Controlle
     stats.shield_ms.push_back(command.shield.verify_ms);
     stats.total_ms.push_back(command.step_ms + command.shield.verify_ms);
     stats.iterations.push_back(command.iterations);
+    stats.qp_iterations.push_back(command.qp_iterations);
     stats.fallbacks += command.is_fallback();
     stats.failsafe_steps += command.is_failsafe();
     rows += command.active_rows;
@@ -181,10 +182,15 @@ void AddRun(Report& report, const std::string& name, const ControlRunStats& stat
   report.results.push_back(Summarise(name + "_step_with_shield", "ms", stats.total_ms));
   report.metrics.push_back({name + "_failsafe_steps", double(stats.failsafe_steps)});
   const double iterations = std::accumulate(stats.iterations.begin(), stats.iterations.end(), 0.0);
-  report.metrics.push_back({name + "_ipopt_iterations_mean", stats.steps ? iterations / stats.steps : 0.0});
+  // Ipopt iterations, or the SQP's QPs and their interior-point iterations.
+  report.metrics.push_back({name + "_iterations_mean", stats.steps ? iterations / stats.steps : 0.0});
   report.metrics.push_back(
-      {name + "_ipopt_iterations_max",
+      {name + "_iterations_max",
        stats.iterations.empty() ? 0.0 : double(*std::max_element(stats.iterations.begin(), stats.iterations.end()))});
+  const double qp_iterations = std::accumulate(stats.qp_iterations.begin(), stats.qp_iterations.end(), 0.0);
+  if (qp_iterations > 0) {
+    report.metrics.push_back({name + "_qp_iterations_mean", stats.steps ? qp_iterations / stats.steps : 0.0});
+  }
   report.metrics.push_back({name + "_fallbacks", double(stats.fallbacks)});
   report.metrics.push_back({name + "_fallback_percent", stats.steps ? 100.0 * stats.fallbacks / stats.steps : 0.0});
   report.metrics.push_back({name + "_max_position_error_m", stats.max_position_error_m});
@@ -209,26 +215,36 @@ Report RunControlBench(const ControlBenchOptions& options) {
 
   Report report;
   report.benchmark = "control";
-  for (int c = 1; c <= 4; ++c) {
+  // Both backends on the same runs, in this process; each name carries
+  // its backend's prefix.
+  for (const auto& [prefix, solver] : {std::pair{"ipopt_", control::NmpcSolver::kIpopt},
+                                       std::pair{"sqp_", control::NmpcSolver::kSqp}}) {
+    for (int c = 1; c <= 4; ++c) {
+      control::NmpcControllerOptions o = config.nmpc;
+      o.solver = solver;
+      o.selection = static_cast<control::ObstacleSelection>(c);
+      control::NmpcController nmpc(model, o);
+      const ControlRunStats stats = RunControlScenario(model, nmpc, gap, d_s, options.max_steps);
+      const std::string name = prefix + std::string("static_case") + std::to_string(c);
+      AddRun(report, name, stats);
+      const int over = static_cast<int>(std::count_if(stats.step_ms.begin(), stats.step_ms.end(),
+                                                      [&](double ms) { return ms > budget_ms; }));
+      report.metrics.push_back({name + "_steps_over_budget", double(over)});
+    }
     control::NmpcControllerOptions o = config.nmpc;
-    o.selection = static_cast<control::ObstacleSelection>(c);
+    o.solver = solver;
+    o.selection = control::ObstacleSelection::kCase4;
     control::NmpcController nmpc(model, o);
-    const ControlRunStats stats = RunControlScenario(model, nmpc, gap, d_s, options.max_steps);
-    const std::string name = "static_case" + std::to_string(c);
+    const ControlRunStats stats = RunControlScenario(model, nmpc, approach, d_s, options.max_steps);
+    const std::string name = prefix + std::string("approach_case4");
     AddRun(report, name, stats);
     const int over = static_cast<int>(std::count_if(stats.step_ms.begin(), stats.step_ms.end(),
                                                     [&](double ms) { return ms > budget_ms; }));
     report.metrics.push_back({name + "_steps_over_budget", double(over)});
   }
-  {
-    control::NmpcControllerOptions o = config.nmpc;
-    o.selection = control::ObstacleSelection::kCase4;
-    control::NmpcController nmpc(model, o);
-    const ControlRunStats stats = RunControlScenario(model, nmpc, approach, d_s, options.max_steps);
-    AddRun(report, "approach_case4", stats);
-    const int over = static_cast<int>(std::count_if(stats.step_ms.begin(), stats.step_ms.end(),
-                                                    [&](double ms) { return ms > budget_ms; }));
-    report.metrics.push_back({"approach_case4_steps_over_budget", double(over)});
+  for (const char* run : {"static_case1_step", "static_case4_step", "static_case4_step_with_shield",
+                          "approach_case4_step_with_shield"}) {
+    report.AddRatio(std::string("sqp_") + run, std::string("ipopt_") + run);
   }
   report.metrics.push_back({"step_budget_ms", budget_ms});
 
@@ -279,6 +295,7 @@ Report RunControlBench(const ControlBenchOptions& options) {
         control::NmpcControllerOptions o = config.nmpc;
         o.selection = control::ObstacleSelection::kCase4;
         o.budget_fraction = 0;  // a variant may be slow; it is measured, not cut off
+        o.solver = control::NmpcSolver::kIpopt;  // the variants are Ipopt's options
         variants[v].apply(o);
         // The slow variants (limited-memory Hessian, every row) run into
         // the iteration cap on most steps: 100, as when they were tuned,

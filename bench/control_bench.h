@@ -61,7 +61,8 @@ struct ControlRunStats {
   std::vector<double> step_ms;    ///< The controller's step.
   std::vector<double> shield_ms;  ///< The shield's verification alone.
   std::vector<double> total_ms;   ///< Both: the control step including verification.
-  std::vector<int> iterations;
+  std::vector<int> iterations;     ///< Ipopt iterations, or the SQP's QPs.
+  std::vector<int> qp_iterations;  ///< The SQP's interior-point iterations.
   int fallbacks = 0;
   int failsafe_steps = 0;  ///< Steps the shield refused the proposal.
   int steps = 0;

@@ -5,6 +5,8 @@
 add_library(vigil_control
   baselines.cc
   controller_config.cc
+  horizon_qp.cc
+  sqp_solver.cc
   ipopt_solver.cc
   nmpc_controller.cc
   nmpc_problem.cc

@@ -27,6 +27,7 @@
 #include "control/ipopt_solver.h"
 #include "control/nmpc_problem.h"
 #include "control/obstacle_selection.h"
+#include "control/sqp_solver.h"
 #include "fusion/nearest_obstacles.h"
 #include "robot/kinematics.h"
 #include "robot/model.h"
@@ -68,7 +69,8 @@ struct ControlCommand {
   /// whether the executed command's failsafe verified.
   safety::ShieldReport shield;
   int status = 0;       ///< Ipopt's status of the last solve (NMPC).
-  int iterations = 0;   ///< Ipopt iterations, summed over this step's solves.
+  int iterations = 0;   ///< Ipopt iterations (SQP: QPs), summed over this step's solves.
+  int qp_iterations = 0;  ///< SQP: interior-point iterations over its QPs.
   int solves = 0;       ///< Solves this step (re-solves add rows that were violated).
   int active_rows = 0;  ///< Distance rows in the last solve.
   int candidate_rows = 0;
@@ -107,9 +109,15 @@ class Controller {
   virtual void Reset() {}
 };
 
+/// Which backend solves the NLP: Ipopt (the reference) or the SQP written
+/// for its structure (control/sqp_solver.h).
+enum class NmpcSolver { kIpopt, kSqp };
+
 struct NmpcControllerOptions {
   NmpcSettings nmpc;
+  NmpcSolver solver = NmpcSolver::kIpopt;
   IpoptOptions ipopt;  ///< Its wall_budget_s is unused: budget_fraction rules.
+  SqpOptions sqp;      ///< The same.
   ObstacleSelection selection = ObstacleSelection::kCase4;
   /// The step's wall-clock budget as a fraction of Ts (the guard's 0.8·Ts);
   /// ≤ 0: none.
@@ -154,6 +162,7 @@ class NmpcController : public Controller {
   NmpcControllerOptions options_;
   NmpcProblem problem_;
   IpoptSolver solver_;
+  SqpSolver sqp_;
   robot::Data data_;
   mutable robot::Data check_data_;
   Eigen::VectorXd plan_;   // the last accepted solution

@@ -33,7 +33,7 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
   const YamlReader yaml(file);
   const YAML::Node root = yaml.Load();
   yaml.CheckKeys(root, "controller file",
-                 {"controller", "Ts", "nmpc", "ipopt", "potential_field", "separation_monitoring"});
+                 {"controller", "Ts", "nmpc", "ipopt", "sqp", "potential_field", "separation_monitoring"});
   ControllerConfig config;
   if (root["controller"]) {
     config.type = yaml.String(root["controller"], "controller");
@@ -49,7 +49,7 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
                    {"Np", "Qv", "Qq", "Qq_base", "Qe_position", "Qe_orientation", "Re_factor", "Rq",
                     "c_obstacle", "f_obstacle", "d_safety", "slack_l1", "slack_l2", "T_safety", "barrier_delta_m",
                     "obstacle_cost_range_m",
-                    "row_activation_m", "obstacle_selection", "budget_fraction", "max_solves"});
+                    "row_activation_m", "obstacle_selection", "budget_fraction", "max_solves", "solver"});
     NmpcSettings& s = config.nmpc.nmpc;
     if (n["Np"]) {
       s.Np = yaml.Integer(n["Np"], "Np");
@@ -96,6 +96,11 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     if (n["budget_fraction"]) {
       config.nmpc.budget_fraction = yaml.NumberIn(n["budget_fraction"], 1e-3, 1.0, "budget_fraction");
     }
+    if (n["solver"]) {
+      const std::string solver = yaml.String(n["solver"], "solver");
+      if (solver != "ipopt" && solver != "sqp") yaml.Fail(n["solver"], "solver", "expected ipopt or sqp, found '" + solver + "'");
+      config.nmpc.solver = solver == "sqp" ? NmpcSolver::kSqp : NmpcSolver::kIpopt;
+    }
     if (n["max_solves"]) {
       config.nmpc.max_solves = yaml.Integer(n["max_solves"], "max_solves");
       if (config.nmpc.max_solves < 1) yaml.Fail(n["max_solves"], "max_solves", "must be >= 1");
@@ -135,6 +140,16 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     if (n["reuse_structure"]) o.reuse_structure = yaml.Bool(n["reuse_structure"], "reuse_structure");
     if (n["least_square_multipliers"]) {
       o.least_square_multipliers = yaml.Bool(n["least_square_multipliers"], "least_square_multipliers");
+    }
+  }
+  if (const YAML::Node n = root["sqp"]) {
+    yaml.CheckKeys(n, "sqp", {"max_iterations", "tolerance", "qp_tolerance", "qp_max_iterations"});
+    SqpOptions& o = config.nmpc.sqp;
+    if (n["max_iterations"]) o.max_iterations = yaml.IntegerIn(n["max_iterations"], 1, 100000, "max_iterations");
+    if (n["tolerance"]) o.tolerance = yaml.Positive(n["tolerance"], "tolerance");
+    if (n["qp_tolerance"]) o.qp.tolerance = yaml.Positive(n["qp_tolerance"], "qp_tolerance");
+    if (n["qp_max_iterations"]) {
+      o.qp.max_iterations = yaml.IntegerIn(n["qp_max_iterations"], 1, 100000, "qp_max_iterations");
     }
   }
   if (const YAML::Node n = root["potential_field"]) {

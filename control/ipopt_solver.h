@@ -102,17 +102,6 @@ struct IpoptOptions {
   std::string derivative_test_file;
 };
 
-struct SolveResult {
-  bool converged = false;  ///< Ipopt reported success.
-  bool out_of_time = false;
-  int status = 0;          ///< Ipopt's ApplicationReturnStatus / SolverReturn.
-  int iterations = 0;
-  double wall_ms = 0.0;
-  double objective = 0.0;
-  Eigen::VectorXd x;       ///< The last iterate (check converged before use).
-  std::string message;
-};
-
 class IpoptSolver {
  public:
   explicit IpoptSolver(const IpoptOptions& options = {});

@@ -78,10 +78,15 @@ NmpcController::NmpcController(const robot::Model& model, const NmpcControllerOp
       options_(options),
       problem_(model, options.nmpc),
       solver_(options.ipopt),
+      sqp_(options.sqp),
       data_(model),
       check_data_(model),
       last_command_(Eigen::VectorXd::Zero(model.num_dofs())) {
   VIGIL_DEMAND(options.max_solves >= 1, "NMPC needs max_solves >= 1");
+  if (options.solver == NmpcSolver::kSqp && model.base == robot::BaseType::kDifferential) {
+    throw InputError("nmpc solver sqp: differential-drive bases are not supported (their non-holonomic rows are "
+                     "equalities; use solver: ipopt)");
+  }
 }
 
 void NmpcController::Reset() {
@@ -223,15 +228,21 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
     const IpoptSolver::Start from = solve == 0 && fresh_plan ? IpoptSolver::Start::kNearSolution
                                     : solve > 0 || warm_start ? IpoptSolver::Start::kResumed
                                                               : IpoptSolver::Start::kCold;
-    const SolveResult result = solver_.Solve(problem_, problem_.WithSlacks(x), left_s > 0 ? left_s : 0.0, from);
+    const double budget = left_s > 0 ? left_s : 0.0;
+    const SolveResult result = options_.solver == NmpcSolver::kSqp
+                                   ? sqp_.Solve(problem_, problem_.WithSlacks(x), budget)
+                                   : solver_.Solve(problem_, problem_.WithSlacks(x), budget, from);
     ++command.solves;
     command.iterations += result.iterations;
+    command.qp_iterations += result.qp_iterations;
     command.status = result.status;
     command.active_rows = problem_.num_self_collision_constraints() + problem_.num_obstacle_constraints();
     command.candidate_rows = problem_.num_candidate_rows();
     if (!result.converged) {
       if (result.x.size() >= traj && result.x.allFinite()) resume_ = result.x.head(traj);
-      failure = result.out_of_time ? "out of time" : "solver failed (Ipopt status " + std::to_string(result.status) + ")";
+      failure = result.out_of_time                      ? "out of time"
+                : options_.solver == NmpcSolver::kSqp ? "SQP failed: " + result.message
+                                                      : "solver failed (Ipopt status " + std::to_string(result.status) + ")";
       break;
     }
     if (!result.x.allFinite()) {

@@ -88,6 +88,7 @@
 ///    their slack instead (above).
 
 #include <limits>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -317,6 +318,20 @@ class NmpcProblem {
   // yet) and whether its Jacobians are filled.
   std::vector<Eigen::VectorXd> data_q_;
   std::vector<bool> data_jacobians_;
+};
+
+/// What a solve of the NLP returned, from either backend (control/
+/// ipopt_solver.h, control/sqp_solver.h).
+struct SolveResult {
+  bool converged = false;  ///< The backend's KKT test passed at x.
+  bool out_of_time = false;
+  int status = 0;          ///< Ipopt's ApplicationReturnStatus, or SqpStatus.
+  int iterations = 0;      ///< Ipopt iterations, or QPs solved.
+  int qp_iterations = 0;   ///< SQP: interior-point iterations over its QPs.
+  double wall_ms = 0.0;
+  double objective = 0.0;
+  Eigen::VectorXd x;       ///< The last iterate (check converged before use).
+  std::string message;
 };
 
 /// s_range: where the cost ends (+inf: the plain c/s).

@@ -76,9 +76,11 @@ vigil_add_test(safety_test
 vigil_add_test(control_test
   SOURCES
     control/controller_test.cc
+    control/horizon_qp_test.cc
     control/ipopt_solver_test.cc
     control/nmpc_problem_test.cc
     control/obstacle_selection_test.cc
+    control/sqp_solver_test.cc
   LIBS vigil::control)
 
 vigil_add_test(pipeline_test

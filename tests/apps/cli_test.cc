@@ -173,17 +173,29 @@ TEST_F(CliTest, BenchControlJsonReportsEveryCase) {
   EXPECT_EQ(j["benchmark"], "control");
   std::set<std::string> names;
   for (const json& r : j["results"]) names.insert(r["name"].get<std::string>());
-  for (const char* name : {"static_case1_step", "static_case2_step", "static_case3_step", "static_case4_step",
-                           "approach_case4_step", "variant_configured_step", "variant_hessian_limited_memory_step"}) {
+  // Both backends, each name prefixed by its backend (issue: sqp_ and ipopt_).
+  for (const std::string backend : {"ipopt_", "sqp_"}) {
+    for (const char* name : {"static_case1_step", "static_case2_step", "static_case3_step", "static_case4_step",
+                             "static_case4_step_with_shield", "approach_case4_step"}) {
+      EXPECT_TRUE(names.count(backend + name)) << backend + name;
+    }
+  }
+  for (const char* name : {"variant_configured_step", "variant_hessian_limited_memory_step"}) {
     EXPECT_TRUE(names.count(name)) << name;
   }
   std::set<std::string> metrics;
   for (const auto& [name, value] : j["metrics"].items()) metrics.insert(name);
-  for (const char* metric : {"static_case4_fallbacks", "static_case4_max_position_error_m",
-                             "static_case4_min_clearance_m", "static_case4_constraint_violations",
-                             "static_case4_ipopt_iterations_mean", "approach_case4_steps_over_budget"}) {
-    EXPECT_TRUE(metrics.count(metric)) << metric;
+  for (const std::string backend : {"ipopt_", "sqp_"}) {
+    for (const char* metric : {"static_case4_fallbacks", "static_case4_max_position_error_m",
+                               "static_case4_min_clearance_m", "static_case4_constraint_violations",
+                               "static_case4_iterations_mean", "approach_case4_steps_over_budget"}) {
+      EXPECT_TRUE(metrics.count(backend + metric)) << backend + metric;
+    }
   }
+  EXPECT_TRUE(metrics.count("sqp_static_case4_qp_iterations_mean"));
+  std::set<std::string> ratios;
+  for (const json& r : j["ratios"]) ratios.insert(r["name"].get<std::string>() + "/" + r["baseline"].get<std::string>());
+  EXPECT_TRUE(ratios.count("sqp_static_case4_step_with_shield/ipopt_static_case4_step_with_shield"));
   EXPECT_GE(j["ratios"].size(), 5u);
 }
 

@@ -1,0 +1,422 @@
+#include "control/horizon_qp.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "robot/errors.h"
+
+namespace vigil::control {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Δq = T·dv: block k − 1 of q is Ts·Σ_{j ≤ k−1} dv(j) (prefix sums).
+template <typename In, typename Out>
+void TimesT(int Np, int n, double Ts, const In& dv, Out& q) {
+  for (int i = 0; i < n; ++i) q[i] = Ts * dv[i];
+  for (int k = 1; k < Np; ++k) {
+    for (int i = 0; i < n; ++i) q[k * n + i] = q[(k - 1) * n + i] + Ts * dv[k * n + i];
+  }
+}
+
+// g_v += Tᵀ·g: block j of Tᵀg is Ts·Σ_{k−1 ≥ j} g block (k − 1) (suffix sums).
+// g is overwritten by its suffix sums.
+template <typename G, typename Out>
+void AddTransposeT(int Np, int n, double Ts, G& g, Out& g_v) {
+  for (int k = Np - 2; k >= 0; --k) {
+    for (int i = 0; i < n; ++i) g[k * n + i] += g[(k + 1) * n + i];
+  }
+  for (int j = 0; j < Np * n; ++j) g_v[j] += Ts * g[j];
+}
+
+template <typename V>
+V& Fit(V& v, int size) {
+  if (v.size() != size) v.resize(size);
+  return v;
+}
+
+}  // namespace
+
+void HorizonQp::Resize(int Np_, int n_, int S_, int num_acc, int num_rows) {
+  VIGIL_DEMAND(Np_ >= 1 && n_ >= 1 && S_ >= 0 && num_acc >= 0 && num_rows >= 0, "horizon QP sizes");
+  Np = Np_;
+  n = n_;
+  S = S_;
+  const int N = Np * n;
+  Fit(h_v, N);
+  H.resize(Np);
+  for (auto& h : H) {
+    if (h.rows() != n || h.cols() != n) h.resize(n, n);
+  }
+  Fit(h_s, S);
+  Fit(c_v, N);
+  Fit(c_s, S);
+  Fit(lv, N);
+  Fit(uv, N);
+  Fit(ls, S);
+  Fit(us, S);
+  Fit(lq, N);
+  Fit(uq, N);
+  acc_index.resize(num_acc);
+  Fit(la, num_acc);
+  Fit(ua, num_acc);
+  rows.resize(num_rows);
+  if (row_gradients.rows() != n || row_gradients.cols() != num_rows) row_gradients.resize(n, num_rows);
+}
+
+double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds) {
+  const int N = qp.N(), n = qp.n;
+  Eigen::VectorXd q(N);
+  TimesT(qp.Np, n, qp.Ts, dv, q);
+  double f = 0.5 * dv.dot(qp.h_v.cwiseProduct(dv)) + 0.5 * ds.dot(qp.h_s.cwiseProduct(ds)) + qp.c_v.dot(dv) +
+             qp.c_s.dot(ds);
+  for (int k = 0; k < qp.Np; ++k) f += 0.5 * q.segment(k * n, n).dot(qp.H[k] * q.segment(k * n, n));
+  return f;
+}
+
+// The constraint list: [0, N) velocity box, [N, N+S) slack box, [N+S,
+// 2N+S) joint limits on Δq, then the acceleration rows, then the distance
+// rows.
+void HorizonQpSolver::Forward(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds,
+                              Eigen::VectorXd& w) {
+  const int N = qp.N(), S = qp.S, n = qp.n;
+  w.head(N) = dv;
+  w.segment(N, S) = ds;
+  auto q = w.segment(N + S, N);
+  TimesT(qp.Np, n, qp.Ts, dv, q);
+  int j = 2 * N + S;
+  for (int c : qp.acc_index) w[j++] = dv[c + n] - dv[c];
+  for (size_t r = 0; r < qp.rows.size(); ++r) {
+    const HorizonDistanceRow& row = qp.rows[r];
+    double value = qp.row_gradients.col(r).dot(q.segment((row.k - 1) * n, n));
+    if (row.slack >= 0) value += row.slack_coefficient * ds[row.slack];
+    w[j++] = value;
+  }
+}
+
+void HorizonQpSolver::Adjoint(const HorizonQp& qp, const Eigen::VectorXd& y, Eigen::VectorXd& g_v,
+                              Eigen::VectorXd& g_s) {
+  const int N = qp.N(), S = qp.S, n = qp.n;
+  g_v += y.head(N);
+  g_s += y.segment(N, S);
+  Fit(qbuf_, N) = y.segment(N + S, N);
+  int j = 2 * N + S;
+  for (int c : qp.acc_index) {
+    g_v[c + n] += y[j];
+    g_v[c] -= y[j];
+    ++j;
+  }
+  for (size_t r = 0; r < qp.rows.size(); ++r, ++j) {
+    const HorizonDistanceRow& row = qp.rows[r];
+    qbuf_.segment((row.k - 1) * n, n) += y[j] * qp.row_gradients.col(r);
+    if (row.slack >= 0) g_s[row.slack] += y[j] * row.slack_coefficient;
+  }
+  AddTransposeT(qp.Np, n, qp.Ts, qbuf_, g_v);
+}
+
+void HorizonQpSolver::HessianTimes(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds,
+                                   Eigen::VectorXd& hv, Eigen::VectorXd& hs) {
+  const int N = qp.N(), n = qp.n;
+  hv = qp.h_v.cwiseProduct(dv);
+  hs = qp.h_s.cwiseProduct(ds);
+  Fit(qbuf_, N);
+  TimesT(qp.Np, n, qp.Ts, dv, qbuf_);
+  for (int k = 0; k < qp.Np; ++k) qbuf_.segment(k * n, n) = qp.H[k] * qbuf_.segment(k * n, n).eval();
+  AddTransposeT(qp.Np, n, qp.Ts, qbuf_, hv);
+}
+
+bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
+  const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
+  const int acc0 = 2 * N + S, row0 = acc0 + static_cast<int>(qp.acc_index.size());
+  // The slacks' diagonal, with their rows' terms.
+  Fit(slack_diag_, S) = qp.h_s + D.segment(N, S);
+  Fit(slack_coupling_, S).setZero();
+  for (size_t r = 0; r < qp.rows.size(); ++r) {
+    const HorizonDistanceRow& row = qp.rows[r];
+    if (row.slack < 0) continue;
+    const double d = D[row0 + r];
+    slack_diag_[row.slack] += d * row.slack_coefficient * row.slack_coefficient;
+    slack_coupling_[row.slack] = d * row.slack_coefficient;
+  }
+  if (S > 0 && !(slack_diag_.minCoeff() > 0)) return false;
+  // W_k: the step's Hessian block, its joint-limit terms and its rows, each
+  // with the weight left after eliminating its slack.
+  W_.resize(Np);
+  for (int k = 0; k < Np; ++k) {
+    W_[k] = qp.H[k];
+    W_[k].diagonal() += D.segment(N + S + k * n, n);
+  }
+  for (size_t r = 0; r < qp.rows.size(); ++r) {
+    const HorizonDistanceRow& row = qp.rows[r];
+    double d = D[row0 + r];
+    if (row.slack >= 0) d -= slack_coupling_[row.slack] * slack_coupling_[row.slack] / slack_diag_[row.slack];
+    if (d <= 0) continue;
+    W_[row.k - 1].selfadjointView<Eigen::Lower>().rankUpdate(qp.row_gradients.col(r), d);
+  }
+  // Suffix sums P_m = Σ_{k ≥ m} W_k, in place; block (a, b ≤ a) of TᵀWT is Ts²·P_{a+1}.
+  for (int k = Np - 2; k >= 0; --k) W_[k].triangularView<Eigen::Lower>() += W_[k + 1];
+  if (M_.rows() != N) M_.resize(N, N);
+  const double Ts2 = qp.Ts * qp.Ts;
+  for (int a = 0; a < Np; ++a) {
+    const Eigen::MatrixXd& P = W_[a];
+    for (int b = 0; b < a; ++b) {
+      // The full block below the diagonal (P is symmetric: its lower triangle mirrored).
+      M_.block(a * n, b * n, n, n) = P.selfadjointView<Eigen::Lower>();
+      M_.block(a * n, b * n, n, n) *= Ts2;
+    }
+    M_.block(a * n, a * n, n, n).triangularView<Eigen::Lower>() = Ts2 * P;
+  }
+  M_.diagonal() += qp.h_v + D.head(N);
+  int j = acc0;
+  for (int c : qp.acc_index) {
+    const double d = D[j++];
+    M_(c + n, c + n) += d;
+    M_(c, c) += d;
+    M_(c + n, c) -= d;
+  }
+  llt_.compute(M_);
+  return llt_.info() == Eigen::Success;
+}
+
+void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& D, const Eigen::VectorXd& rv,
+                                  const Eigen::VectorXd& rs, Eigen::VectorXd& dv, Eigen::VectorXd& ds) {
+  const int N = qp.N(), S = qp.S, n = qp.n;
+  (void)D;
+  // rv − B·Dss⁻¹·rs, B's column s = D_r·c_r·(the row's velocity-space gradient).
+  Fit(qbuf_, N).setZero();
+  for (size_t r = 0; r < qp.rows.size(); ++r) {
+    const HorizonDistanceRow& row = qp.rows[r];
+    if (row.slack < 0) continue;
+    const double f = slack_coupling_[row.slack] * rs[row.slack] / slack_diag_[row.slack];
+    qbuf_.segment((row.k - 1) * n, n) -= f * qp.row_gradients.col(r);
+  }
+  dv = rv;
+  AddTransposeT(qp.Np, n, qp.Ts, qbuf_, dv);
+  llt_.solveInPlace(dv);
+  // Back-substitution: ds_s = (rs_s − B_sᵀ·dv)/Dss_s.
+  ds = rs;
+  TimesT(qp.Np, n, qp.Ts, dv, qbuf_);
+  for (size_t r = 0; r < qp.rows.size(); ++r) {
+    const HorizonDistanceRow& row = qp.rows[r];
+    if (row.slack < 0) continue;
+    ds[row.slack] -= slack_coupling_[row.slack] * qp.row_gradients.col(r).dot(qbuf_.segment((row.k - 1) * n, n));
+  }
+  for (int s = 0; s < S; ++s) ds[s] /= slack_diag_[s];
+}
+
+bool HorizonQpSolver::HessianIsPositiveDefinite(const HorizonQp& qp) {
+  const int m = 2 * qp.N() + qp.S + static_cast<int>(qp.acc_index.size() + qp.rows.size());
+  Fit(D_, m).setZero();
+  if (qp.S > 0 && !(qp.h_s.minCoeff() > 0)) return false;
+  return Factorise(qp, D_);
+}
+
+HorizonQpResidual HorizonQpSolver::ResidualAtZero(const HorizonQp& qp, const HorizonQpSolution& mult) {
+  const int N = qp.N(), S = qp.S;
+  const int A = static_cast<int>(qp.acc_index.size()), R = static_cast<int>(qp.rows.size());
+  VIGIL_DEMAND(mult.lambda_v.size() == N && mult.lambda_s.size() == S && mult.lambda_q.size() == N &&
+                   mult.lambda_a.size() == A && mult.lambda_r.size() == R,
+               "multipliers sized for the QP");
+  const int m = 2 * N + S + A + R;
+  Fit(y_, m) << mult.lambda_v, mult.lambda_s, mult.lambda_q, mult.lambda_a, mult.lambda_r;
+  Fit(gv_, N) = -qp.c_v;
+  Fit(gs_, S) = -qp.c_s;
+  Adjoint(qp, y_, gv_, gs_);
+  HorizonQpResidual r;
+  r.stationarity = std::max(N ? gv_.lpNorm<Eigen::Infinity>() : 0.0, S ? gs_.lpNorm<Eigen::Infinity>() : 0.0);
+  const auto side = [&](double lo, double hi, double lambda) {
+    // At d = 0 the constraint's value is 0: lo ≤ 0 ≤ hi when met.
+    r.primal = std::max({r.primal, lo, -hi});
+    if (lambda > 0) r.complementarity = std::max(r.complementarity, lambda * std::abs(lo));
+    if (lambda < 0) r.complementarity = std::max(r.complementarity, -lambda * std::abs(hi));
+  };
+  int j = 0;
+  for (int i = 0; i < N; ++i) side(qp.lv[i], qp.uv[i], y_[j++]);
+  for (int i = 0; i < S; ++i) side(qp.ls[i], qp.us[i], y_[j++]);
+  for (int i = 0; i < N; ++i) side(qp.lq[i], qp.uq[i], y_[j++]);
+  for (int i = 0; i < A; ++i) side(qp.la[i], qp.ua[i], y_[j++]);
+  for (int i = 0; i < R; ++i) side(qp.rows[i].lower, kInf, y_[j++]);
+  return r;
+}
+
+const HorizonQpSolution& HorizonQpSolver::Solve(const HorizonQp& qp) {
+  const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
+  const int A = static_cast<int>(qp.acc_index.size()), R = static_cast<int>(qp.rows.size());
+  VIGIL_DEMAND(qp.h_v.size() == N && static_cast<int>(qp.H.size()) == Np && qp.h_s.size() == S &&
+                   qp.c_v.size() == N && qp.c_s.size() == S && qp.lv.size() == N && qp.uv.size() == N &&
+                   qp.ls.size() == S && qp.us.size() == S && qp.lq.size() == N && qp.uq.size() == N &&
+                   qp.la.size() == A && qp.ua.size() == A && qp.row_gradients.rows() == n &&
+                   qp.row_gradients.cols() == R,
+               "horizon QP sized consistently");
+  const int m = 2 * N + S + A + R;
+  HorizonQpSolution& sol = solution_;
+  sol.iterations = 0;
+  Fit(sol.dv, N).setZero();
+  Fit(sol.ds, S).setZero();
+
+  // Bounds of the constraint list, and which sides exist.
+  Fit(lo_, m);
+  Fit(hi_, m);
+  lo_.head(N) = qp.lv;
+  hi_.head(N) = qp.uv;
+  lo_.segment(N, S) = qp.ls;
+  hi_.segment(N, S) = qp.us;
+  lo_.segment(N + S, N) = qp.lq;
+  hi_.segment(N + S, N) = qp.uq;
+  lo_.segment(2 * N + S, A) = qp.la;
+  hi_.segment(2 * N + S, A) = qp.ua;
+  hi_.tail(R).setConstant(kInf);
+  slack_row_.assign(S, -1);
+  for (int r = 0; r < R; ++r) {
+    const HorizonDistanceRow& row = qp.rows[r];
+    VIGIL_DEMAND(row.k >= 1 && row.k <= Np && row.slack < S, "horizon QP row indices");
+    if (row.slack >= 0) {
+      VIGIL_DEMAND(slack_row_[row.slack] < 0, "a slack in at most one row");
+      slack_row_[row.slack] = r;
+    }
+    lo_[2 * N + S + A + r] = row.lower;
+  }
+  Fit(has_lo_, m);
+  Fit(has_hi_, m);
+  int sides = 0;
+  double bound_scale = 0.0;
+  for (int j = 0; j < m; ++j) {
+    if (lo_[j] > hi_[j] || std::isnan(lo_[j]) || std::isnan(hi_[j])) {
+      sol.status = QpStatus::kInfeasible;  // a constraint with no feasible value
+      return sol;
+    }
+    has_lo_[j] = std::isfinite(lo_[j]) ? 1.0 : 0.0;
+    has_hi_[j] = std::isfinite(hi_[j]) ? 1.0 : 0.0;
+    sides += static_cast<int>(has_lo_[j] + has_hi_[j]);
+    if (has_lo_[j] > 0) bound_scale = std::max(bound_scale, std::abs(lo_[j]));
+    if (has_hi_[j] > 0) bound_scale = std::max(bound_scale, std::abs(hi_[j]));
+    if (has_lo_[j] == 0) lo_[j] = 0.0;  // finite values for the masked arithmetic
+    if (has_hi_[j] == 0) hi_[j] = 0.0;
+  }
+  const double cost_scale = std::max(qp.c_v.size() ? qp.c_v.lpNorm<Eigen::Infinity>() : 0.0,
+                                     qp.c_s.size() ? qp.c_s.lpNorm<Eigen::Infinity>() : 0.0);
+
+  // Start: d = 0, each side's slack its distance to the bound but at least
+  // 1, multipliers 1 (an infeasible start; the residuals carry it).
+  Fit(w_, m);
+  Forward(qp, sol.dv, sol.ds, w_);
+  Fit(tl_, m) = ((w_ - lo_).cwiseMax(1.0).array() * has_lo_.array() + (1.0 - has_lo_.array())).matrix();
+  Fit(tu_, m) = ((hi_ - w_).cwiseMax(1.0).array() * has_hi_.array() + (1.0 - has_hi_.array())).matrix();
+  Fit(zl_, m) = has_lo_;
+  Fit(zu_, m) = has_hi_;
+  for (auto* v : {&D_, &y_, &rpl_, &rpu_, &rcl_, &rcu_, &dtl_, &dtu_, &dzl_, &dzu_}) Fit(*v, m);
+  for (auto* v : {&ddv_, &rv_, &hv_, &gv_}) Fit(*v, N);
+  for (auto* v : {&dds_, &rs_, &hs_, &gs_}) Fit(*v, S);
+
+  sol.status = QpStatus::kMaxIterations;
+  double mu = 0.0;
+  // Solves for a direction, given the complementarity targets rcl_, rcu_;
+  // fills ddv_, dds_, dtl_, dtu_, dzl_, dzu_. gv_, gs_: −r_d on entry.
+  const auto direction = [&]() {
+    // rhs = −r_d + Cᵀ[(rcl − zl·rpl)/tl − (rcu − zu·rpu)/tu]
+    y_ = ((rcl_ - zl_.cwiseProduct(rpl_)).cwiseQuotient(tl_).cwiseProduct(has_lo_) -
+          (rcu_ - zu_.cwiseProduct(rpu_)).cwiseQuotient(tu_).cwiseProduct(has_hi_));
+    rv_ = gv_;
+    rs_ = gs_;
+    Adjoint(qp, y_, rv_, rs_);
+    SolveNormal(qp, D_, rv_, rs_, ddv_, dds_);
+    Forward(qp, ddv_, dds_, y_);  // y_ = C·Δd
+    dtl_ = (y_ + rpl_).cwiseProduct(has_lo_);
+    dtu_ = (rpu_ - y_).cwiseProduct(has_hi_);
+    dzl_ = (rcl_ - zl_.cwiseProduct(dtl_)).cwiseQuotient(tl_).cwiseProduct(has_lo_);
+    dzu_ = (rcu_ - zu_.cwiseProduct(dtu_)).cwiseQuotient(tu_).cwiseProduct(has_hi_);
+  };
+  const auto max_step = [&](const Eigen::VectorXd& v, const Eigen::VectorXd& dv) {
+    double alpha = 1.0;
+    for (int j = 0; j < m; ++j) {
+      if (dv[j] < 0) alpha = std::min(alpha, -v[j] / dv[j]);
+    }
+    return alpha;
+  };
+  const auto step_length = [&]() {
+    return std::min({max_step(tl_, dtl_), max_step(tu_, dtu_), max_step(zl_, dzl_), max_step(zu_, dzu_)});
+  };
+
+  for (int it = 0;; ++it) {
+    sol.iterations = it;
+    // Residuals at the current point.
+    Forward(qp, sol.dv, sol.ds, w_);
+    rpl_ = (w_ - lo_ - tl_).cwiseProduct(has_lo_);
+    rpu_ = (hi_ - w_ - tu_).cwiseProduct(has_hi_);
+    HessianTimes(qp, sol.dv, sol.ds, hv_, hs_);
+    y_ = zl_ - zu_;
+    gv_ = -hv_ - qp.c_v;  // −r_d = −(H·d + c − Cᵀy)
+    gs_ = -hs_ - qp.c_s;
+    Adjoint(qp, y_, gv_, gs_);
+    mu = sides > 0 ? (zl_.dot(tl_.cwiseProduct(has_lo_)) + zu_.dot(tu_.cwiseProduct(has_hi_))) / sides : 0.0;
+    sol.dual_residual = std::max(gv_.size() ? gv_.lpNorm<Eigen::Infinity>() : 0.0,
+                                 gs_.size() ? gs_.lpNorm<Eigen::Infinity>() : 0.0);
+    sol.primal_residual = std::max(rpl_.lpNorm<Eigen::Infinity>(), rpu_.lpNorm<Eigen::Infinity>());
+    // The largest product, not the average μ (a KKT point needs each).
+    sol.complementarity = std::max(zl_.cwiseProduct(tl_).cwiseProduct(has_lo_).maxCoeff(),
+                                   zu_.cwiseProduct(tu_).cwiseProduct(has_hi_).maxCoeff());
+    if (!std::isfinite(sol.dual_residual) || !std::isfinite(sol.primal_residual) || !std::isfinite(mu)) {
+      sol.status = QpStatus::kNumerical;
+      break;
+    }
+    if (sol.dual_residual <= options_.tolerance * (1.0 + cost_scale) &&
+        sol.primal_residual <= options_.tolerance * (1.0 + bound_scale) &&
+        sol.complementarity <= options_.tolerance) {
+      sol.status = QpStatus::kSolved;
+      break;
+    }
+    // Infeasible: the multipliers grow without bound while the primal
+    // residual stays (a point meeting every constraint would bound them).
+    const double z_max = std::max(zl_.lpNorm<Eigen::Infinity>(), zu_.lpNorm<Eigen::Infinity>());
+    if (z_max > 1e10 * (1.0 + cost_scale) && sol.primal_residual > options_.tolerance * (1.0 + bound_scale)) {
+      sol.status = QpStatus::kInfeasible;
+      break;
+    }
+    if (it >= options_.max_iterations) break;
+
+    D_ = zl_.cwiseQuotient(tl_).cwiseProduct(has_lo_) + zu_.cwiseQuotient(tu_).cwiseProduct(has_hi_);
+    if (!Factorise(qp, D_)) {
+      sol.status = QpStatus::kNumerical;
+      break;
+    }
+    // Predictor (affine scaling).
+    rcl_ = -zl_.cwiseProduct(tl_).cwiseProduct(has_lo_);
+    rcu_ = -zu_.cwiseProduct(tu_).cwiseProduct(has_hi_);
+    direction();
+    const double alpha_aff = step_length();
+    const double mu_aff = sides > 0 ? ((zl_ + alpha_aff * dzl_).dot((tl_ + alpha_aff * dtl_).cwiseProduct(has_lo_)) +
+                                       (zu_ + alpha_aff * dzu_).dot((tu_ + alpha_aff * dtu_).cwiseProduct(has_hi_))) /
+                                          sides
+                                    : 0.0;
+    const double centring = mu > 0 ? std::pow(std::clamp(mu_aff / mu, 0.0, 1.0), 3) : 0.0;
+    // Corrector: the centring target and the predictor's second-order term.
+    rcl_ = (Eigen::VectorXd::Constant(m, centring * mu) - zl_.cwiseProduct(tl_) - dzl_.cwiseProduct(dtl_))
+               .cwiseProduct(has_lo_);
+    rcu_ = (Eigen::VectorXd::Constant(m, centring * mu) - zu_.cwiseProduct(tu_) - dzu_.cwiseProduct(dtu_))
+               .cwiseProduct(has_hi_);
+    direction();
+    const double alpha = std::min(1.0, options_.step_fraction * step_length());
+    sol.dv += alpha * ddv_;
+    sol.ds += alpha * dds_;
+    tl_ += alpha * dtl_;
+    tu_ += alpha * dtu_;
+    zl_ += alpha * dzl_;
+    zu_ += alpha * dzu_;
+    // Masked sides stay at slack 1, multiplier 0.
+    tl_ = (tl_.array() * has_lo_.array() + (1.0 - has_lo_.array())).matrix();
+    tu_ = (tu_.array() * has_hi_.array() + (1.0 - has_hi_.array())).matrix();
+  }
+
+  // Multipliers, split by kind (lower side positive, upper negative).
+  y_ = zl_ - zu_;
+  sol.lambda_v = y_.head(N);
+  sol.lambda_s = y_.segment(N, S);
+  sol.lambda_q = y_.segment(N + S, N);
+  sol.lambda_a = y_.segment(2 * N + S, A);
+  sol.lambda_r = y_.tail(R);
+  sol.objective = HorizonQpObjective(qp, sol.dv, sol.ds);
+  return sol;
+}
+
+}  // namespace vigil::control

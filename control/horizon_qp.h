@@ -1,0 +1,148 @@
+#pragma once
+/// @file
+/// The quadratic program of one SQP iteration of the NMPC (control/
+/// sqp_solver.h), in the horizon's own structure, and a primal–dual
+/// interior-point method written for it.
+///
+/// Variables: the velocity steps Δv(0) … Δv(Np−1) (n each, N = Np·n) and
+/// S soft-margin slacks Δσ. The positions are eliminated exactly (the
+/// condensed form): Δq(k) = Ts·Σ_{j<k} Δv(j), k = 1 … Np, the linearised
+/// dynamics (6) (which are linear, so this is no approximation). Written
+/// T for this map, Δq = T·Δv.
+///
+///   min ½ Δvᵀ(diag(h_v) + Tᵀ blockdiag(H_1 … H_Np) T)Δv + ½ Σ h_σ Δσ² + c_vᵀΔv + c_σᵀΔσ
+///   s.t. lv ≤ Δv ≤ uv, lσ ≤ Δσ ≤ uσ                  (boxes: velocity, ramps, terminal; slack range)
+///        lq ≤ T·Δv ≤ uq                                (joint limits on q(k), eq. 7)
+///        la ≤ Δv_i(k) − Δv_i(k−1) ≤ ua                 (acceleration rows along the plan)
+///        aᵣᵀΔq(kᵣ) + cᵣ·Δσ_{sᵣ} ≥ lᵣ                    (linearised distance rows, eqs. 14–19)
+///
+/// Each H_k is the n×n block of step k (the whole Hessian must be positive
+/// definite: HorizonQpSolver::HessianIsPositiveDefinite), each distance row depends on one step's Δq(k) and at most
+/// one slack, and each slack on at most one row. The method forms the
+/// normal equations in this structure: the slacks are eliminated row by
+/// row, the q-space terms are summed from the horizon's end (block (a, b)
+/// of TᵀWT is Ts²·Σ_{k>max(a,b)} W_k), and only the N×N velocity system is
+/// factorised (Cholesky) — 2 solves per iteration (Mehrotra's predictor and
+/// corrector) on one factorisation. Storage is kept between solves: a
+/// solve of a size seen before allocates nothing.
+
+#include <limits>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+namespace vigil::control {
+
+/// One linearised distance row: aᵀΔq(k) + c·Δσ_s ≥ lower (s < 0: no slack).
+struct HorizonDistanceRow {
+  int k = 1;  ///< Step 1 … Np.
+  int slack = -1;
+  double slack_coefficient = 0.0;
+  double lower = 0.0;
+};
+
+/// The QP's data. Sizes are set by Resize; vectors hold ±infinity for an
+/// absent bound.
+struct HorizonQp {
+  int Np = 0, n = 0, S = 0;
+  double Ts = 0.0;
+  Eigen::VectorXd h_v;              ///< N: the velocity Hessian's diagonal (> 0).
+  std::vector<Eigen::MatrixXd> H;   ///< Np blocks n×n: H[k − 1] for q(k), symmetric.
+  Eigen::VectorXd h_s;              ///< S: the slacks' Hessian diagonal (≥ 0).
+  Eigen::VectorXd c_v, c_s;         ///< N, S: the linear cost, in the variables' own space.
+  Eigen::VectorXd lv, uv, ls, us;   ///< Boxes on Δv (N) and Δσ (S).
+  Eigen::VectorXd lq, uq;           ///< N: bounds on Δq = T·Δv; q(k) is block k − 1 (k = 1 … Np).
+  /// Acceleration rows: index (k − 1)·n + i for Δv_i(k) − Δv_i(k−1), k = 1 … Np−1.
+  std::vector<int> acc_index;
+  Eigen::VectorXd la, ua;           ///< Per acceleration row.
+  std::vector<HorizonDistanceRow> rows;
+  Eigen::MatrixXd row_gradients;    ///< n × rows: aᵣ in column r.
+
+  int N() const { return Np * n; }
+  /// Sets the sizes, keeping storage (no allocation for a size seen before).
+  void Resize(int Np, int n, int S, int num_acc, int num_rows);
+};
+
+struct HorizonQpOptions {
+  int max_iterations = 60;
+  /// Converged when the residuals of stationarity and feasibility (scaled
+  /// by 1 + the data's size) and the average complementarity are below.
+  double tolerance = 1e-8;
+  /// Fraction to the boundary for the step length.
+  double step_fraction = 0.995;
+};
+
+enum class QpStatus { kSolved, kInfeasible, kMaxIterations, kNumerical };
+
+/// The solution: the step, and a multiplier per constraint, signed so that
+/// the stationarity condition reads
+///   H·d + c − (λ_v + Tᵀλ_q + Aᵀλ_a + Σ λ_r ∇rowᵣ) − λ_σ = 0,
+/// positive where a lower bound is active and negative where an upper one is.
+struct HorizonQpSolution {
+  QpStatus status = QpStatus::kNumerical;
+  int iterations = 0;
+  Eigen::VectorXd dv, ds;
+  Eigen::VectorXd lambda_v, lambda_s, lambda_q, lambda_a, lambda_r;
+  double objective = 0.0;
+  /// The final residuals (∞-norms): stationarity, feasibility, and the
+  /// largest product of a multiplier and its slack.
+  double dual_residual = 0.0, primal_residual = 0.0, complementarity = 0.0;
+};
+
+/// The KKT residuals (∞-norms) of the QP at d = 0 with given multipliers:
+/// at an SQP iterate x, those of the NLP at x (control/sqp_solver.h).
+struct HorizonQpResidual {
+  double stationarity = 0.0;     ///< |c − Cᵀλ|
+  double primal = 0.0;           ///< The largest bound that d = 0 breaks.
+  double complementarity = 0.0;  ///< The largest |λ|·(distance to its bound).
+};
+
+class HorizonQpSolver {
+ public:
+  explicit HorizonQpSolver(const HorizonQpOptions& options = {}) : options_(options) {}
+  /// @pre the QP's sizes are consistent (VIGIL_DEMAND) and each slack is in
+  ///   at most one row.
+  const HorizonQpSolution& Solve(const HorizonQp& qp);
+  const HorizonQpSolution& solution() const { return solution_; }
+  /// Whether the QP's Hessian, diag(h_v) + TᵀHT with the slacks' diagonal,
+  /// is positive definite (a Cholesky factorisation succeeds): then the QP
+  /// is strictly convex even where some H_k are not.
+  bool HessianIsPositiveDefinite(const HorizonQp& qp);
+  /// At d = 0 with the multipliers of `multipliers` (sized for this QP).
+  HorizonQpResidual ResidualAtZero(const HorizonQp& qp, const HorizonQpSolution& multipliers);
+  const HorizonQpOptions& options() const { return options_; }
+
+ private:
+  // The constraints as one list of m = 2N + S + A + R values w = C·d, with
+  // lower and upper sides (absent sides are masked: slack 1, multiplier 0).
+  void Forward(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds, Eigen::VectorXd& w);
+  // g_v += Cᵀy (velocity part), g_s += Cᵀy (slack part).
+  void Adjoint(const HorizonQp& qp, const Eigen::VectorXd& y, Eigen::VectorXd& g_v, Eigen::VectorXd& g_s);
+  // H·d.
+  void HessianTimes(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds, Eigen::VectorXd& hv,
+                    Eigen::VectorXd& hs);
+  // Factorises H + CᵀDC with the slacks eliminated; false if not positive definite.
+  bool Factorise(const HorizonQp& qp, const Eigen::VectorXd& D);
+  // Solves (H + CᵀDC)(dv, ds) = (rv, rs) with the factorisation.
+  void SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& D, const Eigen::VectorXd& rv,
+                   const Eigen::VectorXd& rs, Eigen::VectorXd& dv, Eigen::VectorXd& ds);
+
+  HorizonQpOptions options_;
+  HorizonQpSolution solution_;
+  // Workspace, kept between solves.
+  Eigen::VectorXd lo_, hi_, has_lo_, has_hi_;
+  Eigen::VectorXd w_, tl_, tu_, zl_, zu_, D_, y_, rpl_, rpu_, rcl_, rcu_;
+  Eigen::VectorXd dtl_, dtu_, dzl_, dzu_, ddv_, dds_, rv_, rs_, hv_, hs_, gv_, gs_;
+  Eigen::VectorXd slack_diag_, slack_coupling_;  // per slack: its diagonal, and its row's D·c
+  std::vector<int> slack_row_;                    // per slack: its row (−1: none)
+  std::vector<Eigen::MatrixXd> W_;                // per step: H_k + the q-space terms
+  Eigen::MatrixXd M_;                             // the velocity system
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  Eigen::VectorXd qbuf_;                          // N: a q-space vector
+};
+
+/// The QP's objective at (dv, ds).
+double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds);
+
+}  // namespace vigil::control

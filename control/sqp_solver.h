@@ -1,0 +1,108 @@
+#pragma once
+/// @file
+/// Solves an NmpcProblem by sequential quadratic programming on the
+/// condensed problem, the second backend beside Ipopt (control/
+/// ipopt_solver.h, the reference). It is written for this NLP, not as a
+/// general NLP solver: no packaged solver for Debian 12 exploits the
+/// horizon's structure (no HPIPM, acados, qpOASES, OSQP).
+///
+/// Each iteration, at a point x whose positions follow its velocities
+/// exactly (q(k) = q0 + Ts·Σ_{j<k} v(j): the dynamics (6) are linear, so
+/// the condensed form drops them without approximation):
+///  1. Evaluates the NLP's gradient, constraints, Jacobian and Lagrangian
+///     Hessian (NmpcProblem, with the last QP's multipliers) and maps them
+///     into the horizon QP (control/horizon_qp.h): the gradient and the
+///     rows' q(k)-gradients as they are, the joint limits (7) as bounds on
+///     Δq = T·Δv. Each step's n×n Hessian block is made positive
+///     semidefinite (eigenvalues clipped at 0) where it is not: the
+///     barrier's and the distance rows' curvature can make it indefinite.
+///  2. Tests the NLP's KKT conditions at x with those multipliers, in
+///     Ipopt's scaled form (stationarity scaled by the multipliers' size,
+///     s_max 100): below `tolerance`, x is returned converged — a KKT point
+///     of the same NLP Ipopt solves, to the same tolerance.
+///  3. Solves the QP (interior point) for the step d and its multipliers.
+///  4. Globalises with a backtracking line search on the ℓ1 merit function
+///     f + ν·Σ|violations| (Armijo on its directional derivative along d,
+///     ν at least 1.1× the largest multiplier).
+/// Infeasible or failed QPs, a failed line search, iterations or time
+/// running out: not converged (the controller then falls back; the shield
+/// decides what runs).
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+#include "control/horizon_qp.h"
+#include "control/nmpc_problem.h"
+
+namespace vigil::control {
+
+struct SqpOptions {
+  /// QPs per solve at most; in the loop the wall-clock budget binds first.
+  int max_iterations = 30;
+  /// The NLP's KKT tolerance, as Ipopt's tol (control/ipopt_solver.h).
+  double tolerance = 1e-4;
+  /// Wall-clock budget per solve [s]; <= 0: none.
+  double wall_budget_s = 0.08;
+  /// Armijo's sufficient-decrease fraction, and the smallest step tried.
+  double armijo = 1e-4;
+  double min_step = 1e-4;
+  HorizonQpOptions qp;
+};
+
+/// SolveResult::status of the SQP backend.
+enum class SqpStatus {
+  kConverged = 0,
+  kMaxIterations = 1,
+  kOutOfTime = 2,
+  kQpInfeasible = 3,
+  kQpFailed = 4,
+  kLineSearchFailed = 5,
+  kNonFinite = 6,
+  kUnsupported = 7,
+};
+
+class SqpSolver {
+ public:
+  explicit SqpSolver(const SqpOptions& options = {}) : options_(options) {}
+
+  /// Solves from x0 (its trajectory's velocities and its slacks; the
+  /// positions are recomputed from the velocities) within budget_s of wall
+  /// time (< 0: the options' budget; 0: none).
+  SolveResult Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s = -1.0);
+
+  /// The constraint multipliers of the last solve, in the NLP's row order
+  /// and Ipopt's sign convention (L = f + λᵀg: ≤ 0 at an active lower
+  /// bound); the dynamics rows' are 0 (they are eliminated).
+  const Eigen::VectorXd& constraint_multipliers() const { return lambda_g_; }
+  /// The bound multipliers of the last solve per variable (lower active:
+  /// > 0, upper active: < 0), the positions' from the joint-limit rows.
+  const Eigen::VectorXd& bound_multipliers() const { return lambda_x_; }
+  const SqpOptions& options() const { return options_; }
+
+ private:
+  // Fills the QP at x_ from the problem's derivatives (gradient, rows,
+  // Hessian with the multipliers lambda_g_).
+  void BuildQp(NmpcProblem& problem);
+  // q(k) = q0 + Ts·Σ_{j<k} v(j) in x.
+  void Integrate(const NmpcProblem& problem, Eigen::VectorXd& x) const;
+  // The ℓ1 merit's violation term at x: rows and joint limits.
+  double Violation(NmpcProblem& problem, const Eigen::VectorXd& x);
+
+  SqpOptions options_;
+  HorizonQp qp_;
+  HorizonQpSolver qp_solver_;
+  HorizonQpSolution multipliers_;  // the last QP's, for the KKT test
+  Eigen::VectorXd x_, x_trial_, grad_, g_, xl_, xu_, gl_, gu_, lambda_g_, lambda_x_, q_grad_;
+  std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
+  std::vector<double> jac_values_, hess_values_;
+  // Per NLP row: its kind and its index in the QP.
+  enum class RowKind { kDynamics, kAcceleration, kDistance };
+  std::vector<RowKind> row_kind_;
+  std::vector<int> row_index_;
+  Eigen::LLT<Eigen::MatrixXd> block_llt_;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> block_eigen_;
+  int convexified_ = 0;  // blocks made PSD in the last QP
+};
+
+}  // namespace vigil::control
