@@ -68,7 +68,7 @@ struct ControlCommand {
   /// The shield's decision: source (controller / failsafe), why, and
   /// whether the executed command's failsafe verified.
   safety::ShieldReport shield;
-  int status = 0;       ///< Ipopt's status of the last solve (NMPC).
+  int status = 0;       ///< The last solve's status (NMPC): Ipopt's, or SqpStatus with solver: sqp.
   int iterations = 0;   ///< Ipopt iterations (SQP: QPs), summed over this step's solves.
   int qp_iterations = 0;  ///< SQP: interior-point iterations over its QPs.
   int solves = 0;       ///< Solves this step (re-solves add rows that were violated).

@@ -154,7 +154,8 @@ bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
     if (d <= 0) continue;
     W_[row.k - 1].selfadjointView<Eigen::Lower>().rankUpdate(qp.row_gradients.col(r), d);
   }
-  // Suffix sums P_m = Σ_{k ≥ m} W_k, in place; block (a, b ≤ a) of TᵀWT is Ts²·P_{a+1}.
+  // Suffix sums in place: W_[a] becomes Σ_{k ≥ a} W_[k], and block (a, b ≤ a)
+  // of TᵀWT (velocity steps a, b; W_[k] belongs to q(k + 1)) is Ts²·W_[a].
   for (int k = Np - 2; k >= 0; --k) W_[k].triangularView<Eigen::Lower>() += W_[k + 1];
   if (M_.rows() != N) M_.resize(N, N);
   const double Ts2 = qp.Ts * qp.Ts;
@@ -176,6 +177,15 @@ bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
     M_(c + n, c) -= d;
   }
   llt_.compute(M_);
+  // Near the solution D spans many orders of magnitude (multiplier/slack
+  // ratios up to ~1e18) and rounding can make the factorisation fail: a
+  // primal regularisation, growing from 1e-14 of the largest diagonal
+  // entry, perturbs the direction only (the residuals stay exact).
+  const double scale = M_.diagonal().cwiseAbs().maxCoeff();
+  for (double delta = 1e-14; llt_.info() != Eigen::Success && delta <= 1e-8; delta *= 100) {
+    M_.diagonal().array() += delta * scale;
+    llt_.compute(M_);
+  }
   return llt_.info() == Eigen::Success;
 }
 

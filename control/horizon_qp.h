@@ -23,8 +23,9 @@
 /// row, the q-space terms are summed from the horizon's end (block (a, b)
 /// of TᵀWT is Ts²·Σ_{k>max(a,b)} W_k), and only the N×N velocity system is
 /// factorised (Cholesky) — 2 solves per iteration (Mehrotra's predictor and
-/// corrector) on one factorisation. Storage is kept between solves: a
-/// solve of a size seen before allocates nothing.
+/// corrector) on one factorisation. The factorisation's storage is kept
+/// between solves; the row vectors still reallocate when the number of
+/// rows changes.
 
 #include <limits>
 #include <vector>

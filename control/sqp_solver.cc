@@ -202,7 +202,6 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
   bool have_multipliers = false;
   double nu = 0.0;  // the merit's penalty
   for (int it = 0;; ++it) {
-    if (budget_s > 0 && Seconds(start) > budget_s) return finish(SqpStatus::kOutOfTime, "out of time");
     BuildQp(problem);
     if (!grad_.allFinite() || !g_.allFinite()) return finish(SqpStatus::kNonFinite, "non-finite NLP values");
     if (have_multipliers) {
@@ -218,6 +217,8 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
         return finish(SqpStatus::kConverged, "converged");
       }
     }
+    // After the KKT test: an iterate that has just converged is kept.
+    if (budget_s > 0 && Seconds(start) > budget_s) return finish(SqpStatus::kOutOfTime, "out of time");
     if (it >= options_.max_iterations) return finish(SqpStatus::kMaxIterations, "maximum iterations");
 
     const HorizonQpSolution& sol = qp_solver_.Solve(qp_);

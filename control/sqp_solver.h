@@ -13,9 +13,10 @@
 ///     Hessian (NmpcProblem, with the last QP's multipliers) and maps them
 ///     into the horizon QP (control/horizon_qp.h): the gradient and the
 ///     rows' q(k)-gradients as they are, the joint limits (7) as bounds on
-///     Δq = T·Δv. Each step's n×n Hessian block is made positive
-///     semidefinite (eigenvalues clipped at 0) where it is not: the
-///     barrier's and the distance rows' curvature can make it indefinite.
+///     Δq = T·Δv. The exact Hessian is kept where the condensed Hessian
+///     is positive definite; where it is not, each step's n×n block that
+///     is not gets its negative eigenvalues clipped to 0 (the barrier's
+///     and the distance rows' curvature make blocks indefinite).
 ///  2. Tests the NLP's KKT conditions at x with those multipliers, in
 ///     Ipopt's scaled form (stationarity scaled by the multipliers' size,
 ///     s_max 100): below `tolerance`, x is returned converged — a KKT point
@@ -64,7 +65,7 @@ enum class SqpStatus {
 
 class SqpSolver {
  public:
-  explicit SqpSolver(const SqpOptions& options = {}) : options_(options) {}
+  explicit SqpSolver(const SqpOptions& options = {}) : options_(options), qp_solver_(options.qp) {}
 
   /// Solves from x0 (its trajectory's velocities and its slacks; the
   /// positions are recomputed from the velocities) within budget_s of wall

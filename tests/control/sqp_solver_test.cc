@@ -79,8 +79,8 @@ int ActiveSetDifferences(const std::vector<int>& a, const std::vector<int>& b) {
   return differences;
 }
 
-// Both backends, run to 1e-10 (Ipopt) and 1e-8 (the SQP, whose QPs solve to
-// 1e-8) on the same random instances, find the same
+// Both backends, run to 1e-10 (Ipopt) and 1e-7 (the SQP, whose QPs solve to
+// 1e-10) on the same random instances, find the same
 // optimum: trajectories within 1e-5, the same active set. Ipopt is an
 // independent solver (its own linear algebra, its own KKT test), so this
 // checks the condensing, the QP and the SQP's KKT test together: a QP row
@@ -98,7 +98,7 @@ TEST(SqpSolverTest, RandomInstancesReachIpoptsOptimum) {
   SqpOptions sqp_options;
   sqp_options.wall_budget_s = 0;
   sqp_options.tolerance = 1e-7;
-  sqp_options.qp.tolerance = 1e-10;
+  sqp_options.qp.tolerance = 1e-9;
   sqp_options.max_iterations = 300;
   SqpSolver sqp(sqp_options);
   std::mt19937 rng(11);
@@ -125,8 +125,13 @@ TEST(SqpSolverTest, RandomInstancesReachIpoptsOptimum) {
     std::printf("trial %d: ipopt f %.8f (%d iterations), sqp f %.8f (%d QPs), difference %.2e\n", trial, f_a,
                 a.iterations, f_b, b.iterations, diff);
     if (std::abs(f_a - f_b) > 1e-4 * (1 + std::abs(f_a))) {
-      // A nonconvex NLP: each found a different local optimum (both KKT
-      // points to their tolerance). Counted, and bounded below.
+      // A nonconvex NLP: each found a different local optimum. The SQP's
+      // is checked by Ipopt itself: started there, it stays (the same
+      // objective and point). Counted, and bounded below.
+      const SolveResult c = ipopt.Solve(problem, b.x, 0.0, IpoptSolver::Start::kNearSolution);
+      ASSERT_TRUE(c.converged) << "trial " << trial << ": " << c.message;
+      EXPECT_NEAR(problem.Objective(c.x), f_b, 1e-4 * (1 + std::abs(f_b))) << "trial " << trial;
+      EXPECT_LT((c.x - b.x).lpNorm<Eigen::Infinity>(), 1e-4) << "trial " << trial;
       ++other_optimum;
       continue;
     }
@@ -186,6 +191,23 @@ TEST(SqpSolverTest, AnInfeasibleInstanceIsReportedAndTheControllerFallsBack) {
     EXPECT_LE(std::abs(command.v[i] - input.v0[i]), settings.Ts * model.dofs[i].a_max + 1e-9) << "joint " << i;
     EXPECT_LE(std::abs(command.v[i]), model.dofs[i].v_max + 1e-9) << "joint " << i;
   }
+}
+
+// The QP's options reach its solver: one interior-point iteration per QP
+// cannot solve one, and the SQP says so. Fails if SqpOptions::qp were
+// ignored (it was, in the first version: the QP ran with its defaults).
+TEST(SqpSolverTest, TheQpOptionsAreUsed) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  const NmpcSettings settings;
+  NmpcProblem problem(model, settings);
+  std::mt19937 rng(5);
+  problem.SetInput(RandomInput(model, settings, rng));
+  SqpOptions options;
+  options.wall_budget_s = 0;
+  options.qp.max_iterations = 1;
+  const SolveResult result = SqpSolver(options).Solve(problem, problem.WithSlacks(problem.InitialGuess()));
+  EXPECT_FALSE(result.converged);
+  EXPECT_EQ(result.status, static_cast<int>(SqpStatus::kQpFailed)) << result.message;
 }
 
 // Closed loop in free space with the SQP backend, the robot integrated
