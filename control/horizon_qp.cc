@@ -11,25 +11,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// Δq = T·dv: block k − 1 of q is Ts·Σ_{j ≤ k−1} dv(j) (prefix sums).
-template <typename In, typename Out>
-void TimesT(int Np, int n, double Ts, const In& dv, Out& q) {
-  for (int i = 0; i < n; ++i) q[i] = Ts * dv[i];
-  for (int k = 1; k < Np; ++k) {
-    for (int i = 0; i < n; ++i) q[k * n + i] = q[(k - 1) * n + i] + Ts * dv[k * n + i];
-  }
-}
-
-// g_v += Tᵀ·g: block j of Tᵀg is Ts·Σ_{k−1 ≥ j} g block (k − 1) (suffix sums).
-// g is overwritten by its suffix sums.
-template <typename G, typename Out>
-void AddTransposeT(int Np, int n, double Ts, G& g, Out& g_v) {
-  for (int k = Np - 2; k >= 0; --k) {
-    for (int i = 0; i < n; ++i) g[k * n + i] += g[(k + 1) * n + i];
-  }
-  for (int j = 0; j < Np * n; ++j) g_v[j] += Ts * g[j];
-}
-
 template <typename V>
 V& Fit(V& v, int size) {
   if (v.size() != size) v.resize(size);
@@ -68,7 +49,7 @@ void HorizonQp::Resize(int Np_, int n_, int S_, int num_acc, int num_rows) {
 double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds) {
   const int N = qp.N(), n = qp.n;
   Eigen::VectorXd q(N);
-  TimesT(qp.Np, n, qp.Ts, dv, q);
+  HorizonTimesT(qp.Np, n, qp.Ts, dv, q);
   double f = 0.5 * dv.dot(qp.h_v.cwiseProduct(dv)) + 0.5 * ds.dot(qp.h_s.cwiseProduct(ds)) + qp.c_v.dot(dv) +
              qp.c_s.dot(ds);
   for (int k = 0; k < qp.Np; ++k) f += 0.5 * q.segment(k * n, n).dot(qp.H[k] * q.segment(k * n, n));
@@ -84,7 +65,7 @@ void HorizonQpSolver::Forward(const HorizonQp& qp, const Eigen::VectorXd& dv, co
   w.head(N) = dv;
   w.segment(N, S) = ds;
   auto q = w.segment(N + S, N);
-  TimesT(qp.Np, n, qp.Ts, dv, q);
+  HorizonTimesT(qp.Np, n, qp.Ts, dv, q);
   int j = 2 * N + S;
   for (int c : qp.acc_index) w[j++] = dv[c + n] - dv[c];
   for (size_t r = 0; r < qp.rows.size(); ++r) {
@@ -112,7 +93,7 @@ void HorizonQpSolver::Adjoint(const HorizonQp& qp, const Eigen::VectorXd& y, Eig
     qbuf_.segment((row.k - 1) * n, n) += y[j] * qp.row_gradients.col(r);
     if (row.slack >= 0) g_s[row.slack] += y[j] * row.slack_coefficient;
   }
-  AddTransposeT(qp.Np, n, qp.Ts, qbuf_, g_v);
+  HorizonAddTransposeT(qp.Np, n, qp.Ts, qbuf_, g_v);
 }
 
 void HorizonQpSolver::HessianTimes(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds,
@@ -121,9 +102,12 @@ void HorizonQpSolver::HessianTimes(const HorizonQp& qp, const Eigen::VectorXd& d
   hv = qp.h_v.cwiseProduct(dv);
   hs = qp.h_s.cwiseProduct(ds);
   Fit(qbuf_, N);
-  TimesT(qp.Np, n, qp.Ts, dv, qbuf_);
-  for (int k = 0; k < qp.Np; ++k) qbuf_.segment(k * n, n) = qp.H[k] * qbuf_.segment(k * n, n).eval();
-  AddTransposeT(qp.Np, n, qp.Ts, qbuf_, hv);
+  HorizonTimesT(qp.Np, n, qp.Ts, dv, qbuf_);
+  for (int k = 0; k < qp.Np; ++k) {
+    Fit(block_, n).noalias() = qp.H[k] * qbuf_.segment(k * n, n);
+    qbuf_.segment(k * n, n) = block_;
+  }
+  HorizonAddTransposeT(qp.Np, n, qp.Ts, qbuf_, hv);
 }
 
 bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
@@ -189,10 +173,9 @@ bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
   return llt_.info() == Eigen::Success;
 }
 
-void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& D, const Eigen::VectorXd& rv,
-                                  const Eigen::VectorXd& rs, Eigen::VectorXd& dv, Eigen::VectorXd& ds) {
+void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs,
+                                  Eigen::VectorXd& dv, Eigen::VectorXd& ds) {
   const int N = qp.N(), S = qp.S, n = qp.n;
-  (void)D;
   // rv − B·Dss⁻¹·rs, B's column s = D_r·c_r·(the row's velocity-space gradient).
   Fit(qbuf_, N).setZero();
   for (size_t r = 0; r < qp.rows.size(); ++r) {
@@ -202,11 +185,11 @@ void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& D,
     qbuf_.segment((row.k - 1) * n, n) -= f * qp.row_gradients.col(r);
   }
   dv = rv;
-  AddTransposeT(qp.Np, n, qp.Ts, qbuf_, dv);
+  HorizonAddTransposeT(qp.Np, n, qp.Ts, qbuf_, dv);
   llt_.solveInPlace(dv);
   // Back-substitution: ds_s = (rs_s − B_sᵀ·dv)/Dss_s.
   ds = rs;
-  TimesT(qp.Np, n, qp.Ts, dv, qbuf_);
+  HorizonTimesT(qp.Np, n, qp.Ts, dv, qbuf_);
   for (size_t r = 0; r < qp.rows.size(); ++r) {
     const HorizonDistanceRow& row = qp.rows[r];
     if (row.slack < 0) continue;
@@ -218,8 +201,7 @@ void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& D,
 bool HorizonQpSolver::HessianIsPositiveDefinite(const HorizonQp& qp) {
   const int m = 2 * qp.N() + qp.S + static_cast<int>(qp.acc_index.size() + qp.rows.size());
   Fit(D_, m).setZero();
-  if (qp.S > 0 && !(qp.h_s.minCoeff() > 0)) return false;
-  return Factorise(qp, D_);
+  return Factorise(qp, D_);  // with D = 0 it also demands h_s > 0
 }
 
 HorizonQpResidual HorizonQpSolver::ResidualAtZero(const HorizonQp& qp, const HorizonQpSolution& mult) {
@@ -330,7 +312,7 @@ const HorizonQpSolution& HorizonQpSolver::Solve(const HorizonQp& qp) {
     rv_ = gv_;
     rs_ = gs_;
     Adjoint(qp, y_, rv_, rs_);
-    SolveNormal(qp, D_, rv_, rs_, ddv_, dds_);
+    SolveNormal(qp, rv_, rs_, ddv_, dds_);
     Forward(qp, ddv_, dds_, y_);  // y_ = C·Δd
     dtl_ = (y_ + rpl_).cwiseProduct(has_lo_);
     dtu_ = (rpu_ - y_).cwiseProduct(has_hi_);
@@ -412,10 +394,7 @@ const HorizonQpSolution& HorizonQpSolver::Solve(const HorizonQp& qp) {
     tl_ += alpha * dtl_;
     tu_ += alpha * dtu_;
     zl_ += alpha * dzl_;
-    zu_ += alpha * dzu_;
-    // Masked sides stay at slack 1, multiplier 0.
-    tl_ = (tl_.array() * has_lo_.array() + (1.0 - has_lo_.array())).matrix();
-    tu_ = (tu_.array() * has_hi_.array() + (1.0 - has_hi_.array())).matrix();
+    zu_ += alpha * dzu_;  // masked sides stay at slack 1, multiplier 0: their steps are 0
   }
 
   // Multipliers, split by kind (lower side positive, upper negative).

@@ -126,8 +126,8 @@ class HorizonQpSolver {
   // Factorises H + CᵀDC with the slacks eliminated; false if not positive definite.
   bool Factorise(const HorizonQp& qp, const Eigen::VectorXd& D);
   // Solves (H + CᵀDC)(dv, ds) = (rv, rs) with the factorisation.
-  void SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& D, const Eigen::VectorXd& rv,
-                   const Eigen::VectorXd& rs, Eigen::VectorXd& dv, Eigen::VectorXd& ds);
+  void SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs, Eigen::VectorXd& dv,
+                   Eigen::VectorXd& ds);
 
   HorizonQpOptions options_;
   HorizonQpSolution solution_;
@@ -141,7 +141,28 @@ class HorizonQpSolver {
   Eigen::MatrixXd M_;                             // the velocity system
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::VectorXd qbuf_;                          // N: a q-space vector
+  Eigen::VectorXd block_;                         // n: one step's product
 };
+
+/// Δq = T·dv: q's block k − 1 (for q(k)) is Ts·Σ_{j ≤ k−1} dv(j), the
+/// prefix sums over the horizon (dv and q: Np·n, step-major).
+template <typename In, typename Out>
+void HorizonTimesT(int Np, int n, double Ts, const In& dv, Out&& q) {
+  for (int i = 0; i < n; ++i) q[i] = Ts * dv[i];
+  for (int k = 1; k < Np; ++k) {
+    for (int i = 0; i < n; ++i) q[k * n + i] = q[(k - 1) * n + i] + Ts * dv[k * n + i];
+  }
+}
+
+/// g_v += Tᵀ·g: block j of Tᵀg is Ts·Σ_{k ≥ j} g's block k (suffix sums).
+/// g is overwritten by its suffix sums.
+template <typename G, typename Out>
+void HorizonAddTransposeT(int Np, int n, double Ts, G&& g, Out&& g_v) {
+  for (int k = Np - 2; k >= 0; --k) {
+    for (int i = 0; i < n; ++i) g[k * n + i] += g[(k + 1) * n + i];
+  }
+  for (int j = 0; j < Np * n; ++j) g_v[j] += Ts * g[j];
+}
 
 /// The QP's objective at (dv, ds).
 double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds);

@@ -31,11 +31,11 @@ void SqpSolver::Integrate(const NmpcProblem& problem, Eigen::VectorXd& x) const 
 }
 
 double SqpSolver::Violation(NmpcProblem& problem, const Eigen::VectorXd& x) {
-  problem.Constraints(x, g_);
+  problem.Constraints(x, g_trial_);
   double total = 0.0;
-  for (int r = 0; r < g_.size(); ++r) {
+  for (int r = 0; r < g_trial_.size(); ++r) {
     if (row_kind_[r] == RowKind::kDynamics) continue;  // met exactly: q follows v
-    total += std::max({0.0, gl_[r] - g_[r], g_[r] - gu_[r]});
+    total += std::max({0.0, gl_[r] - g_trial_[r], g_trial_[r] - gu_[r]});
   }
   const int n = problem.input().q0.size(), Np = problem.settings().Np;
   for (int j = problem.q_index(1); j < problem.q_index(1) + Np * n; ++j) {
@@ -89,8 +89,7 @@ void SqpSolver::BuildQp(NmpcProblem& problem) {
   // The gradient in the condensed variables: c_v = ∇_v f + Tᵀ∇_q f.
   qp_.c_v = grad_.head(N);
   q_grad_ = grad_.segment(N, N);
-  for (int k = Np - 2; k >= 0; --k) q_grad_.segment(k * n, n) += q_grad_.segment((k + 1) * n, n);
-  qp_.c_v += Ts * q_grad_;
+  HorizonAddTransposeT(Np, n, Ts, q_grad_, qp_.c_v);
   qp_.c_s = grad_.tail(S);
   // Bounds, relative to x.
   qp_.lv = xl_.head(N) - x_.head(N);
@@ -197,6 +196,9 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
     VIGIL_DEMAND(same_block, "the NLP's Hessian is block-diagonal per step");
   }
 
+  // The merit's two terms at x_, kept as x_ moves (the line search
+  // evaluates them at each trial point).
+  double f = problem.Objective(x_), violation = Violation(problem, x_);
   lambda_g_ = Eigen::VectorXd::Zero(m);
   lambda_x_ = Eigen::VectorXd::Zero(nx);
   bool have_multipliers = false;
@@ -213,7 +215,7 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
       const double s_c = std::max(kScaleMax, lambda_x_.lpNorm<1>() / nx) / kScaleMax;
       const double error = std::max({e.stationarity / s_d, e.primal, e.complementarity / s_c});
       if (error <= options_.tolerance) {
-        result.objective = problem.Objective(x_);
+        result.objective = f;
         return finish(SqpStatus::kConverged, "converged");
       }
     }
@@ -242,12 +244,10 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
     nu = std::max(nu, 1.1 * y_max);
 
     // Line search on f + ν·violation along d.
-    const double f0 = problem.Objective(x_);
-    const double viol0 = Violation(problem, x_);
-    const double phi0 = f0 + nu * viol0;
+    const double phi0 = f + nu * violation;
     double row_scale = 1.0;
     for (int r = 0; r < g_.size(); ++r) row_scale += row_kind_[r] == RowKind::kDynamics ? 0.0 : std::abs(g_[r]);
-    const double slope = qp_.c_v.dot(sol.dv) + qp_.c_s.dot(sol.ds) - nu * viol0;
+    const double slope = qp_.c_v.dot(sol.dv) + qp_.c_s.dot(sol.ds) - nu * violation;
     double alpha = 1.0;
     for (;;) {
       x_trial_ = x_;
@@ -255,12 +255,17 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
       x_trial_.tail(S) += alpha * sol.ds;
       x_trial_ = x_trial_.cwiseMax(xl_).cwiseMin(xu_);  // rounding only: the QP keeps the boxes
       Integrate(problem, x_trial_);
-      const double phi = problem.Objective(x_trial_) + nu * Violation(problem, x_trial_);
+      const double f_trial = problem.Objective(x_trial_), violation_trial = Violation(problem, x_trial_);
+      const double phi = f_trial + nu * violation_trial;
       // Armijo, with room for rounding in φ itself: near the solution the
       // predicted decrease is below φ's last digits, and ν times the
       // rounding of the active rows' values.
       const double noise = 100 * std::numeric_limits<double>::epsilon() * (std::abs(phi0) + nu * row_scale);
-      if (std::isfinite(phi) && phi <= phi0 + options_.armijo * alpha * std::min(slope, 0.0) + noise) break;
+      if (std::isfinite(phi) && phi <= phi0 + options_.armijo * alpha * std::min(slope, 0.0) + noise) {
+        f = f_trial;
+        violation = violation_trial;
+        break;
+      }
       alpha *= 0.5;
       if (alpha < options_.min_step) return finish(SqpStatus::kLineSearchFailed, "line search failed");
     }

@@ -87,14 +87,15 @@ class SqpSolver {
   void BuildQp(NmpcProblem& problem);
   // q(k) = q0 + Ts·Σ_{j<k} v(j) in x.
   void Integrate(const NmpcProblem& problem, Eigen::VectorXd& x) const;
-  // The ℓ1 merit's violation term at x: rows and joint limits.
+  // The ℓ1 merit's violation term at x: rows and joint limits (g_trial_
+  // holds the rows' values after).
   double Violation(NmpcProblem& problem, const Eigen::VectorXd& x);
 
   SqpOptions options_;
   HorizonQp qp_;
   HorizonQpSolver qp_solver_;
   HorizonQpSolution multipliers_;  // the last QP's, for the KKT test
-  Eigen::VectorXd x_, x_trial_, grad_, g_, xl_, xu_, gl_, gu_, lambda_g_, lambda_x_, q_grad_;
+  Eigen::VectorXd x_, x_trial_, grad_, g_, g_trial_, xl_, xu_, gl_, gu_, lambda_g_, lambda_x_, q_grad_;
   std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
   std::vector<double> jac_values_, hess_values_;
   // Per NLP row: its kind and its index in the QP.
