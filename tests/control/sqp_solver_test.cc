@@ -9,6 +9,7 @@
 
 #include "control/controller.h"
 #include "control/ipopt_solver.h"
+#include "robot/errors.h"
 #include "robot/kinematics.h"
 #include "tests/default_robot.h"
 
@@ -208,6 +209,24 @@ TEST(SqpSolverTest, TheQpOptionsAreUsed) {
   const SolveResult result = SqpSolver(options).Solve(problem, problem.WithSlacks(problem.InitialGuess()));
   EXPECT_FALSE(result.converged);
   EXPECT_EQ(result.status, static_cast<int>(SqpStatus::kQpFailed)) << result.message;
+}
+
+// A differential-drive base has non-holonomic equality rows, which the
+// SQP's QP does not model: the controller refuses the combination with
+// one clear error at construction instead of failing every step.
+TEST(SqpSolverTest, ADifferentialDriveBaseIsRefused) {
+  robot::Model model = testing::DefaultRobotWithoutMeshes();
+  model.base = robot::BaseType::kDifferential;
+  NmpcControllerOptions options;
+  options.solver = NmpcSolver::kSqp;
+  try {
+    NmpcController controller(model, options);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("differential-drive"), std::string::npos) << e.what();
+  }
+  options.solver = NmpcSolver::kIpopt;
+  EXPECT_NO_THROW(NmpcController(model, options));
 }
 
 // Closed loop in free space with the SQP backend, the robot integrated
