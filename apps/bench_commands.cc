@@ -105,6 +105,8 @@ void RegisterBenchCommands(CLI::App& app) {
       ->check(CLI::Range(1, 100000));
   control->add_flag("!--no-variants", ctl->variants, "Skip the Ipopt option variants");
   control->add_flag("!--no-baselines", ctl->baselines, "Skip the baselines");
+  control->add_option("--backends", ctl->backends, "NMPC backends to run: both (with their ratios), ipopt or sqp")
+      ->check(CLI::IsMember({"both", "ipopt", "sqp"}));
   control->add_flag("--json", *ctl_json, "Print JSON");
   control->callback([ctl, ctl_json] { Print(bench::RunControlBench(*ctl), *ctl_json); });
 

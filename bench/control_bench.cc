@@ -10,6 +10,7 @@
 #include "control/obstacle_selection.h"
 #include "fusion/nearest_obstacles.h"
 #include "fusion/reachability.h"
+#include "robot/errors.h"
 #include "robot/loader.h"
 
 namespace vigil::bench {
@@ -217,8 +218,11 @@ Report RunControlBench(const ControlBenchOptions& options) {
   report.benchmark = "control";
   // Both backends on the same runs, in this process; each name carries
   // its backend's prefix.
+  VIGIL_DEMAND(options.backends == "both" || options.backends == "ipopt" || options.backends == "sqp",
+               "bench control backends: both, ipopt or sqp");
   for (const auto& [prefix, solver] : {std::pair{"ipopt_", control::NmpcSolver::kIpopt},
                                        std::pair{"sqp_", control::NmpcSolver::kSqp}}) {
+    if (options.backends != "both" && options.backends + "_" != prefix) continue;
     for (int c = 1; c <= 4; ++c) {
       control::NmpcControllerOptions o = config.nmpc;
       o.solver = solver;
@@ -244,7 +248,7 @@ Report RunControlBench(const ControlBenchOptions& options) {
   }
   for (const char* run : {"static_case1_step", "static_case4_step", "static_case4_step_with_shield",
                           "approach_case4_step_with_shield"}) {
-    report.AddRatio(std::string("sqp_") + run, std::string("ipopt_") + run);
+    if (options.backends == "both") report.AddRatio(std::string("sqp_") + run, std::string("ipopt_") + run);
   }
   report.metrics.push_back({"step_budget_ms", budget_ms});
 

@@ -95,6 +95,8 @@ struct ControlBenchOptions {
   int max_steps = -1;
   bool variants = true;
   bool baselines = true;
+  /// "both" (the ratios need both), "ipopt" or "sqp" (for profiling one).
+  std::string backends = "both";
 };
 
 Report RunControlBench(const ControlBenchOptions& options);

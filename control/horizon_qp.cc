@@ -110,8 +110,53 @@ void HorizonQpSolver::HessianTimes(const HorizonQp& qp, const Eigen::VectorXd& d
   HorizonAddTransposeT(qp.Np, n, qp.Ts, qbuf_, hv);
 }
 
+void BandCholesky::Reset(int N, int p) {
+  VIGIL_DEMAND(N >= 0 && p >= 0, "band matrix sizes");
+  N_ = N;
+  p_ = std::min(p, std::max(N - 1, 0));
+  if (band_.rows() != p_ + 1 || band_.cols() != N_) band_.resize(p_ + 1, N_);
+  band_.setZero();
+}
+
+bool BandCholesky::Factorise() {
+  // Right-looking, by columns: column j of L, then the rank-1 update of the
+  // trailing band it touches (rows and columns j+1 … j+p).
+  for (int j = 0; j < N_; ++j) {
+    const double pivot = band_(0, j);
+    if (!(pivot > 0) || !std::isfinite(pivot)) return false;
+    const double l = std::sqrt(pivot);
+    const int len = std::min(p_, N_ - 1 - j);
+    double* col = band_.col(j).data();
+    col[0] = l;
+    for (int i = 1; i <= len; ++i) col[i] /= l;
+    for (int c = 1; c <= len; ++c) {
+      double* target = band_.col(j + c).data();  // column j + c, from its diagonal
+      const double f = col[c];
+      for (int i = c; i <= len; ++i) target[i - c] -= col[i] * f;
+    }
+  }
+  return true;
+}
+
+void BandCholesky::SolveInPlace(Eigen::Ref<Eigen::VectorXd> x) const {
+  for (int j = 0; j < N_; ++j) {  // L·z = x
+    const double* col = band_.col(j).data();
+    const double z = x[j] / col[0];
+    x[j] = z;
+    const int len = std::min(p_, N_ - 1 - j);
+    for (int i = 1; i <= len; ++i) x[j + i] -= col[i] * z;
+  }
+  for (int j = N_ - 1; j >= 0; --j) {  // Lᵀ·y = z
+    const double* col = band_.col(j).data();
+    const int len = std::min(p_, N_ - 1 - j);
+    double sum = x[j];
+    for (int i = 1; i <= len; ++i) sum -= col[i] * x[j + i];
+    x[j] = sum / col[0];
+  }
+}
+
 bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
-  const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
+  const int N = qp.N(), S = qp.S;
   const int acc0 = 2 * N + S, row0 = acc0 + static_cast<int>(qp.acc_index.size());
   // The slacks' diagonal, with their rows' terms.
   Fit(slack_diag_, S) = qp.h_s + D.segment(N, S);
@@ -124,6 +169,72 @@ bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
     slack_coupling_[row.slack] = d * row.slack_coefficient;
   }
   if (S > 0 && !(slack_diag_.minCoeff() > 0)) return false;
+  if (!dense_) {
+    FormBand(qp, D);
+    if (M_q_.Factorise()) return true;
+    // Rounding broke a pivot (the huge terms cancel in q-space: SolveRefined):
+    // this QP goes on densely.
+    dense_ = true;
+  }
+  return FactoriseDense(qp, D);
+}
+
+void HorizonQpSolver::FormBand(const HorizonQp& qp, const Eigen::VectorXd& D) {
+  const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
+  const int acc0 = 2 * N + S, row0 = acc0 + static_cast<int>(qp.acc_index.size());
+  // M_q = W + T⁻ᵀBT⁻¹ (the file's comment), lower band, q(k) in block k − 1.
+  M_q_.Reset(N, 2 * n);
+  // W: each step's Hessian block, its joint-limit terms and its rows, each
+  // with the weight left after eliminating its slack.
+  for (int k = 0; k < Np; ++k) {
+    const Eigen::MatrixXd& H = qp.H[k];
+    for (int j = 0; j < n; ++j) {
+      for (int i = j; i < n; ++i) M_q_.at(k * n + i, k * n + j) = H(i, j);
+      M_q_.at(k * n + j, k * n + j) += D[N + S + k * n + j];
+    }
+  }
+  for (size_t r = 0; r < qp.rows.size(); ++r) {
+    const HorizonDistanceRow& row = qp.rows[r];
+    double d = D[row0 + r];
+    if (row.slack >= 0) d -= slack_coupling_[row.slack] * slack_coupling_[row.slack] / slack_diag_[row.slack];
+    if (d <= 0) continue;
+    const auto g = qp.row_gradients.col(r);
+    const int o = (row.k - 1) * n;
+    for (int j = 0; j < n; ++j) {
+      const double dj = d * g[j];
+      for (int i = j; i < n; ++i) M_q_.at(o + i, o + j) += dj * g[i];
+    }
+  }
+  // B's velocity diagonal: b·Δv(j)² = (b/Ts²)·(Δq(j+1) − Δq(j))², with
+  // Δq(0) = 0 (velocity block j is q-block j minus q-block j − 1).
+  const double inv_Ts2 = 1.0 / (qp.Ts * qp.Ts);
+  for (int c = 0; c < N; ++c) {
+    const double b = (qp.h_v[c] + D[c]) * inv_Ts2;
+    M_q_.at(c, c) += b;
+    if (c >= n) {
+      M_q_.at(c - n, c - n) += b;
+      M_q_.at(c, c - n) -= b;
+    }
+  }
+  // An acceleration row Δv_i(j+1) − Δv_i(j) = (Δq(j+2) − 2Δq(j+1) + Δq(j))/Ts:
+  // d/Ts²·uuᵀ with u = (1, −2, 1) on q-blocks j+1, j, j−1 (the last absent for j = 0).
+  int row = acc0;
+  for (int c : qp.acc_index) {
+    const double d = D[row++] * inv_Ts2;
+    M_q_.at(c + n, c + n) += d;
+    M_q_.at(c, c) += 4 * d;
+    M_q_.at(c + n, c) -= 2 * d;
+    if (c >= n) {
+      M_q_.at(c - n, c - n) += d;
+      M_q_.at(c, c - n) -= 2 * d;
+      M_q_.at(c + n, c - n) += d;
+    }
+  }
+}
+
+bool HorizonQpSolver::FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd& D) {
+  const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
+  const int acc0 = 2 * N + S, row0 = acc0 + static_cast<int>(qp.acc_index.size());
   // W_k: the step's Hessian block, its joint-limit terms and its rows, each
   // with the weight left after eliminating its slack.
   W_.resize(Np);
@@ -175,8 +286,9 @@ bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
 
 void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs,
                                   Eigen::VectorXd& dv, Eigen::VectorXd& ds) {
-  const int N = qp.N(), S = qp.S, n = qp.n;
-  // rv − B·Dss⁻¹·rs, B's column s = D_r·c_r·(the row's velocity-space gradient).
+  const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
+  // The velocity system M·dv = rv − Tᵀ·g, g the slacks' terms in q-space
+  // (g_s = D_r·c_r/Dss·rs_s on its row's gradient); qbuf_ = −g.
   Fit(qbuf_, N).setZero();
   for (size_t r = 0; r < qp.rows.size(); ++r) {
     const HorizonDistanceRow& row = qp.rows[r];
@@ -184,12 +296,22 @@ void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& rv
     const double f = slack_coupling_[row.slack] * rs[row.slack] / slack_diag_[row.slack];
     qbuf_.segment((row.k - 1) * n, n) -= f * qp.row_gradients.col(r);
   }
-  dv = rv;
-  HorizonAddTransposeT(qp.Np, n, qp.Ts, qbuf_, dv);
-  llt_.solveInPlace(dv);
+  Fit(dv, N);
+  if (dense_) {
+    dv = rv;
+    HorizonAddTransposeT(Np, n, qp.Ts, qbuf_, dv);
+    llt_.solveInPlace(dv);
+    HorizonTimesT(Np, n, qp.Ts, dv, qbuf_);  // Δq
+  } else {
+    // With Δq = T·dv: M_q·Δq = T⁻ᵀ·rv − g, (T⁻ᵀr)(j) = (r(j) − r(j+1))/Ts.
+    const double inv_Ts = 1.0 / qp.Ts;
+    for (int c = 0; c < N; ++c) qbuf_[c] += (rv[c] - (c + n < N ? rv[c + n] : 0.0)) * inv_Ts;
+    M_q_.SolveInPlace(qbuf_);  // Δq
+    // dv = T⁻¹·Δq: dv(j) = (Δq(j+1) − Δq(j))/Ts, Δq(0) = 0.
+    for (int c = 0; c < N; ++c) dv[c] = (qbuf_[c] - (c >= n ? qbuf_[c - n] : 0.0)) * inv_Ts;
+  }
   // Back-substitution: ds_s = (rs_s − B_sᵀ·dv)/Dss_s.
   ds = rs;
-  HorizonTimesT(qp.Np, n, qp.Ts, dv, qbuf_);
   for (size_t r = 0; r < qp.rows.size(); ++r) {
     const HorizonDistanceRow& row = qp.rows[r];
     if (row.slack < 0) continue;
@@ -198,10 +320,63 @@ void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& rv
   for (int s = 0; s < S; ++s) ds[s] /= slack_diag_[s];
 }
 
+void HorizonQpSolver::SolveRefined(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs,
+                                   double target, Eigen::VectorXd& dv, Eigen::VectorXd& ds) {
+  SolveNormal(qp, rv, rs, dv, ds);
+  // Iterative refinement: the residual of (H + CᵀDC)·d = r with the exact
+  // operators, corrected with the same factorisation while it shrinks.
+  // Near a solution D spans many orders of magnitude (multiplier/slack
+  // ratios of 1e12 and more): the q-space band adds the huge velocity and
+  // acceleration terms to entries where they cancel, and its digits go. If
+  // refinement cannot recover them, the QP goes on with the dense
+  // velocity-space factorisation, where the velocity box's terms stay on
+  // the diagonal.
+  double last = std::numeric_limits<double>::infinity();
+  for (int refinement = 0;; ++refinement) {
+    HessianTimes(qp, dv, ds, res_v_, res_s_);
+    Forward(qp, dv, ds, cw_);
+    cw_.array() *= D_.array();
+    Adjoint(qp, cw_, res_v_, res_s_);
+    res_v_ = rv - res_v_;
+    res_s_ = rs - res_s_;
+    const double residual = std::max(res_v_.size() ? res_v_.lpNorm<Eigen::Infinity>() : 0.0,
+                                     res_s_.size() ? res_s_.lpNorm<Eigen::Infinity>() : 0.0);
+    if (residual <= target) return;
+    if (!(residual < 0.5 * last) || refinement == kMaxRefinements) {
+      if (refinement > 0 && !(residual < last)) {  // the last correction made it worse: undo it
+        dv -= cdv_;
+        ds -= cds_;
+      }
+      if (dense_ || !FactoriseDense(qp, D_)) return;  // the best this factorisation gives
+      dense_ = true;
+      SolveRefined(qp, rv, rs, target, dv, ds);
+      return;
+    }
+    last = residual;
+    SolveNormal(qp, res_v_, res_s_, cdv_, cds_);
+    dv += cdv_;
+    ds += cds_;
+  }
+}
+
 bool HorizonQpSolver::HessianIsPositiveDefinite(const HorizonQp& qp) {
   const int m = 2 * qp.N() + qp.S + static_cast<int>(qp.acc_index.size() + qp.rows.size());
   Fit(D_, m).setZero();
+  dense_ = !options_.band;
   return Factorise(qp, D_);  // with D = 0 it also demands h_s > 0
+}
+
+bool HorizonQpSolver::SolveNormalEquations(const HorizonQp& qp, const Eigen::VectorXd& D, bool band,
+                                           const Eigen::VectorXd& rv, const Eigen::VectorXd& rs, Eigen::VectorXd& dv,
+                                           Eigen::VectorXd& ds) {
+  VIGIL_DEMAND(D.size() == 2 * qp.N() + qp.S + static_cast<int>(qp.acc_index.size() + qp.rows.size()) &&
+                   rv.size() == qp.N() && rs.size() == qp.S,
+               "normal equations sized for the QP");
+  D_ = D;
+  dense_ = !band;
+  if (!Factorise(qp, D_) || dense_ != !band) return false;
+  SolveNormal(qp, rv, rs, dv, ds);
+  return true;
 }
 
 HorizonQpResidual HorizonQpSolver::ResidualAtZero(const HorizonQp& qp, const HorizonQpSolution& mult) {
@@ -244,6 +419,8 @@ const HorizonQpSolution& HorizonQpSolver::Solve(const HorizonQp& qp) {
   const int m = 2 * N + S + A + R;
   HorizonQpSolution& sol = solution_;
   sol.iterations = 0;
+  sol.dense_iterations = 0;
+  dense_ = !options_.band;
   Fit(sol.dv, N).setZero();
   Fit(sol.ds, S).setZero();
 
@@ -297,12 +474,15 @@ const HorizonQpSolution& HorizonQpSolver::Solve(const HorizonQp& qp) {
   Fit(tu_, m) = ((hi_ - w_).cwiseMax(1.0).array() * has_hi_.array() + (1.0 - has_hi_.array())).matrix();
   Fit(zl_, m) = has_lo_;
   Fit(zu_, m) = has_hi_;
-  for (auto* v : {&D_, &y_, &rpl_, &rpu_, &rcl_, &rcu_, &dtl_, &dtu_, &dzl_, &dzu_}) Fit(*v, m);
-  for (auto* v : {&ddv_, &rv_, &hv_, &gv_}) Fit(*v, N);
-  for (auto* v : {&dds_, &rs_, &hs_, &gs_}) Fit(*v, S);
+  for (auto* v : {&D_, &y_, &rpl_, &rpu_, &rcl_, &rcu_, &dtl_, &dtu_, &dzl_, &dzu_, &cw_}) Fit(*v, m);
+  for (auto* v : {&ddv_, &rv_, &hv_, &gv_, &res_v_, &cdv_}) Fit(*v, N);
+  for (auto* v : {&dds_, &rs_, &hs_, &gs_, &res_s_, &cds_}) Fit(*v, S);
 
   sol.status = QpStatus::kMaxIterations;
   double mu = 0.0;
+  // The normal equations' residual becomes the next iterate's stationarity
+  // error: solved to well below the tolerance.
+  const double refinement_target = 1e-2 * options_.tolerance * (1.0 + cost_scale);
   // Solves for a direction, given the complementarity targets rcl_, rcu_;
   // fills ddv_, dds_, dtl_, dtu_, dzl_, dzu_. gv_, gs_: −r_d on entry.
   const auto direction = [&]() {
@@ -312,7 +492,7 @@ const HorizonQpSolution& HorizonQpSolver::Solve(const HorizonQp& qp) {
     rv_ = gv_;
     rs_ = gs_;
     Adjoint(qp, y_, rv_, rs_);
-    SolveNormal(qp, rv_, rs_, ddv_, dds_);
+    SolveRefined(qp, rv_, rs_, refinement_target, ddv_, dds_);
     Forward(qp, ddv_, dds_, y_);  // y_ = C·Δd
     dtl_ = (y_ + rpl_).cwiseProduct(has_lo_);
     dtu_ = (rpu_ - y_).cwiseProduct(has_hi_);
@@ -388,6 +568,7 @@ const HorizonQpSolution& HorizonQpSolver::Solve(const HorizonQp& qp) {
     rcu_ = (Eigen::VectorXd::Constant(m, centring * mu) - zu_.cwiseProduct(tu_) - dzu_.cwiseProduct(dtu_))
                .cwiseProduct(has_hi_);
     direction();
+    sol.dense_iterations += dense_;  // this iteration's solves ended on the dense system
     const double alpha = std::min(1.0, options_.step_fraction * step_length());
     sol.dv += alpha * ddv_;
     sol.ds += alpha * dds_;

@@ -17,15 +17,35 @@
 ///        aᵣᵀΔq(kᵣ) + cᵣ·Δσ_{sᵣ} ≥ lᵣ                    (linearised distance rows, eqs. 14–19)
 ///
 /// Each H_k is the n×n block of step k (the whole Hessian must be positive
-/// definite: HorizonQpSolver::HessianIsPositiveDefinite), each distance row depends on one step's Δq(k) and at most
-/// one slack, and each slack on at most one row. The method forms the
-/// normal equations in this structure: the slacks are eliminated row by
-/// row, the q-space terms are summed from the horizon's end (block (a, b)
-/// of TᵀWT is Ts²·Σ_{k>max(a,b)} W_k), and only the N×N velocity system is
-/// factorised (Cholesky) — 2 solves per iteration (Mehrotra's predictor and
-/// corrector) on one factorisation. The factorisation's storage is kept
-/// between solves; the row vectors still reallocate when the number of
-/// rows changes.
+/// definite: HorizonQpSolver::HessianIsPositiveDefinite), each distance row
+/// depends on one step's Δq(k) and at most one slack, and each slack on at
+/// most one row.
+///
+/// The method solves its normal equations in q-space. Eliminating the
+/// slacks row by row leaves the velocity system M = B + TᵀWT, with B the
+/// velocity terms (diagonal, plus the acceleration rows: bidiagonal per
+/// joint) and W = blockdiag(W_1 … W_Np) the q(k) terms (H_k, the joint
+/// limits, the distance rows). M is dense, but with Δq = T·Δv it becomes
+///   M_q = T⁻ᵀ·M·T⁻¹ = W + T⁻ᵀBT⁻¹,
+/// and T⁻¹ is a difference (Δv(j) = (Δq(j+1) − Δq(j))/Ts): a velocity's
+/// term couples q(j) with q(j+1), an acceleration row q(j−1), q(j), q(j+1).
+/// So M_q is banded with half-bandwidth 2n (block pentadiagonal, its
+/// off-diagonal blocks diagonal), and its Cholesky factor keeps that band:
+/// O(N·(2n)²) per factorisation instead of O(N³/3) for the dense M — 2
+/// solves per iteration (Mehrotra's predictor and corrector) on one
+/// factorisation, each checked against the exact operators and refined.
+///
+/// The band has a price near a QP's solution, where the multiplier/slack
+/// ratios D reach 1e12 and more: an active velocity bound's D, diagonal in
+/// v-space, is a difference in q-space, and adding it to q(j)'s entries
+/// rounds away what is left of them after it cancels. When a band pivot
+/// fails or refinement cannot bring a solve's residual below 1e-2 of the
+/// tolerance, that QP goes on with the dense velocity system (Cholesky of
+/// the N×N M, built from suffix sums of W: block (a, b) of TᵀWT is
+/// Ts²·Σ_{k>max(a,b)} W_k), where the velocity bounds stay on the diagonal.
+/// In `vigil bench control` about 7% of the QPs switch, in their last
+/// iterations. The factorisations' storage is kept between solves; the
+/// row vectors still reallocate when the number of rows changes.
 
 #include <limits>
 #include <vector>
@@ -72,6 +92,10 @@ struct HorizonQpOptions {
   double tolerance = 1e-8;
   /// Fraction to the boundary for the step length.
   double step_fraction = 0.995;
+  /// Start each QP on the q-space band (switching to the dense velocity
+  /// system where the band loses its digits), or always dense (the
+  /// reference, for tests and comparisons).
+  bool band = true;
 };
 
 enum class QpStatus { kSolved, kInfeasible, kMaxIterations, kNumerical };
@@ -83,6 +107,7 @@ enum class QpStatus { kSolved, kInfeasible, kMaxIterations, kNumerical };
 struct HorizonQpSolution {
   QpStatus status = QpStatus::kNumerical;
   int iterations = 0;
+  int dense_iterations = 0;  ///< Iterations on the dense velocity system (the band's switch).
   Eigen::VectorXd dv, ds;
   Eigen::VectorXd lambda_v, lambda_s, lambda_q, lambda_a, lambda_r;
   double objective = 0.0;
@@ -99,6 +124,30 @@ struct HorizonQpResidual {
   double complementarity = 0.0;  ///< The largest |λ|·(distance to its bound).
 };
 
+/// The Cholesky factorisation L·Lᵀ of a symmetric positive definite band
+/// matrix of half-bandwidth p (entries (i, j) with |i − j| > p are 0),
+/// stored by columns: entry (i, j ≤ i) at band()(i − j, j). The factor
+/// keeps the band. O(N·p²) per factorisation, O(N·p) per solve.
+class BandCholesky {
+ public:
+  /// Sets the size and clears the matrix (storage kept for sizes seen before).
+  void Reset(int N, int p);
+  int size() const { return N_; }
+  int bandwidth() const { return p_; }
+  /// (p + 1) × N: the lower band, column by column; Factorise overwrites it
+  /// with the factor.
+  Eigen::MatrixXd& band() { return band_; }
+  double& at(int i, int j) { return band_(i - j, j); }  ///< @pre 0 ≤ i − j ≤ p
+  /// false (the matrix is left partly factorised) if a pivot is not > 0.
+  bool Factorise();
+  /// x ← (L·Lᵀ)⁻¹·x.
+  void SolveInPlace(Eigen::Ref<Eigen::VectorXd> x) const;
+
+ private:
+  int N_ = 0, p_ = 0;
+  Eigen::MatrixXd band_;
+};
+
 class HorizonQpSolver {
  public:
   explicit HorizonQpSolver(const HorizonQpOptions& options = {}) : options_(options) {}
@@ -110,6 +159,12 @@ class HorizonQpSolver {
   /// is positive definite (a Cholesky factorisation succeeds): then the QP
   /// is strictly convex even where some H_k are not.
   bool HessianIsPositiveDefinite(const HorizonQp& qp);
+  /// Solves the normal equations (H + CᵀDC)·(dv, ds) = (rv, rs) of the
+  /// constraint list's weights D (m ≥ 0, Solve's order) once: on the
+  /// q-space band (no refinement, no switch) or on the dense velocity
+  /// system. false if the factorisation fails. For tests of each.
+  bool SolveNormalEquations(const HorizonQp& qp, const Eigen::VectorXd& D, bool band, const Eigen::VectorXd& rv,
+                            const Eigen::VectorXd& rs, Eigen::VectorXd& dv, Eigen::VectorXd& ds);
   /// At d = 0 with the multipliers of `multipliers` (sized for this QP).
   HorizonQpResidual ResidualAtZero(const HorizonQp& qp, const HorizonQpSolution& multipliers);
   const HorizonQpOptions& options() const { return options_; }
@@ -123,11 +178,22 @@ class HorizonQpSolver {
   // H·d.
   void HessianTimes(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds, Eigen::VectorXd& hv,
                     Eigen::VectorXd& hs);
-  // Factorises H + CᵀDC with the slacks eliminated; false if not positive definite.
+  // Factorises H + CᵀDC with the slacks eliminated (the q-space band, or
+  // the dense velocity system once the band has failed in this QP); false
+  // if not positive definite.
   bool Factorise(const HorizonQp& qp, const Eigen::VectorXd& D);
+  void FormBand(const HorizonQp& qp, const Eigen::VectorXd& D);
+  bool FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd& D);
   // Solves (H + CᵀDC)(dv, ds) = (rv, rs) with the factorisation.
   void SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs, Eigen::VectorXd& dv,
                    Eigen::VectorXd& ds);
+
+  // SolveNormal, then iterative refinement against the exact operators.
+  // Stops when the residual's ∞-norm is below target, stops shrinking, or
+  // after kMaxRefinements.
+  void SolveRefined(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs, double target,
+                    Eigen::VectorXd& dv, Eigen::VectorXd& ds);
+  static constexpr int kMaxRefinements = 3;
 
   HorizonQpOptions options_;
   HorizonQpSolution solution_;
@@ -135,10 +201,13 @@ class HorizonQpSolver {
   Eigen::VectorXd lo_, hi_, has_lo_, has_hi_;
   Eigen::VectorXd w_, tl_, tu_, zl_, zu_, D_, y_, rpl_, rpu_, rcl_, rcu_;
   Eigen::VectorXd dtl_, dtu_, dzl_, dzu_, ddv_, dds_, rv_, rs_, hv_, hs_, gv_, gs_;
+  Eigen::VectorXd res_v_, res_s_, cdv_, cds_, cw_;  // the refinement's residual and correction
   Eigen::VectorXd slack_diag_, slack_coupling_;  // per slack: its diagonal, and its row's D·c
   std::vector<int> slack_row_;                    // per slack: its row (−1: none)
-  std::vector<Eigen::MatrixXd> W_;                // per step: H_k + the q-space terms
-  Eigen::MatrixXd M_;                             // the velocity system
+  BandCholesky M_q_;                              // the normal equations in q-space
+  bool dense_ = false;                            // this QP factorises densely (SolveRefined)
+  std::vector<Eigen::MatrixXd> W_;                // per step: H_k + the q-space terms (dense)
+  Eigen::MatrixXd M_;                             // the velocity system (dense)
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::VectorXd qbuf_;                          // N: a q-space vector
   Eigen::VectorXd block_;                         // n: one step's product

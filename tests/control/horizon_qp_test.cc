@@ -4,6 +4,7 @@
 #include <limits>
 #include <random>
 
+#include <Eigen/Cholesky>
 #include <gtest/gtest.h>
 
 namespace vigil::control {
@@ -140,32 +141,112 @@ KktError Kkt(const DenseForm& d, const HorizonQpSolution& sol) {
 
 // Random feasible instances of the NMPC's size and smaller: the solution
 // meets the KKT conditions of the dense form of the same QP to 1e-7.
-// Fails if the slack elimination, the suffix sums of TᵀWT, or the
-// adjoint's transposition is wrong (each was checked by breaking it: a
-// missing Ts² factor left stationarity errors of ~1e-1).
+// Fails if the slack elimination, the q-space band T⁻ᵀBT⁻¹ (a velocity's
+// or an acceleration row's coupling), or the adjoint's transposition is
+// wrong (each was checked by breaking it: a missing Ts² factor left
+// stationarity errors of ~1e-1; the acceleration row's (j+1, j−1) entry
+// dropped, ~1e-2). Both factorisations: the q-space band (with its dense
+// switch) and the dense velocity system throughout.
 TEST(HorizonQpTest, RandomInstancesMeetTheKktConditionsOfTheirDenseForm) {
-  std::mt19937 rng(7);
+  for (const bool band : {true, false}) {
+    std::mt19937 rng(7);
+    HorizonQpOptions options;
+    options.band = band;
+    HorizonQpSolver solver(options);
+    int solved = 0, total = 0, iterations = 0;
+    for (const auto [Np, n, S, A, R] : {std::array{3, 2, 1, 2, 3}, std::array{4, 3, 2, 4, 5},
+                                        std::array{10, 10, 8, 20, 16}, std::array{10, 10, 0, 0, 0}}) {
+      for (int trial = 0; trial < 20; ++trial) {
+        const HorizonQp qp = RandomQp(rng, Np, n, S, A, R);
+        const HorizonQpSolution& sol = solver.Solve(qp);
+        ++total;
+        ASSERT_EQ(sol.status, QpStatus::kSolved) << "Np " << Np << " n " << n << " trial " << trial;
+        ++solved;
+        iterations += sol.iterations;
+        const KktError e = Kkt(Densify(qp), sol);
+        const double scale = 1.0 + qp.c_v.lpNorm<Eigen::Infinity>() + 1e3;
+        EXPECT_LT(e.stationarity, 1e-7 * scale) << Np << "x" << n << " trial " << trial;
+        EXPECT_LT(e.primal, 1e-7) << Np << "x" << n << " trial " << trial;
+        EXPECT_EQ(e.sign, 0.0) << Np << "x" << n << " trial " << trial;
+        EXPECT_LT(e.complementarity, 1e-7) << Np << "x" << n << " trial " << trial;
+        EXPECT_TRUE(std::isfinite(sol.objective));
+      }
+    }
+    std::printf("%s: %d of %d solved, %.1f iterations each\n", band ? "band" : "dense", solved, total,
+                double(iterations) / total);
+  }
+}
+
+// The band factorisation against Eigen's dense Cholesky on random
+// positive definite band matrices, bandwidth 0 to beyond the size: the
+// solutions agree to 1e-10 (relative), and an indefinite band matrix is
+// refused. Fails if the trailing update stops one entry short of the band
+// (checked).
+TEST(HorizonQpTest, TheBandCholeskySolvesAsTheDenseOne) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> normal;
+  BandCholesky band;
+  for (const auto [N, p] : {std::array{1, 0}, std::array{5, 0}, std::array{6, 2}, std::array{20, 4},
+                            std::array{100, 20}, std::array{7, 12}}) {
+    Eigen::MatrixXd G(N, N);
+    for (int i = 0; i < N; ++i) {
+      for (int j = 0; j < N; ++j) G(i, j) = std::abs(i - j) <= p / 2 ? normal(rng) : 0.0;
+    }
+    // GGᵀ has half-bandwidth 2·(p/2) ≤ p; the identity makes it definite.
+    const Eigen::MatrixXd A = G * G.transpose() + Eigen::MatrixXd::Identity(N, N);
+    band.Reset(N, p);
+    for (int j = 0; j < N; ++j) {
+      for (int i = j; i < N && i - j <= band.bandwidth(); ++i) band.at(i, j) = A(i, j);
+    }
+    ASSERT_TRUE(band.Factorise()) << N << " " << p;
+    const Eigen::VectorXd b = Eigen::VectorXd::NullaryExpr(N, [&] { return normal(rng); });
+    Eigen::VectorXd x = b;
+    band.SolveInPlace(x);
+    const Eigen::VectorXd reference = A.llt().solve(b);
+    EXPECT_LT((x - reference).norm(), 1e-10 * (1.0 + reference.norm())) << N << " " << p;
+  }
+  band.Reset(3, 1);
+  band.at(0, 0) = 1.0;
+  band.at(1, 0) = 2.0;  // [[1, 2], [2, 1]] is indefinite
+  band.at(1, 1) = 1.0;
+  band.at(2, 2) = 1.0;
+  EXPECT_FALSE(band.Factorise());
+}
+
+// The normal equations (H + CᵀDC)·z = r of random QPs and weights D, solved
+// once on the q-space band and once on the dense velocity system, against
+// the test's own dense form (Densify): both within 1e-9 (relative). The
+// interior-point method refines each solve and switches to the dense system
+// where the band fails, so its KKT test above passes even with a wrong
+// band; this one does not: dropping the acceleration row's (j+1, j−1) entry
+// of the band, or its velocity coupling, fails here.
+TEST(HorizonQpTest, TheBandAndTheDenseSystemSolveTheNormalEquations) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> weight(0.1, 10.0);
+  std::normal_distribution<double> normal;
   HorizonQpSolver solver;
-  int solved = 0, total = 0, iterations = 0;
-  for (const auto [Np, n, S, A, R] : {std::array{3, 2, 1, 2, 3}, std::array{4, 3, 2, 4, 5},
-                                      std::array{10, 10, 8, 20, 16}, std::array{10, 10, 0, 0, 0}}) {
-    for (int trial = 0; trial < 20; ++trial) {
+  for (const auto [Np, n, S, A, R] : {std::array{3, 2, 1, 2, 3}, std::array{10, 10, 8, 20, 16}}) {
+    for (int trial = 0; trial < 5; ++trial) {
       const HorizonQp qp = RandomQp(rng, Np, n, S, A, R);
-      const HorizonQpSolution& sol = solver.Solve(qp);
-      ++total;
-      ASSERT_EQ(sol.status, QpStatus::kSolved) << "Np " << Np << " n " << n << " trial " << trial;
-      ++solved;
-      iterations += sol.iterations;
-      const KktError e = Kkt(Densify(qp), sol);
-      const double scale = 1.0 + qp.c_v.lpNorm<Eigen::Infinity>() + 1e3;
-      EXPECT_LT(e.stationarity, 1e-7 * scale) << Np << "x" << n << " trial " << trial;
-      EXPECT_LT(e.primal, 1e-7) << Np << "x" << n << " trial " << trial;
-      EXPECT_EQ(e.sign, 0.0) << Np << "x" << n << " trial " << trial;
-      EXPECT_LT(e.complementarity, 1e-7) << Np << "x" << n << " trial " << trial;
-      EXPECT_TRUE(std::isfinite(sol.objective));
+      const DenseForm d = Densify(qp);
+      const int m = static_cast<int>(d.C.rows()), N = qp.N();
+      Eigen::VectorXd D = Eigen::VectorXd::NullaryExpr(m, [&] { return weight(rng); });
+      for (int j = 0; j < m; ++j) {
+        if (!std::isfinite(d.lo[j]) && !std::isfinite(d.hi[j])) D[j] = 0.0;  // no side: no weight
+      }
+      const Eigen::VectorXd r = Eigen::VectorXd::NullaryExpr(N + S, [&] { return normal(rng); });
+      const Eigen::MatrixXd K = d.H + d.C.transpose() * D.asDiagonal() * d.C;
+      const Eigen::VectorXd reference = K.ldlt().solve(r);
+      for (const bool band : {true, false}) {
+        Eigen::VectorXd dv, ds;
+        ASSERT_TRUE(solver.SolveNormalEquations(qp, D, band, r.head(N), r.tail(S), dv, ds));
+        Eigen::VectorXd z(N + S);
+        z << dv, ds;
+        EXPECT_LT((z - reference).norm(), 1e-9 * (1.0 + reference.norm()))
+            << (band ? "band " : "dense ") << Np << "x" << n << " trial " << trial;
+      }
     }
   }
-  std::printf("%d of %d solved, %.1f iterations each\n", solved, total, double(iterations) / total);
 }
 
 // Bounds that no point meets: Δq(1) = Ts·Δv(0) ≥ 1 with Δv(0) ≤ 5 at Ts
