@@ -153,7 +153,9 @@ class HorizonQpSolver {
   explicit HorizonQpSolver(const HorizonQpOptions& options = {}) : options_(options) {}
   /// @pre the QP's sizes are consistent (VIGIL_DEMAND) and each slack is in
   ///   at most one row.
-  const HorizonQpSolution& Solve(const HorizonQp& qp);
+  const HorizonQpSolution& Solve(const HorizonQp& qp) { return Solve(qp, options_.tolerance); }
+  /// The same, to `tolerance` instead of the options'.
+  const HorizonQpSolution& Solve(const HorizonQp& qp, double tolerance);
   const HorizonQpSolution& solution() const { return solution_; }
   /// Whether the QP's Hessian, diag(h_v) + TᵀHT with the slacks' diagonal,
   /// is positive definite (a Cholesky factorisation succeeds): then the QP

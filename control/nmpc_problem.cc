@@ -591,17 +591,20 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
   for (int k = 0; k < settings_.Np; ++k) {
     for (int i = 0; i < n_; ++i) values.push_back(sigma * 2 * settings_.Qv);
   }
-  // Constraint multipliers per step.
-  std::vector<Eigen::MatrixXd> H(settings_.Np, Eigen::MatrixXd::Zero(n_, n_));
+  // Per step's n×n block (kept between calls: no allocation for this size).
+  std::vector<Eigen::MatrixXd>& H = hessian_blocks_;
+  H.resize(settings_.Np);
+  for (Eigen::MatrixXd& h : H) h.setZero(n_, n_);
   for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
   // ∇²|p − c|² = 2 JᵀJ + Σ_c 2(p − c)_c ∇²p_c, and the same for differences.
   const auto add_distance_hessian = [&](Eigen::MatrixXd& h, const robot::Data& d, int a, int b,
                                         const Eigen::Vector3d& p_O, double weight) {
     const Eigen::Vector3d p_b = b >= 0 ? Eigen::Vector3d(d.p_WS.col(b)) : p_O;
     const Eigen::Vector3d delta = d.p_WS.col(a) - p_b;
-    Eigen::Matrix3Xd J = robot::SphereJacobian(model_, d, a);
+    Eigen::Matrix3Xd& J = jacobian_;
+    J = robot::SphereJacobian(model_, d, a);
     if (b >= 0) J -= robot::SphereJacobian(model_, d, b);
-    h += weight * 2 * J.transpose() * J;
+    h.noalias() += (weight * 2 * J.transpose()).lazyProduct(J);
     robot::AddPointHessian(model_, d, model_.spheres[a].link, d.p_WS.col(a), weight * 2 * delta, h);
     if (b >= 0) robot::AddPointHessian(model_, d, model_.spheres[b].link, p_b, -weight * 2 * delta, h);
   };
@@ -613,7 +616,7 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     // Pose error: 2 J_eᵀ W J_e + Σ_c 2 W_c e_c ∇²f_c.
     Eigen::Matrix<double, 7, 1> w;
     for (int r = 0; r < 7; ++r) w[r] = PoseWeight(r, k);
-    h += sigma * 2 * d.J_ee.transpose() * w.asDiagonal() * d.J_ee;
+    h.noalias() += (sigma * 2 * d.J_ee.transpose() * w.asDiagonal()).lazyProduct(d.J_ee);
     robot::AddEndEffectorHessian(model_, d, sigma * 2 * w.cwiseProduct(PoseError(k)), h);
     // Obstacle cost: φ''∇h∇hᵀ + φ'∇²h, with ∇h = Jᵀn and
     // ∇²h = Jᵀ(I − nnᵀ)J/|Δ| + Σ_c n_c ∇²p_c (h = |Δ| − d_min).
@@ -621,11 +624,13 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
       const auto [normal, distance, b] = PairBarrier(d, pair);
       if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
       const double weight = sigma * ObstacleCostWeight(k, settings_);
-      const Eigen::Matrix3Xd J = robot::SphereJacobian(model_, d, pair.robot_sphere);
-      const Eigen::VectorXd grad_h = J.transpose() * normal;
-      const Eigen::Matrix3d tangent =
-          (Eigen::Matrix3d::Identity() - normal * normal.transpose()) / std::max(distance, kMinCentreDistance);
-      h += weight * b.d2 * grad_h * grad_h.transpose() + weight * b.d1 * J.transpose() * tangent * J;
+      const auto J = robot::SphereJacobian(model_, d, pair.robot_sphere);
+      Eigen::VectorXd& grad_h = row_gradient_;
+      grad_h.noalias() = J.transpose() * normal;
+      // Jᵀ(I − nnᵀ)J/|Δ| = (JᵀJ − ∇h∇hᵀ)/|Δ|.
+      const double tangent = weight * b.d1 / std::max(distance, kMinCentreDistance);
+      h.noalias() += (tangent * J.transpose()).lazyProduct(J);
+      h.noalias() += ((weight * b.d2 - tangent) * grad_h).lazyProduct(grad_h.transpose());
       robot::AddPointHessian(model_, d, model_.spheres[pair.robot_sphere].link, d.p_WS.col(pair.robot_sphere),
                              weight * b.d1 * normal, h);
     }

@@ -314,6 +314,10 @@ class NmpcProblem {
   int num_active_self_ = 0;
   bool nonholonomic_ = false;
   std::vector<robot::Data> data_;  // per step k = 1 … Np
+  // HessianValues' workspace: the per-step blocks, a row's Jacobian and gradient.
+  std::vector<Eigen::MatrixXd> hessian_blocks_;
+  Eigen::Matrix3Xd jacobian_;
+  Eigen::VectorXd row_gradient_;
   // What data_[k − 1] holds: the q(k) it was computed at (empty: nothing
   // yet) and whether its Jacobians are filled.
   std::vector<Eigen::VectorXd> data_q_;
@@ -328,6 +332,7 @@ struct SolveResult {
   int status = 0;          ///< Ipopt's ApplicationReturnStatus, or SqpStatus.
   int iterations = 0;      ///< Ipopt iterations, or QPs solved.
   int qp_iterations = 0;   ///< SQP: interior-point iterations over its QPs.
+  int qp_resolves = 0;     ///< SQP: QPs solved again, tighter, for a step with no descent.
   double wall_ms = 0.0;
   double objective = 0.0;
   Eigen::VectorXd x;       ///< The last iterate (check converged before use).

@@ -18,6 +18,9 @@ double Seconds(Clock::time_point since) { return std::chrono::duration<double>(C
 
 // Ipopt's s_max for the scaled KKT error (its implementation paper, eq. 5).
 constexpr double kScaleMax = 100.0;
+// A QP solved again for a step with no descent goes to 1e-2 of its
+// tolerance, but not below this (rounding stalls the interior point there).
+constexpr double kTightestQpTolerance = 1e-10;
 }  // namespace
 
 void SqpSolver::Integrate(const NmpcProblem& problem, Eigen::VectorXd& x) const {
@@ -51,6 +54,44 @@ void SqpSolver::BuildQp(NmpcProblem& problem) {
   problem.Gradient(x_, grad_);
   problem.Constraints(x_, g_);
   problem.JacobianValues(x_, jac_values_);
+
+  // The gradient in the condensed variables: c_v = ∇_v f + Tᵀ∇_q f.
+  qp_.c_v = grad_.head(N);
+  q_grad_ = grad_.segment(N, N);
+  HorizonAddTransposeT(Np, n, Ts, q_grad_, qp_.c_v);
+  qp_.c_s = grad_.tail(S);
+  // Bounds, relative to x.
+  qp_.lv = xl_.head(N) - x_.head(N);
+  qp_.uv = xu_.head(N) - x_.head(N);
+  qp_.lq = xl_.segment(N, N) - x_.segment(N, N);
+  qp_.uq = xu_.segment(N, N) - x_.segment(N, N);
+  qp_.ls = xl_.tail(S) - x_.tail(S);
+  qp_.us = xu_.tail(S) - x_.tail(S);
+  for (int r = 0; r < g_.size(); ++r) {
+    if (row_kind_[r] == RowKind::kAcceleration) {
+      qp_.la[row_index_[r]] = gl_[r] - g_[r];
+      qp_.ua[row_index_[r]] = gu_[r] - g_[r];
+    } else if (row_kind_[r] == RowKind::kDistance) {
+      qp_.rows[row_index_[r]].lower = gl_[r] - g_[r];
+    }
+  }
+  // The distance rows' gradients in q(k), and their slacks' coefficients.
+  qp_.row_gradients.setZero();
+  for (size_t e = 0; e < jac_values_.size(); ++e) {
+    const int r = jac_rows_[e];
+    if (row_kind_[r] != RowKind::kDistance) continue;
+    const int d = row_index_[r], c = jac_cols_[e];
+    if (c >= traj) {
+      qp_.rows[d].slack_coefficient = jac_values_[e];
+    } else {
+      qp_.row_gradients((c - N) % n, d) = jac_values_[e];
+    }
+  }
+}
+
+void SqpSolver::BuildQpHessian(NmpcProblem& problem) {
+  const int n = problem.input().q0.size(), N = problem.settings().Np * n;
+  const int traj = problem.num_trajectory_variables();
   problem.HessianValues(x_, 1.0, lambda_g_, hess_values_);
 
   // The Hessian: the velocities' diagonal, each step's block, the slacks'
@@ -84,38 +125,6 @@ void SqpSolver::BuildQp(NmpcProblem& problem) {
       h = block_eigen_.eigenvectors() * block_eigen_.eigenvalues().cwiseMax(0.0).asDiagonal() *
           block_eigen_.eigenvectors().transpose();
       ++convexified_;
-    }
-  }
-  // The gradient in the condensed variables: c_v = ∇_v f + Tᵀ∇_q f.
-  qp_.c_v = grad_.head(N);
-  q_grad_ = grad_.segment(N, N);
-  HorizonAddTransposeT(Np, n, Ts, q_grad_, qp_.c_v);
-  qp_.c_s = grad_.tail(S);
-  // Bounds, relative to x.
-  qp_.lv = xl_.head(N) - x_.head(N);
-  qp_.uv = xu_.head(N) - x_.head(N);
-  qp_.lq = xl_.segment(N, N) - x_.segment(N, N);
-  qp_.uq = xu_.segment(N, N) - x_.segment(N, N);
-  qp_.ls = xl_.tail(S) - x_.tail(S);
-  qp_.us = xu_.tail(S) - x_.tail(S);
-  for (int r = 0; r < g_.size(); ++r) {
-    if (row_kind_[r] == RowKind::kAcceleration) {
-      qp_.la[row_index_[r]] = gl_[r] - g_[r];
-      qp_.ua[row_index_[r]] = gu_[r] - g_[r];
-    } else if (row_kind_[r] == RowKind::kDistance) {
-      qp_.rows[row_index_[r]].lower = gl_[r] - g_[r];
-    }
-  }
-  // The distance rows' gradients in q(k), and their slacks' coefficients.
-  qp_.row_gradients.setZero();
-  for (size_t e = 0; e < jac_values_.size(); ++e) {
-    const int r = jac_rows_[e];
-    if (row_kind_[r] != RowKind::kDistance) continue;
-    const int d = row_index_[r], c = jac_cols_[e];
-    if (c >= traj) {
-      qp_.rows[d].slack_coefficient = jac_values_[e];
-    } else {
-      qp_.row_gradients((c - N) % n, d) = jac_values_[e];
     }
   }
 }
@@ -223,31 +232,47 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
     if (budget_s > 0 && Seconds(start) > budget_s) return finish(SqpStatus::kOutOfTime, "out of time");
     if (it >= options_.max_iterations) return finish(SqpStatus::kMaxIterations, "maximum iterations");
 
-    const HorizonQpSolution& sol = qp_solver_.Solve(qp_);
-    ++result.iterations;
-    result.qp_iterations += sol.iterations;
-    if (sol.status == QpStatus::kInfeasible) return finish(SqpStatus::kQpInfeasible, "QP infeasible");
-    if (sol.status != QpStatus::kSolved) {
-      return finish(SqpStatus::kQpFailed, sol.status == QpStatus::kMaxIterations ? "QP: maximum iterations"
-                                                                                  : "QP: numerical failure");
+    BuildQpHessian(problem);  // only for a QP to solve: the KKT test needs none
+    // The QP's step, and the merit's slope along it. An exact QP step is a
+    // descent direction of the merit (slope ≤ −dᵀHd); near a solution the
+    // slope is below the QP's own accuracy and can come out ≥ 0, and no
+    // step length then decreases the merit: the QP is solved again, to
+    // 1e-2 of its tolerance.
+    double slope = 0.0, phi0 = 0.0, row_scale = 1.0;
+    const HorizonQpSolution* solved = nullptr;
+    for (int attempt = 0; attempt < 2; ++attempt) {
+      const double qp_tolerance = attempt == 0 ? options_.qp.tolerance
+                                               : std::max(1e-2 * options_.qp.tolerance, kTightestQpTolerance);
+      const HorizonQpSolution& sol = qp_solver_.Solve(qp_, qp_tolerance);
+      ++result.iterations;
+      result.qp_iterations += sol.iterations;
+      if (attempt == 1 && sol.status != QpStatus::kSolved) break;  // the first solve's step stands
+      if (sol.status == QpStatus::kInfeasible) return finish(SqpStatus::kQpInfeasible, "QP infeasible");
+      if (sol.status != QpStatus::kSolved) {
+        return finish(SqpStatus::kQpFailed, sol.status == QpStatus::kMaxIterations ? "QP: maximum iterations"
+                                                                                    : "QP: numerical failure");
+      }
+      multipliers_ = sol;  // kept: the KKT test, and the step if the re-solve fails
+      have_multipliers = true;
+      for (int r = 0; r < m; ++r) {
+        if (row_kind_[r] == RowKind::kAcceleration) lambda_g_[r] = -sol.lambda_a[row_index_[r]];
+        if (row_kind_[r] == RowKind::kDistance) lambda_g_[r] = -sol.lambda_r[row_index_[r]];
+      }
+      lambda_x_ << sol.lambda_v, sol.lambda_q, sol.lambda_s;
+      const double y_max = std::max({sol.lambda_q.size() ? sol.lambda_q.lpNorm<Eigen::Infinity>() : 0.0,
+                                     sol.lambda_a.size() ? sol.lambda_a.lpNorm<Eigen::Infinity>() : 0.0,
+                                     sol.lambda_r.size() ? sol.lambda_r.lpNorm<Eigen::Infinity>() : 0.0});
+      nu = std::max(nu, 1.1 * y_max);
+      phi0 = f + nu * violation;
+      slope = qp_.c_v.dot(sol.dv) + qp_.c_s.dot(sol.ds) - nu * violation;
+      solved = &multipliers_;
+      if (slope < 0 || attempt == 1) break;
+      ++result.qp_resolves;
     }
-    multipliers_ = sol;
-    have_multipliers = true;
-    for (int r = 0; r < m; ++r) {
-      if (row_kind_[r] == RowKind::kAcceleration) lambda_g_[r] = -sol.lambda_a[row_index_[r]];
-      if (row_kind_[r] == RowKind::kDistance) lambda_g_[r] = -sol.lambda_r[row_index_[r]];
-    }
-    lambda_x_ << sol.lambda_v, sol.lambda_q, sol.lambda_s;
-    const double y_max = std::max({sol.lambda_q.size() ? sol.lambda_q.lpNorm<Eigen::Infinity>() : 0.0,
-                                   sol.lambda_a.size() ? sol.lambda_a.lpNorm<Eigen::Infinity>() : 0.0,
-                                   sol.lambda_r.size() ? sol.lambda_r.lpNorm<Eigen::Infinity>() : 0.0});
-    nu = std::max(nu, 1.1 * y_max);
+    const HorizonQpSolution& sol = *solved;
 
     // Line search on f + ν·violation along d.
-    const double phi0 = f + nu * violation;
-    double row_scale = 1.0;
     for (int r = 0; r < g_.size(); ++r) row_scale += row_kind_[r] == RowKind::kDynamics ? 0.0 : std::abs(g_[r]);
-    const double slope = qp_.c_v.dot(sol.dv) + qp_.c_s.dot(sol.ds) - nu * violation;
     double alpha = 1.0;
     for (;;) {
       x_trial_ = x_;

@@ -21,7 +21,11 @@
 ///     Ipopt's scaled form (stationarity scaled by the multipliers' size,
 ///     s_max 100): below `tolerance`, x is returned converged — a KKT point
 ///     of the same NLP Ipopt solves, to the same tolerance.
-///  3. Solves the QP (interior point) for the step d and its multipliers.
+///  3. Solves the QP (interior point) for the step d and its multipliers;
+///     a step along which the merit does not descend (near a solution the
+///     slope falls below the QP's accuracy) is solved again, to 1e-2 of
+///     the QP tolerance. The Hessian is evaluated for this step only (the
+///     KKT test needs none).
 ///  4. Globalises with a backtracking line search on the ℓ1 merit function
 ///     f + ν·Σ|violations| (Armijo on its directional derivative along d,
 ///     ν at least 1.1× the largest multiplier).
@@ -82,9 +86,11 @@ class SqpSolver {
   const SqpOptions& options() const { return options_; }
 
  private:
-  // Fills the QP at x_ from the problem's derivatives (gradient, rows,
-  // Hessian with the multipliers lambda_g_).
+  // Fills the QP at x_ from the problem's first derivatives (gradient,
+  // rows, bounds) and, in BuildQpHessian, its Lagrangian Hessian with the
+  // multipliers lambda_g_ (convexified where needed).
   void BuildQp(NmpcProblem& problem);
+  void BuildQpHessian(NmpcProblem& problem);
   // q(k) = q0 + Ts·Σ_{j<k} v(j) in x.
   void Integrate(const NmpcProblem& problem, Eigen::VectorXd& x) const;
   // The ℓ1 merit's violation term at x: rows and joint limits (g_trial_
