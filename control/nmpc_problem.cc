@@ -593,6 +593,9 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
   }
   // Per step's n×n block (kept between calls: no allocation for this size).
   std::vector<Eigen::MatrixXd>& H = hessian_blocks_;
+  sphere_touched_.resize(model_.num_spheres(), false);
+  sphere_metric_.resize(model_.num_spheres());
+  sphere_weight_.resize(model_.num_spheres());
   H.resize(settings_.Np);
   for (Eigen::MatrixXd& h : H) h.setZero(n_, n_);
   for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
@@ -619,20 +622,34 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     h.noalias() += (sigma * 2 * d.J_ee.transpose() * w.asDiagonal()).lazyProduct(d.J_ee);
     robot::AddEndEffectorHessian(model_, d, sigma * 2 * w.cwiseProduct(PoseError(k)), h);
     // Obstacle cost: φ''∇h∇hᵀ + φ'∇²h, with ∇h = Jᵀn and
-    // ∇²h = Jᵀ(I − nnᵀ)J/|Δ| + Σ_c n_c ∇²p_c (h = |Δ| − d_min).
+    // ∇²h = Jᵀ(I − nnᵀ)J/|Δ| + Σ_c n_c ∇²p_c (h = |Δ| − d_min). Each pair's
+    // term is Jᵀ[t·I + (wφ'' − t)·nnᵀ]J + wφ'·Σ_c n_c ∇²p_c (t = wφ'/|Δ|),
+    // linear in the 3×3 matrix and in the point Hessian's weights: summed
+    // per robot sphere first, so that each sphere's Jacobian is multiplied
+    // (and its point Hessian formed) once, not once per pair.
+    touched_spheres_.clear();
     for (const ObstaclePair& pair : input_.obstacles) {
       const auto [normal, distance, b] = PairBarrier(d, pair);
       if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
       const double weight = sigma * ObstacleCostWeight(k, settings_);
-      const auto J = robot::SphereJacobian(model_, d, pair.robot_sphere);
-      Eigen::VectorXd& grad_h = row_gradient_;
-      grad_h.noalias() = J.transpose() * normal;
-      // Jᵀ(I − nnᵀ)J/|Δ| = (JᵀJ − ∇h∇hᵀ)/|Δ|.
       const double tangent = weight * b.d1 / std::max(distance, kMinCentreDistance);
-      h.noalias() += (tangent * J.transpose()).lazyProduct(J);
-      h.noalias() += ((weight * b.d2 - tangent) * grad_h).lazyProduct(grad_h.transpose());
-      robot::AddPointHessian(model_, d, model_.spheres[pair.robot_sphere].link, d.p_WS.col(pair.robot_sphere),
-                             weight * b.d1 * normal, h);
+      const int s = pair.robot_sphere;
+      if (!sphere_touched_[s]) {
+        sphere_touched_[s] = true;
+        touched_spheres_.push_back(s);
+        sphere_metric_[s].setZero();
+        sphere_weight_[s].setZero();
+      }
+      sphere_metric_[s].diagonal().array() += tangent;
+      sphere_metric_[s].noalias() += ((weight * b.d2 - tangent) * normal) * normal.transpose();
+      sphere_weight_[s] += weight * b.d1 * normal;
+    }
+    for (const int s : touched_spheres_) {
+      sphere_touched_[s] = false;
+      const auto J = robot::SphereJacobian(model_, d, s);
+      jacobian_.noalias() = sphere_metric_[s] * J;
+      h.noalias() += J.transpose().lazyProduct(jacobian_);
+      robot::AddPointHessian(model_, d, model_.spheres[s].link, d.p_WS.col(s), sphere_weight_[s], h);
     }
   }
   int row = settings_.Np * n_;

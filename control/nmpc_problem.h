@@ -314,10 +314,14 @@ class NmpcProblem {
   int num_active_self_ = 0;
   bool nonholonomic_ = false;
   std::vector<robot::Data> data_;  // per step k = 1 … Np
-  // HessianValues' workspace: the per-step blocks, a row's Jacobian and gradient.
+  // HessianValues' workspace: the per-step blocks, a 3×n product, and per
+  // robot sphere the obstacle cost's summed 3×3 metric and point weights.
   std::vector<Eigen::MatrixXd> hessian_blocks_;
   Eigen::Matrix3Xd jacobian_;
-  Eigen::VectorXd row_gradient_;
+  std::vector<Eigen::Matrix3d> sphere_metric_;
+  std::vector<Eigen::Vector3d> sphere_weight_;
+  std::vector<bool> sphere_touched_;
+  std::vector<int> touched_spheres_;
   // What data_[k − 1] holds: the q(k) it was computed at (empty: nothing
   // yet) and whether its Jacobians are filled.
   std::vector<Eigen::VectorXd> data_q_;
