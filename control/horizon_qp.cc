@@ -331,40 +331,46 @@ void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& rv
 
 void HorizonQpSolver::SolveRefined(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs,
                                    double target, Eigen::VectorXd& dv, Eigen::VectorXd& ds) {
-  SolveNormal(qp, rv, rs, dv, ds);
   // Iterative refinement: the residual of (H + CᵀDC)·d = r with the exact
-  // operators, corrected with the same factorisation while it shrinks.
+  // operators, corrected with the same factorisation while it halves.
   // Near a solution D spans many orders of magnitude (multiplier/slack
   // ratios of 1e12 and more): the q-space band adds the huge velocity and
   // acceleration terms to entries where they cancel, and its digits go. If
   // refinement cannot recover them, the QP goes on with the dense
   // velocity-space factorisation, where the velocity box's terms stay on
-  // the diagonal.
-  double last = std::numeric_limits<double>::infinity();
-  for (int refinement = 0;; ++refinement) {
-    HessianTimes(qp, dv, ds, res_v_, res_s_);
-    Forward(qp, dv, ds, cw_);
-    cw_.array() *= D_.array();
-    Adjoint(qp, cw_, res_v_, res_s_);
-    res_v_ = rv - res_v_;
-    res_s_ = rs - res_s_;
-    const double residual = std::max(res_v_.size() ? res_v_.lpNorm<Eigen::Infinity>() : 0.0,
-                                     res_s_.size() ? res_s_.lpNorm<Eigen::Infinity>() : 0.0);
-    if (residual <= target) return;
-    if (!(residual < 0.5 * last) || refinement == kMaxRefinements) {
-      if (refinement > 0 && !(residual < last)) {  // the last correction made it worse: undo it
-        dv -= cdv_;
-        ds -= cds_;
+  // the diagonal. The solve with the smallest residual is returned, from
+  // either (a non-finite one never is, unless no solve was finite).
+  double best = std::numeric_limits<double>::infinity();
+  for (;;) {
+    SolveNormal(qp, rv, rs, dv, ds);
+    double last = std::numeric_limits<double>::infinity();
+    for (int refinement = 0;; ++refinement) {
+      HessianTimes(qp, dv, ds, res_v_, res_s_);
+      Forward(qp, dv, ds, cw_);
+      cw_.array() *= D_.array();
+      Adjoint(qp, cw_, res_v_, res_s_);
+      res_v_ = rv - res_v_;
+      res_s_ = rs - res_s_;
+      const double residual = std::max(res_v_.size() ? res_v_.lpNorm<Eigen::Infinity>() : 0.0,
+                                       res_s_.size() ? res_s_.lpNorm<Eigen::Infinity>() : 0.0);
+      if (residual <= target) return;
+      if (residual < best) {
+        best = residual;
+        best_dv_ = dv;
+        best_ds_ = ds;
       }
-      if (dense_ || !FactoriseDense(qp, D_)) return;  // the best this factorisation gives
-      dense_ = true;
-      SolveRefined(qp, rv, rs, target, dv, ds);
-      return;
+      if (!(residual < 0.5 * last) || refinement == kMaxRefinements) break;
+      last = residual;
+      SolveNormal(qp, res_v_, res_s_, cdv_, cds_);
+      dv += cdv_;
+      ds += cds_;
     }
-    last = residual;
-    SolveNormal(qp, res_v_, res_s_, cdv_, cds_);
-    dv += cdv_;
-    ds += cds_;
+    if (dense_ || !FactoriseDense(qp, D_)) break;
+    dense_ = true;  // for the rest of this QP
+  }
+  if (best < std::numeric_limits<double>::infinity()) {
+    dv = best_dv_;
+    ds = best_ds_;
   }
 }
 
@@ -476,12 +482,14 @@ const HorizonQpSolution& HorizonQpSolver::Solve(const HorizonQp& qp, double tole
                                      qp.c_s.size() ? qp.c_s.lpNorm<Eigen::Infinity>() : 0.0);
 
   // Start: d = 0, each side's slack its distance to the bound but at least
-  // kStartSlack, multipliers 1 (an infeasible start where d = 0 breaks a
-  // bound; the residuals carry it). In an SQP d = 0 is the current iterate,
-  // and a side that is nearly active there starts nearly active: a floor of
-  // 1e-3 instead of 1 took the bench's static case 4 from 12.9 to 8.4
-  // interior-point iterations per step, case 1 from 58.8 to 46.0, with the
-  // same errors and clearances.
+  // kStartSlack, its multiplier kStartSlack/slack (centred: every product
+  // is kStartSlack; an infeasible start where d = 0 breaks a bound, which
+  // the residuals carry). In an SQP d = 0 is the current iterate, and a
+  // side nearly active there starts nearly active: this start instead of
+  // slacks of at least 1 and multipliers 1 took the bench's static case 4
+  // from 12.9 to 8.1 interior-point iterations per step, case 1 from 58.8
+  // to 49.1, with the same errors and clearances (a floor of 1e-3 with
+  // multipliers 1 failed on random QPs: not centred).
   Fit(w_, m);
   Forward(qp, sol.dv, sol.ds, w_);
   Fit(tl_, m) = ((w_ - lo_).cwiseMax(kStartSlack).array() * has_lo_.array() + (1.0 - has_lo_.array())).matrix();

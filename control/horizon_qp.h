@@ -191,8 +191,9 @@ class HorizonQpSolver {
                    Eigen::VectorXd& ds);
 
   // SolveNormal, then iterative refinement against the exact operators.
-  // Stops when the residual's ∞-norm is below target, stops shrinking, or
-  // after kMaxRefinements.
+  // Stops when the residual's ∞-norm is below target; otherwise refines
+  // while it halves (at most kMaxRefinements), then tries the dense system,
+  // and returns the best solve.
   void SolveRefined(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs, double target,
                     Eigen::VectorXd& dv, Eigen::VectorXd& ds);
   static constexpr int kMaxRefinements = 3;
@@ -204,6 +205,7 @@ class HorizonQpSolver {
   Eigen::VectorXd w_, tl_, tu_, zl_, zu_, D_, y_, rpl_, rpu_, rcl_, rcu_;
   Eigen::VectorXd dtl_, dtu_, dzl_, dzu_, ddv_, dds_, rv_, rs_, hv_, hs_, gv_, gs_;
   Eigen::VectorXd res_v_, res_s_, cdv_, cds_, cw_;  // the refinement's residual and correction
+  Eigen::VectorXd best_dv_, best_ds_;               // its best solve so far
   Eigen::VectorXd slack_diag_, slack_coupling_;  // per slack: its diagonal, and its row's D·c
   std::vector<int> slack_row_;                    // per slack: its row (−1: none)
   BandCholesky M_q_;                              // the normal equations in q-space

@@ -267,6 +267,7 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
       slope = qp_.c_v.dot(sol.dv) + qp_.c_s.dot(sol.ds) - nu * violation;
       solved = &multipliers_;
       if (slope < 0 || attempt == 1) break;
+      if (budget_s > 0 && Seconds(start) > budget_s) return finish(SqpStatus::kOutOfTime, "out of time");
       ++result.qp_resolves;
     }
     const HorizonQpSolution& sol = *solved;

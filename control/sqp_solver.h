@@ -43,7 +43,8 @@
 namespace vigil::control {
 
 struct SqpOptions {
-  /// QPs per solve at most; in the loop the wall-clock budget binds first.
+  /// SQP iterations per solve at most (each one QP, or two where its step
+  /// is solved again); in the loop the wall-clock budget binds first.
   int max_iterations = 30;
   /// The NLP's KKT tolerance, as Ipopt's tol (control/ipopt_solver.h).
   double tolerance = 1e-4;
