@@ -138,6 +138,8 @@ ControlRunStats RunControlScenario(const robot::Model& model, control::Controlle
     stats.total_ms.push_back(command.step_ms + command.shield.verify_ms);
     stats.iterations.push_back(command.iterations);
     stats.qp_iterations.push_back(command.qp_iterations);
+    stats.qp_resolves += command.qp_resolves;
+    stats.qp_dense_iterations += command.qp_dense_iterations;
     stats.fallbacks += command.is_fallback();
     stats.failsafe_steps += command.is_failsafe();
     rows += command.active_rows;
@@ -191,6 +193,8 @@ void AddRun(Report& report, const std::string& name, const ControlRunStats& stat
   const double qp_iterations = std::accumulate(stats.qp_iterations.begin(), stats.qp_iterations.end(), 0.0);
   if (qp_iterations > 0) {
     report.metrics.push_back({name + "_qp_iterations_mean", stats.steps ? qp_iterations / stats.steps : 0.0});
+    report.metrics.push_back({name + "_qp_resolves", double(stats.qp_resolves)});
+    report.metrics.push_back({name + "_qp_dense_iteration_percent", 100.0 * stats.qp_dense_iterations / qp_iterations});
   }
   report.metrics.push_back({name + "_fallbacks", double(stats.fallbacks)});
   report.metrics.push_back({name + "_fallback_percent", stats.steps ? 100.0 * stats.fallbacks / stats.steps : 0.0});

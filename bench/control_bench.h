@@ -63,6 +63,8 @@ struct ControlRunStats {
   std::vector<double> total_ms;   ///< Both: the control step including verification.
   std::vector<int> iterations;     ///< Ipopt iterations, or the SQP's QPs.
   std::vector<int> qp_iterations;  ///< The SQP's interior-point iterations.
+  int qp_resolves = 0;             ///< The SQP's QPs solved again (no descent).
+  int qp_dense_iterations = 0;     ///< Its interior-point iterations on the dense system.
   int fallbacks = 0;
   int failsafe_steps = 0;  ///< Steps the shield refused the proposal.
   int steps = 0;

@@ -71,6 +71,8 @@ struct ControlCommand {
   int status = 0;       ///< The last solve's status (NMPC): Ipopt's, or SqpStatus with solver: sqp.
   int iterations = 0;   ///< Ipopt iterations (SQP: QPs), summed over this step's solves.
   int qp_iterations = 0;  ///< SQP: interior-point iterations over its QPs.
+  int qp_resolves = 0;    ///< SQP: QPs solved again for a step with no descent.
+  int qp_dense_iterations = 0;  ///< SQP: interior-point iterations on the dense system.
   int solves = 0;       ///< Solves this step (re-solves add rows that were violated).
   int active_rows = 0;  ///< Distance rows in the last solve.
   int candidate_rows = 0;

@@ -43,8 +43,8 @@
 /// tolerance, that QP goes on with the dense velocity system (Cholesky of
 /// the N×N M, built from suffix sums of W: block (a, b) of TᵀWT is
 /// Ts²·Σ_{k>max(a,b)} W_k), where the velocity bounds stay on the diagonal.
-/// In `vigil bench control` about 7% of the QPs switch, in their last
-/// iterations. The factorisations' storage is kept between solves; the
+/// In `vigil bench control` 0.1% of the interior-point iterations or fewer
+/// run densely (`sqp_*_qp_dense_iteration_percent`). The factorisations' storage is kept between solves; the
 /// row vectors still reallocate when the number of rows changes.
 
 #include <limits>

@@ -235,6 +235,8 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
     ++command.solves;
     command.iterations += result.iterations;
     command.qp_iterations += result.qp_iterations;
+    command.qp_resolves += result.qp_resolves;
+    command.qp_dense_iterations += result.qp_dense_iterations;
     command.status = result.status;
     command.active_rows = problem_.num_self_collision_constraints() + problem_.num_obstacle_constraints();
     command.candidate_rows = problem_.num_candidate_rows();

@@ -337,6 +337,7 @@ struct SolveResult {
   int iterations = 0;      ///< Ipopt iterations, or QPs solved.
   int qp_iterations = 0;   ///< SQP: interior-point iterations over its QPs.
   int qp_resolves = 0;     ///< SQP: QPs solved again, tighter, for a step with no descent.
+  int qp_dense_iterations = 0;  ///< SQP: interior-point iterations on the dense system (horizon_qp.h).
   double wall_ms = 0.0;
   double objective = 0.0;
   Eigen::VectorXd x;       ///< The last iterate (check converged before use).

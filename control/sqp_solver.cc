@@ -246,6 +246,7 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
       const HorizonQpSolution& sol = qp_solver_.Solve(qp_, qp_tolerance);
       ++result.iterations;
       result.qp_iterations += sol.iterations;
+      result.qp_dense_iterations += sol.dense_iterations;
       if (attempt == 1 && sol.status != QpStatus::kSolved) break;  // the first solve's step stands
       if (sol.status == QpStatus::kInfeasible) return finish(SqpStatus::kQpInfeasible, "QP infeasible");
       if (sol.status != QpStatus::kSolved) {
