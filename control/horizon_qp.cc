@@ -120,21 +120,29 @@ void BandCholesky::Reset(int N, int p) {
 }
 
 bool BandCholesky::Factorise() {
+  length_.resize(N_);
   // Right-looking, by columns: column j of L, then the rank-1 update of the
-  // trailing band it touches (rows and columns j+1 … j+p).
+  // trailing band it touches (rows and columns j+1 … j+p). A column's
+  // trailing zeros are cut off, and its zero entries update nothing: the
+  // horizon's band is not full (a joint without acceleration rows couples
+  // q(k) with q(k±1) only), and its factor keeps those zeros (the
+  // envelope of each row is kept by Cholesky).
   for (int j = 0; j < N_; ++j) {
     const double pivot = band_(0, j);
     if (!(pivot > 0) || !std::isfinite(pivot)) return false;
     const double l = std::sqrt(pivot);
-    const int len = std::min(p_, N_ - 1 - j);
     double* col = band_.col(j).data();
+    int len = std::min(p_, N_ - 1 - j);
+    while (len > 0 && col[len] == 0.0) --len;
+    length_[j] = len;
     col[0] = l;
     for (int i = 1; i <= len; ++i) col[i] /= l;
     for (int c = 1; c <= len; ++c) {
+      const double f = col[c];
+      if (f == 0.0) continue;
       // Column j + c from its diagonal, less column j's rows j + c … j + len.
       double* __restrict target = band_.col(j + c).data();
       const double* __restrict source = col + c;
-      const double f = col[c];
       for (int i = 0; i <= len - c; ++i) target[i] -= source[i] * f;
     }
   }
@@ -147,12 +155,12 @@ void BandCholesky::SolveInPlace(Eigen::Ref<Eigen::VectorXd> x) const {
     const double* __restrict col = band_.col(j).data();
     const double z = y[j] / col[0];
     y[j] = z;
-    const int len = std::min(p_, N_ - 1 - j);
+    const int len = length_[j];
     for (int i = 1; i <= len; ++i) y[j + i] -= col[i] * z;
   }
   for (int j = N_ - 1; j >= 0; --j) {  // Lᵀ·y = z: column j's dot product, in two sums
     const double* __restrict col = band_.col(j).data();
-    const int len = std::min(p_, N_ - 1 - j);
+    const int len = length_[j];
     double even = 0.0, odd = 0.0;
     int i = 1;
     for (; i + 1 <= len; i += 2) {

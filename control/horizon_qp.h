@@ -140,12 +140,13 @@ class BandCholesky {
   double& at(int i, int j) { return band_(i - j, j); }  ///< @pre 0 ≤ i − j ≤ p
   /// false (the matrix is left partly factorised) if a pivot is not > 0.
   bool Factorise();
-  /// x ← (L·Lᵀ)⁻¹·x.
+  /// x ← (L·Lᵀ)⁻¹·x. @pre Factorise succeeded.
   void SolveInPlace(Eigen::Ref<Eigen::VectorXd> x) const;
 
  private:
   int N_ = 0, p_ = 0;
   Eigen::MatrixXd band_;
+  std::vector<int> length_;  // per column of L: its last nonzero below the diagonal
 };
 
 class HorizonQpSolver {
