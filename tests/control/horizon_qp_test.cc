@@ -260,7 +260,8 @@ TEST(HorizonQpTest, InfeasibleBoundsAreReported) {
   qp.uq.setConstant(kInf);
   qp.uv[0] = 5.0;
   qp.lq[0] = 1.0;
-  const HorizonQpSolution& sol = HorizonQpSolver().Solve(qp);
+  HorizonQpSolver solver;  // the solution lives in the solver (a temporary's would dangle: ASan)
+  const HorizonQpSolution& sol = solver.Solve(qp);
   EXPECT_EQ(sol.status, QpStatus::kInfeasible);
 }
 
