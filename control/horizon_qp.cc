@@ -186,6 +186,14 @@ bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
     slack_coupling_[row.slack] = d * row.slack_coefficient;
   }
   if (S > 0 && !(slack_diag_.minCoeff() > 0)) return false;
+  // Each distance row's weight left after eliminating its slack (both
+  // factorisations add it to its step's q-block).
+  Fit(row_weight_, static_cast<int>(qp.rows.size()));
+  for (size_t r = 0; r < qp.rows.size(); ++r) {
+    const HorizonDistanceRow& row = qp.rows[r];
+    row_weight_[r] = D[row0 + r];
+    if (row.slack >= 0) row_weight_[r] -= slack_coupling_[row.slack] * slack_coupling_[row.slack] / slack_diag_[row.slack];
+  }
   if (!dense_) {
     FormBand(qp, D);
     if (M_q_.Factorise()) return true;
@@ -198,7 +206,7 @@ bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
 
 void HorizonQpSolver::FormBand(const HorizonQp& qp, const Eigen::VectorXd& D) {
   const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
-  const int acc0 = 2 * N + S, row0 = acc0 + static_cast<int>(qp.acc_index.size());
+  const int acc0 = 2 * N + S;
   // M_q = W + T⁻ᵀBT⁻¹ (the file's comment), lower band, q(k) in block k − 1.
   M_q_.Reset(N, 2 * n);
   // W: each step's Hessian block, its joint-limit terms and its rows, each
@@ -211,12 +219,10 @@ void HorizonQpSolver::FormBand(const HorizonQp& qp, const Eigen::VectorXd& D) {
     }
   }
   for (size_t r = 0; r < qp.rows.size(); ++r) {
-    const HorizonDistanceRow& row = qp.rows[r];
-    double d = D[row0 + r];
-    if (row.slack >= 0) d -= slack_coupling_[row.slack] * slack_coupling_[row.slack] / slack_diag_[row.slack];
+    const double d = row_weight_[r];
     if (d <= 0) continue;
     const auto g = qp.row_gradients.col(r);
-    const int o = (row.k - 1) * n;
+    const int o = (qp.rows[r].k - 1) * n;
     for (int j = 0; j < n; ++j) {
       const double dj = d * g[j];
       for (int i = j; i < n; ++i) M_q_.at(o + i, o + j) += dj * g[i];
@@ -251,7 +257,7 @@ void HorizonQpSolver::FormBand(const HorizonQp& qp, const Eigen::VectorXd& D) {
 
 bool HorizonQpSolver::FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd& D) {
   const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
-  const int acc0 = 2 * N + S, row0 = acc0 + static_cast<int>(qp.acc_index.size());
+  const int acc0 = 2 * N + S;
   // W_k: the step's Hessian block, its joint-limit terms and its rows, each
   // with the weight left after eliminating its slack.
   W_.resize(Np);
@@ -260,11 +266,8 @@ bool HorizonQpSolver::FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd&
     W_[k].diagonal() += D.segment(N + S + k * n, n);
   }
   for (size_t r = 0; r < qp.rows.size(); ++r) {
-    const HorizonDistanceRow& row = qp.rows[r];
-    double d = D[row0 + r];
-    if (row.slack >= 0) d -= slack_coupling_[row.slack] * slack_coupling_[row.slack] / slack_diag_[row.slack];
-    if (d <= 0) continue;
-    W_[row.k - 1].selfadjointView<Eigen::Lower>().rankUpdate(qp.row_gradients.col(r), d);
+    if (row_weight_[r] <= 0) continue;
+    W_[qp.rows[r].k - 1].selfadjointView<Eigen::Lower>().rankUpdate(qp.row_gradients.col(r), row_weight_[r]);
   }
   // Suffix sums in place: W_[a] becomes Σ_{k ≥ a} W_[k], and block (a, b ≤ a)
   // of TᵀWT (velocity steps a, b; W_[k] belongs to q(k + 1)) is Ts²·W_[a].

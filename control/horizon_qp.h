@@ -208,6 +208,7 @@ class HorizonQpSolver {
   Eigen::VectorXd res_v_, res_s_, cdv_, cds_, cw_;  // the refinement's residual and correction
   Eigen::VectorXd best_dv_, best_ds_;               // its best solve so far
   Eigen::VectorXd slack_diag_, slack_coupling_;  // per slack: its diagonal, and its row's D·c
+  Eigen::VectorXd row_weight_;                    // per distance row: D after its slack's elimination
   std::vector<int> slack_row_;                    // per slack: its row (−1: none)
   BandCholesky M_q_;                              // the normal equations in q-space
   bool dense_ = false;                            // this QP factorises densely (SolveRefined)

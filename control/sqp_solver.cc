@@ -238,8 +238,7 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
     // slope is below the QP's own accuracy and can come out ≥ 0, and no
     // step length then decreases the merit: the QP is solved again, to
     // 1e-2 of its tolerance.
-    double slope = 0.0, phi0 = 0.0, row_scale = 1.0;
-    const HorizonQpSolution* solved = nullptr;
+    double slope = 0.0, phi0 = 0.0;
     for (int attempt = 0; attempt < 2; ++attempt) {
       const double qp_tolerance = attempt == 0 ? options_.qp.tolerance
                                                : std::max(1e-2 * options_.qp.tolerance, kTightestQpTolerance);
@@ -266,14 +265,14 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
       nu = std::max(nu, 1.1 * y_max);
       phi0 = f + nu * violation;
       slope = qp_.c_v.dot(sol.dv) + qp_.c_s.dot(sol.ds) - nu * violation;
-      solved = &multipliers_;
       if (slope < 0 || attempt == 1) break;
       if (budget_s > 0 && Seconds(start) > budget_s) return finish(SqpStatus::kOutOfTime, "out of time");
       ++result.qp_resolves;
     }
-    const HorizonQpSolution& sol = *solved;
+    const HorizonQpSolution& sol = multipliers_;  // the last QP solved to its tolerance
 
     // Line search on f + ν·violation along d.
+    double row_scale = 1.0;
     for (int r = 0; r < g_.size(); ++r) row_scale += row_kind_[r] == RowKind::kDynamics ? 0.0 : std::abs(g_[r]);
     double alpha = 1.0;
     for (;;) {
