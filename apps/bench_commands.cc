@@ -107,6 +107,8 @@ void RegisterBenchCommands(CLI::App& app) {
   control->add_flag("!--no-baselines", ctl->baselines, "Skip the baselines");
   control->add_option("--backends", ctl->backends, "NMPC backends to run: both (with their ratios), ipopt or sqp")
       ->check(CLI::IsMember({"both", "ipopt", "sqp"}));
+  control->add_option("--runs", ctl->runs, "Closed-loop runs to time (default: all)")
+      ->check(CLI::IsMember({"static_case1", "static_case2", "static_case3", "static_case4", "approach_case4"}));
   control->add_flag("--json", *ctl_json, "Print JSON");
   control->callback([ctl, ctl_json] { Print(bench::RunControlBench(*ctl), *ctl_json); });
 

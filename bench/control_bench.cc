@@ -224,10 +224,14 @@ Report RunControlBench(const ControlBenchOptions& options) {
   // its backend's prefix.
   VIGIL_DEMAND(options.backends == "both" || options.backends == "ipopt" || options.backends == "sqp",
                "bench control backends: both, ipopt or sqp");
+  const auto wanted = [&](const std::string& run) {
+    return options.runs.empty() || std::find(options.runs.begin(), options.runs.end(), run) != options.runs.end();
+  };
   for (const auto& [prefix, solver] : {std::pair{"ipopt_", control::NmpcSolver::kIpopt},
                                        std::pair{"sqp_", control::NmpcSolver::kSqp}}) {
     if (options.backends != "both" && options.backends + "_" != prefix) continue;
     for (int c = 1; c <= 4; ++c) {
+      if (!wanted("static_case" + std::to_string(c))) continue;
       control::NmpcControllerOptions o = config.nmpc;
       o.solver = solver;
       o.selection = static_cast<control::ObstacleSelection>(c);
@@ -239,6 +243,7 @@ Report RunControlBench(const ControlBenchOptions& options) {
                                                       [&](double ms) { return ms > budget_ms; }));
       report.metrics.push_back({name + "_steps_over_budget", double(over)});
     }
+    if (!wanted("approach_case4")) continue;
     control::NmpcControllerOptions o = config.nmpc;
     o.solver = solver;
     o.selection = control::ObstacleSelection::kCase4;
@@ -252,7 +257,8 @@ Report RunControlBench(const ControlBenchOptions& options) {
   }
   for (const char* run : {"static_case1_step", "static_case4_step", "static_case4_step_with_shield",
                           "approach_case4_step_with_shield"}) {
-    if (options.backends == "both") report.AddRatio(std::string("sqp_") + run, std::string("ipopt_") + run);
+    const std::string base = std::string(run).substr(0, std::string(run).find("_step"));
+    if (options.backends == "both" && wanted(base)) report.AddRatio(std::string("sqp_") + run, std::string("ipopt_") + run);
   }
   report.metrics.push_back({"step_budget_ms", budget_ms});
 

@@ -99,6 +99,9 @@ struct ControlBenchOptions {
   bool baselines = true;
   /// "both" (the ratios need both), "ipopt" or "sqp" (for profiling one).
   std::string backends = "both";
+  /// The closed-loop runs to time (static_case1 … static_case4, approach_case4);
+  /// empty: all of them.
+  std::vector<std::string> runs;
 };
 
 Report RunControlBench(const ControlBenchOptions& options);

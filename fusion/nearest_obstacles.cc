@@ -59,14 +59,20 @@ NearestObstacles::NearestObstacles(std::vector<ObstacleSphere> obstacles, double
 }
 
 std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const {
-  if (obstacles_.empty()) return {-1, std::numeric_limits<double>::infinity()};
+  return NearestWithin(p, std::numeric_limits<double>::infinity());
+}
+
+std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p, double within_m) const {
+  if (obstacles_.empty() || !(within_m >= 0)) return {-1, std::numeric_limits<double>::infinity()};
   const Eigen::Vector3i q = BucketOf(p);
   // Rings beyond this one hold no bucket.
   const int last_ring = std::max({std::abs(q.x() - lo_.x()), std::abs(q.x() - hi_.x()),
                                   std::abs(q.y() - lo_.y()), std::abs(q.y() - hi_.y()),
                                   std::abs(q.z() - lo_.z()), std::abs(q.z() - hi_.z())});
+  // best_sq starts at the limit: a bucket or centre beyond it is pruned as
+  // one beyond a centre found.
   int best = -1;
-  double best_sq = std::numeric_limits<double>::infinity();
+  double best_sq = within_m * within_m;
   // A bucket whose box lies farther from p than the best so far holds no
   // nearer obstacle, nor an equally near one, less the rounding of
   // BucketOf's product and of the gaps below: both grow with the
@@ -78,7 +84,7 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
   };
   const auto visit = [&](int i, int j, int k) {
     if (i < lo_.x() || i > hi_.x() || j < lo_.y() || j > hi_.y() || k < lo_.z() || k > hi_.z()) return;
-    if (best >= 0) {
+    if (best_sq < std::numeric_limits<double>::infinity()) {
       const double gx = gap(i, p.x()), gy = gap(j, p.y()), gz = gap(k, p.z());
       if (gx * gx + gy * gy + gz * gz > best_sq) return;
     }
@@ -86,7 +92,7 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
     for (int n = start_[b]; n < start_[b + 1]; ++n) {
       const int o = order_[n];
       const double d = (obstacles_[o].p_W - p).squaredNorm();
-      if (d < best_sq || (d == best_sq && o < best)) {
+      if (d < best_sq || (d == best_sq && (best < 0 || o < best))) {
         best_sq = d;
         best = o;
       }
@@ -119,8 +125,9 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
       if (hi_[a] > q[a] + r) margin = std::min(margin, (q[a] + r + 1) * bucket_m_ - p[a]);
     }
     margin -= slack;  // the same rounding at the cube's faces
-    if (best >= 0 && margin > 0 && best_sq <= margin * margin) break;
+    if (margin > 0 && best_sq <= margin * margin) break;
   }
+  if (best < 0) return {-1, std::numeric_limits<double>::infinity()};
   return {best, std::sqrt(best_sq)};
 }
 
@@ -129,8 +136,8 @@ double NearestObstacles::NearestArrivedBy(const Eigen::Vector3d& p, double t_by_
   if (obstacles_.empty() || !(within_m >= 0)) return best;
   // Most queries end here: nothing within reach, or the nearest of all can
   // be there by then (so it is the nearest of those that can).
-  const auto [nearest, d_nearest] = Nearest(p);
-  if (nearest < 0 || d_nearest > within_m) return best;
+  const auto [nearest, d_nearest] = NearestWithin(p, within_m);
+  if (nearest < 0) return best;
   if (!(obstacles_[nearest].t_arrive_s > t_by_s)) return d_nearest;
   // Else every bucket the ball touches (a segment of length zero).
   ForEachArrivedNearSegment(p, p, t_by_s, within_m, [&](const ObstacleSphere&, double d) { best = std::min(best, d); });

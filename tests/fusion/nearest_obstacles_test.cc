@@ -105,6 +105,53 @@ TEST(NearestObstaclesTest, NearestMatchesBruteForceFarFromTheOrigin) {
   EXPECT_EQ(mismatches, 0);
 }
 
+// The bounded query against brute force on squared distances: the lowest
+// index among the nearest centres with |p − c|² ≤ within², or none, with
+// ties, duplicates and limits that fall exactly on a centre's distance.
+// Catches: the limit compared unsquared with the squared distances, a
+// centre exactly at the limit dropped (d < limit), the ring search stopped
+// before the ball is covered, and an unbounded nearest returned beyond it.
+TEST(NearestObstaclesTest, NearestWithinMatchesBruteForce) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  int found = 0, none = 0, mismatches = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const double bucket = trial % 3 == 0 ? 0.1 : trial % 3 == 1 ? 0.25 : 0.7;
+    std::vector<ObstacleSphere> obstacles = RandomObstacles(1 + static_cast<int>(rng() % 300), rng);
+    for (size_t i = 0; i < obstacles.size() / 5; ++i) obstacles.push_back(obstacles[rng() % obstacles.size()]);
+    const NearestObstacles nearest(obstacles, 0.05, bucket);
+    std::uniform_real_distribution<double> q(-4, 4);
+    for (int i = 0; i < 300; ++i) {
+      const Eigen::Vector3d p = i % 2 ? Eigen::Vector3d(q(rng), q(rng), q(rng))
+                                      : obstacles[rng() % obstacles.size()].p_W + 0.3 * Eigen::Vector3d::Random();
+      double within = 1.5 * u(rng);
+      if (i % 5 == 0) within = (obstacles[rng() % obstacles.size()].p_W - p).norm();  // a centre on the limit
+      int expected = -1;
+      double best_sq = std::numeric_limits<double>::infinity();
+      for (int o = 0; o < static_cast<int>(obstacles.size()); ++o) {
+        const double d_sq = (obstacles[o].p_W - p).squaredNorm();
+        if (d_sq <= within * within && d_sq < best_sq) {
+          best_sq = d_sq;
+          expected = o;
+        }
+      }
+      const auto [o, distance] = nearest.NearestWithin(p, within);
+      if (expected < 0) {
+        ++none;
+        mismatches += o != -1 || !std::isinf(distance);
+      } else {
+        ++found;
+        mismatches += o != expected || distance != std::sqrt(best_sq);
+      }
+    }
+  }
+  EXPECT_EQ(mismatches, 0);
+  EXPECT_GT(found, 2000);  // both outcomes are exercised
+  EXPECT_GT(none, 2000);
+  const NearestObstacles empty({}, 0.05, 0.2);
+  EXPECT_EQ(empty.NearestWithin(Eigen::Vector3d::Zero(), 1.0).first, -1);
+}
+
 // The shield's time-indexed query against brute force, with arrival times
 // spread over 0–1 s and some NaN (a NaN arrival counts as "there now").
 // Catches: the filter on the wrong side (t_arrive ≥ t), returning the
