@@ -11,6 +11,9 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kStartSlack = 1e-3;
+// The corrector's complementarity target, at least this fraction of the
+// tolerance (Solve).
+constexpr double kTargetFloor = 1e-2;
 
 template <typename V>
 V& Fit(V& v, int size) {
@@ -47,13 +50,14 @@ void HorizonQp::Resize(int Np_, int n_, int S_, int num_acc, int num_rows) {
   if (row_gradients.rows() != n || row_gradients.cols() != num_rows) row_gradients.resize(n, num_rows);
 }
 
-double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds) {
+double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds,
+                          Eigen::VectorXd& q) {
   const int N = qp.N(), n = qp.n;
-  Eigen::VectorXd q(N);
+  q.resize(N);
   HorizonTimesT(qp.Np, n, qp.Ts, dv, q);
   double f = 0.5 * dv.dot(qp.h_v.cwiseProduct(dv)) + 0.5 * ds.dot(qp.h_s.cwiseProduct(ds)) + qp.c_v.dot(dv) +
              qp.c_s.dot(ds);
-  for (int k = 0; k < qp.Np; ++k) f += 0.5 * q.segment(k * n, n).dot(qp.H[k] * q.segment(k * n, n));
+  for (int k = 0; k < qp.Np; ++k) f += 0.5 * q.segment(k * n, n).dot(qp.H[k].lazyProduct(q.segment(k * n, n)));
   return f;
 }
 
@@ -596,9 +600,14 @@ const HorizonQpSolution& HorizonQpSolver::Solve(const HorizonQp& qp, double tole
                                     : 0.0;
     const double centring = mu > 0 ? std::pow(std::clamp(mu_aff / mu, 0.0, 1.0), 3) : 0.0;
     // Corrector: the centring target and the predictor's second-order term.
-    rcl_ = (Eigen::VectorXd::Constant(m, centring * mu) - zl_.cwiseProduct(tl_) - dzl_.cwiseProduct(dtl_))
+    // The target stays at or above 1e-2 of the tolerance (Ipopt's mu_min):
+    // products far below it buy no accuracy, while the ratios z/t they
+    // leave grow without bound and the normal equations lose the digits
+    // the stationarity still needs (the dual residual then diverges).
+    const double target = std::max(centring * mu, kTargetFloor * tolerance);
+    rcl_ = (Eigen::VectorXd::Constant(m, target) - zl_.cwiseProduct(tl_) - dzl_.cwiseProduct(dtl_))
                .cwiseProduct(has_lo_);
-    rcu_ = (Eigen::VectorXd::Constant(m, centring * mu) - zu_.cwiseProduct(tu_) - dzu_.cwiseProduct(dtu_))
+    rcu_ = (Eigen::VectorXd::Constant(m, target) - zu_.cwiseProduct(tu_) - dzu_.cwiseProduct(dtu_))
                .cwiseProduct(has_hi_);
     direction();
     sol.dense_iterations += dense_;  // this iteration's solves ended on the dense system
@@ -618,7 +627,7 @@ const HorizonQpSolution& HorizonQpSolver::Solve(const HorizonQp& qp, double tole
   sol.lambda_q = y_.segment(N + S, N);
   sol.lambda_a = y_.segment(2 * N + S, A);
   sol.lambda_r = y_.tail(R);
-  sol.objective = HorizonQpObjective(qp, sol.dv, sol.ds);
+  sol.objective = HorizonQpObjective(qp, sol.dv, sol.ds, qbuf_);
   return sol;
 }
 

@@ -239,7 +239,13 @@ void HorizonAddTransposeT(int Np, int n, double Ts, G&& g, Out&& g_v) {
   for (int j = 0; j < Np * n; ++j) g_v[j] += Ts * g[j];
 }
 
-/// The QP's objective at (dv, ds).
-double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds);
+/// The QP's objective at (dv, ds); q_work holds T·dv after (no allocation
+/// once it is sized N).
+double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds,
+                          Eigen::VectorXd& q_work);
+inline double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds) {
+  Eigen::VectorXd q_work;
+  return HorizonQpObjective(qp, dv, ds, q_work);
+}
 
 }  // namespace vigil::control

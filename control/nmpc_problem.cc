@@ -289,26 +289,31 @@ void NmpcProblem::VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper)
     lower[j] = 0.0;  // the soft margin's slack
     upper[j] = candidates_[active_[r]].slack_max;
   }
-  const Eigen::VectorXd v_max = model_.v_max(), a_max = model_.a_max();
   for (int k = 0; k < settings_.Np; ++k) {
-    // Eqs. (9)–(10) with (k + 1)·Ts: read literally (k·Ts from k = 0) they
-    // pin the applied v(0) to the measured v0, and the robot could never
-    // change speed. A measured v0 beyond the limit must not invert them.
-    const Eigen::VectorXd ramp = (k + 1) * settings_.Ts * a_max;
-    // The terminal condition: from v(k) the robot can still brake to rest
-    // by the horizon's end, |v(k)| ≤ (Np − k)·a_max·Ts (v(Np) = 0 is one
-    // acceleration step after v(Np − 1)), so every plan ends at rest and is
-    // itself a stop. Implied by the acceleration rows; as bounds it costs
-    // the solver nothing.
-    const Eigen::VectorXd brake = (settings_.Np - k) * settings_.Ts * a_max;
-    const Eigen::VectorXd hi = v_max.cwiseMin(brake).cwiseMin(input_.v0 + ramp);
-    const Eigen::VectorXd lo = (-v_max).cwiseMax(-brake).cwiseMax(input_.v0 - ramp).cwiseMin(hi);
-    lower.segment(v_index(k), n_) = lo;
-    upper.segment(v_index(k), n_) = hi.cwiseMax(lo);
+    for (int i = 0; i < n_; ++i) {
+      const robot::Dof& dof = model_.dofs[i];
+      // Eqs. (9)–(10) with (k + 1)·Ts: read literally (k·Ts from k = 0)
+      // they pin the applied v(0) to the measured v0, and the robot could
+      // never change speed. A measured v0 beyond the limit must not invert
+      // them.
+      const double ramp = (k + 1) * settings_.Ts * dof.a_max;
+      // The terminal condition: from v(k) the robot can still brake to
+      // rest by the horizon's end, |v(k)| ≤ (Np − k)·a_max·Ts (v(Np) = 0
+      // is one acceleration step after v(Np − 1)), so every plan ends at
+      // rest and is itself a stop. Implied by the acceleration rows; as
+      // bounds it costs the solver nothing.
+      const double brake = (settings_.Np - k) * settings_.Ts * dof.a_max;
+      const double hi = std::min({dof.v_max, brake, input_.v0[i] + ramp});
+      const double lo = std::min(std::max({-dof.v_max, -brake, input_.v0[i] - ramp}), hi);
+      lower[v_index(k) + i] = lo;
+      upper[v_index(k) + i] = std::max(hi, lo);
+    }
   }
   for (int k = 1; k <= settings_.Np; ++k) {
-    lower.segment(q_index(k), n_) = model_.q_min();  // eq. (7)
-    upper.segment(q_index(k), n_) = model_.q_max();
+    for (int i = 0; i < n_; ++i) {
+      lower[q_index(k) + i] = model_.dofs[i].q_min;  // eq. (7)
+      upper[q_index(k) + i] = model_.dofs[i].q_max;
+    }
   }
 }
 
@@ -403,9 +408,9 @@ double NmpcProblem::Objective(const Eigen::VectorXd& x) {
   for (int k = 0; k < settings_.Np; ++k) f += settings_.Qv * x.segment(v_index(k), n_).squaredNorm();
   for (int k = 1; k <= settings_.Np; ++k) {
     Positions(x, k);
-    const Eigen::VectorXd dq = x.segment(q_index(k), n_) - model_.home;
+    const auto dq = x.segment(q_index(k), n_) - model_.home;
     const double rq = k == settings_.Np ? settings_.Rq : 0.0;
-    f += dq.cwiseProduct(home_weight_ + Eigen::VectorXd::Constant(n_, rq)).dot(dq);
+    f += (dq.array().square() * (home_weight_.array() + rq)).sum();
     const Eigen::Matrix<double, 7, 1> e = PoseError(k);
     for (int r = 0; r < 7; ++r) f += PoseWeight(r, k) * e[r] * e[r];
     for (const ObstaclePair& pair : input_.obstacles) {
@@ -428,27 +433,28 @@ void NmpcProblem::Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
     Kinematics(x, k);
     const robot::Data& d = data_[k - 1];
     auto g = grad.segment(q_index(k), n_);
-    const Eigen::VectorXd dq = x.segment(q_index(k), n_) - model_.home;
     const double rq = k == settings_.Np ? settings_.Rq : 0.0;
-    g += 2 * dq.cwiseProduct(home_weight_ + Eigen::VectorXd::Constant(n_, rq));
+    g.array() += 2 * (x.segment(q_index(k), n_) - model_.home).array() * (home_weight_.array() + rq);
     Eigen::Matrix<double, 7, 1> we = PoseError(k);
     for (int r = 0; r < 7; ++r) we[r] *= 2 * PoseWeight(r, k);
-    g += d.J_ee.transpose() * we;
+    g.noalias() += d.J_ee.transpose().lazyProduct(we);
     for (const ObstaclePair& pair : input_.obstacles) {
       const auto [normal, distance, b] = PairBarrier(d, pair);
       if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
       // ∇h = Jᵀ n: h = |p_i − p_O| − d_min.
-      g += ObstacleCostWeight(k, settings_) * b.d1 *
-           (robot::SphereJacobian(model_, d, pair.robot_sphere).transpose() * normal);
+      g.noalias() += robot::SphereJacobian(model_, d, pair.robot_sphere)
+                         .transpose()
+                         .lazyProduct((ObstacleCostWeight(k, settings_) * b.d1) * normal);
     }
   }
 }
 
 void NmpcProblem::Constraints(const Eigen::VectorXd& x, Eigen::VectorXd& g) {
   g.resize(num_constraints());
-  for (int k = 0; k < settings_.Np; ++k) {
-    const Eigen::VectorXd q_k = k == 0 ? input_.q0 : Eigen::VectorXd(x.segment(q_index(k), n_));
-    g.segment(k * n_, n_) = x.segment(q_index(k + 1), n_) - q_k - settings_.Ts * x.segment(v_index(k), n_);
+  g.segment(0, n_) = x.segment(q_index(1), n_) - input_.q0 - settings_.Ts * x.segment(v_index(0), n_);
+  for (int k = 1; k < settings_.Np; ++k) {
+    g.segment(k * n_, n_) =
+        x.segment(q_index(k + 1), n_) - x.segment(q_index(k), n_) - settings_.Ts * x.segment(v_index(k), n_);
   }
   int row = settings_.Np * n_;
   if (nonholonomic_) {
@@ -615,11 +621,12 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     const robot::Data& d = data_[k - 1];
     Eigen::MatrixXd& h = H[k - 1];
     const double rq = k == settings_.Np ? settings_.Rq : 0.0;
-    h.diagonal() += sigma * 2 * (home_weight_ + Eigen::VectorXd::Constant(n_, rq));
+    h.diagonal().array() += sigma * 2 * (home_weight_.array() + rq);
     // Pose error: 2 J_eᵀ W J_e + Σ_c 2 W_c e_c ∇²f_c.
     Eigen::Matrix<double, 7, 1> w;
     for (int r = 0; r < 7; ++r) w[r] = PoseWeight(r, k);
-    h.noalias() += (sigma * 2 * d.J_ee.transpose() * w.asDiagonal()).lazyProduct(d.J_ee);
+    weighted_ee_.noalias() = (sigma * 2 * w).asDiagonal() * d.J_ee;
+    h.noalias() += d.J_ee.transpose().lazyProduct(weighted_ee_);
     robot::AddEndEffectorHessian(model_, d, sigma * 2 * w.cwiseProduct(PoseError(k)), h);
     // Obstacle cost: φ''∇h∇hᵀ + φ'∇²h, with ∇h = Jᵀn and
     // ∇²h = Jᵀ(I − nnᵀ)J/|Δ| + Σ_c n_c ∇²p_c (h = |Δ| − d_min). Each pair's
@@ -653,7 +660,8 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     }
   }
   int row = settings_.Np * n_;
-  std::vector<double> cross;  // the non-holonomic rows' mixed terms
+  std::vector<double>& cross = hessian_cross_;  // the non-holonomic rows' mixed terms
+  cross.clear();
   if (nonholonomic_) {
     for (int k = 0; k < settings_.Np; ++k, ++row) {
       if (k == 0) continue;  // linear in v(0): q3(0) is measured

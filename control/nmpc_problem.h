@@ -314,10 +314,13 @@ class NmpcProblem {
   int num_active_self_ = 0;
   bool nonholonomic_ = false;
   std::vector<robot::Data> data_;  // per step k = 1 … Np
-  // HessianValues' workspace: the per-step blocks, a 3×n product, and per
-  // robot sphere the obstacle cost's summed 3×3 metric and point weights.
+  // HessianValues' workspace: the per-step blocks, a 3×n and a 7×n
+  // product, the non-holonomic rows' mixed terms, and per robot sphere the
+  // obstacle cost's summed 3×3 metric and point weights.
   std::vector<Eigen::MatrixXd> hessian_blocks_;
   Eigen::Matrix3Xd jacobian_;
+  Eigen::Matrix<double, 7, Eigen::Dynamic> weighted_ee_;
+  std::vector<double> hessian_cross_;
   std::vector<Eigen::Matrix3d> sphere_metric_;
   std::vector<Eigen::Vector3d> sphere_weight_;
   std::vector<bool> sphere_touched_;

@@ -121,29 +121,49 @@ void SqpSolver::BuildQpHessian(NmpcProblem& problem) {
     for (auto& h : qp_.H) {
       block_llt_.compute(h);
       if (block_llt_.info() == Eigen::Success) continue;
-      block_eigen_.compute(h);
-      h = block_eigen_.eigenvectors() * block_eigen_.eigenvalues().cwiseMax(0.0).asDiagonal() *
-          block_eigen_.eigenvectors().transpose();
+      // Eigen's eigensolver allocates a workspace per call for a dynamic
+      // size; its fixed-capacity instance does not.
+      if (h.rows() <= kSmallBlock) {
+        small_eigen_.compute(h);
+        block_work_.noalias() = small_eigen_.eigenvectors() * small_eigen_.eigenvalues().cwiseMax(0.0).asDiagonal();
+        h.noalias() = block_work_.lazyProduct(small_eigen_.eigenvectors().transpose());
+      } else {
+        block_eigen_.compute(h);
+        block_work_.noalias() = block_eigen_.eigenvectors() * block_eigen_.eigenvalues().cwiseMax(0.0).asDiagonal();
+        h.noalias() = block_work_.lazyProduct(block_eigen_.eigenvectors().transpose());
+      }
       ++convexified_;
     }
   }
 }
 
 SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s) {
-  const auto start = Clock::now();
   SolveResult result;
+  Solve(problem, x0, budget_s, result);
+  return result;
+}
+
+void SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s, SolveResult& result) {
+  const auto start = Clock::now();
+  {
+    // A fresh result that keeps x's and the message's storage.
+    Eigen::VectorXd x = std::move(result.x);
+    std::string message = std::move(result.message);
+    result = SolveResult();
+    result.x = std::move(x);
+    result.message = std::move(message);
+  }
   const int n = problem.input().q0.size(), Np = problem.settings().Np, N = Np * n;
   const int traj = problem.num_trajectory_variables(), S = problem.num_obstacle_constraints();
   const int nx = problem.num_variables(), m = problem.num_constraints();
   if (budget_s < 0) budget_s = options_.wall_budget_s;
-  const auto finish = [&](SqpStatus status, std::string message) {
+  const auto finish = [&](SqpStatus status, const char* message) {
     result.status = static_cast<int>(status);
     result.converged = status == SqpStatus::kConverged;
     result.out_of_time = status == SqpStatus::kOutOfTime;
-    result.message = std::move(message);
+    result.message = message;
     result.x = x_;
     result.wall_ms = 1e3 * Seconds(start);
-    return result;
   };
   VIGIL_DEMAND(x0.size() == nx, "SQP start sized as the NLP");
   x_ = x0;
@@ -190,13 +210,12 @@ SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, do
   }
   // An acceleration row's columns are v_i(k) and v_i(k − 1): the QP
   // indexes it by the lower.
-  {
-    std::vector<int> lowest(A, traj);
-    for (size_t e = 0; e < jac_rows_.size(); ++e) {
-      const int r = jac_rows_[e];
-      if (row_kind_[r] == RowKind::kAcceleration) lowest[row_index_[r]] = std::min(lowest[row_index_[r]], jac_cols_[e]);
+  for (int a = 0; a < A; ++a) qp_.acc_index[a] = traj;
+  for (size_t e = 0; e < jac_rows_.size(); ++e) {
+    const int r = jac_rows_[e];
+    if (row_kind_[r] == RowKind::kAcceleration) {
+      qp_.acc_index[row_index_[r]] = std::min(qp_.acc_index[row_index_[r]], jac_cols_[e]);
     }
-    for (int a = 0; a < A; ++a) qp_.acc_index[a] = lowest[a];
   }
   for (size_t e = 0; e < hess_rows_.size(); ++e) {
     const int r = hess_rows_[e], c = hess_cols_[e];

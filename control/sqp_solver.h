@@ -76,6 +76,10 @@ class SqpSolver {
   /// positions are recomputed from the velocities) within budget_s of wall
   /// time (< 0: the options' budget; 0: none).
   SolveResult Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s = -1.0);
+  /// The same into `result`, whose storage it keeps: a solve of a problem
+  /// the size of the last one allocates nothing
+  /// (tests/control/allocation_test.cc).
+  void Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s, SolveResult& result);
 
   /// The constraint multipliers of the last solve, in the NLP's row order
   /// and Ipopt's sign convention (L = f + λᵀg: ≤ 0 at an active lower
@@ -110,7 +114,11 @@ class SqpSolver {
   std::vector<RowKind> row_kind_;
   std::vector<int> row_index_;
   Eigen::LLT<Eigen::MatrixXd> block_llt_;
+  static constexpr int kSmallBlock = 16;  // DoFs up to which a block's eigensolver is fixed-capacity
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> block_eigen_;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kSmallBlock, kSmallBlock>>
+      small_eigen_;
+  Eigen::MatrixXd block_work_;  // V·max(Λ, 0) of a block being convexified
   int convexified_ = 0;  // blocks made PSD in the last QP
 };
 

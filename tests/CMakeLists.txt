@@ -83,6 +83,14 @@ vigil_add_test(control_test
     control/sqp_solver_test.cc
   LIBS vigil::control)
 
+# Counts allocations by interposing malloc: not with a sanitizer, whose
+# runtime interposes it too.
+if(NOT VIGIL_SANITIZE)
+  vigil_add_test(control_allocation_test
+    SOURCES control/allocation_test.cc
+    LIBS vigil::control)
+endif()
+
 vigil_add_test(pipeline_test
   SOURCES pipeline/audit_test.cc
   LIBS vigil::pipeline vigil::perception vigil::robot)

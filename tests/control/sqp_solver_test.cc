@@ -86,7 +86,10 @@ int ActiveSetDifferences(const std::vector<int>& a, const std::vector<int>& b) {
 // independent solver (its own linear algebra, its own KKT test), so this
 // checks the condensing, the QP and the SQP's KKT test together: a QP row
 // built with the wrong sign, a missing Tᵀ term in the condensed gradient
-// or a KKT test that stops early each made instances disagree by > 1e-3.
+// or a KKT test that stops early each made instances disagree by > 1e-3;
+// the QP's corrector without its target floor (kTargetFloor) lets trial 8's
+// complementarity fall to 1e-28 while its dual residual diverges (the QP
+// stops at its 60 iterations and the SQP fails).
 TEST(SqpSolverTest, RandomInstancesReachIpoptsOptimum) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   const NmpcSettings settings;

@@ -1,0 +1,128 @@
+// The SQP backend's iteration allocates no memory once it has solved a
+// problem of the same size (issue: "no allocation inside the step").
+//
+// This binary interposes malloc, calloc, realloc and free (glibc's
+// __libc_* entry points do the work), so it counts every allocation, from
+// operator new and from Eigen's aligned allocator alike; it is its own
+// binary because a sanitizer's runtime interposes them too.
+
+#include <cstddef>
+#include <cstdio>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "control/nmpc_problem.h"
+#include "control/sqp_solver.h"
+#include "robot/kinematics.h"
+#include "tests/default_robot.h"
+
+extern "C" {
+void* __libc_malloc(size_t size);
+void* __libc_calloc(size_t count, size_t size);
+void* __libc_realloc(void* p, size_t size);
+void __libc_free(void* p);
+}
+
+namespace {
+// Single-threaded tests: a plain counter.
+bool counting = false;
+long allocations = 0;
+// One allocation seen (a function of its own: a debugger's breakpoint).
+__attribute__((noinline)) void Count() {
+  ++allocations;
+  asm volatile("");
+}
+}  // namespace
+
+extern "C" {
+void* malloc(size_t size) {
+  if (counting) Count();
+  return __libc_malloc(size);
+}
+void* calloc(size_t count, size_t size) {
+  if (counting) Count();
+  return __libc_calloc(count, size);
+}
+void* realloc(void* p, size_t size) {
+  if (counting) Count();
+  return __libc_realloc(p, size);
+}
+void free(void* p) { __libc_free(p); }
+}
+
+namespace vigil::control {
+namespace {
+
+// Counts the allocations of f().
+template <typename F>
+long AllocationsOf(F&& f) {
+  allocations = 0;
+  counting = true;
+  f();
+  counting = false;
+  return allocations;
+}
+
+// The counter itself: fails if the interposition does not take (a binary
+// linked so that malloc resolves elsewhere would pass every test below).
+TEST(AllocationTest, TheCounterSeesEigenAndNew) {
+  EXPECT_GE(AllocationsOf([] { Eigen::VectorXd v(1000); v.setZero(); EXPECT_EQ(v.sum(), 0.0); }), 1);
+  EXPECT_GE(AllocationsOf([] { std::vector<int> v(1000, 1); EXPECT_EQ(v[999], 1); }), 1);
+}
+
+// A static scene near the robot: obstacles in reach of the arm, so that
+// rows and the obstacle cost are in play.
+NmpcInput Scene(const robot::Model& model, const NmpcSettings& settings, double t) {
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  robot::ComputeSphereCentres(model, data);
+  NmpcInput input;
+  input.q0 = model.home;
+  input.v0 = Eigen::VectorXd::Zero(model.num_dofs());
+  Eigen::Matrix<double, 7, 1> y = robot::EndEffectorPoseVector(model, data);
+  y[0] += 0.05 * t;
+  y[2] += 0.03 * std::sin(t);
+  input.y_ref.assign(settings.Np, y);
+  for (int s = 0; s < model.num_spheres(); s += 7) {
+    const Eigen::Vector3d dir = Eigen::Vector3d(std::cos(s), std::sin(s), 0.3).normalized();
+    input.obstacles.push_back({s, data.p_WS.col(s) + (model.spheres[s].radius + 0.05 + 0.12) * dir, 0.05, 0.0, 0.0});
+  }
+  return input;
+}
+
+// Solving the same problem again (the controller's re-solve of a step, and
+// each step whose rows did not change) allocates nothing: the QP's
+// vectors, the band, the Hessian's blocks and the NLP's derivatives are
+// kept. Catches a temporary in the derivatives (the obstacle gradient's
+// Jᵀn, a VectorXd of q − home: 98 allocations per Gradient call before),
+// a workspace resized per call, a std::vector built per iteration.
+TEST(AllocationTest, ASecondSqpSolveOfTheSameProblemAllocatesNothing) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  const NmpcSettings settings;
+  NmpcProblem problem(model, settings);
+  SqpOptions options;
+  options.wall_budget_s = 0;
+  SqpSolver sqp(options);
+  for (const double t : {0.0, 0.7, 1.9}) {
+    problem.SetInput(Scene(model, settings, t));
+    Eigen::VectorXd x0 = problem.InitialGuess();
+    problem.ActivateRows(x0);
+    problem.ActivateAllAccelerationRows();
+    x0 = problem.WithSlacks(x0);
+    const SolveResult first = sqp.Solve(problem, x0);
+    ASSERT_TRUE(first.converged) << first.message;
+    ASSERT_GT(first.iterations, 0);
+    SolveResult second;
+    sqp.Solve(problem, x0, -1.0, second);  // sizes the result's x
+    const long count = AllocationsOf([&] { sqp.Solve(problem, x0, -1.0, second); });
+    EXPECT_TRUE(second.converged) << second.message;
+    EXPECT_EQ(second.iterations, first.iterations);
+    EXPECT_EQ(second.x, first.x);  // the same arithmetic
+    EXPECT_EQ(count, 0) << "t = " << t << ": " << first.iterations << " SQP iterations, "
+                        << problem.num_constraints() << " rows";
+  }
+}
+
+}  // namespace
+}  // namespace vigil::control
