@@ -186,7 +186,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
     nearest = input.obstacles->PerSphere(model_, data_);
     nlp.obstacles = SelectObstacles(options_.selection, model_, nearest, *input.obstacles);
   }
-  problem_.SetInput(nlp);
+  problem_.SetInput(nlp, false);  // rows: activated at the start point below
 
   // Warm start: the last plan, one step on per step since it was made.
   // x: the trajectory [v, q]; each solve adds the slacks of its NLP.
@@ -204,6 +204,10 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
   }
   const bool resumed = resume_.size() > 0 && !plan_.size();
   resume_.resize(0);
+  // The rows near the start point; and unless it is the last step's plan,
+  // those near the initial guess (the stop from v0) too, where an older
+  // plan or the braking robot may be headed.
+  if (!fresh_plan) problem_.ActivateRows(problem_.InitialGuess());
   problem_.ActivateRows(x);
   // Without a plan (a cold start, or resuming one) the guess says little
   // about where the solution accelerates: every acceleration row.
@@ -262,7 +266,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
       }
       command.added_pairs += added;
       failure = "solution comes closer than d_s to " + std::to_string(added) + " unselected obstacle pairs";
-      problem_.SetInput(nlp);
+      problem_.SetInput(nlp);  // with the rows near the initial guess
       problem_.ActivateRows(x);
       continue;
     }

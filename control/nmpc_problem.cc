@@ -58,7 +58,7 @@ NmpcProblem::PairCost NmpcProblem::PairBarrier(const robot::Data& d, const Obsta
 }
 
 NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings)
-    : model_(model), settings_(settings), n_(model.num_dofs()) {
+    : model_(model), settings_(settings), n_(model.num_dofs()), now_(model) {
   VIGIL_DEMAND(settings.Np >= 1 && settings.Ts > 0, "NMPC needs Np >= 1 and Ts > 0");
   VIGIL_DEMAND(settings.barrier_delta_m > 0 &&
                    (settings.obstacle_cost_range_m < 0 || settings.obstacle_cost_range_m > settings.barrier_delta_m),
@@ -106,7 +106,7 @@ NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings
   }
 }
 
-void NmpcProblem::SetInput(const NmpcInput& input) {
+void NmpcProblem::SetInput(const NmpcInput& input, bool activate_at_initial_guess) {
   VIGIL_DEMAND(input.q0.size() == n_ && input.v0.size() == n_, "q0 and v0 sized as the model");
   VIGIL_DEMAND(static_cast<int>(input.y_ref.size()) == settings_.Np, "one reference per step");
   for (const ObstaclePair& pair : input.obstacles) {
@@ -117,7 +117,7 @@ void NmpcProblem::SetInput(const NmpcInput& input) {
   nonholonomic_ = model_.base == robot::BaseType::kDifferential;
   // q and −q are one orientation; (13) is not: use the reference quaternion
   // in the hemisphere of the current end-effector quaternion.
-  robot::Data now(model_);
+  robot::Data& now = now_;
   robot::ForwardKinematics(model_, now, input.q0);
   const Eigen::Matrix<double, 7, 1> y0 = robot::EndEffectorPoseVector(model_, now);
   for (auto& y : input_.y_ref) {
@@ -126,20 +126,28 @@ void NmpcProblem::SetInput(const NmpcInput& input) {
   robot::ComputeSphereCentres(model_, now);
   // Candidate rows. A row violated at q0 is bounded by its value at q0
   // instead (file comment): the robot may not get closer.
-  candidates_.clear();
-  std::vector<double> self_now, obstacle_now;
-  for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
-    self_now.push_back((now.p_WS.col(pair.a) - now.p_WS.col(pair.b)).squaredNorm());
-  }
-  for (const ObstaclePair& pair : input_.obstacles) {
-    obstacle_now.push_back((now.p_WS.col(pair.robot_sphere) - pair.p_O).squaredNorm());
-  }
-  for (int k = 1; k <= settings_.Np; ++k) {
-    for (size_t p = 0; p < model_.self_collision_pairs.size(); ++p) {
-      const robot::SelfCollisionPair& pair = model_.self_collision_pairs[p];
-      const double bound = pair.min_distance * pair.min_distance;  // eqs. (14), (16)
-      candidates_.push_back({k, pair.a, pair.b, std::min(bound, self_now[p]), false});
+  // The self-collision rows (k, a, b) are the same every step: built once,
+  // their bounds set here; the obstacle rows after them are rebuilt.
+  const int P = static_cast<int>(model_.self_collision_pairs.size());
+  const size_t self_rows = static_cast<size_t>(settings_.Np) * P;
+  if (candidates_.size() < self_rows) {
+    candidates_.clear();
+    for (int k = 1; k <= settings_.Np; ++k) {
+      for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+        candidates_.push_back({k, pair.a, pair.b, 0.0, false});
+      }
     }
+  }
+  candidates_.resize(self_rows);
+  self_lower_.resize(P);
+  for (int p = 0; p < P; ++p) {
+    const robot::SelfCollisionPair& pair = model_.self_collision_pairs[p];
+    const double bound = pair.min_distance * pair.min_distance;  // eqs. (14), (16)
+    self_lower_[p] = std::min(bound, (now.p_WS.col(pair.a) - now.p_WS.col(pair.b)).squaredNorm());
+  }
+  for (size_t c = 0; c < self_rows; ++c) {
+    candidates_[c].lower = self_lower_[c % P];
+    candidates_[c].active = false;
   }
   for (int k = 1; k <= settings_.Np; ++k) {
     for (int p = 0; p < static_cast<int>(input_.obstacles.size()); ++p) {
@@ -149,7 +157,7 @@ void NmpcProblem::SetInput(const NmpcInput& input) {
       const double d_min = contact + settings_.d_safety;  // (18)
       // No penetration: σ_max brings the row down to contact; a pair that
       // overlaps at q0 may not overlap more.
-      const double hard = std::min(contact, std::sqrt(obstacle_now[p]));
+      const double hard = std::min(contact, (now.p_WS.col(pair.robot_sphere) - pair.p_O).norm());
       candidates_.push_back({k, p, -1, d_min, false, (d_min * d_min - hard * hard) / (2 * d_min), hard});  // (19), soft
     }
   }
@@ -159,8 +167,13 @@ void NmpcProblem::SetInput(const NmpcInput& input) {
     for (Row& row : candidates_) row.active = true;
     acc_candidates_.assign(acc_candidates_.size(), true);
     RebuildActiveRows();
-  } else {
+  } else if (activate_at_initial_guess) {
     ActivateRows(InitialGuess());
+    RebuildActiveRows();  // also when it activated none: last step's lists go
+  } else {
+    active_.clear();  // no row is active yet
+    acc_active_.clear();
+    num_active_self_ = 0;
   }
 }
 
@@ -176,14 +189,16 @@ void NmpcProblem::RebuildActiveRows() {
   for (int c = 0; c < static_cast<int>(acc_candidates_.size()); ++c) {
     if (acc_candidates_[c]) acc_active_.push_back(c);
   }
-  // Self-collision rows first, then obstacle rows; each by step.
+  // Self-collision rows first, then obstacle rows; each by step (the
+  // candidates' own order, SetInput).
   active_.clear();
-  for (int c = 0; c < static_cast<int>(candidates_.size()); ++c) {
-    if (candidates_[c].active && candidates_[c].b >= 0) active_.push_back(c);
+  const int self_rows = settings_.Np * static_cast<int>(model_.self_collision_pairs.size());
+  for (int c = 0; c < self_rows; ++c) {
+    if (candidates_[c].active) active_.push_back(c);
   }
   num_active_self_ = static_cast<int>(active_.size());
-  for (int c = 0; c < static_cast<int>(candidates_.size()); ++c) {
-    if (candidates_[c].active && candidates_[c].b < 0) active_.push_back(c);
+  for (int c = self_rows; c < static_cast<int>(candidates_.size()); ++c) {
+    if (candidates_[c].active) active_.push_back(c);
   }
 }
 

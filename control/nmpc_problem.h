@@ -171,9 +171,11 @@ class NmpcProblem {
  public:
   NmpcProblem(const robot::Model& model, const NmpcSettings& settings);
 
-  /// Sets the step's input: bounds, references and the pruned constraints.
+  /// Sets the step's input: bounds, references and the pruned constraints,
+  /// with the candidate rows near the initial guess active, or none (false:
+  /// for a caller that activates at its own start, ActivateRows).
   /// @pre sizes match the model and settings (VIGIL_DEMAND).
-  void SetInput(const NmpcInput& input);
+  void SetInput(const NmpcInput& input, bool activate_at_initial_guess = true);
 
   /// Variables: the trajectory [v, q] (num_trajectory_variables()) and one
   /// slack per active obstacle row, in row order.
@@ -314,6 +316,8 @@ class NmpcProblem {
   int num_active_self_ = 0;
   bool nonholonomic_ = false;
   std::vector<robot::Data> data_;  // per step k = 1 … Np
+  robot::Data now_;                // at q0 (SetInput)
+  std::vector<double> self_lower_;  // per self-collision pair: its rows' bound this step
   // HessianValues' workspace: the per-step blocks, a 3×n and a 7×n
   // product, the non-holonomic rows' mixed terms, and per robot sphere the
   // obstacle cost's summed 3×3 metric and point weights.

@@ -85,6 +85,34 @@ TEST_F(NmpcProblemTest, SizesAndPruning) {
   EXPECT_EQ(problem.ActivateRows(x).violated, 2);
 }
 
+// A new input starts from no active row: rows active in the last step's
+// NLP are gone when nothing is near this step's initial guess, and after
+// SetInput(…, false) until ActivateRows. Catches: the active lists rebuilt
+// only when a row is added (the last step's obstacle rows stayed in the
+// NLP, their indices into this step's candidates, and out of range when
+// there are fewer: 3 obstacle rows here for none).
+TEST_F(NmpcProblemTest, ANewInputStartsWithoutTheLastStepsRows) {
+  NmpcSettings lazy = settings_;
+  lazy.row_activation_m = 0.02;
+  NmpcProblem problem(model_, lazy);
+  NmpcInput near = input_;
+  near.v0.setZero();
+  problem.SetInput(near);
+  ASSERT_GT(problem.num_obstacle_constraints(), 0);  // the overlapping pair's rows
+  NmpcInput far = near;
+  far.obstacles.clear();
+  problem.SetInput(far);
+  EXPECT_EQ(problem.num_obstacle_constraints(), 0);
+  EXPECT_EQ(problem.num_self_collision_constraints(), 0);  // home: no pair within 2 cm
+  EXPECT_EQ(problem.num_acceleration_constraints(), 0);    // at rest
+  EXPECT_EQ(problem.num_constraints(), lazy.Np * model_.num_dofs());
+  // Deferred activation: nothing until the caller's ActivateRows.
+  problem.SetInput(near, false);
+  EXPECT_EQ(problem.num_constraints(), lazy.Np * model_.num_dofs());
+  problem.ActivateRows(problem.InitialGuess());
+  EXPECT_GT(problem.num_obstacle_constraints(), 0);
+}
+
 // ActivateRows' broad phase (link pairs, then spheres, by the triangle
 // inequality) against every self-collision pair's distance from the
 // robot's own kinematics: the same rows become active and the same are
