@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <tuple>
 
@@ -167,13 +168,11 @@ void NmpcProblem::SetInput(const NmpcInput& input, bool activate_at_initial_gues
     for (Row& row : candidates_) row.active = true;
     acc_candidates_.assign(acc_candidates_.size(), true);
     RebuildActiveRows();
-  } else if (activate_at_initial_guess) {
-    ActivateRows(InitialGuess());
-    RebuildActiveRows();  // also when it activated none: last step's lists go
   } else {
-    active_.clear();  // no row is active yet
+    active_.clear();  // no row is active yet (not the last step's)
     acc_active_.clear();
     num_active_self_ = 0;
+    if (activate_at_initial_guess) ActivateRows(InitialGuess());
   }
 }
 
@@ -206,6 +205,7 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
   VIGIL_DEMAND(x.size() >= num_trajectory_variables(), "a point with this problem's trajectory");
   for (int k = 1; k <= settings_.Np; ++k) Positions(x, k);
   RowCheck check;
+  newly_active_.clear();
   const bool all = settings_.row_activation_m < 0;
   const auto visit = [&](Row& row) {
     const double d = RowDelta(row).norm();
@@ -221,7 +221,7 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
     }
     if (!row.active && (all || d - d_bound < settings_.row_activation_m)) {
       row.active = true;
-      ++check.added;
+      newly_active_.push_back(static_cast<int>(&row - candidates_.data()));
     }
   };
   // Self-collision rows, by link pair and then by sphere: a group (or a
@@ -247,6 +247,7 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
     }
   }
   for (size_t c = static_cast<size_t>(settings_.Np) * P; c < candidates_.size(); ++c) visit(candidates_[c]);
+  int acc_added = 0;
   // Acceleration rows, per joint: a joint whose speed stays within
   // ½·a_max·Ts over the plan cannot break |v(k) − v(k−1)| ≤ a_max·Ts; one
   // that comes near that speed (0.4·a_max·Ts) at this iterate gets all
@@ -268,11 +269,27 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
       const int c = (k - 1) * n_ + i;
       if (!acc_candidates_[c]) {
         acc_candidates_[c] = true;
-        ++check.added;
+        ++acc_added;
       }
     }
   }
-  if (check.added) RebuildActiveRows();
+  // The new distance rows merge into the active list (sorted by candidate:
+  // self-collision rows first); the acceleration rows' short list is rebuilt.
+  if (!newly_active_.empty()) {
+    std::sort(newly_active_.begin(), newly_active_.end());
+    merged_.clear();
+    std::merge(active_.begin(), active_.end(), newly_active_.begin(), newly_active_.end(), std::back_inserter(merged_));
+    active_.swap(merged_);
+    const int self_rows = settings_.Np * static_cast<int>(model_.self_collision_pairs.size());
+    num_active_self_ = static_cast<int>(std::lower_bound(active_.begin(), active_.end(), self_rows) - active_.begin());
+  }
+  if (acc_added) {
+    acc_active_.clear();
+    for (int c = 0; c < static_cast<int>(acc_candidates_.size()); ++c) {
+      if (acc_candidates_[c]) acc_active_.push_back(c);
+    }
+  }
+  check.added = static_cast<int>(newly_active_.size()) + acc_added;
   return check;
 }
 

@@ -288,7 +288,8 @@ class NmpcProblem {
   NmpcInput input_;
   Eigen::VectorXd home_weight_;  // diag Q_q
   std::vector<Row> candidates_;  // self-collision rows first: (k − 1)·P + p
-  std::vector<int> active_;  // indices into candidates_, in row order
+  std::vector<int> active_;  // indices into candidates_, in row order (ascending)
+  std::vector<int> newly_active_, merged_;  // ActivateRows' additions, and the merge's buffer
   // ActivateRows' broad phase for the self-collision rows: the model's
   // sphere pairs grouped by their two links A < B, and within a group by
   // their sphere on A. Every sphere centre of a link lies within its
