@@ -69,6 +69,7 @@ NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings
   data_.assign(settings.Np, robot::Data(model));
   data_q_.assign(settings.Np, Eigen::VectorXd());
   data_jacobians_.assign(settings.Np, false);
+  sphere_jacobians_.assign(settings.Np, std::vector<bool>(model.num_spheres(), false));
   // The self-collision pairs by link pair and sphere (ActivateRows' broad
   // phase).
   std::vector<int> first(model.num_links(), -1);
@@ -409,14 +410,23 @@ void NmpcProblem::Positions(const Eigen::VectorXd& x, int k) {
   robot::ComputeSphereCentres(model_, data_[k - 1]);
   held = q;
   data_jacobians_[k - 1] = false;
+  std::fill(sphere_jacobians_[k - 1].begin(), sphere_jacobians_[k - 1].end(), false);
 }
 
 void NmpcProblem::Kinematics(const Eigen::VectorXd& x, int k) {
   Positions(x, k);
   if (data_jacobians_[k - 1]) return;
-  robot::ComputeSphereJacobians(model_, data_[k - 1]);
   robot::ComputeEndEffectorJacobian(model_, data_[k - 1]);
   data_jacobians_[k - 1] = true;
+}
+
+NmpcProblem::SphereJacobianBlock NmpcProblem::SphereJacobian(int k, int s) {
+  robot::Data& d = data_[k - 1];
+  if (!sphere_jacobians_[k - 1][s]) {
+    robot::ComputeSphereJacobian(model_, d, s);
+    sphere_jacobians_[k - 1][s] = true;
+  }
+  return robot::SphereJacobian(model_, d, s);
 }
 
 Eigen::Matrix<double, 7, 1> NmpcProblem::PoseError(int k) const {
@@ -474,7 +484,7 @@ void NmpcProblem::Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
       const auto [normal, distance, b] = PairBarrier(d, pair);
       if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
       // ∇h = Jᵀ n: h = |p_i − p_O| − d_min.
-      g.noalias() += robot::SphereJacobian(model_, d, pair.robot_sphere)
+      g.noalias() += SphereJacobian(k, pair.robot_sphere)
                          .transpose()
                          .lazyProduct((ObstacleCostWeight(k, settings_) * b.d1) * normal);
     }
@@ -581,13 +591,13 @@ void NmpcProblem::JacobianValues(const Eigen::VectorXd& x, std::vector<double>& 
   for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
   for (int c : active_) {
     const Row& r = candidates_[c];
-    const robot::Data& d = data_[r.k - 1];
     const int a = r.b >= 0 ? r.a : input_.obstacles[r.a].robot_sphere;
-    Eigen::Matrix3Xd J = robot::SphereJacobian(model_, d, a);
-    if (r.b >= 0) J -= robot::SphereJacobian(model_, d, r.b);
-    // |Δ|² in both kinds; an obstacle row's slack enters as 2·d_min·σ.
-    const Eigen::RowVectorXd jac = 2 * RowDelta(r).transpose() * J;
-    for (int i = 0; i < n_; ++i) values.push_back(jac[i]);
+    // |Δ|² in both kinds: 2Δᵀ(J_a − J_b); an obstacle row's slack enters
+    // as 2·d_min·σ.
+    const Eigen::Vector3d delta = 2 * RowDelta(r);
+    jacobian_ = SphereJacobian(r.k, a);
+    if (r.b >= 0) jacobian_ -= SphereJacobian(r.k, r.b);
+    for (int i = 0; i < n_; ++i) values.push_back(delta.dot(jacobian_.col(i)));
     if (r.b < 0) values.push_back(2 * r.lower);
   }
 }
@@ -638,14 +648,16 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
   for (Eigen::MatrixXd& h : H) h.setZero(n_, n_);
   for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
   // ∇²|p − c|² = 2 JᵀJ + Σ_c 2(p − c)_c ∇²p_c, and the same for differences.
-  const auto add_distance_hessian = [&](Eigen::MatrixXd& h, const robot::Data& d, int a, int b,
-                                        const Eigen::Vector3d& p_O, double weight) {
+  const auto add_distance_hessian = [&](Eigen::MatrixXd& h, int k, int a, int b, const Eigen::Vector3d& p_O,
+                                        double weight) {
+    const robot::Data& d = data_[k - 1];
     const Eigen::Vector3d p_b = b >= 0 ? Eigen::Vector3d(d.p_WS.col(b)) : p_O;
     const Eigen::Vector3d delta = d.p_WS.col(a) - p_b;
     Eigen::Matrix3Xd& J = jacobian_;
-    J = robot::SphereJacobian(model_, d, a);
-    if (b >= 0) J -= robot::SphereJacobian(model_, d, b);
-    h.noalias() += (weight * 2 * J.transpose()).lazyProduct(J);
+    J = SphereJacobian(k, a);
+    if (b >= 0) J -= SphereJacobian(k, b);
+    weighted_jacobian_.noalias() = (weight * 2) * J;
+    h.noalias() += weighted_jacobian_.transpose().lazyProduct(J);
     robot::AddPointHessian(model_, d, model_.spheres[a].link, d.p_WS.col(a), weight * 2 * delta, h);
     if (b >= 0) robot::AddPointHessian(model_, d, model_.spheres[b].link, p_b, -weight * 2 * delta, h);
   };
@@ -685,7 +697,7 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     }
     for (const int s : touched_spheres_) {
       sphere_touched_[s] = false;
-      const auto J = robot::SphereJacobian(model_, d, s);
+      const auto J = SphereJacobian(k, s);
       jacobian_.noalias() = sphere_metric_[s] * J;
       h.noalias() += J.transpose().lazyProduct(jacobian_);
       robot::AddPointHessian(model_, d, model_.spheres[s].link, d.p_WS.col(s), sphere_weight_[s], h);
@@ -710,7 +722,7 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     const double l = lambda[row++];
     const int a = r.b >= 0 ? r.a : input_.obstacles[r.a].robot_sphere;
     const Eigen::Vector3d p_O = r.b >= 0 ? Eigen::Vector3d::Zero() : input_.obstacles[r.a].p_O;
-    add_distance_hessian(H[r.k - 1], data_[r.k - 1], a, r.b, p_O, l);
+    add_distance_hessian(H[r.k - 1], r.k, a, r.b, p_O, l);
   }
   for (int k = 1; k <= settings_.Np; ++k) {
     for (int i = 0; i < n_; ++i) {

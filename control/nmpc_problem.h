@@ -89,6 +89,7 @@
 
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -279,6 +280,12 @@ class NmpcProblem {
   // derivatives at the same point in turn.
   void Positions(const Eigen::VectorXd& x, int k);
   void Kinematics(const Eigen::VectorXd& x, int k);
+  // Sphere s's Jacobian at step k, computed on first use at this q(k)
+  // (most spheres are far from every obstacle and in no active row).
+  // @pre Positions(x, k).
+  using SphereJacobianBlock = decltype(robot::SphereJacobian(std::declval<const robot::Model&>(),
+                                                             std::declval<const robot::Data&>(), 0));
+  SphereJacobianBlock SphereJacobian(int k, int s);
   Eigen::Matrix<double, 7, 1> PoseError(int k) const;  // e_t(k), eq. (13)
   double PoseWeight(int row, int k) const;             // Q_e, or R_e at k = Np
 
@@ -319,11 +326,11 @@ class NmpcProblem {
   std::vector<robot::Data> data_;  // per step k = 1 … Np
   robot::Data now_;                // at q0 (SetInput)
   std::vector<double> self_lower_;  // per self-collision pair: its rows' bound this step
-  // HessianValues' workspace: the per-step blocks, a 3×n and a 7×n
-  // product, the non-holonomic rows' mixed terms, and per robot sphere the
+  // HessianValues' workspace: the per-step blocks, two 3×n and a 7×n
+  // products, the non-holonomic rows' mixed terms, and per robot sphere the
   // obstacle cost's summed 3×3 metric and point weights.
   std::vector<Eigen::MatrixXd> hessian_blocks_;
-  Eigen::Matrix3Xd jacobian_;
+  Eigen::Matrix3Xd jacobian_, weighted_jacobian_;
   Eigen::Matrix<double, 7, Eigen::Dynamic> weighted_ee_;
   std::vector<double> hessian_cross_;
   std::vector<Eigen::Matrix3d> sphere_metric_;
@@ -333,7 +340,8 @@ class NmpcProblem {
   // What data_[k − 1] holds: the q(k) it was computed at (empty: nothing
   // yet) and whether its Jacobians are filled.
   std::vector<Eigen::VectorXd> data_q_;
-  std::vector<bool> data_jacobians_;
+  std::vector<bool> data_jacobians_;                 // the end-effector's
+  std::vector<std::vector<bool>> sphere_jacobians_;  // per step and sphere
 };
 
 /// What a solve of the NLP returned, from either backend (control/

@@ -79,14 +79,16 @@ inline Eigen::Vector3d PointJacobianColumn(const Model& model,
 
 }  // namespace
 
-void ComputeSphereJacobians(const Model& model, Data& data) {
+void ComputeSphereJacobian(const Model& model, Data& data, int s) {
   const int n = model.num_dofs();
-  for (int s = 0; s < model.num_spheres(); ++s) {
-    const Eigen::Vector3d p_WS = data.p_WS.col(s);
-    for (const int d : model.links[model.spheres[s].link].support) {
-      data.J_WS.col(s * n + d) = PointJacobianColumn(model, data, d, p_WS);
-    }
+  const Eigen::Vector3d p_WS = data.p_WS.col(s);
+  for (const int d : model.links[model.spheres[s].link].support) {
+    data.J_WS.col(s * n + d) = PointJacobianColumn(model, data, d, p_WS);
   }
+}
+
+void ComputeSphereJacobians(const Model& model, Data& data) {
+  for (int s = 0; s < model.num_spheres(); ++s) ComputeSphereJacobian(model, data, s);
 }
 
 void ComputeEndEffectorJacobian(const Model& model, Data& data) {

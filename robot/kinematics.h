@@ -73,6 +73,8 @@ void ComputeSphereCentres(const Model& model, Data& data);
 /// Jacobians ∂p_WS/∂q of every sphere centre. Columns of dofs that do not
 /// move the sphere's link stay zero. @pre ComputeSphereCentres.
 void ComputeSphereJacobians(const Model& model, Data& data);
+/// The same for sphere s alone (its block of data.J_WS).
+void ComputeSphereJacobian(const Model& model, Data& data, int s);
 
 /// The 7×n Jacobian of the end-effector pose (position, quaternion wxyz).
 /// @pre ForwardKinematics.

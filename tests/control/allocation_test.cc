@@ -84,9 +84,12 @@ NmpcInput Scene(const robot::Model& model, const NmpcSettings& settings, double 
   y[0] += 0.05 * t;
   y[2] += 0.03 * std::sin(t);
   input.y_ref.assign(settings.Np, y);
+  // Every 7th sphere: alternately 1 cm beyond d_min (its rows active from
+  // the start) and 7 cm (in the cost's range only).
   for (int s = 0; s < model.num_spheres(); s += 7) {
     const Eigen::Vector3d dir = Eigen::Vector3d(std::cos(s), std::sin(s), 0.3).normalized();
-    input.obstacles.push_back({s, data.p_WS.col(s) + (model.spheres[s].radius + 0.05 + 0.12) * dir, 0.05, 0.0, 0.0});
+    const double clearance = settings.d_safety + (s % 2 ? 0.01 : 0.07);
+    input.obstacles.push_back({s, data.p_WS.col(s) + (model.spheres[s].radius + 0.05 + clearance) * dir, 0.05, 0.0, 0.0});
   }
   return input;
 }
@@ -119,6 +122,7 @@ TEST(AllocationTest, ASecondSqpSolveOfTheSameProblemAllocatesNothing) {
     EXPECT_TRUE(second.converged) << second.message;
     EXPECT_EQ(second.iterations, first.iterations);
     EXPECT_EQ(second.x, first.x);  // the same arithmetic
+    EXPECT_GT(problem.num_obstacle_constraints(), 0);  // distance rows in the QP
     EXPECT_EQ(count, 0) << "t = " << t << ": " << first.iterations << " SQP iterations, "
                         << problem.num_constraints() << " rows";
   }
