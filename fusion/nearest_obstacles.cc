@@ -56,6 +56,8 @@ NearestObstacles::NearestObstacles(std::vector<ObstacleSphere> obstacles, double
   order_.resize(obstacles_.size());
   std::vector<int> fill(start_.begin(), start_.end() - 1);
   for (size_t o = 0; o < obstacles_.size(); ++o) order_[fill[bucket[o]]++] = static_cast<int>(o);
+  centres_.resize(obstacles_.size());
+  for (size_t n = 0; n < order_.size(); ++n) centres_[n] = obstacles_[order_[n]].p_W;
 }
 
 std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const {
@@ -73,6 +75,7 @@ std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p,
   // one beyond a centre found.
   int best = -1;
   double best_sq = within_m * within_m;
+
   // A bucket whose box lies farther from p than the best so far holds no
   // nearer obstacle, nor an equally near one, less the rounding of
   // BucketOf's product and of the gaps below: both grow with the
@@ -90,11 +93,10 @@ std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p,
     }
     const int b = (i - lo_.x()) + dims_.x() * ((j - lo_.y()) + dims_.y() * (k - lo_.z()));
     for (int n = start_[b]; n < start_[b + 1]; ++n) {
-      const int o = order_[n];
-      const double d = (obstacles_[o].p_W - p).squaredNorm();
-      if (d < best_sq || (d == best_sq && (best < 0 || o < best))) {
+      const double d = (centres_[n] - p).squaredNorm();
+      if (d < best_sq || (d == best_sq && (best < 0 || order_[n] < best))) {
         best_sq = d;
-        best = o;
+        best = order_[n];
       }
     }
   };
@@ -106,8 +108,15 @@ std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p,
     const int z0 = std::max(q.z() - r, lo_.z()), z1 = std::min(q.z() + r, hi_.z());
     const int y0 = std::max(q.y() - r, lo_.y()), y1 = std::min(q.y() + r, hi_.y());
     const int x0 = std::max(q.x() - r, lo_.x()), x1 = std::min(q.x() + r, hi_.x());
+    // A row of buckets (a plane of them) whose (y, z) gap alone exceeds the
+    // best so far holds nothing visit() would not skip: skipped whole.
+    const bool bounded = best_sq < std::numeric_limits<double>::infinity();
     for (int k = z0; k <= z1; ++k) {
+      const double gz = gap(k, p.z());
+      if (bounded && gz * gz > best_sq) continue;
       for (int j = y0; j <= y1; ++j) {
+        const double gy = gap(j, p.y());
+        if (best_sq < std::numeric_limits<double>::infinity() && gy * gy + gz * gz > best_sq) continue;
         if (std::abs(k - q.z()) == r || std::abs(j - q.y()) == r) {
           for (int i = x0; i <= x1; ++i) visit(i, j, k);
         } else {

@@ -121,9 +121,12 @@ class NearestObstacles {
   double extent_m_ = 0.0;        // the largest |coordinate| of the bucket grid's faces [m]
   Eigen::Vector3i lo_ = Eigen::Vector3i::Zero(), hi_ = Eigen::Vector3i::Zero();  // bucket bounds
   Eigen::Vector3i dims_ = Eigen::Vector3i::Zero();
-  // Bucket b holds obstacles order_[start_[b] .. start_[b + 1]).
+  // Bucket b holds obstacles order_[start_[b] .. start_[b + 1]), whose
+  // centres are centres_[start_[b] .. start_[b + 1]) (contiguous: the
+  // nearest-centre scan reads them in order).
   std::vector<int> start_;
   std::vector<int> order_;
+  std::vector<Eigen::Vector3d> centres_;
 };
 
 template <typename Visit>
