@@ -166,6 +166,8 @@ void SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double bu
     result.wall_ms = 1e3 * Seconds(start);
   };
   VIGIL_DEMAND(x0.size() == nx, "SQP start sized as the NLP");
+  lambda_g_.setZero(m);  // no multipliers of an earlier solve survive an early return
+  lambda_x_.setZero(nx);
   x_ = x0;
   if (problem.num_nonholonomic_constraints() > 0) {
     return finish(SqpStatus::kUnsupported, "the SQP backend does not support differential-drive bases (use ipopt)");
@@ -227,8 +229,6 @@ void SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double bu
   // The merit's two terms at x_, kept as x_ moves (the line search
   // evaluates them at each trial point).
   double f = problem.Objective(x_), violation = Violation(problem, x_);
-  lambda_g_ = Eigen::VectorXd::Zero(m);
-  lambda_x_ = Eigen::VectorXd::Zero(nx);
   bool have_multipliers = false;
   double nu = 0.0;  // the merit's penalty
   for (int it = 0;; ++it) {

@@ -65,6 +65,7 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
 }
 
 std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p, double within_m) const {
+  constexpr double kInfinity = std::numeric_limits<double>::infinity();
   if (obstacles_.empty() || !(within_m >= 0)) return {-1, std::numeric_limits<double>::infinity()};
   const Eigen::Vector3i q = BucketOf(p);
   // Rings beyond this one hold no bucket.
@@ -94,7 +95,9 @@ std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p,
     const int b = (i - lo_.x()) + dims_.x() * ((j - lo_.y()) + dims_.y() * (k - lo_.z()));
     for (int n = start_[b]; n < start_[b + 1]; ++n) {
       const double d = (centres_[n] - p).squaredNorm();
-      if (d < best_sq || (d == best_sq && (best < 0 || order_[n] < best))) {
+      // At the limit itself a centre counts (d ≤ within²), but no centre
+      // at an infinite distance (squares that overflow) does.
+      if (d < best_sq || (d == best_sq && (best < 0 ? d < kInfinity : order_[n] < best))) {
         best_sq = d;
         best = order_[n];
       }

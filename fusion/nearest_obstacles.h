@@ -74,9 +74,10 @@ class NearestObstacles {
   /// The nearest obstacle centre to p_W: its index (or -1 if there are
   /// none) and distance between centres.
   std::pair<int, double> Nearest(const Eigen::Vector3d& p_W) const;
-  /// The nearest obstacle centre to p_W among those within within_m of it
-  /// (or −1 and +inf if there is none): the same answer as Nearest's when
-  /// that one lies within within_m, from the buckets the ball touches only.
+  /// The nearest obstacle centre to p_W among those within within_m of it,
+  /// |p_W − c|² ≤ within_m² as ForEachArrivedNearSegment tests it (or −1
+  /// and +inf if there is none): the same answer as Nearest's when that one
+  /// lies within within_m, from the buckets the ball touches only.
   std::pair<int, double> NearestWithin(const Eigen::Vector3d& p_W, double within_m) const;
 
   /// The time-indexed query of the safety shield (safety/shield.h): the
