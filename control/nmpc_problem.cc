@@ -646,6 +646,7 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
   sphere_weight_.resize(model_.num_spheres());
   H.resize(settings_.Np);
   for (Eigen::MatrixXd& h : H) h.setZero(n_, n_);
+  jacobian_.resize(3, n_);
   for (int k = 1; k <= settings_.Np; ++k) Kinematics(x, k);
   // ∇²|p − c|² = 2 JᵀJ + Σ_c 2(p − c)_c ∇²p_c, and the same for differences.
   const auto add_distance_hessian = [&](Eigen::MatrixXd& h, int k, int a, int b, const Eigen::Vector3d& p_O,
@@ -698,8 +699,18 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     for (const int s : touched_spheres_) {
       sphere_touched_[s] = false;
       const auto J = SphereJacobian(k, s);
-      jacobian_.noalias() = sphere_metric_[s] * J;
-      h.noalias() += J.transpose().lazyProduct(jacobian_);
+      const std::vector<int>& support = model_.links[model_.spheres[s].link].support;
+      if (static_cast<int>(support.size()) == n_) {
+        jacobian_.noalias() = sphere_metric_[s] * J;
+        h.noalias() += J.transpose().lazyProduct(jacobian_);
+      } else {
+        // Only the joints that move the sphere's link have columns (the
+        // platform's spheres: its three).
+        for (const int b : support) jacobian_.col(b).noalias() = sphere_metric_[s] * J.col(b);
+        for (const int b : support) {
+          for (const int a : support) h(a, b) += J.col(a).dot(jacobian_.col(b));
+        }
+      }
       robot::AddPointHessian(model_, d, model_.spheres[s].link, d.p_WS.col(s), sphere_weight_[s], h);
     }
   }
