@@ -176,7 +176,7 @@ void BandCholesky::SolveInPlace(Eigen::Ref<Eigen::VectorXd> x) const {
   }
 }
 
-bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
+bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D, bool regularise) {
   const int N = qp.N(), S = qp.S;
   const int acc0 = 2 * N + S, row0 = acc0 + static_cast<int>(qp.acc_index.size());
   // The slacks' diagonal, with their rows' terms.
@@ -205,7 +205,7 @@ bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D) {
     // this QP goes on densely.
     dense_ = true;
   }
-  return FactoriseDense(qp, D);
+  return FactoriseDense(qp, D, regularise);
 }
 
 void HorizonQpSolver::FormBand(const HorizonQp& qp, const Eigen::VectorXd& D) {
@@ -259,7 +259,7 @@ void HorizonQpSolver::FormBand(const HorizonQp& qp, const Eigen::VectorXd& D) {
   }
 }
 
-bool HorizonQpSolver::FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd& D) {
+bool HorizonQpSolver::FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd& D, bool regularise) {
   const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
   const int acc0 = 2 * N + S;
   // W_k: the step's Hessian block, its joint-limit terms and its rows, each
@@ -301,7 +301,7 @@ bool HorizonQpSolver::FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd&
   // primal regularisation, growing from 1e-14 of the largest diagonal
   // entry, perturbs the direction only (the residuals stay exact).
   const double scale = M_.diagonal().cwiseAbs().maxCoeff();
-  for (double delta = 1e-14; llt_.info() != Eigen::Success && delta <= 1e-8; delta *= 100) {
+  for (double delta = 1e-14; regularise && llt_.info() != Eigen::Success && delta <= 1e-8; delta *= 100) {
     M_.diagonal().array() += delta * scale;
     llt_.compute(M_);
   }
@@ -393,7 +393,10 @@ bool HorizonQpSolver::HessianIsPositiveDefinite(const HorizonQp& qp) {
   const int m = 2 * qp.N() + qp.S + static_cast<int>(qp.acc_index.size() + qp.rows.size());
   Fit(D_, m).setZero();
   dense_ = !options_.band;
-  return Factorise(qp, D_);  // with D = 0 it also demands h_s > 0
+  // Without the regularisation: an indefinite Hessian would otherwise pass
+  // once its diagonal had grown by up to 1e-8 of its largest entry (after
+  // four more 100×100 factorisations).
+  return Factorise(qp, D_, false);  // with D = 0 it also demands h_s > 0
 }
 
 bool HorizonQpSolver::SolveNormalEquations(const HorizonQp& qp, const Eigen::VectorXd& D, bool band,

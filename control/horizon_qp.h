@@ -183,10 +183,12 @@ class HorizonQpSolver {
                     Eigen::VectorXd& hs);
   // Factorises H + CᵀDC with the slacks eliminated (the q-space band, or
   // the dense velocity system once the band has failed in this QP); false
-  // if not positive definite.
-  bool Factorise(const HorizonQp& qp, const Eigen::VectorXd& D);
+  // if not positive definite. `regularise`: the dense system may add a
+  // growing primal regularisation where rounding breaks its Cholesky
+  // (an interior-point direction), or not (a test of definiteness).
+  bool Factorise(const HorizonQp& qp, const Eigen::VectorXd& D, bool regularise = true);
   void FormBand(const HorizonQp& qp, const Eigen::VectorXd& D);
-  bool FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd& D);
+  bool FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd& D, bool regularise = true);
   // Solves (H + CᵀDC)(dv, ds) = (rv, rs) with the factorisation.
   void SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs, Eigen::VectorXd& dv,
                    Eigen::VectorXd& ds);
