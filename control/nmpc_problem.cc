@@ -48,9 +48,17 @@ Barrier ObstacleBarrier(double s, double c, double s_min, double s_range) {
 NmpcProblem::PairCost NmpcProblem::PairBarrier(const robot::Data& d, const ObstaclePair& pair) const {
   const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;  // (18)
   const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
+  // Well beyond the cost's range (most pairs, most of the time) the barrier
+  // is 0 with its derivatives, and no caller reads the normal: neither a
+  // root nor a division (the margin keeps the exact test's side).
+  const double range = settings_.obstacle_cost_range_m;
+  const double squared = delta.squaredNorm();
+  if (range >= 0 && squared > (1 + 1e-9) * (d_min + range) * (d_min + range)) {
+    return {Eigen::Vector3d::UnitZ(), std::sqrt(squared), {0.0, 0.0, 0.0}};
+  }
   // Coinciding centres (an overlap at q0, or an infeasible iterate) have no
   // direction: any unit vector is a subgradient of |Δ| there.
-  const double distance = delta.norm();
+  const double distance = std::sqrt(squared);
   const Eigen::Vector3d normal = distance > 0 ? Eigen::Vector3d(delta / distance) : Eigen::Vector3d::UnitZ();
   return {normal, distance,
           ObstacleBarrier(distance - d_min, settings_.c_obstacle, settings_.barrier_delta_m,

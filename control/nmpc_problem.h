@@ -267,7 +267,7 @@ class NmpcProblem {
   };
   Eigen::Vector3d RowDelta(const Row& row) const;  // p_a − p_b at data_[k − 1]
   struct PairCost {
-    Eigen::Vector3d normal;  // (p_i − p_O)/|p_i − p_O|
+    Eigen::Vector3d normal;  // (p_i − p_O)/|p_i − p_O|; not computed beyond the cost's range (barrier 0)
     double distance;         // |p_i − p_O| [m]
     Barrier barrier;         // φ(h) and its derivatives in h = distance − d_min
   };
