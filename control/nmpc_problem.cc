@@ -48,17 +48,9 @@ Barrier ObstacleBarrier(double s, double c, double s_min, double s_range) {
 NmpcProblem::PairCost NmpcProblem::PairBarrier(const robot::Data& d, const ObstaclePair& pair) const {
   const double d_min = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety;  // (18)
   const Eigen::Vector3d delta = d.p_WS.col(pair.robot_sphere) - pair.p_O;
-  // Well beyond the cost's range (most pairs, most of the time) the barrier
-  // is 0 with its derivatives, and no caller reads the normal: neither a
-  // root nor a division (the margin keeps the exact test's side).
-  const double range = settings_.obstacle_cost_range_m;
-  const double squared = delta.squaredNorm();
-  if (range >= 0 && squared > (1 + 1e-9) * (d_min + range) * (d_min + range)) {
-    return {Eigen::Vector3d::UnitZ(), std::sqrt(squared), {0.0, 0.0, 0.0}};
-  }
   // Coinciding centres (an overlap at q0, or an infeasible iterate) have no
   // direction: any unit vector is a subgradient of |Δ| there.
-  const double distance = std::sqrt(squared);
+  const double distance = delta.norm();
   const Eigen::Vector3d normal = distance > 0 ? Eigen::Vector3d(delta / distance) : Eigen::Vector3d::UnitZ();
   return {normal, distance,
           ObstacleBarrier(distance - d_min, settings_.c_obstacle, settings_.barrier_delta_m,
@@ -125,6 +117,17 @@ void NmpcProblem::SetInput(const NmpcInput& input, bool activate_at_initial_gues
   }
   input_ = input;
   nonholonomic_ = model_.base == robot::BaseType::kDifferential;
+  // Per pair, the squared centre distance beyond which its cost and
+  // derivatives are 0: (d_min + range)², less nothing and a 1e-9 margin
+  // more, so that the exact test (PairBarrier) is 0 there too.
+  pair_reach_sq_.resize(input_.obstacles.size());
+  for (size_t p = 0; p < input_.obstacles.size(); ++p) {
+    const ObstaclePair& pair = input_.obstacles[p];
+    const double reach = model_.spheres[pair.robot_sphere].radius + pair.r_O + settings_.d_safety +
+                         settings_.obstacle_cost_range_m;
+    pair_reach_sq_[p] = settings_.obstacle_cost_range_m < 0 ? std::numeric_limits<double>::infinity()
+                                                            : (1 + 1e-9) * reach * reach;
+  }
   // q and −q are one orientation; (13) is not: use the reference quaternion
   // in the hemisphere of the current end-effector quaternion.
   robot::Data& now = now_;
@@ -463,8 +466,9 @@ double NmpcProblem::Objective(const Eigen::VectorXd& x) {
     f += (dq.array().square() * (home_weight_.array() + rq)).sum();
     const Eigen::Matrix<double, 7, 1> e = PoseError(k);
     for (int r = 0; r < 7; ++r) f += PoseWeight(r, k) * e[r] * e[r];
-    for (const ObstaclePair& pair : input_.obstacles) {
-      f += ObstacleCostWeight(k, settings_) * PairBarrier(data_[k - 1], pair).barrier.value;
+    for (size_t p = 0; p < input_.obstacles.size(); ++p) {
+      if (!PairInCostRange(data_[k - 1], p)) continue;
+      f += ObstacleCostWeight(k, settings_) * PairBarrier(data_[k - 1], input_.obstacles[p]).barrier.value;
     }
   }
   const auto slack = x.tail(num_obstacle_constraints());
@@ -488,7 +492,9 @@ void NmpcProblem::Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
     Eigen::Matrix<double, 7, 1> we = PoseError(k);
     for (int r = 0; r < 7; ++r) we[r] *= 2 * PoseWeight(r, k);
     g.noalias() += d.J_ee.transpose().lazyProduct(we);
-    for (const ObstaclePair& pair : input_.obstacles) {
+    for (size_t p = 0; p < input_.obstacles.size(); ++p) {
+      if (!PairInCostRange(d, p)) continue;
+      const ObstaclePair& pair = input_.obstacles[p];
       const auto [normal, distance, b] = PairBarrier(d, pair);
       if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
       // ∇h = Jᵀ n: h = |p_i − p_O| − d_min.
@@ -688,7 +694,9 @@ void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Ei
     // per robot sphere first, so that each sphere's Jacobian is multiplied
     // (and its point Hessian formed) once, not once per pair.
     touched_spheres_.clear();
-    for (const ObstaclePair& pair : input_.obstacles) {
+    for (size_t p = 0; p < input_.obstacles.size(); ++p) {
+      if (!PairInCostRange(d, p)) continue;
+      const ObstaclePair& pair = input_.obstacles[p];
       const auto [normal, distance, b] = PairBarrier(d, pair);
       if (b.d1 == 0.0 && b.d2 == 0.0) continue;  // beyond the cost's range
       const double weight = sigma * ObstacleCostWeight(k, settings_);

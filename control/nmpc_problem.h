@@ -267,11 +267,19 @@ class NmpcProblem {
   };
   Eigen::Vector3d RowDelta(const Row& row) const;  // p_a − p_b at data_[k − 1]
   struct PairCost {
-    Eigen::Vector3d normal;  // (p_i − p_O)/|p_i − p_O|; not computed beyond the cost's range (barrier 0)
+    Eigen::Vector3d normal;  // (p_i − p_O)/|p_i − p_O|
     double distance;         // |p_i − p_O| [m]
     Barrier barrier;         // φ(h) and its derivatives in h = distance − d_min
   };
   PairCost PairBarrier(const robot::Data& d, const ObstaclePair& pair) const;
+  // False where pair p's cost and its derivatives are 0 at d (well beyond
+  // the cost's range: most pairs, most of the time), from the squared
+  // distance alone.
+  bool PairInCostRange(const robot::Data& d, size_t p) const {
+    const ObstaclePair& pair = input_.obstacles[p];
+    return (d.p_WS.col(pair.robot_sphere) - pair.p_O).squaredNorm() <= pair_reach_sq_[p];
+  }
+  std::vector<double> pair_reach_sq_;  // per pair: PairInCostRange's bound (SetInput)
   void RebuildActiveRows();
 
   // Fill data_[k − 1] at q(k) of x: the link poses and sphere centres
