@@ -118,8 +118,8 @@ void NmpcProblem::SetInput(const NmpcInput& input, bool activate_at_initial_gues
   input_ = input;
   nonholonomic_ = model_.base == robot::BaseType::kDifferential;
   // Per pair, the squared centre distance beyond which its cost and
-  // derivatives are 0: (d_min + range)², less nothing and a 1e-9 margin
-  // more, so that the exact test (PairBarrier) is 0 there too.
+  // derivatives are 0: (d_min + range)² with a 1e-9 margin, so that the
+  // exact test (PairBarrier) is 0 beyond it too.
   pair_reach_sq_.resize(input_.obstacles.size());
   for (size_t p = 0; p < input_.obstacles.size(); ++p) {
     const ObstaclePair& pair = input_.obstacles[p];
@@ -142,7 +142,7 @@ void NmpcProblem::SetInput(const NmpcInput& input, bool activate_at_initial_gues
   // The self-collision rows (k, a, b) are the same every step: built once,
   // their bounds set here; the obstacle rows after them are rebuilt.
   const int P = static_cast<int>(model_.self_collision_pairs.size());
-  const size_t self_rows = static_cast<size_t>(settings_.Np) * P;
+  const size_t self_rows = num_self_candidates();
   if (candidates_.size() < self_rows) {
     candidates_.clear();
     for (int k = 1; k <= settings_.Np; ++k) {
@@ -195,15 +195,19 @@ Eigen::Vector3d NmpcProblem::RowDelta(const Row& row) const {
                                       input_.obstacles[row.a].p_O);
 }
 
-void NmpcProblem::RebuildActiveRows() {
+void NmpcProblem::RebuildAccelerationRows() {
   acc_active_.clear();
   for (int c = 0; c < static_cast<int>(acc_candidates_.size()); ++c) {
     if (acc_candidates_[c]) acc_active_.push_back(c);
   }
+}
+
+void NmpcProblem::RebuildActiveRows() {
+  RebuildAccelerationRows();
   // Self-collision rows first, then obstacle rows; each by step (the
   // candidates' own order, SetInput).
   active_.clear();
-  const int self_rows = settings_.Np * static_cast<int>(model_.self_collision_pairs.size());
+  const int self_rows = num_self_candidates();
   for (int c = 0; c < self_rows; ++c) {
     if (candidates_[c].active) active_.push_back(c);
   }
@@ -258,7 +262,7 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
       }
     }
   }
-  for (size_t c = static_cast<size_t>(settings_.Np) * P; c < candidates_.size(); ++c) visit(candidates_[c]);
+  for (size_t c = num_self_candidates(); c < candidates_.size(); ++c) visit(candidates_[c]);
   int acc_added = 0;
   // Acceleration rows, per joint: a joint whose speed stays within
   // ½·a_max·Ts over the plan cannot break |v(k) − v(k−1)| ≤ a_max·Ts; one
@@ -292,15 +296,10 @@ NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double
     merged_.clear();
     std::merge(active_.begin(), active_.end(), newly_active_.begin(), newly_active_.end(), std::back_inserter(merged_));
     active_.swap(merged_);
-    const int self_rows = settings_.Np * static_cast<int>(model_.self_collision_pairs.size());
-    num_active_self_ = static_cast<int>(std::lower_bound(active_.begin(), active_.end(), self_rows) - active_.begin());
+    num_active_self_ = static_cast<int>(std::lower_bound(active_.begin(), active_.end(), num_self_candidates()) -
+                                        active_.begin());
   }
-  if (acc_added) {
-    acc_active_.clear();
-    for (int c = 0; c < static_cast<int>(acc_candidates_.size()); ++c) {
-      if (acc_candidates_[c]) acc_active_.push_back(c);
-    }
-  }
+  if (acc_added) RebuildAccelerationRows();
   check.added = static_cast<int>(newly_active_.size()) + acc_added;
   return check;
 }

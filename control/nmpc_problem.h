@@ -281,6 +281,9 @@ class NmpcProblem {
   }
   std::vector<double> pair_reach_sq_;  // per pair: PairInCostRange's bound (SetInput)
   void RebuildActiveRows();
+  void RebuildAccelerationRows();  // acc_active_ from acc_candidates_
+  // The self-collision candidates, the first of candidates_: Np per pair.
+  int num_self_candidates() const { return settings_.Np * static_cast<int>(model_.self_collision_pairs.size()); }
 
   // Fill data_[k − 1] at q(k) of x: the link poses and sphere centres
   // (Positions), and their Jacobians too (Kinematics). Each is computed

@@ -121,16 +121,17 @@ void SqpSolver::BuildQpHessian(NmpcProblem& problem) {
     for (auto& h : qp_.H) {
       block_llt_.compute(h);
       if (block_llt_.info() == Eigen::Success) continue;
-      // Eigen's eigensolver allocates a workspace per call for a dynamic
-      // size; its fixed-capacity instance does not.
+      // h = V·max(Λ, 0)·Vᵀ. Eigen's eigensolver allocates a workspace per
+      // call for a dynamic size; its fixed-capacity instance does not.
+      const auto clip = [&](auto& eigen) {
+        eigen.compute(h);
+        block_work_.noalias() = eigen.eigenvectors() * eigen.eigenvalues().cwiseMax(0.0).asDiagonal();
+        h.noalias() = block_work_.lazyProduct(eigen.eigenvectors().transpose());
+      };
       if (h.rows() <= kSmallBlock) {
-        small_eigen_.compute(h);
-        block_work_.noalias() = small_eigen_.eigenvectors() * small_eigen_.eigenvalues().cwiseMax(0.0).asDiagonal();
-        h.noalias() = block_work_.lazyProduct(small_eigen_.eigenvectors().transpose());
+        clip(small_eigen_);
       } else {
-        block_eigen_.compute(h);
-        block_work_.noalias() = block_eigen_.eigenvectors() * block_eigen_.eigenvalues().cwiseMax(0.0).asDiagonal();
-        h.noalias() = block_work_.lazyProduct(block_eigen_.eigenvectors().transpose());
+        clip(block_eigen_);
       }
       ++convexified_;
     }

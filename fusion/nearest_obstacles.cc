@@ -66,7 +66,7 @@ std::pair<int, double> NearestObstacles::Nearest(const Eigen::Vector3d& p) const
 
 std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p, double within_m) const {
   constexpr double kInfinity = std::numeric_limits<double>::infinity();
-  if (obstacles_.empty() || !(within_m >= 0)) return {-1, std::numeric_limits<double>::infinity()};
+  if (obstacles_.empty() || !(within_m >= 0)) return {-1, kInfinity};
   const Eigen::Vector3i q = BucketOf(p);
   // Rings beyond this one hold no bucket.
   const int last_ring = std::max({std::abs(q.x() - lo_.x()), std::abs(q.x() - hi_.x()),
@@ -76,7 +76,6 @@ std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p,
   // one beyond a centre found.
   int best = -1;
   double best_sq = within_m * within_m;
-
   // A bucket whose box lies farther from p than the best so far holds no
   // nearer obstacle, nor an equally near one, less the rounding of
   // BucketOf's product and of the gaps below: both grow with the
@@ -88,7 +87,7 @@ std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p,
   };
   const auto visit = [&](int i, int j, int k) {
     if (i < lo_.x() || i > hi_.x() || j < lo_.y() || j > hi_.y() || k < lo_.z() || k > hi_.z()) return;
-    if (best_sq < std::numeric_limits<double>::infinity()) {
+    if (best_sq < kInfinity) {  // else nothing to prune against: no gaps needed
       const double gx = gap(i, p.x()), gy = gap(j, p.y()), gz = gap(k, p.z());
       if (gx * gx + gy * gy + gz * gz > best_sq) return;
     }
@@ -111,15 +110,14 @@ std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p,
     const int z0 = std::max(q.z() - r, lo_.z()), z1 = std::min(q.z() + r, hi_.z());
     const int y0 = std::max(q.y() - r, lo_.y()), y1 = std::min(q.y() + r, hi_.y());
     const int x0 = std::max(q.x() - r, lo_.x()), x1 = std::min(q.x() + r, hi_.x());
-    // A row of buckets (a plane of them) whose (y, z) gap alone exceeds the
+    // A plane or row of buckets whose z (or y and z) gap alone exceeds the
     // best so far holds nothing visit() would not skip: skipped whole.
-    const bool bounded = best_sq < std::numeric_limits<double>::infinity();
     for (int k = z0; k <= z1; ++k) {
       const double gz = gap(k, p.z());
-      if (bounded && gz * gz > best_sq) continue;
+      if (gz * gz > best_sq) continue;
       for (int j = y0; j <= y1; ++j) {
         const double gy = gap(j, p.y());
-        if (best_sq < std::numeric_limits<double>::infinity() && gy * gy + gz * gz > best_sq) continue;
+        if (gy * gy + gz * gz > best_sq) continue;
         if (std::abs(k - q.z()) == r || std::abs(j - q.y()) == r) {
           for (int i = x0; i <= x1; ++i) visit(i, j, k);
         } else {
@@ -131,7 +129,7 @@ std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p,
     // Every bucket outside the rings searched so far lies at least this far
     // from p: the distance from p to those faces of the searched cube that
     // the grid reaches beyond (none: every bucket has been searched).
-    double margin = std::numeric_limits<double>::infinity();
+    double margin = kInfinity;
     for (int a = 0; a < 3; ++a) {
       if (lo_[a] < q[a] - r) margin = std::min(margin, p[a] - (q[a] - r) * bucket_m_);
       if (hi_[a] > q[a] + r) margin = std::min(margin, (q[a] + r + 1) * bucket_m_ - p[a]);
@@ -139,7 +137,7 @@ std::pair<int, double> NearestObstacles::NearestWithin(const Eigen::Vector3d& p,
     margin -= slack;  // the same rounding at the cube's faces
     if (margin > 0 && best_sq <= margin * margin) break;
   }
-  if (best < 0) return {-1, std::numeric_limits<double>::infinity()};
+  if (best < 0) return {-1, kInfinity};
   return {best, std::sqrt(best_sq)};
 }
 
