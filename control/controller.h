@@ -159,6 +159,15 @@ class NmpcController : public Controller {
   // `nearest`: each sphere's nearest obstacle at q0.
   int AddUnselectedPairs(const fusion::NearestObstacles& obstacles, const std::vector<fusion::SpherePair>& nearest,
                          const Eigen::VectorXd& x, NmpcInput& nlp) const;
+  // Adds to nlp the carried pairs whose obstacle sphere is still in
+  // `obstacles` (the same centre) and that nlp does not hold, with this
+  // step's T_O and T_A; returns how many.
+  int AddCarriedPairs(const fusion::NearestObstacles& obstacles, NmpcInput& nlp) const;
+  // The next step's carried pairs: of nlp's pairs from `first` on (those
+  // outside the selection: carried or added), the ones some pose of the
+  // accepted plan x brings within the obstacle cost's range of d_s, where
+  // the pair's cost acts (d_s alone without a range).
+  void CarryPairs(const NmpcInput& nlp, size_t first, const Eigen::VectorXd& x);
 
   const robot::Model& model_;
   NmpcControllerOptions options_;
@@ -173,6 +182,13 @@ class NmpcController : public Controller {
   // (else a hard cold start that times out would time out on every step).
   Eigen::VectorXd resume_;
   int plan_age_ = 0;       // steps since it was accepted
+  // Pairs outside the selection (robot sphere, obstacle centre) that a
+  // step had to add and whose cost still acts along the last accepted
+  // plan: the next step starts with them. Without them its first solve,
+  // blind to the pair's cost, came within d_s again and the step solved
+  // twice (static case 1, SQP: 63 of 200 steps; carried, 8).
+  std::vector<std::pair<int, Eigen::Vector3d>> carried_;
+  std::vector<char> near_;  // CarryPairs' per-pair flags
   Eigen::VectorXd last_command_;
 };
 

@@ -94,6 +94,49 @@ void NmpcController::Reset() {
   resume_.resize(0);
   plan_age_ = 0;
   last_command_.setZero();
+  carried_.clear();
+}
+
+int NmpcController::AddCarriedPairs(const fusion::NearestObstacles& obstacles, NmpcInput& nlp) const {
+  const double r_O = obstacles.radius_m();
+  int added = 0;
+  for (const auto& [i, p] : carried_) {
+    const auto [o, d] = obstacles.NearestWithin(p, 0.0);
+    if (o < 0) continue;  // the obstacle sphere is gone
+    const fusion::ObstacleSphere& sphere = obstacles.obstacles()[o];
+    const bool known = std::any_of(nlp.obstacles.begin(), nlp.obstacles.end(), [&](const ObstaclePair& pair) {
+      return pair.robot_sphere == i && pair.p_O == sphere.p_W;
+    });
+    if (known) continue;
+    const double t_reach = options_.selection == ObstacleSelection::kCase1 ? 0.0 : sphere.t_reach_s;
+    nlp.obstacles.push_back({i, sphere.p_W, r_O, t_reach, sphere.t_arrive_s});
+    ++added;
+  }
+  return added;
+}
+
+void NmpcController::CarryPairs(const NmpcInput& nlp, size_t first, const Eigen::VectorXd& x) {
+  carried_.clear();
+  if (first >= nlp.obstacles.size()) return;
+  const int n = model_.num_dofs();
+  const NmpcSettings& s = options_.nmpc;
+  // Where a pair's cost (and its row) can act: within the cost's range of
+  // d_s (NmpcProblem::PairInCostRange), or d_s itself without one.
+  const double reach = s.d_safety + std::max(s.obstacle_cost_range_m, 0.0);
+  near_.assign(nlp.obstacles.size() - first, 0);
+  for (int k = 1; k <= s.Np; ++k) {
+    robot::ForwardKinematics(model_, check_data_, x.segment(problem_.q_index(k), n));
+    robot::ComputeSphereCentres(model_, check_data_);
+    for (size_t e = first; e < nlp.obstacles.size(); ++e) {
+      const ObstaclePair& pair = nlp.obstacles[e];
+      const double d = (check_data_.p_WS.col(pair.robot_sphere) - pair.p_O).norm() -
+                       model_.spheres[pair.robot_sphere].radius - pair.r_O;
+      if (d < reach) near_[e - first] = 1;
+    }
+  }
+  for (size_t e = first; e < nlp.obstacles.size(); ++e) {
+    if (near_[e - first]) carried_.push_back({nlp.obstacles[e].robot_sphere, nlp.obstacles[e].p_O});
+  }
 }
 
 int NmpcController::AddUnselectedPairs(const fusion::NearestObstacles& obstacles,
@@ -186,6 +229,8 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
     nearest = input.obstacles->PerSphere(model_, data_);
     nlp.obstacles = SelectObstacles(options_.selection, model_, nearest, *input.obstacles);
   }
+  const size_t selected = nlp.obstacles.size();
+  if (input.obstacles) AddCarriedPairs(*input.obstacles, nlp);
   problem_.SetInput(nlp, false);  // rows: activated at the start point below
 
   // Warm start: the last plan, one step on per step since it was made.
@@ -293,6 +338,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
   }
   plan_ = x;
   plan_age_ = 0;
+  CarryPairs(nlp, selected, x);
   command.proposal = ProposalKind::kSolve;
   FinishCommand(model_, input.q, v_prev, x.segment(problem_.v_index(0), n), Ts(), command);
   return finish();

@@ -106,6 +106,22 @@ NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings
     self_spheres_.back().end = p + 1;
     group.max_bound = std::max(group.max_bound, model.self_collision_pairs[self_order_[p]].min_distance);
   }
+  // The self-collision rows (k, a, b) are the same every step: built here,
+  // not in the first control step (SetInput sets their bounds). The storage
+  // after them holds the obstacle rows of up to one obstacle per link and
+  // robot sphere (selection cases 1 and 2, control/obstacle_selection.h),
+  // and is written once here: the first step neither reallocates nor
+  // page-faults it in (that took ~3 ms).
+  const size_t self_rows = num_self_candidates();
+  const size_t capacity = self_rows + static_cast<size_t>(settings_.Np) * model.num_links() * model.num_spheres();
+  candidates_.reserve(capacity);
+  for (int k = 1; k <= settings_.Np; ++k) {
+    for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
+      candidates_.push_back({k, pair.a, pair.b, 0.0, false});
+    }
+  }
+  candidates_.resize(capacity, candidates_.empty() ? Row{1, 0, 0, 0.0, false} : candidates_.front());
+  candidates_.resize(self_rows);
 }
 
 void NmpcProblem::SetInput(const NmpcInput& input, bool activate_at_initial_guess) {
@@ -139,18 +155,10 @@ void NmpcProblem::SetInput(const NmpcInput& input, bool activate_at_initial_gues
   robot::ComputeSphereCentres(model_, now);
   // Candidate rows. A row violated at q0 is bounded by its value at q0
   // instead (file comment): the robot may not get closer.
-  // The self-collision rows (k, a, b) are the same every step: built once,
-  // their bounds set here; the obstacle rows after them are rebuilt.
+  // The self-collision rows (built by the constructor) get their bounds
+  // here; the obstacle rows after them are rebuilt.
   const int P = static_cast<int>(model_.self_collision_pairs.size());
   const size_t self_rows = num_self_candidates();
-  if (candidates_.size() < self_rows) {
-    candidates_.clear();
-    for (int k = 1; k <= settings_.Np; ++k) {
-      for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
-        candidates_.push_back({k, pair.a, pair.b, 0.0, false});
-      }
-    }
-  }
   candidates_.resize(self_rows);
   self_lower_.resize(P);
   for (int p = 0; p < P; ++p) {

@@ -260,6 +260,45 @@ TEST(NmpcControllerTest, ObstaclesTheSelectionDidNotPairAreStillKeptAtTheSafetyD
   EXPECT_GT(added, 0);
 }
 
+// The pairs a step had to add (the scene above) are the next step's from
+// its first solve, while its plan stays within the obstacle cost's range of
+// them: without that, each step's first solve comes within d_s of them
+// again and the step solves twice (steps 1-5 re-added 7, 3, 1, 1, 1 pairs
+// when AddCarriedPairs was not called). A Reset forgets them: a run's first
+// step after a run of one step adds what it added the first time (with
+// carried_ kept across Reset it added none).
+TEST(NmpcControllerTest, PairsAStepAddedAreTheNextStepsFromItsFirstSolve) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController controller(model, TestOptions());
+  ClosedLoop loop(model, controller);
+  const Pose7 start = loop.Pose();
+  Pose7 target = start;
+  target.head<3>() += Eigen::Vector3d(0.5, 0.0, 0.0);
+  const std::vector<Eigen::Vector3d> centres = {start.head<3>() + Eigen::Vector3d(0.0, 0.0, 0.40),
+                                                start.head<3>() + Eigen::Vector3d(0.37, 0.0, 0.0)};
+  const auto run = [&](int steps, std::vector<int>& added) {
+    loop.q() = model.home;
+    loop.v() = Eigen::VectorXd::Zero(model.num_dofs());
+    controller.Reset();
+    for (int step = 0; step < steps; ++step) {
+      robot::ForwardKinematics(model, loop.data(), loop.q());
+      robot::ComputeSphereCentres(model, loop.data());
+      const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), centres);
+      const ControlCommand command = loop.Step(target, &obstacles);
+      ASSERT_FALSE(command.is_fallback()) << "step " << step << ": " << command.reason;
+      added.push_back(command.added_pairs);
+    }
+  };
+  std::vector<int> first, second;
+  run(20, first);
+  ASSERT_GT(first[0], 0) << "the premise: the first step adds pairs";
+  for (int step = 1; step < 20; ++step) EXPECT_EQ(first[step], 0) << "step " << step;
+  run(1, second);  // carries what its first step added
+  run(1, second);
+  EXPECT_EQ(second[0], first[0]);
+  EXPECT_EQ(second[1], first[0]);
+}
+
 TEST(NmpcControllerTest, SolverFailureWithoutAPlanBrakes) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   NmpcControllerOptions options = TestOptions();
