@@ -231,6 +231,7 @@ void SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double bu
   // evaluates them at each trial point).
   double f = problem.Objective(x_), violation = Violation(problem, x_);
   bool have_multipliers = false;
+  double kkt_error = kInf;  // at x_, once there are multipliers to test it with
   double nu = 0.0;  // the merit's penalty
   for (int it = 0;; ++it) {
     BuildQp(problem);
@@ -243,7 +244,8 @@ void SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double bu
       const double s_d = std::max(kScaleMax, l1 / (m + nx)) / kScaleMax;
       const double s_c = std::max(kScaleMax, lambda_x_.lpNorm<1>() / nx) / kScaleMax;
       const double error = std::max({e.stationarity / s_d, e.primal, e.complementarity / s_c});
-      if (error <= options_.tolerance) {
+      kkt_error = error;
+        if (error <= options_.tolerance) {
         result.objective = f;
         return finish(SqpStatus::kConverged, "converged");
       }
@@ -260,7 +262,13 @@ void SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double bu
     // 1e-2 of its tolerance.
     double slope = 0.0, phi0 = 0.0;
     for (int attempt = 0; attempt < 2; ++attempt) {
-      const double qp_tolerance = attempt == 0 ? options_.qp.tolerance
+      // Inexact SQP (SqpOptions::qp_tolerance_ratio): the first QP, with no
+      // KKT error to scale by, to the QP's own tolerance.
+      const double first_tolerance =
+          std::isfinite(kkt_error) ? std::clamp(options_.qp_tolerance_ratio * kkt_error, options_.qp.tolerance,
+                                                std::max(options_.qp_tolerance_max, options_.qp.tolerance))
+                                   : options_.qp.tolerance;
+      const double qp_tolerance = attempt == 0 ? first_tolerance
                                                : std::max(1e-2 * options_.qp.tolerance, kTightestQpTolerance);
       const HorizonQpSolution& sol = qp_solver_.Solve(qp_, qp_tolerance);
       ++result.iterations;

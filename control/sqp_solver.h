@@ -21,7 +21,9 @@
 ///     Ipopt's scaled form (stationarity scaled by the multipliers' size,
 ///     s_max 100): below `tolerance`, x is returned converged — a KKT point
 ///     of the same NLP Ipopt solves, to the same tolerance.
-///  3. Solves the QP (interior point) for the step d and its multipliers;
+///  3. Solves the QP (interior point) for the step d and its multipliers,
+///     to a tolerance that tightens with the KKT error (inexact SQP,
+///     SqpOptions::qp_tolerance_ratio);
 ///     a step along which the merit does not descend (near a solution the
 ///     slope falls below the QP's accuracy) is solved again, to 1e-2 of
 ///     the QP tolerance. The Hessian is evaluated for this step only (the
@@ -53,6 +55,20 @@ struct SqpOptions {
   /// Armijo's sufficient-decrease fraction, and the smallest step tried.
   double armijo = 1e-4;
   double min_step = 1e-4;
+  /// Inexact SQP: a QP at an iterate whose KKT error is e is solved to
+  /// qp_tolerance_ratio·e, between qp.tolerance and qp_tolerance_max (the
+  /// first QP of a solve, with no multipliers to measure e, to
+  /// qp.tolerance). Far from the solution a QP's last digits go into a
+  /// step the next linearisation replaces; as the iterate converges e
+  /// falls and the QPs tighten, and the KKT test that ends a solve is the
+  /// same. 0: every QP to qp.tolerance. In `vigil bench control` static
+  /// case 1 went from 20.9 to 17.4 interior-point iterations a step and
+  /// its slowest step from 5.2-5.5 ms to 4.3 ms, static case 4 from 8.1 to
+  /// 7.3 (2.01 to 2.22 SQP iterations), with the same errors and
+  /// clearances to 1e-8 m (1e-3 and 1e-2 with a cap of 1e-6 or 1e-5 saved
+  /// less).
+  double qp_tolerance_ratio = 1e-2;
+  double qp_tolerance_max = 1e-4;
   HorizonQpOptions qp;
 };
 
