@@ -65,7 +65,7 @@ struct SqpOptions {
   /// case 1 went from 20.9 to 17.4 interior-point iterations a step and
   /// its slowest step from 5.2-5.5 ms to 4.3 ms, static case 4 from 8.1 to
   /// 7.3 (2.01 to 2.22 SQP iterations), with the same errors and
-  /// clearances to 1e-8 m (1e-3 and 1e-2 with a cap of 1e-6 or 1e-5 saved
+  /// clearances to 1e-6 m (1e-3 and 1e-2 with a cap of 1e-6 or 1e-5 saved
   /// less).
   double qp_tolerance_ratio = 1e-2;
   double qp_tolerance_max = 1e-4;
