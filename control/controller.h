@@ -138,6 +138,10 @@ class NmpcController : public Controller {
   int horizon() const override { return options_.nmpc.Np; }
   double Ts() const override { return options_.nmpc.Ts; }
   ControlCommand Step(const ControllerInput& input) override;
+  /// The same into `command`, whose storage it keeps: with solver sqp, a
+  /// step whose problem sizes earlier steps have seen allocates nothing
+  /// (tests/control/allocation_test.cc).
+  void Step(const ControllerInput& input, ControlCommand& command);
   void Reset() override;
 
   const NmpcControllerOptions& options() const { return options_; }
@@ -190,6 +194,12 @@ class NmpcController : public Controller {
   std::vector<std::pair<int, Eigen::Vector3d>> carried_;
   std::vector<char> near_;  // CarryPairs' per-pair flags
   Eigen::VectorXd last_command_;
+  // Step's storage, kept between steps (no allocation in a steady state).
+  Eigen::VectorXd v_prev_;
+  NmpcInput nlp_;
+  std::vector<fusion::SpherePair> nearest_;  // each sphere's nearest obstacle at q0
+  Eigen::VectorXd x_, x0_, lower_, upper_;   // the iterate, with slacks, the variables' bounds
+  SolveResult result_;
 };
 
 /// True when y_ref has at least one entry and every one is finite with a
@@ -199,6 +209,6 @@ bool ReferenceUsable(const std::vector<Eigen::Matrix<double, 7, 1>>& y_ref);
 /// Fills command.v from a requested velocity through the guard, and the
 /// platform command from it (shared by every controller).
 void FinishCommand(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,
-                   const Eigen::VectorXd& requested, double Ts, ControlCommand& command);
+                   const Eigen::Ref<const Eigen::VectorXd>& requested, double Ts, ControlCommand& command);
 
 }  // namespace vigil::control

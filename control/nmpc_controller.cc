@@ -47,8 +47,8 @@ safety::PlatformVelocity PlatformOf(const robot::Model& model, double yaw, const
 }  // namespace
 
 void FinishCommand(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,
-                   const Eigen::VectorXd& requested, double Ts, ControlCommand& command) {
-  command.v = safety::SafeVelocity(model, q, v_prev, requested, Ts, &command.guard);
+                   const Eigen::Ref<const Eigen::VectorXd>& requested, double Ts, ControlCommand& command) {
+  safety::SafeVelocity(model, q, v_prev, requested, Ts, command.v, &command.guard);
   if (robot::HasPlanarBase(model.base)) command.platform = PlatformOf(model, std::isfinite(q[2]) ? q[2] : 0.0, command.v);
 }
 
@@ -188,46 +188,69 @@ void NmpcController::Fallback(const ControllerInput& input, const Eigen::VectorX
 }
 
 ControlCommand NmpcController::Step(const ControllerInput& input) {
+  ControlCommand command;
+  Step(input, command);
+  return command;
+}
+
+void NmpcController::Step(const ControllerInput& input, ControlCommand& command) {
   const auto start = Clock::now();
   const int n = model_.num_dofs();
   const int Np = options_.nmpc.Np;
-  ControlCommand command;
+  {
+    // A fresh command that keeps its vectors' and strings' storage.
+    ControlCommand fresh;
+    fresh.v.swap(command.v);
+    fresh.proposed.swap(command.proposed);
+    fresh.reason.swap(command.reason);
+    fresh.reason.clear();
+    fresh.guard.what.swap(command.guard.what);
+    fresh.guard.what.clear();
+    fresh.shield.reason.swap(command.shield.reason);
+    fresh.shield.reason.clear();
+    fresh.shield.guard.what.swap(command.shield.guard.what);
+    fresh.shield.guard.what.clear();
+    command = std::move(fresh);
+  }
   VIGIL_DEMAND(input.q.size() == n && input.v.size() == n, "controller input sized as the model");
   // The command in force: the measured velocity, or the last command when
   // the measurement is unusable.
-  const Eigen::VectorXd v_prev = input.v.allFinite() ? input.v : last_command_;
+  v_prev_ = input.v.allFinite() ? input.v : last_command_;
+  const Eigen::VectorXd& v_prev = v_prev_;
   const auto finish = [&]() {
     last_command_ = command.v;
     command.step_ms = 1e3 * Seconds(start);
-    return command;
   };
 
   if (!input.q.allFinite()) {
     Fallback(input, v_prev, "non-finite joint state", command);
-    return finish();
+    finish();
+    return;
   }
   if (!ReferenceUsable(input.y_ref)) {
     Fallback(input, v_prev, "missing or non-finite reference", command);
-    return finish();
+    finish();
+    return;
   }
 
   robot::ForwardKinematics(model_, data_, input.q);
   robot::ComputeSphereCentres(model_, data_);
-  NmpcInput nlp;
+  NmpcInput& nlp = nlp_;
   nlp.q0 = input.q;
   nlp.v0 = v_prev;
+  nlp.y_ref.resize(Np);
   for (int k = 0; k < Np; ++k) {
-    const auto& y = input.y_ref[std::min<size_t>(k, input.y_ref.size() - 1)];
-    Eigen::Matrix<double, 7, 1> unit = y;
-    unit.tail<4>().normalize();
-    nlp.y_ref.push_back(unit);
+    nlp.y_ref[k] = input.y_ref[std::min<size_t>(k, input.y_ref.size() - 1)];
+    nlp.y_ref[k].tail<4>().normalize();
   }
   // Each sphere's nearest obstacle at q0: the selection's start, and the
   // bound that spares AddUnselectedPairs most of its queries.
-  std::vector<fusion::SpherePair> nearest;
+  std::vector<fusion::SpherePair>& nearest = nearest_;
+  nearest.clear();
+  nlp.obstacles.clear();
   if (input.obstacles) {
-    nearest = input.obstacles->PerSphere(model_, data_);
-    nlp.obstacles = SelectObstacles(options_.selection, model_, nearest, *input.obstacles);
+    input.obstacles->PerSphere(model_, data_, nearest);
+    SelectObstacles(options_.selection, model_, nearest, *input.obstacles, nlp.obstacles);
   }
   const size_t selected = nlp.obstacles.size();
   if (input.obstacles) AddCarriedPairs(*input.obstacles, nlp);
@@ -236,16 +259,18 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
   // Warm start: the last plan, one step on per step since it was made.
   // x: the trajectory [v, q]; each solve adds the slacks of its NLP.
   const int traj = problem_.num_trajectory_variables();
-  Eigen::VectorXd x = problem_.InitialGuess().head(traj);
+  Eigen::VectorXd& x = x_;
   bool warm_start = false;
   const bool fresh_plan = plan_.size() && plan_age_ == 0;  // the last step solved
   if (plan_.size()) {
     x = plan_;
-    for (int s = 0; s <= plan_age_; ++s) x = problem_.ShiftedPlan(x);
+    for (int s = 0; s <= plan_age_; ++s) problem_.ShiftPlan(x);
     warm_start = true;
   } else if (resume_.size() == traj) {
     x = resume_;  // the robot braked meanwhile, from rest: where the iterate left off
     warm_start = true;
+  } else {
+    x = problem_.InitialGuess().head(traj);
   }
   const bool resumed = resume_.size() > 0 && !plan_.size();
   resume_.resize(0);
@@ -278,9 +303,13 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
                                     : solve > 0 || warm_start ? IpoptSolver::Start::kResumed
                                                               : IpoptSolver::Start::kCold;
     const double budget = left_s > 0 ? left_s : 0.0;
-    const SolveResult result = options_.solver == NmpcSolver::kSqp
-                                   ? sqp_.Solve(problem_, problem_.WithSlacks(x), budget)
-                                   : solver_.Solve(problem_, problem_.WithSlacks(x), budget, from);
+    problem_.WithSlacks(x, x0_);
+    if (options_.solver == NmpcSolver::kSqp) {
+      sqp_.Solve(problem_, x0_, budget, result_);
+    } else {
+      result_ = solver_.Solve(problem_, x0_, budget, from);
+    }
+    const SolveResult& result = result_;
     ++command.solves;
     command.iterations += result.iterations;
     command.qp_iterations += result.qp_iterations;
@@ -324,7 +353,7 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
   if (accepted) {
     // The point must also meet its variable bounds (Ipopt keeps them up to
     // its tolerance; the guard below enforces them exactly).
-    Eigen::VectorXd lo, hi;
+    Eigen::VectorXd &lo = lower_, &hi = upper_;
     problem_.VariableBounds(lo, hi);
     const double slack = 1e-6;
     if (((x.array() < lo.head(traj).array() - slack) || (x.array() > hi.head(traj).array() + slack)).any()) {
@@ -334,14 +363,15 @@ ControlCommand NmpcController::Step(const ControllerInput& input) {
   }
   if (!accepted) {
     Fallback(input, v_prev, failure, command);
-    return finish();
+    finish();
+    return;
   }
   plan_ = x;
   plan_age_ = 0;
   CarryPairs(nlp, selected, x);
   command.proposal = ProposalKind::kSolve;
   FinishCommand(model_, input.q, v_prev, x.segment(problem_.v_index(0), n), Ts(), command);
-  return finish();
+  finish();
 }
 
 }  // namespace vigil::control

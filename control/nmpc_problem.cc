@@ -65,6 +65,8 @@ NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings
                    (settings.obstacle_cost_range_m < 0 || settings.obstacle_cost_range_m > settings.barrier_delta_m),
                "the obstacle cost's range must be negative or beyond its quadratic part barrier_delta_m");
   home_weight_ = Eigen::VectorXd::Constant(n_, settings.Qq);
+  q_min_ = model.q_min();
+  q_max_ = model.q_max();
   if (robot::HasPlanarBase(model.base)) home_weight_.head(3).setConstant(settings.Qq_base);
   data_.assign(settings.Np, robot::Data(model));
   data_q_.assign(settings.Np, Eigen::VectorXd());
@@ -384,40 +386,55 @@ void NmpcProblem::ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& uppe
   }
 }
 
-Eigen::VectorXd NmpcProblem::InitialGuess() {
+const Eigen::VectorXd& NmpcProblem::InitialGuess() {
   // The shield's stop along the path from v0 (every joint scaled alike,
-  // at most a_max·Ts a step): within the ramps, the acceleration rows and
-  // the terminal condition. From rest (or a non-finite v0): v = 0, q(k) = q0.
-  const safety::VelocitySequence stop = safety::StopAlongPath(model_, input_.v0, settings_.Ts);
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(num_trajectory_variables());
-  Eigen::VectorXd q = input_.q0;
+  // at most a_max·Ts a step: safety::StopAlongPath): within the ramps, the
+  // acceleration rows and the terminal condition. From rest (or a
+  // non-finite v0): v = 0, q(k) = q0.
+  const int m = safety::StopSteps(model_, input_.v0, settings_.Ts);
+  Eigen::VectorXd& x = guess_trajectory_;
+  x.setZero(num_trajectory_variables());
+  guess_q_ = input_.q0;
   for (int k = 0; k < settings_.Np; ++k) {
-    if (k < static_cast<int>(stop.size())) x.segment(v_index(k), n_) = stop[k];
-    q += settings_.Ts * x.segment(v_index(k), n_);
-    x.segment(q_index(k + 1), n_) = q.cwiseMax(model_.q_min()).cwiseMin(model_.q_max());
+    if (k + 1 < m) x.segment(v_index(k), n_) = input_.v0 * (1.0 - static_cast<double>(k + 1) / m);
+    guess_q_ += settings_.Ts * x.segment(v_index(k), n_);
+    x.segment(q_index(k + 1), n_) = guess_q_.cwiseMax(q_min_).cwiseMin(q_max_);
   }
-  return WithSlacks(x);
+  WithSlacks(x, guess_);
+  return guess_;
 }
 
 Eigen::VectorXd NmpcProblem::WithSlacks(const Eigen::VectorXd& x) {
+  Eigen::VectorXd full;
+  WithSlacks(x, full);
+  return full;
+}
+
+void NmpcProblem::WithSlacks(const Eigen::VectorXd& x, Eigen::VectorXd& full) {
   const int traj = num_trajectory_variables();
   VIGIL_DEMAND(x.size() >= traj, "a point with this problem's trajectory");
-  Eigen::VectorXd full(num_variables());
+  VIGIL_DEMAND(&x != &full, "WithSlacks into its own argument");
+  full.resize(num_variables());
   full.head(traj) = x.head(traj);
   for (int k = 1; k <= settings_.Np; ++k) Positions(x, k);
   for (int r = num_active_self_, j = traj; r < static_cast<int>(active_.size()); ++r, ++j) {
     const Row& row = candidates_[active_[r]];
     full[j] = std::clamp((row.lower * row.lower - RowDelta(row).squaredNorm()) / (2 * row.lower), 0.0, row.slack_max);
   }
-  return full;
 }
 
 Eigen::VectorXd NmpcProblem::ShiftedPlan(const Eigen::VectorXd& x) const {
   VIGIL_DEMAND(x.size() >= num_trajectory_variables(), "a plan with this problem's trajectory");
   Eigen::VectorXd shifted = x.head(num_trajectory_variables());
-  for (int k = 0; k + 1 < settings_.Np; ++k) shifted.segment(v_index(k), n_) = x.segment(v_index(k + 1), n_);
-  for (int k = 1; k < settings_.Np; ++k) shifted.segment(q_index(k), n_) = x.segment(q_index(k + 1), n_);
+  ShiftPlan(shifted);
   return shifted;
+}
+
+void NmpcProblem::ShiftPlan(Eigen::VectorXd& x) const {
+  VIGIL_DEMAND(x.size() >= num_trajectory_variables(), "a plan with this problem's trajectory");
+  // Forward, each block from the one after it: in place.
+  for (int k = 0; k + 1 < settings_.Np; ++k) x.segment(v_index(k), n_) = x.segment(v_index(k + 1), n_);
+  for (int k = 1; k < settings_.Np; ++k) x.segment(q_index(k), n_) = x.segment(q_index(k + 1), n_);
 }
 
 void NmpcProblem::Positions(const Eigen::VectorXd& x, int k) {

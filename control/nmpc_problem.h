@@ -186,6 +186,8 @@ class NmpcProblem {
   /// its trajectory is used): each slack the least that meets its row,
   /// within its bounds.
   Eigen::VectorXd WithSlacks(const Eigen::VectorXd& x);
+  /// The same into `full` (no allocation once it is sized). @pre full is not x.
+  void WithSlacks(const Eigen::VectorXd& x, Eigen::VectorXd& full);
   int num_constraints() const;
   /// Active rows of each kind.
   int num_self_collision_constraints() const;
@@ -224,12 +226,15 @@ class NmpcProblem {
   void VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
   void ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
   /// A start without a previous plan: the stop along the path from v0
-  /// (from rest: v = 0, q(k) = q0), with its slacks.
-  Eigen::VectorXd InitialGuess();
+  /// (from rest: v = 0, q(k) = q0), with its slacks. Valid until the next
+  /// call (the problem keeps its storage).
+  const Eigen::VectorXd& InitialGuess();
   /// The warm start from the previous step's solution x: every v(k) and
   /// q(k) moved one step earlier, the last ones repeated (the trajectory
   /// only; WithSlacks adds them).
   Eigen::VectorXd ShiftedPlan(const Eigen::VectorXd& x) const;
+  /// The same in place, on x's trajectory (its head).
+  void ShiftPlan(Eigen::VectorXd& x) const;
 
   double Objective(const Eigen::VectorXd& x);
   void Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad);
@@ -305,6 +310,8 @@ class NmpcProblem {
   int n_;
   NmpcInput input_;
   Eigen::VectorXd home_weight_;  // diag Q_q
+  Eigen::VectorXd q_min_, q_max_;  // the joint limits (7)
+  Eigen::VectorXd guess_, guess_trajectory_, guess_q_;  // InitialGuess' storage
   std::vector<Row> candidates_;  // self-collision rows first: (k − 1)·P + p
   std::vector<int> active_;  // indices into candidates_, in row order (ascending)
   std::vector<int> newly_active_, merged_;  // ActivateRows' additions, and the merge's buffer

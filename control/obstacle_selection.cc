@@ -38,7 +38,15 @@ std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const rob
                                           const std::vector<fusion::SpherePair>& nearest,
                                           const fusion::NearestObstacles& obstacles) {
   std::vector<ObstaclePair> pairs;
-  if (obstacles.obstacles().empty()) return pairs;
+  SelectObstacles(selection, model, nearest, obstacles, pairs);
+  return pairs;
+}
+
+void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
+                     const std::vector<fusion::SpherePair>& nearest, const fusion::NearestObstacles& obstacles,
+                     std::vector<ObstaclePair>& pairs) {
+  pairs.clear();
+  if (obstacles.obstacles().empty()) return;
   VIGIL_DEMAND(static_cast<int>(nearest.size()) == model.num_spheres(), "one nearest obstacle per robot sphere");
   const double r_O = obstacles.radius_m();
   const auto add = [&](int sphere, int o, bool keep_t_reach) {
@@ -74,7 +82,6 @@ std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const rob
       }
       break;
   }
-  return pairs;
 }
 
 double MinimumClearance(const robot::Model& model, const robot::Data& data,

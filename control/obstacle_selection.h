@@ -36,6 +36,11 @@ std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const rob
 std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const robot::Model& model,
                                           const std::vector<fusion::SpherePair>& nearest,
                                           const fusion::NearestObstacles& obstacles);
+/// The same into `pairs` (replaced; its storage kept: case 4 allocates
+/// nothing once it holds as many pairs).
+void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
+                     const std::vector<fusion::SpherePair>& nearest, const fusion::NearestObstacles& obstacles,
+                     std::vector<ObstaclePair>& pairs);
 
 /// The smallest clearance |p_i − p_O| − r_i − r_O over every robot sphere
 /// and its nearest obstacle sphere at `data` [m]; +inf without obstacles.

@@ -163,7 +163,14 @@ double NearestObstacles::NearestToSegmentArrivedBy(const Eigen::Vector3d& a, con
 
 std::vector<SpherePair> NearestObstacles::PerSphere(const robot::Model& model,
                                                     const robot::Data& data) const {
-  std::vector<SpherePair> out(model.num_spheres());
+  std::vector<SpherePair> out;
+  PerSphere(model, data, out);
+  return out;
+}
+
+void NearestObstacles::PerSphere(const robot::Model& model, const robot::Data& data,
+                                 std::vector<SpherePair>& out) const {
+  out.assign(model.num_spheres(), SpherePair());
   for (int s = 0; s < model.num_spheres(); ++s) {
     const auto [o, d] = Nearest(data.p_WS.col(s));
     out[s].robot_sphere = s;
@@ -173,7 +180,6 @@ std::vector<SpherePair> NearestObstacles::PerSphere(const robot::Model& model,
     out[s].t_reach_s = obstacles_[o].t_reach_s;
     out[s].t_arrive_s = obstacles_[o].t_arrive_s;
   }
-  return out;
 }
 
 std::vector<LinkPair> NearestObstacles::PerLink(const robot::Model& model,

@@ -102,6 +102,8 @@ class NearestObstacles {
 
   /// Case 4: per robot sphere (model order), its nearest obstacle sphere.
   std::vector<SpherePair> PerSphere(const robot::Model& model, const robot::Data& data) const;
+  /// The same into `out` (replaced; no allocation once it holds as many).
+  void PerSphere(const robot::Model& model, const robot::Data& data, std::vector<SpherePair>& out) const;
   /// Cases 1–2: per link that has spheres, the obstacle nearest to any of them.
   std::vector<LinkPair> PerLink(const robot::Model& model, const robot::Data& data) const;
   /// Case 3: every robot sphere paired with its link's nearest obstacle.

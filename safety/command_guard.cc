@@ -36,26 +36,39 @@ double MaxSpeedForRoom(double room, double a, double Ts, double u_cap) {
 Eigen::VectorXd SafeVelocity(const robot::Model& model, const Eigen::VectorXd& q,
                              const Eigen::VectorXd& v_prev, const Eigen::VectorXd& requested,
                              double Ts, GuardReport* report) {
+  Eigen::VectorXd v;
+  SafeVelocity(model, q, v_prev, requested, Ts, v, report);
+  return v;
+}
+
+void SafeVelocity(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,
+                  const Eigen::Ref<const Eigen::VectorXd>& requested, double Ts, Eigen::VectorXd& v,
+                  GuardReport* report) {
   const int n = model.num_dofs();
   VIGIL_DEMAND(q.size() == n && v_prev.size() == n && requested.size() == n && Ts > 0,
                "SafeVelocity: q, v_prev and the request sized as the model");
   GuardReport local;
   GuardReport& r = report ? *report : local;
-  r = GuardReport{};
+  {
+    std::string what = std::move(r.what);  // a fresh report that keeps its storage
+    what.clear();
+    r = GuardReport{};
+    r.what = std::move(what);
+  }
   const bool finite = requested.allFinite() && q.allFinite();
   r.non_finite = !finite;
   if (!finite) r.what = "non-finite request: braking";
   // A non-finite previous command cannot be a reference for the acceleration
   // limit; treat it as rest (the only state a guarded loop could be in).
-  const Eigen::VectorXd prev = v_prev.allFinite() ? v_prev : Eigen::VectorXd::Zero(n);
-  Eigen::VectorXd v(n);
+  const bool prev_finite = v_prev.allFinite();
+  v.resize(n);
   for (int i = 0; i < n; ++i) {
     const robot::Dof& dof = model.dofs[i];
     const double dv = dof.a_max * Ts;
-    const double want = finite ? requested[i] : (prev[i] > 0 ? std::max(prev[i] - dv, 0.0)
-                                                              : std::min(prev[i] + dv, 0.0));
+    const double prev = prev_finite ? v_prev[i] : 0.0;
+    const double want = finite ? requested[i] : (prev > 0 ? std::max(prev - dv, 0.0) : std::min(prev + dv, 0.0));
     // Acceleration, then velocity, then the position limits' braking room.
-    double lo = prev[i] - dv, hi = prev[i] + dv;
+    double lo = prev - dv, hi = prev + dv;
     const double vlo = -dof.v_max, vhi = dof.v_max;
     double plo = -dof.v_max, phi = dof.v_max;
     if (std::isfinite(q[i])) {
@@ -85,7 +98,6 @@ Eigen::VectorXd SafeVelocity(const robot::Model& model, const Eigen::VectorXd& q
     }
     v[i] = value;
   }
-  return v;
 }
 
 Eigen::VectorXd BrakingVelocity(const robot::Model& model, const Eigen::VectorXd& q,

@@ -37,6 +37,12 @@ struct GuardReport {
 Eigen::VectorXd SafeVelocity(const robot::Model& model, const Eigen::VectorXd& q,
                              const Eigen::VectorXd& v_prev, const Eigen::VectorXd& requested,
                              double Ts, GuardReport* report = nullptr);
+/// The same into `v` (sized n; no allocation once it is, unless the report
+/// names a clamped joint). Joint i's command depends on joint i's entries
+/// only, so `v` may be `requested` itself.
+void SafeVelocity(const robot::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,
+                  const Eigen::Ref<const Eigen::VectorXd>& requested, double Ts, Eigen::VectorXd& v,
+                  GuardReport* report = nullptr);
 
 /// Braking at a_max: every joint's speed shrinks by a_max·Ts towards zero
 /// (and the position rule above still holds).

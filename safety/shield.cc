@@ -78,16 +78,20 @@ const char* ToString(Source source) {
   return "unknown";
 }
 
-VelocitySequence StopAlongPath(const robot::Model& model, const Eigen::VectorXd& v, double Ts) {
+int StopSteps(const robot::Model& model, const Eigen::VectorXd& v, double Ts) {
   VIGIL_DEMAND(v.size() == model.num_dofs() && Ts > 0, "StopAlongPath: v sized as the model, Ts > 0");
-  VelocitySequence stop;
-  if (!v.allFinite() || v.isZero(0.0)) return stop;
+  if (!v.allFinite() || v.isZero(0.0)) return 0;
   // m: the fewest whole steps that keep every joint within a_max·Ts.
   double steps = 1.0;
   for (int i = 0; i < v.size(); ++i) steps = std::max(steps, std::abs(v[i]) / (model.dofs[i].a_max * Ts));
-  const int m = static_cast<int>(std::ceil(steps - 1e-9));
+  return static_cast<int>(std::ceil(steps - 1e-9));
+}
+
+VelocitySequence StopAlongPath(const robot::Model& model, const Eigen::VectorXd& v, double Ts) {
+  const int m = StopSteps(model, v, Ts);
+  VelocitySequence stop;
   for (int j = 1; j <= m; ++j) stop.push_back(v * (1.0 - static_cast<double>(j) / m));
-  stop.back().setZero();
+  if (m > 0) stop.back().setZero();
   return stop;
 }
 

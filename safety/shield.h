@@ -116,6 +116,9 @@ using VelocitySequence = std::vector<Eigen::VectorXd>;
 /// zero; a non-finite v gives an empty stop (the guard never lets one
 /// through).
 VelocitySequence StopAlongPath(const robot::Model& model, const Eigen::VectorXd& v, double Ts);
+/// Its length m: the fewest whole steps that keep every joint within
+/// a_max·Ts (0 for a zero or non-finite v); step j is v·(1 − j/m).
+int StopSteps(const robot::Model& model, const Eigen::VectorXd& v, double Ts);
 
 /// The result of checking one motion.
 struct Verification {

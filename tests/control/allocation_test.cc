@@ -12,7 +12,9 @@
 
 #include <gtest/gtest.h>
 
+#include "control/controller.h"
 #include "control/nmpc_problem.h"
+#include "fusion/nearest_obstacles.h"
 #include "control/sqp_solver.h"
 #include "robot/kinematics.h"
 #include "tests/default_robot.h"
@@ -125,6 +127,49 @@ TEST(AllocationTest, ASecondSqpSolveOfTheSameProblemAllocatesNothing) {
     EXPECT_GT(problem.num_obstacle_constraints(), 0);  // distance rows in the QP
     EXPECT_EQ(count, 0) << "t = " << t << ": " << first.iterations << " SQP iterations, "
                         << problem.num_constraints() << " rows";
+  }
+}
+
+// A controller step in a steady state (the SQP backend, a wall of cells
+// beside the arm with 4 distance rows active, a reference moving along x)
+// allocates nothing once the steps before it have sized its storage: the
+// NLP's input, the selection, the warm start, the solve and the command
+// are kept between steps. (A step whose row count changes resizes the
+// QP's vectors: 29-55 allocations.) Catches a per-step copy: the 10-DoF
+// q_min()/q_max() of InitialGuess (20 a step), the selection's vector, the
+// guard's VectorXd, a solve's result — 49-51 a step before.
+TEST(AllocationTest, AControllerStepAllocatesNothing) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcControllerOptions options;
+  options.solver = NmpcSolver::kSqp;
+  options.budget_fraction = 0;  // no clock in the arithmetic
+  NmpcController controller(model, options);
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  robot::ComputeSphereCentres(model, data);
+  const Eigen::Vector3d ee = robot::EndEffectorPoseVector(model, data).head<3>();
+  std::vector<fusion::ObstacleSphere> cells;
+  for (int i = -2; i <= 2; ++i) {
+    for (int j = -2; j <= 2; ++j) cells.push_back({ee + Eigen::Vector3d(0.1 * i, 0.18, 0.1 * j), 0.0f});
+  }
+  const fusion::NearestObstacles obstacles(std::move(cells), 0.5 * std::sqrt(3.0) * 0.1, 0.3);
+  ControllerInput input;
+  input.q = model.home;
+  input.v = Eigen::VectorXd::Zero(model.num_dofs());
+  input.obstacles = &obstacles;
+  ControlCommand command;
+  Eigen::Matrix<double, 7, 1> y = robot::EndEffectorPoseVector(model, data);
+  input.y_ref.assign(controller.horizon(), y);
+  for (int step = 0; step < 30; ++step) {
+    for (int k = 0; k < controller.horizon(); ++k) input.y_ref[k][0] = y[0] + 0.002 * (step + k + 1);
+    const long count = AllocationsOf([&] { controller.Step(input, command); });
+    ASSERT_FALSE(command.is_fallback()) << "step " << step << ": " << command.reason;
+    if (step >= 15) {
+      EXPECT_EQ(count, 0) << "step " << step << ", " << command.iterations << " QPs";
+      EXPECT_GT(command.active_rows, 0) << "the premise: distance rows in the NLP";
+    }
+    input.q += controller.Ts() * command.v;
+    input.v = command.v;
   }
 }
 
