@@ -111,13 +111,16 @@ class Controller {
   virtual void Reset() {}
 };
 
-/// Which backend solves the NLP: Ipopt (the reference) or the SQP written
-/// for its structure (control/sqp_solver.h).
-enum class NmpcSolver { kIpopt, kSqp };
+/// Which backend solves the NLP: the SQP written for its structure
+/// (control/sqp_solver.h) or Ipopt (the reference). kAuto, the default:
+/// the SQP, or Ipopt for a differential-drive base (its non-holonomic rows
+/// are equalities, which the SQP does not take). The controller resolves
+/// it at construction (NmpcController::options()).
+enum class NmpcSolver { kAuto, kIpopt, kSqp };
 
 struct NmpcControllerOptions {
   NmpcSettings nmpc;
-  NmpcSolver solver = NmpcSolver::kIpopt;
+  NmpcSolver solver = NmpcSolver::kAuto;
   IpoptOptions ipopt;  ///< Its wall_budget_s is unused: budget_fraction rules.
   SqpOptions sqp;      ///< The same.
   ObstacleSelection selection = ObstacleSelection::kCase4;
@@ -198,7 +201,7 @@ class NmpcController : public Controller {
   Eigen::VectorXd v_prev_;
   NmpcInput nlp_;
   std::vector<fusion::SpherePair> nearest_;  // each sphere's nearest obstacle at q0
-  Eigen::VectorXd x_, x0_, lower_, upper_;   // the iterate, with slacks, the variables' bounds
+  Eigen::VectorXd x_, x0_, lower_, upper_, start_x_;   // the iterate, with slacks, the variables' bounds
   SolveResult result_;
 };
 

@@ -98,8 +98,10 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     }
     if (n["solver"]) {
       const std::string solver = yaml.String(n["solver"], "solver");
-      if (solver != "ipopt" && solver != "sqp") yaml.Fail(n["solver"], "solver", "expected ipopt or sqp, found '" + solver + "'");
-      config.nmpc.solver = solver == "sqp" ? NmpcSolver::kSqp : NmpcSolver::kIpopt;
+      if (solver != "auto" && solver != "ipopt" && solver != "sqp") {
+        yaml.Fail(n["solver"], "solver", "expected auto, sqp or ipopt, found '" + solver + "'");
+      }
+      config.nmpc.solver = solver == "sqp" ? NmpcSolver::kSqp : solver == "ipopt" ? NmpcSolver::kIpopt : NmpcSolver::kAuto;
     }
     if (n["max_solves"]) {
       config.nmpc.max_solves = yaml.Integer(n["max_solves"], "max_solves");
@@ -143,7 +145,8 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     }
   }
   if (const YAML::Node n = root["sqp"]) {
-    yaml.CheckKeys(n, "sqp", {"max_iterations", "tolerance", "qp_tolerance", "qp_max_iterations"});
+    yaml.CheckKeys(n, "sqp", {"max_iterations", "tolerance", "qp_tolerance", "qp_max_iterations", "qp_tolerance_ratio",
+                              "qp_tolerance_max"});
     SqpOptions& o = config.nmpc.sqp;
     if (n["max_iterations"]) o.max_iterations = yaml.IntegerIn(n["max_iterations"], 1, 100000, "max_iterations");
     if (n["tolerance"]) o.tolerance = yaml.Positive(n["tolerance"], "tolerance");
@@ -151,6 +154,8 @@ ControllerConfig LoadControllerConfig(const std::filesystem::path& file) {
     if (n["qp_max_iterations"]) {
       o.qp.max_iterations = yaml.IntegerIn(n["qp_max_iterations"], 1, 100000, "qp_max_iterations");
     }
+    if (n["qp_tolerance_ratio"]) o.qp_tolerance_ratio = NonNegative(yaml, n["qp_tolerance_ratio"], "qp_tolerance_ratio");
+    if (n["qp_tolerance_max"]) o.qp_tolerance_max = yaml.Positive(n["qp_tolerance_max"], "qp_tolerance_max");
   }
   if (const YAML::Node n = root["potential_field"]) {
     yaml.CheckKeys(n, "potential_field",

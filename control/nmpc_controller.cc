@@ -83,6 +83,9 @@ NmpcController::NmpcController(const robot::Model& model, const NmpcControllerOp
       check_data_(model),
       last_command_(Eigen::VectorXd::Zero(model.num_dofs())) {
   VIGIL_DEMAND(options.max_solves >= 1, "NMPC needs max_solves >= 1");
+  if (options_.solver == NmpcSolver::kAuto) {
+    options_.solver = model.base == robot::BaseType::kDifferential ? NmpcSolver::kIpopt : NmpcSolver::kSqp;
+  }
   if (options.solver == NmpcSolver::kSqp && model.base == robot::BaseType::kDifferential) {
     throw InputError("nmpc solver sqp: differential-drive bases are not supported (their non-holonomic rows are "
                      "equalities; use solver: ipopt)");
@@ -286,6 +289,8 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
   const double budget_s = options_.budget_fraction > 0 ? options_.budget_fraction * Ts() : 0.0;
   bool accepted = false;
   std::string failure;
+  start_x_ = x;
+  bool restarted = false;
   for (int solve = 0; solve < options_.max_solves; ++solve) {
     double left_s = -1.0;  // no budget
     if (budget_s > 0) {
@@ -319,6 +324,19 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
     command.active_rows = problem_.num_self_collision_constraints() + problem_.num_obstacle_constraints();
     command.candidate_rows = problem_.num_candidate_rows();
     if (!result.converged) {
+      // A re-solve (rows or pairs added) starts from the last solution,
+      // which the new rows may make a poor point to linearise at (it can
+      // lie deep inside a pair just added: an SQP's QP there failed to
+      // converge in 60 iterations). Once per step, such a failure is
+      // solved again from the step's own start point.
+      if (solve > 0 && !result.out_of_time && !restarted) {
+        restarted = true;
+        x = start_x_;
+        problem_.ActivateRows(x);
+        if (!warm_start || resumed) problem_.ActivateAllAccelerationRows();
+        --solve;
+        continue;
+      }
       if (result.x.size() >= traj && result.x.allFinite()) resume_ = result.x.head(traj);
       failure = result.out_of_time                      ? "out of time"
                 : options_.solver == NmpcSolver::kSqp ? "SQP failed: " + result.message

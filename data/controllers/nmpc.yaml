@@ -1,5 +1,6 @@
 # Vigil's default controller: the NMPC of the paper with its Section V-A
-# parameters and Vigil's tuned Ipopt options. Format: README.md here.
+# parameters, solved by Vigil's SQP (solver: auto), and the tuned options
+# of Ipopt, the reference backend (solver: ipopt). Format: README.md here.
 controller: nmpc
 Ts: 0.1
 nmpc:
@@ -23,6 +24,7 @@ nmpc:
   obstacle_selection: case4
   budget_fraction: 0.8
   max_solves: 3
+  solver: auto
 ipopt:
   max_iterations: 300
   tolerance: 1.0e-4
@@ -35,3 +37,10 @@ ipopt:
   fast_steps: true
   mumps_scaling: 0
   reuse_structure: true
+sqp:
+  max_iterations: 30
+  tolerance: 1.0e-4
+  qp_tolerance: 1.0e-8
+  qp_tolerance_ratio: 1.0e-2
+  qp_tolerance_max: 1.0e-4
+  qp_max_iterations: 60

@@ -124,6 +124,7 @@ NmpcControllerOptions TestOptions() {
   NmpcControllerOptions options;
   options.budget_fraction = 0;  // tests measure no time
   options.ipopt.wall_budget_s = 0;
+  options.sqp.wall_budget_s = 0;
   return options;
 }
 
@@ -266,7 +267,10 @@ TEST(NmpcControllerTest, ObstaclesTheSelectionDidNotPairAreStillKeptAtTheSafetyD
 // again and the step solves twice (steps 1-5 re-added 7, 3, 1, 1, 1 pairs
 // when AddCarriedPairs was not called). A Reset forgets them: a run's first
 // step after a run of one step adds what it added the first time (with
-// carried_ kept across Reset it added none).
+// carried_ kept across Reset it added none). With the SQP, step 0's
+// re-solve from its first solution (deep inside the 14 pairs it adds)
+// hits the QP's 60 iterations: without the restart from the step's start
+// point the step fell back.
 TEST(NmpcControllerTest, PairsAStepAddedAreTheNextStepsFromItsFirstSolve) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   NmpcController controller(model, TestOptions());
@@ -291,6 +295,7 @@ TEST(NmpcControllerTest, PairsAStepAddedAreTheNextStepsFromItsFirstSolve) {
   };
   std::vector<int> first, second;
   run(20, first);
+  ASSERT_EQ(first.size(), 20u);
   ASSERT_GT(first[0], 0) << "the premise: the first step adds pairs";
   for (int step = 1; step < 20; ++step) EXPECT_EQ(first[step], 0) << "step " << step;
   run(1, second);  // carries what its first step added
@@ -309,7 +314,9 @@ TEST(NmpcControllerTest, SolverFailureWithoutAPlanBrakes) {
   for (int step = 0; step < 3; ++step) ASSERT_FALSE(loop.Step(target).is_fallback());
   const Eigen::VectorXd plan = good.plan();
 
-  // The same state, a solver allowed one iteration: it cannot converge.
+  // The same state, a solver allowed one iteration: it cannot converge
+  // (Ipopt's: its failure message is what the test reads).
+  options.solver = NmpcSolver::kIpopt;
   options.ipopt.max_iterations = 1;
   NmpcController failing(model, options);
   ClosedLoop failing_loop(model, failing);
@@ -486,9 +493,10 @@ TEST(NmpcControllerTest, AnUnfinishedColdStartResumesOnTheNextStep) {
   target.head<3>() += Eigen::Vector3d(0.6, 0.4, -0.3);
   const ControlCommand cold = probe_loop.Step(target);
   ASSERT_EQ(cold.proposal, ProposalKind::kSolve);
-  ASSERT_GE(cold.iterations, 8);  // the cold start's own count (at rest, far target)
+  ASSERT_GE(cold.iterations, 4);  // the cold start's own count (at rest, far target)
 
-  options.ipopt.max_iterations = cold.iterations / 2;  // not enough for one cold solve
+  // Not enough for one cold solve (Ipopt's iterations, the SQP's QPs).
+  options.ipopt.max_iterations = options.sqp.max_iterations = cold.iterations / 2;
   NmpcController controller(model, options);
   ClosedLoop loop(model, controller);
   const ControlCommand first = loop.Step(target);
@@ -966,6 +974,8 @@ TEST(ControllerConfigTest, TheShippedFilesLoadAndBadKeysNameTheLine) {
   EXPECT_EQ(nmpc.nmpc.nmpc.Np, 10);
   EXPECT_EQ(nmpc.nmpc.nmpc.Qe_position, 200.0);
   EXPECT_EQ(nmpc.nmpc.selection, ObstacleSelection::kCase4);
+  EXPECT_EQ(nmpc.nmpc.solver, NmpcSolver::kAuto);
+  EXPECT_EQ(nmpc.nmpc.sqp.qp_tolerance_ratio, 1e-2);
   EXPECT_EQ(LoadControllerConfig(dir / "potential_field.yaml").type, "potential_field");
   EXPECT_EQ(LoadControllerConfig(dir / "separation_monitoring.yaml").type, "separation_monitoring");
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
@@ -987,6 +997,9 @@ TEST(ControllerConfigTest, TheShippedFilesLoadAndBadKeysNameTheLine) {
   VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("nmpc:\n  barrier_delta_m: 0.5\n")), InputError,
                               "barrier_delta_m");
   VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("controller: pid\n")), InputError, "pid");
+  VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(write("nmpc:\n  solver: osqp\n")), InputError, "c.yaml:2");
+  EXPECT_EQ(LoadControllerConfig(write("nmpc:\n  solver: ipopt\n")).nmpc.solver, NmpcSolver::kIpopt);
+  EXPECT_EQ(LoadControllerConfig(write("nmpc:\n  solver: sqp\n")).nmpc.solver, NmpcSolver::kSqp);
   VIGIL_EXPECT_THROWS_MESSAGE(LoadControllerConfig(tmp.path() / "missing.yaml"), InputError, "missing.yaml");
 }
 

@@ -232,6 +232,18 @@ TEST(SqpSolverTest, ADifferentialDriveBaseIsRefused) {
   EXPECT_NO_THROW(NmpcController(model, options));
 }
 
+// The default, auto, is the SQP, and Ipopt where the SQP cannot go: a
+// differential-drive base (resolved at construction, so that what runs is
+// what options() reports).
+TEST(SqpSolverTest, TheDefaultIsTheSqpAndIpoptForADifferentialDriveBase) {
+  robot::Model model = testing::DefaultRobotWithoutMeshes();
+  const NmpcControllerOptions options;
+  EXPECT_EQ(options.solver, NmpcSolver::kAuto);
+  EXPECT_EQ(NmpcController(model, options).options().solver, NmpcSolver::kSqp);
+  model.base = robot::BaseType::kDifferential;
+  EXPECT_EQ(NmpcController(model, options).options().solver, NmpcSolver::kIpopt);
+}
+
 // Closed loop in free space with the SQP backend, the robot integrated
 // kinematically: the end-effector reaches a pose 7 cm away to within 1 mm,
 // every step's solve converges, and no command breaks a velocity or
