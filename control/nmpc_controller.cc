@@ -86,7 +86,7 @@ NmpcController::NmpcController(const robot::Model& model, const NmpcControllerOp
   if (options_.solver == NmpcSolver::kAuto) {
     options_.solver = model.base == robot::BaseType::kDifferential ? NmpcSolver::kIpopt : NmpcSolver::kSqp;
   }
-  if (options.solver == NmpcSolver::kSqp && model.base == robot::BaseType::kDifferential) {
+  if (options_.solver == NmpcSolver::kSqp && model.base == robot::BaseType::kDifferential) {
     throw InputError("nmpc solver sqp: differential-drive bases are not supported (their non-holonomic rows are "
                      "equalities; use solver: ipopt)");
   }
@@ -203,8 +203,7 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
   {
     // A fresh command that keeps its vectors' and strings' storage.
     ControlCommand fresh;
-    fresh.v.swap(command.v);
-    fresh.proposed.swap(command.proposed);
+    fresh.v.swap(command.v);  // overwritten below on every path
     fresh.reason.swap(command.reason);
     fresh.reason.clear();
     fresh.guard.what.swap(command.guard.what);

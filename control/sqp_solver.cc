@@ -245,7 +245,7 @@ void SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double bu
       const double s_c = std::max(kScaleMax, lambda_x_.lpNorm<1>() / nx) / kScaleMax;
       const double error = std::max({e.stationarity / s_d, e.primal, e.complementarity / s_c});
       kkt_error = error;
-        if (error <= options_.tolerance) {
+      if (error <= options_.tolerance) {
         result.objective = f;
         return finish(SqpStatus::kConverged, "converged");
       }

@@ -407,7 +407,7 @@ std::vector<SimSummary> RunSimulation(const Scenario& scenario, const SimOptions
       for (size_t i = 0; i < named.size(); ++i) stage_ms[i].push_back(named[i].second);
       if (!header) {
         csv << "run,t,position_error_m,orientation_error_deg,min_distance_m,closest,source,proposal,verified,"
-               "blocked,ipopt_status,iterations,"
+               "blocked,solver_status,iterations,"
                "obstacle_spheres,base_x,base_y,base_yaw";
         for (const std::string& name : stage_names) csv << ',' << name << "_ms";
         csv << '\n';

@@ -79,7 +79,7 @@ const char* ToString(Source source) {
 }
 
 int StopSteps(const robot::Model& model, const Eigen::VectorXd& v, double Ts) {
-  VIGIL_DEMAND(v.size() == model.num_dofs() && Ts > 0, "StopAlongPath: v sized as the model, Ts > 0");
+  VIGIL_DEMAND(v.size() == model.num_dofs() && Ts > 0, "StopSteps: v sized as the model, Ts > 0");
   if (!v.allFinite() || v.isZero(0.0)) return 0;
   // m: the fewest whole steps that keep every joint within a_max·Ts.
   double steps = 1.0;

@@ -304,6 +304,45 @@ TEST(NmpcControllerTest, PairsAStepAddedAreTheNextStepsFromItsFirstSolve) {
   EXPECT_EQ(second[1], first[0]);
 }
 
+// Step(input, command) keeps the command's storage, not its contents: a
+// command left from another step (a shield's proposal in it, a reason, a
+// status, counters) comes back as the one-argument Step's. Catches a
+// field carried over (the proposal's vector was, until a review).
+TEST(NmpcControllerTest, AReusedCommandStartsFresh) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  NmpcController a(model, TestOptions()), b(model, TestOptions());
+  ControllerInput input;
+  input.q = model.home;
+  input.v = Eigen::VectorXd::Zero(model.num_dofs());
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  Pose7 target = robot::EndEffectorPoseVector(model, data);
+  target[0] += 0.1;
+  input.y_ref.assign(a.horizon(), target);
+  const ControlCommand expected = a.Step(input);
+  ControlCommand reused;
+  reused.v = Eigen::VectorXd::Constant(model.num_dofs(), 7.0);
+  reused.proposed = Eigen::VectorXd::Constant(model.num_dofs(), 7.0);
+  reused.reason = "a reason from another step, longer than any short-string buffer";
+  reused.guard.what = reused.shield.reason = reused.shield.guard.what = reused.reason;
+  reused.guard.clamped = true;
+  reused.proposal = ProposalKind::kBraking;
+  reused.status = reused.iterations = reused.qp_iterations = reused.solves = reused.added_pairs = 99;
+  b.Step(input, reused);
+  EXPECT_EQ(reused.v, expected.v);
+  EXPECT_EQ(reused.proposed.size(), 0);
+  EXPECT_EQ(reused.reason, expected.reason);
+  EXPECT_EQ(reused.guard.what, expected.guard.what);
+  EXPECT_EQ(reused.guard.clamped, expected.guard.clamped);
+  EXPECT_EQ(reused.shield.reason, "");
+  EXPECT_EQ(reused.proposal, expected.proposal);
+  EXPECT_EQ(reused.status, expected.status);
+  EXPECT_EQ(reused.iterations, expected.iterations);
+  EXPECT_EQ(reused.qp_iterations, expected.qp_iterations);
+  EXPECT_EQ(reused.solves, expected.solves);
+  EXPECT_EQ(reused.added_pairs, expected.added_pairs);
+}
+
 TEST(NmpcControllerTest, SolverFailureWithoutAPlanBrakes) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   NmpcControllerOptions options = TestOptions();
