@@ -289,7 +289,7 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
   bool accepted = false;
   std::string failure;
   start_x_ = x;
-  bool restarted = false;
+  bool restarted = false, restarting = false;
   for (int solve = 0; solve < options_.max_solves; ++solve) {
     double left_s = -1.0;  // no budget
     if (budget_s > 0) {
@@ -303,8 +303,12 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
     // plan, an unconverged iterate, or this step's solution that breaks the
     // rows just added is further from it; a cold start (no plan) far:
     // Ipopt's usual μ.
-    const IpoptSolver::Start from = solve == 0 && fresh_plan ? IpoptSolver::Start::kNearSolution
-                                    : solve > 0 || warm_start ? IpoptSolver::Start::kResumed
+    // A restart begins at the step's start point again: started as the
+    // first solve was.
+    const bool at_start = solve == 0 || restarting;
+    restarting = false;
+    const IpoptSolver::Start from = at_start && fresh_plan   ? IpoptSolver::Start::kNearSolution
+                                    : !at_start || warm_start ? IpoptSolver::Start::kResumed
                                                               : IpoptSolver::Start::kCold;
     const double budget = left_s > 0 ? left_s : 0.0;
     problem_.WithSlacks(x, x0_);
@@ -329,7 +333,7 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
       // converge in 60 iterations). Once per step, such a failure is
       // solved again from the step's own start point.
       if (solve > 0 && !result.out_of_time && !restarted) {
-        restarted = true;
+        restarted = restarting = true;
         x = start_x_;
         problem_.ActivateRows(x);
         if (!warm_start || resumed) problem_.ActivateAllAccelerationRows();
