@@ -64,8 +64,9 @@ struct SqpOptions {
   /// same. 0: every QP to qp.tolerance. In `vigil bench control` static
   /// case 1 went from 20.9 to 17.4 interior-point iterations a step and
   /// its slowest step from 5.2-5.5 ms to 4.3 ms, static case 4 from 8.1 to
-  /// 7.3 (2.01 to 2.22 SQP iterations), with the same errors and
-  /// clearances to 1e-6 m (1e-3 and 1e-2 with a cap of 1e-6 or 1e-5 saved
+  /// 7.3 (2.01 to 2.22 SQP iterations), with the same largest errors to
+  /// 1e-6 m and case 4's clearance, case 1's 0.0991 m instead of 0.1004 m
+  /// (Ipopt's 0.0999 m; 1e-3 and 1e-2 with a cap of 1e-6 or 1e-5 saved
   /// less).
   double qp_tolerance_ratio = 1e-2;
   double qp_tolerance_max = 1e-4;
