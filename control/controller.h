@@ -163,18 +163,22 @@ class NmpcController : public Controller {
   // plan another obstacle sphere may come closer. Adds to nlp, as new
   // pairs, every robot sphere and nearest obstacle sphere that x's poses
   // bring closer than d_s and that eq. (23) does not prune; returns how many.
-  // `nearest`: each sphere's nearest obstacle at q0.
+  // `nearest`: each sphere's nearest obstacle at q0. In the same pass over
+  // x's poses, marks in near_ which of nlp's pairs from `first` on (those
+  // outside the selection: carried or added) some pose brings within the
+  // obstacle cost's range of d_s, where the pair's cost acts (d_s alone
+  // without a range): CarryPairs' input once x is accepted.
   int AddUnselectedPairs(const fusion::NearestObstacles& obstacles, const std::vector<fusion::SpherePair>& nearest,
-                         const Eigen::VectorXd& x, NmpcInput& nlp) const;
+                         const Eigen::VectorXd& x, size_t first, NmpcInput& nlp);
   // Adds to nlp the carried pairs whose obstacle sphere is still in
   // `obstacles` (the same centre) and that nlp does not hold, with this
   // step's T_O and T_A; returns how many.
   int AddCarriedPairs(const fusion::NearestObstacles& obstacles, NmpcInput& nlp) const;
-  // The next step's carried pairs: of nlp's pairs from `first` on (those
-  // outside the selection: carried or added), the ones some pose of the
-  // accepted plan x brings within the obstacle cost's range of d_s, where
-  // the pair's cost acts (d_s alone without a range).
-  void CarryPairs(const NmpcInput& nlp, size_t first, const Eigen::VectorXd& x);
+  // The next step's carried pairs: nlp's pairs from `first` on that the
+  // last AddUnselectedPairs, on the accepted plan, marked in near_.
+  void CarryPairs(const NmpcInput& nlp, size_t first);
+  // Whether nlp pairs the same robot sphere with the same obstacle centre.
+  static bool HoldsPair(const NmpcInput& nlp, const ObstaclePair& pair);
 
   const robot::Model& model_;
   NmpcControllerOptions options_;
@@ -195,7 +199,7 @@ class NmpcController : public Controller {
   // blind to the pair's cost, came within d_s again and the step solved
   // twice (static case 1, SQP: 63 of 200 steps; carried, 8).
   std::vector<std::pair<int, Eigen::Vector3d>> carried_;
-  std::vector<char> near_;  // CarryPairs' per-pair flags
+  std::vector<char> near_;  // AddUnselectedPairs' per-pair flags for CarryPairs
   Eigen::VectorXd last_command_;
   // Step's storage, kept between steps (no allocation in a steady state).
   Eigen::VectorXd v_prev_;

@@ -100,43 +100,27 @@ void NmpcController::Reset() {
   carried_.clear();
 }
 
+bool NmpcController::HoldsPair(const NmpcInput& nlp, const ObstaclePair& pair) {
+  return std::any_of(nlp.obstacles.begin(), nlp.obstacles.end(), [&](const ObstaclePair& p) {
+    return p.robot_sphere == pair.robot_sphere && p.p_O == pair.p_O;
+  });
+}
+
 int NmpcController::AddCarriedPairs(const fusion::NearestObstacles& obstacles, NmpcInput& nlp) const {
-  const double r_O = obstacles.radius_m();
   int added = 0;
   for (const auto& [i, p] : carried_) {
-    const auto [o, d] = obstacles.NearestWithin(p, 0.0);
+    const int o = obstacles.NearestWithin(p, 0.0).first;
     if (o < 0) continue;  // the obstacle sphere is gone
-    const fusion::ObstacleSphere& sphere = obstacles.obstacles()[o];
-    const bool known = std::any_of(nlp.obstacles.begin(), nlp.obstacles.end(), [&](const ObstaclePair& pair) {
-      return pair.robot_sphere == i && pair.p_O == sphere.p_W;
-    });
-    if (known) continue;
-    const double t_reach = options_.selection == ObstacleSelection::kCase1 ? 0.0 : sphere.t_reach_s;
-    nlp.obstacles.push_back({i, sphere.p_W, r_O, t_reach, sphere.t_arrive_s});
+    const ObstaclePair pair = PairWith(options_.selection, obstacles, i, o);
+    if (HoldsPair(nlp, pair)) continue;
+    nlp.obstacles.push_back(pair);
     ++added;
   }
   return added;
 }
 
-void NmpcController::CarryPairs(const NmpcInput& nlp, size_t first, const Eigen::VectorXd& x) {
+void NmpcController::CarryPairs(const NmpcInput& nlp, size_t first) {
   carried_.clear();
-  if (first >= nlp.obstacles.size()) return;
-  const int n = model_.num_dofs();
-  const NmpcSettings& s = options_.nmpc;
-  // Where a pair's cost (and its row) can act: within the cost's range of
-  // d_s (NmpcProblem::PairInCostRange), or d_s itself without one.
-  const double reach = s.d_safety + std::max(s.obstacle_cost_range_m, 0.0);
-  near_.assign(nlp.obstacles.size() - first, 0);
-  for (int k = 1; k <= s.Np; ++k) {
-    robot::ForwardKinematics(model_, check_data_, x.segment(problem_.q_index(k), n));
-    robot::ComputeSphereCentres(model_, check_data_);
-    for (size_t e = first; e < nlp.obstacles.size(); ++e) {
-      const ObstaclePair& pair = nlp.obstacles[e];
-      const double d = (check_data_.p_WS.col(pair.robot_sphere) - pair.p_O).norm() -
-                       model_.spheres[pair.robot_sphere].radius - pair.r_O;
-      if (d < reach) near_[e - first] = 1;
-    }
-  }
   for (size_t e = first; e < nlp.obstacles.size(); ++e) {
     if (near_[e - first]) carried_.push_back({nlp.obstacles[e].robot_sphere, nlp.obstacles[e].p_O});
   }
@@ -144,14 +128,25 @@ void NmpcController::CarryPairs(const NmpcInput& nlp, size_t first, const Eigen:
 
 int NmpcController::AddUnselectedPairs(const fusion::NearestObstacles& obstacles,
                                        const std::vector<fusion::SpherePair>& nearest, const Eigen::VectorXd& x,
-                                       NmpcInput& nlp) const {
+                                       size_t first, NmpcInput& nlp) {
   const int n = model_.num_dofs();
   const NmpcSettings& s = options_.nmpc;
   const double r_O = obstacles.radius_m();
+  // Where a pair's cost (and its row) can act: within the cost's range of
+  // d_s (NmpcProblem::PairInCostRange), or d_s itself without one.
+  const double reach = s.d_safety + std::max(s.obstacle_cost_range_m, 0.0);
+  const size_t held = nlp.obstacles.size();
+  near_.assign(held > first ? held - first : 0, 0);
   int added = 0;
   for (int k = 1; k <= s.Np; ++k) {
     robot::ForwardKinematics(model_, check_data_, x.segment(problem_.q_index(k), n));
     robot::ComputeSphereCentres(model_, check_data_);
+    for (size_t e = first; e < held; ++e) {
+      const ObstaclePair& pair = nlp.obstacles[e];
+      const double d = (check_data_.p_WS.col(pair.robot_sphere) - pair.p_O).norm() -
+                       model_.spheres[pair.robot_sphere].radius - pair.r_O;
+      if (d < reach) near_[e - first] = 1;
+    }
     for (int i = 0; i < model_.num_spheres(); ++i) {
       // No obstacle comes nearer to the sphere at q(k) than its nearest at
       // q0 (data_) less how far the sphere moved.
@@ -159,15 +154,10 @@ int NmpcController::AddUnselectedPairs(const fusion::NearestObstacles& obstacles
       if (nearest[i].distance_m - moved >= s.d_safety) continue;
       const auto [o, d] = obstacles.Nearest(check_data_.p_WS.col(i));
       if (o < 0 || d - model_.spheres[i].radius - r_O >= s.d_safety - 1e-4) continue;
-      const fusion::ObstacleSphere& sphere = obstacles.obstacles()[o];
-      // Case 1 prunes nothing (T_O = 0); the others keep T_O for eq. (23).
-      const double t_reach = options_.selection == ObstacleSelection::kCase1 ? 0.0 : sphere.t_reach_s;
-      if (!ObstacleRowActive(t_reach, sphere.t_arrive_s, k, s)) continue;
-      const bool known = std::any_of(nlp.obstacles.begin(), nlp.obstacles.end(), [&](const ObstaclePair& p) {
-        return p.robot_sphere == i && p.p_O == sphere.p_W;
-      });
-      if (known) continue;
-      nlp.obstacles.push_back({i, sphere.p_W, r_O, t_reach, sphere.t_arrive_s});
+      const ObstaclePair pair = PairWith(options_.selection, obstacles, i, o);
+      if (!ObstacleRowActive(pair.t_reach_s, pair.t_arrive_s, k, s)) continue;
+      if (HoldsPair(nlp, pair)) continue;
+      nlp.obstacles.push_back(pair);
       ++added;
     }
   }
@@ -354,7 +344,7 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
     const NmpcProblem::RowCheck check = problem_.ActivateRows(x);
     command.violated_rows = check.violated;
     if (check.violated == 0) {
-      const int added = input.obstacles ? AddUnselectedPairs(*input.obstacles, nearest, x, nlp) : 0;
+      const int added = input.obstacles ? AddUnselectedPairs(*input.obstacles, nearest, x, selected, nlp) : 0;
       if (added == 0) {
         accepted = true;
         break;
@@ -389,7 +379,7 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
   }
   plan_ = x;
   plan_age_ = 0;
-  CarryPairs(nlp, selected, x);
+  CarryPairs(nlp, selected);
   command.proposal = ProposalKind::kSolve;
   FinishCommand(model_, input.q, v_prev, x.segment(problem_.v_index(0), n), Ts(), command);
   finish();

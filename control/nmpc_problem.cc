@@ -396,7 +396,7 @@ const Eigen::VectorXd& NmpcProblem::InitialGuess() {
   x.setZero(num_trajectory_variables());
   guess_q_ = input_.q0;
   for (int k = 0; k < settings_.Np; ++k) {
-    if (k + 1 < m) x.segment(v_index(k), n_) = input_.v0 * (1.0 - static_cast<double>(k + 1) / m);
+    if (k + 1 < m) x.segment(v_index(k), n_) = input_.v0 * safety::StopScale(k + 1, m);  // the last, + 0
     guess_q_ += settings_.Ts * x.segment(v_index(k), n_);
     x.segment(q_index(k + 1), n_) = guess_q_.cwiseMax(q_min_).cwiseMin(q_max_);
   }

@@ -28,6 +28,13 @@ std::string_view ToString(ObstacleSelection selection) {
   return "unknown";
 }
 
+ObstaclePair PairWith(ObstacleSelection selection, const fusion::NearestObstacles& obstacles, int robot_sphere,
+                      int obstacle) {
+  const fusion::ObstacleSphere& o = obstacles.obstacles()[obstacle];
+  return {robot_sphere, o.p_W, obstacles.radius_m(), selection == ObstacleSelection::kCase1 ? 0.0 : double(o.t_reach_s),
+          double(o.t_arrive_s)};
+}
+
 std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const robot::Model& model,
                                           const robot::Data& data,
                                           const fusion::NearestObstacles& obstacles) {
@@ -48,12 +55,7 @@ void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
   pairs.clear();
   if (obstacles.obstacles().empty()) return;
   VIGIL_DEMAND(static_cast<int>(nearest.size()) == model.num_spheres(), "one nearest obstacle per robot sphere");
-  const double r_O = obstacles.radius_m();
-  const auto add = [&](int sphere, int o, bool keep_t_reach) {
-    const fusion::ObstacleSphere& obstacle = obstacles.obstacles()[o];
-    pairs.push_back({sphere, obstacle.p_W, r_O, keep_t_reach ? double(obstacle.t_reach_s) : 0.0,
-                     double(obstacle.t_arrive_s)});
-  };
+  const auto add = [&](int sphere, int o) { pairs.push_back(PairWith(selection, obstacles, sphere, o)); };
   switch (selection) {
     case ObstacleSelection::kCase1:
     case ObstacleSelection::kCase2: {
@@ -64,7 +66,7 @@ void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
       std::sort(nearest_to_links.begin(), nearest_to_links.end());
       nearest_to_links.erase(std::unique(nearest_to_links.begin(), nearest_to_links.end()), nearest_to_links.end());
       for (int s = 0; s < model.num_spheres(); ++s) {
-        for (int o : nearest_to_links) add(s, o, selection == ObstacleSelection::kCase2);
+        for (int o : nearest_to_links) add(s, o);
       }
       break;
     }
@@ -72,13 +74,13 @@ void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
       const std::vector<int> link_obstacle = fusion::LinkObstaclesOf(model, nearest);
       for (int s = 0; s < model.num_spheres(); ++s) {
         const int o = link_obstacle[model.spheres[s].link];
-        if (o >= 0) add(s, o, true);
+        if (o >= 0) add(s, o);
       }
       break;
     }
     case ObstacleSelection::kCase4:
       for (const fusion::SpherePair& p : nearest) {
-        if (p.obstacle >= 0) add(p.robot_sphere, p.obstacle, true);
+        if (p.obstacle >= 0) add(p.robot_sphere, p.obstacle);
       }
       break;
   }

@@ -26,6 +26,12 @@ enum class ObstacleSelection { kCase1 = 1, kCase2 = 2, kCase3 = 3, kCase4 = 4 };
 ObstacleSelection ParseObstacleSelection(std::string_view text);
 std::string_view ToString(ObstacleSelection selection);
 
+/// Robot sphere `robot_sphere` paired with obstacle sphere `obstacle` of
+/// `obstacles`, as `selection` pairs them: with the obstacle's T_O for
+/// eq. (23), except case 1 (T_O = 0, no pruning), and its T_A.
+ObstaclePair PairWith(ObstacleSelection selection, const fusion::NearestObstacles& obstacles, int robot_sphere,
+                      int obstacle);
+
 /// The pairs for the robot at `data` (after ForwardKinematics and
 /// ComputeSphereCentres). No obstacles: no pairs.
 std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const robot::Model& model,

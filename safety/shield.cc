@@ -90,7 +90,7 @@ int StopSteps(const robot::Model& model, const Eigen::VectorXd& v, double Ts) {
 VelocitySequence StopAlongPath(const robot::Model& model, const Eigen::VectorXd& v, double Ts) {
   const int m = StopSteps(model, v, Ts);
   VelocitySequence stop;
-  for (int j = 1; j <= m; ++j) stop.push_back(v * (1.0 - static_cast<double>(j) / m));
+  for (int j = 1; j <= m; ++j) stop.push_back(v * StopScale(j, m));
   if (m > 0) stop.back().setZero();
   return stop;
 }

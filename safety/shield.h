@@ -117,8 +117,11 @@ using VelocitySequence = std::vector<Eigen::VectorXd>;
 /// through).
 VelocitySequence StopAlongPath(const robot::Model& model, const Eigen::VectorXd& v, double Ts);
 /// Its length m: the fewest whole steps that keep every joint within
-/// a_max·Ts (0 for a zero or non-finite v); step j is v·(1 − j/m).
+/// a_max·Ts (0 for a zero or non-finite v); step j is v·StopScale(j, m).
 int StopSteps(const robot::Model& model, const Eigen::VectorXd& v, double Ts);
+/// 1 − j/m: the stop's step j of m as a fraction of v (the last one, j = m,
+/// is zero; StopAlongPath sets it exactly to +0).
+inline double StopScale(int j, int m) { return 1.0 - static_cast<double>(j) / m; }
 
 /// The result of checking one motion.
 struct Verification {

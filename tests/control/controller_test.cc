@@ -144,6 +144,21 @@ fusion::NearestObstacles Obstacles(const robot::Model& model, const robot::Data&
   return fusion::NearestObstacles(spheres, r_O, 0.3);
 }
 
+// The same, with T_O from the robot where the loop is now (its data left
+// at loop.q()).
+fusion::NearestObstacles ObstaclesFromHere(const robot::Model& model, ClosedLoop& loop,
+                                           const std::vector<Eigen::Vector3d>& centres) {
+  robot::ForwardKinematics(model, loop.data(), loop.q());
+  robot::ComputeSphereCentres(model, loop.data());
+  return Obstacles(model, loop.data(), centres);
+}
+
+// Two cells for a target 0.5 m along x from `start`: one above the
+// end-effector (nearest to it at q0) and one in its path (farther at q0).
+std::vector<Eigen::Vector3d> AboveAndInThePath(const Pose7& start) {
+  return {start.head<3>() + Eigen::Vector3d(0.0, 0.0, 0.40), start.head<3>() + Eigen::Vector3d(0.37, 0.0, 0.0)};
+}
+
 TEST(NmpcControllerTest, FreeSpaceTrackingConvergesBelowOneMillimetre) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   NmpcController controller(model, TestOptions());
@@ -196,9 +211,7 @@ TEST(NmpcControllerTest, StaticObstacleIsAvoidedWithEveryConstraintMet) {
   double closest = std::numeric_limits<double>::infinity();
   int fallbacks = 0;
   for (int step = 0; step < 50; ++step) {
-    robot::ForwardKinematics(model, loop.data(), loop.q());
-    robot::ComputeSphereCentres(model, loop.data());
-    const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), centres);
+    const fusion::NearestObstacles obstacles = ObstaclesFromHere(model, loop, centres);
     const ControlCommand command = loop.Step(target, &obstacles);
     fallbacks += command.is_fallback();
     EXPECT_EQ(command.violated_rows, 0);
@@ -228,9 +241,7 @@ TEST(NmpcControllerTest, ObstaclesTheSelectionDidNotPairAreStillKeptAtTheSafetyD
   const Pose7 start = loop.Pose();
   Pose7 target = start;
   target.head<3>() += Eigen::Vector3d(0.5, 0.0, 0.0);
-  const std::vector<Eigen::Vector3d> centres = {
-      start.head<3>() + Eigen::Vector3d(0.0, 0.0, 0.40),   // beside (above) it: nearest at q0
-      start.head<3>() + Eigen::Vector3d(0.37, 0.0, 0.0)};  // in the path, farther at q0
+  const std::vector<Eigen::Vector3d> centres = AboveAndInThePath(start);
   const double d_s = controller.options().nmpc.d_safety;
   robot::ComputeSphereCentres(model, loop.data());
   const fusion::NearestObstacles at_home = Obstacles(model, loop.data(), centres);
@@ -248,9 +259,7 @@ TEST(NmpcControllerTest, ObstaclesTheSelectionDidNotPairAreStillKeptAtTheSafetyD
   ASSERT_EQ(at_home.PerSphere(model, loop.data())[ee_sphere].obstacle, 0) << "sphere " << ee_sphere;
   int added = 0;
   for (int step = 0; step < 40; ++step) {
-    robot::ForwardKinematics(model, loop.data(), loop.q());
-    robot::ComputeSphereCentres(model, loop.data());
-    const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), centres);
+    const fusion::NearestObstacles obstacles = ObstaclesFromHere(model, loop, centres);
     const ControlCommand command = loop.Step(target, &obstacles);
     added += command.added_pairs;
     robot::ForwardKinematics(model, loop.data(), loop.q());
@@ -278,16 +287,13 @@ TEST(NmpcControllerTest, PairsAStepAddedAreTheNextStepsFromItsFirstSolve) {
   const Pose7 start = loop.Pose();
   Pose7 target = start;
   target.head<3>() += Eigen::Vector3d(0.5, 0.0, 0.0);
-  const std::vector<Eigen::Vector3d> centres = {start.head<3>() + Eigen::Vector3d(0.0, 0.0, 0.40),
-                                                start.head<3>() + Eigen::Vector3d(0.37, 0.0, 0.0)};
+  const std::vector<Eigen::Vector3d> centres = AboveAndInThePath(start);
   const auto run = [&](int steps, std::vector<int>& added) {
     loop.q() = model.home;
     loop.v() = Eigen::VectorXd::Zero(model.num_dofs());
     controller.Reset();
     for (int step = 0; step < steps; ++step) {
-      robot::ForwardKinematics(model, loop.data(), loop.q());
-      robot::ComputeSphereCentres(model, loop.data());
-      const fusion::NearestObstacles obstacles = Obstacles(model, loop.data(), centres);
+      const fusion::NearestObstacles obstacles = ObstaclesFromHere(model, loop, centres);
       const ControlCommand command = loop.Step(target, &obstacles);
       ASSERT_FALSE(command.is_fallback()) << "step " << step << ": " << command.reason;
       added.push_back(command.added_pairs);
