@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "robot/errors.h"
@@ -68,7 +69,75 @@ double PathLengthBound(const robot::Model& model, int s, const Eigen::VectorXd& 
   return length + straight.norm();
 }
 
+// A bound on how far sphere s's path over a sub-step of joint motion dq
+// strays from its chord, from the path's curvature (file comment of
+// shield.h, "the chord"). With the joints moving linearly, q(τ) = q_a +
+// τ·dq, τ ∈ [0, 1], the centre's second derivative is
+//   p'' = Σ_i dq_i·J_i',  J_i' = Ω_i × (a_i × r_i) + a_i × w_i  (revolute),
+//                          J_i' = Ω_i × a_i                    (prismatic),
+// with Ω_i the angular velocity of joint i's parent (the revolute joints
+// before i: |Ω_i| ≤ W_<i), r_i = p − o_i (|a_i × r_i| = ρ_i, the distance
+// to the axis) and w_i the centre's velocity from joints i and after
+// (|w_i| ≤ W_≥i·ρ̂ + P_≥i, W the revolute and P the prismatic |dq| sums).
+// Each ρ_k changes by at most |w_k|, so by Grönwall every ρ_k(τ) ≤ ρ̂ =
+// (max_k ρ_k(0) + P_≥first revolute)·e^W. Hence |p''| ≤ M =
+// Σ_revolute |dq_i|(W·ρ̂ + P_≥i) + Σ_prismatic |dq_i|·W_<i, and a C² path
+// with |p''| ≤ M lies within M·τ(1 − τ)/2 ≤ M/8 of a + τ(b − a): of the
+// chord. Pure translation is the chord itself (M = 0). A base that drives
+// and turns 0.03 rad is within 0.05 mm of its chord, where the ellipsoid
+// bound from the path's length gave 6.5 mm (the random set's run 8, whose
+// every plan the shield refused for it).
+double CurvatureDeviationBound(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
+                               const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev) {
+  const std::vector<int>& support = model.links[model.spheres[s].link].support;
+  double W = 0.0, P = 0.0, P_after_revolute = 0.0, rho0 = 0.0;
+  for (int i : support) {
+    if (dq[i] == 0.0) continue;
+    if (model.dofs[i].type == robot::DofType::kRevolute) {
+      W += std::abs(dq[i]);
+      rho0 = std::max(rho0, axis_prev.col(i).cross(a - origin_prev.col(i)).norm());
+    } else {
+      P += std::abs(dq[i]);
+      if (W > 0.0) P_after_revolute += std::abs(dq[i]);
+    }
+  }
+  if (W == 0.0) return 0.0;
+  const double rho_hat = (rho0 + P_after_revolute) * std::exp(W);
+  double M = 0.0, W_before = 0.0, P_before = 0.0;
+  for (int i : support) {
+    if (dq[i] == 0.0) continue;
+    if (model.dofs[i].type == robot::DofType::kRevolute) {
+      M += std::abs(dq[i]) * (W * rho_hat + (P - P_before));
+      W_before += std::abs(dq[i]);
+    } else {
+      M += std::abs(dq[i]) * W_before;
+      P_before += std::abs(dq[i]);
+    }
+  }
+  // Non-finite (exp(W) overflows for a joint motion of hundreds of
+  // radians): no bound from the curvature.
+  return std::isfinite(M) ? M / 8.0 : std::numeric_limits<double>::infinity();
+}
+
+// Sphere s's path over the sub-step, of length at most L from a to b (c
+// apart), lies within √(L² − c²)/2 of the segment ab (the ellipsoid with
+// foci a, b and major axis L), and within CurvatureDeviationBound of it:
+// the smaller of the two.
+double ChordDeviation(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a, double c,
+                      double length, const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev) {
+  return std::min(0.5 * std::sqrt(std::max(0.0, length * length - c * c)),
+                  CurvatureDeviationBound(model, s, dq, a, axis_prev, origin_prev));
+}
+
 }  // namespace
+
+double SubStepDeviation(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
+                        const Eigen::Vector3d& b, const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev,
+                        const robot::Data& data) {
+  const double c = (b - a).norm();
+  const double length = std::max(c, PathLengthBound(model, s, dq, a, b, axis_prev, origin_prev, data));
+  return ChordDeviation(model, s, dq, a, c, length, axis_prev, origin_prev);
+}
 
 const char* ToString(Source source) {
   switch (source) {
@@ -215,11 +284,10 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
           const double r_s = model.spheres[s].radius + r_O;
           const double length = std::max(c, PathLengthBound(model, s, dq_sub, a, b, axis_prev, origin_prev, data));
           // Any point of a path of length L from a to b lies within L/2 of
-          // their midpoint, and within √(L² − c²)/2 of the segment ab (it
-          // lies in the ellipsoid with foci a, b and major axis L). The
-          // first is one point query; the second, near an obstacle only,
-          // is exact for a straight path.
-          const double deviation = 0.5 * std::sqrt(std::max(0.0, length * length - c * c)) + kSweptSlack;
+          // their midpoint, and within SubStepDeviation of the segment ab.
+          // The first is one point query; the second, near an obstacle
+          // only, is exact for a straight path.
+          const double deviation = ChordDeviation(model, s, dq_sub, a, c, length, axis_prev, origin_prev) + kSweptSlack;
           const auto refuse = [&](double clearance, double need) {
             std::ostringstream why;
             why << "sphere " << s << " (link " << model.links[model.spheres[s].link].name << ") comes within "

@@ -43,10 +43,14 @@
 /// about max_step_m apart. A bound L on the length of its path over a
 /// sub-step (the straight translation of the leading prismatic joints plus
 /// Σ|Δq_i|·ρ_i, ρ_i its distance to joint i's axis) places every point of
-/// the path within L/2 of the midpoint of its ends, and within √(L² − c²)/2
-/// of the chord of length c (the ellipsoid with the ends as foci): the
-/// sphere is grown by the first, and near an obstacle checked as a capsule
-/// around the chord grown by the second (exact for a straight path).
+/// the path within L/2 of the midpoint of its ends: the sphere is grown by
+/// that. Near an obstacle it is checked as a capsule around the chord,
+/// grown by the path's deviation from the chord: the smaller of
+/// √(L² − c²)/2 (the ellipsoid with the ends as foci, c the chord's length)
+/// and M/8, M a bound on the path's curvature |d²p/dτ²| from the joint
+/// motion (SubStepDeviation; its derivation in shield.cc). The first is
+/// millimetres for a base that drives and turns, the second hundredths of
+/// one; both are 0 for a straight path.
 ///
 /// THE STOP. The failsafe scales every joint by one common time scaling,
 /// v(t_j) = v·(1 − j/m), m whole steps, the fewest that keep every joint
@@ -122,6 +126,16 @@ int StopSteps(const robot::Model& model, const Eigen::VectorXd& v, double Ts);
 /// 1 − j/m: the stop's step j of m as a fraction of v (the last one, j = m,
 /// is zero; StopAlongPath sets it exactly to +0).
 inline double StopScale(int j, int m) { return 1.0 - static_cast<double>(j) / m; }
+
+/// A bound on how far sphere s's centre strays from the chord ab over one
+/// sub-step of joint motion dq, linear in the joints (a, axis_prev,
+/// origin_prev: the centre and the joint axes at its start; b, data: at
+/// its end, after ComputeSphereCentres): the smaller of the ellipsoid
+/// bound from the path's length and the curvature bound (shield.cc). What
+/// VerifyMotion grows the capsule around the chord by; exposed for its test.
+double SubStepDeviation(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
+                        const Eigen::Vector3d& b, const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev,
+                        const robot::Data& data);
 
 /// The result of checking one motion.
 struct Verification {

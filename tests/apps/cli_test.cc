@@ -276,12 +276,18 @@ TEST_F(CliTest, PaperTablePrintsARowPerRun) {
 // errors, the page's script reports every plot and the 3D view drawn, and
 // a screenshot is not blank.
 // The adversarial set's person who stops in the path, the whole run: the
-// robot must stop short of them without touching (true geometry), its held
-// failsafe never touching either, and say it is blocked — every stuck step
-// reported. Catches: a robot that drives into a person standing in its
-// path, and one that stops without saying so (the landed pipeline had no
-// blocked report: unreported_stuck_steps would equal stuck_steps).
-TEST_F(CliTest, SimAPersonWhoStopsInThePathBlocksTheRobotAndIsSaid) {
+// robot must not touch them (true geometry), its held failsafe never
+// touching either, must leave the reference that runs through them, and
+// every stuck step must be reported. Catches: a robot that drives into a
+// person standing in its path, and one that stops without saying so (the
+// landed pipeline had no blocked report: unreported_stuck_steps would
+// equal stuck_steps). Until the shield grew a turning base's capsule by
+// the path's curvature (safety/shield.cc) it refused the base's detour
+// and the robot waited in front of the person (29.7 cm, 35 stuck and 25
+// blocked steps); now it drives around them (35.6 cm largest error,
+// 0.168 m, 0 stuck steps). A robot with no way around, stopped and
+// reported blocked: NmpcControllerTest.ADeadEndStopsTheRobotAndSaysBlocked.
+TEST_F(CliTest, SimAPersonWhoStopsInThePathIsNeverTouched) {
   const std::filesystem::path out = dir_.path() / "stops";
   const Output output =
       Run(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/adversarial_stops_in_path.yaml --out " + out.string());
@@ -290,8 +296,7 @@ TEST_F(CliTest, SimAPersonWhoStopsInThePathBlocksTheRobotAndIsSaid) {
   EXPECT_EQ(j["collisions"], 0);
   EXPECT_EQ(j["failsafe_true_collisions"], 0);
   EXPECT_GT(j["min_true_distance_m"].get<double>(), 0.0);
-  EXPECT_GT(j["stuck_steps"].get<int>(), 0);  // the person does block it
-  EXPECT_GT(j["blocked_steps"].get<int>(), 0);
+  EXPECT_GT(j["max_position_error_m"].get<double>(), 0.1);  // the reference runs through the person
   EXPECT_EQ(j["unreported_stuck_steps"], 0);
 }
 

@@ -1,5 +1,6 @@
 #include "safety/shield.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -195,6 +196,71 @@ TEST(VerifyMotionTest, AgreesWithDenseBruteForce) {
   EXPECT_GT(unsafe, 20);
   EXPECT_GT(clear, 20);
   std::printf("%d accepted, %d refused; %d truly unsafe, %d clear by 4 cm\n", accepted, refused, unsafe, clear);
+}
+
+// The capsule's growth (SubStepDeviation) against the truth: random
+// configurations and sub-step motions, from a base that drives and turns
+// a little to every joint at once by up to 0.3 rad, every sphere's path
+// sampled at 400 points; its largest distance from the chord is never
+// above the bound. And the bound is tight where it matters: a base that
+// drives 2 cm and turns 0.03 rad (the random set's run 8) strays 0.05 mm
+// at most, where the ellipsoid bound alone gave 6.5 mm and the shield
+// refused every plan that passed a cell at d_s. Catches (each tried):
+// the curvature bound without Ω_i's term (W·ρ̂ → W_≥i·ρ̂), and M/8 →
+// M/16. Not caught: ρ̂ without Grönwall's growth (max ρ(0)); the proof
+// needs it, these paths do not.
+TEST(VerifyMotionTest, TheChordDeviationBoundHoldsOnDensePaths) {
+  const robot::Model model = testing::DefaultRobotWithoutMeshes();
+  robot::Data data(model), end(model);
+  const int n = model.num_dofs(), S = model.num_spheres();
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  double tightest = 0.0;  // the largest truth / bound
+  int checked = 0;
+  for (int trial = 0; trial < 120; ++trial) {
+    Eigen::VectorXd q = model.home, dq(n);
+    for (int i = 3; i < n; ++i) {
+      q[i] = std::clamp(q[i] + u(rng), model.dofs[i].q_min, model.dofs[i].q_max);
+    }
+    const double scale = trial < 40 ? 0.0 : std::pow(10.0, -2.0 + 2.0 * (0.5 + 0.5 * u(rng)));
+    dq << 0.06 * u(rng), 0.06 * u(rng), 0.06 * u(rng), Eigen::VectorXd::NullaryExpr(n - 3, [&] { return 0.3 * scale * u(rng); });
+    robot::ForwardKinematics(model, data, q);
+    robot::ComputeSphereCentres(model, data);
+    robot::ForwardKinematics(model, end, q + dq);
+    robot::ComputeSphereCentres(model, end);
+    for (int s = 0; s < S; ++s) {
+      const Eigen::Vector3d a = data.p_WS.col(s), b = end.p_WS.col(s);
+      const double bound = SubStepDeviation(model, s, dq, a, b, data.axis_W, data.origin_W, end);
+      robot::Data at(model);
+      double truth = 0.0;
+      for (int k = 1; k < 400; ++k) {
+        const double tau = k / 400.0;
+        robot::ForwardKinematics(model, at, q + tau * dq);
+        robot::ComputeSphereCentres(model, at);
+        const Eigen::Vector3d p = at.p_WS.col(s), ab = b - a;
+        const double t = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+        truth = std::max(truth, (p - (a + t * ab)).norm());
+      }
+      ASSERT_LE(truth, bound + 1e-12) << "trial " << trial << " sphere " << s;
+      if (bound > 1e-9) tightest = std::max(tightest, truth / bound);
+      ++checked;
+    }
+  }
+  // The base of run 8: 2 cm along x and y, 0.03 rad of yaw, the arm still.
+  Eigen::VectorXd dq = Eigen::VectorXd::Zero(n);
+  dq.head<3>() << 0.015, 0.014, 0.03;
+  robot::ForwardKinematics(model, data, model.home);
+  robot::ComputeSphereCentres(model, data);
+  robot::ForwardKinematics(model, end, model.home + dq);
+  robot::ComputeSphereCentres(model, end);
+  double base_worst = 0.0;
+  for (int s = 0; s < S; ++s) {
+    base_worst = std::max(base_worst, SubStepDeviation(model, s, dq, data.p_WS.col(s), end.p_WS.col(s), data.axis_W,
+                                                       data.origin_W, end));
+  }
+  EXPECT_LT(base_worst, 1e-4);
+  std::printf("%d sphere paths, truth at most %.2f of the bound; a turning base: at most %.2g m\n", checked, tightest,
+              base_worst);
 }
 
 // A fast base motion whose sphere passes through a small obstacle between
