@@ -282,6 +282,13 @@ void SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double bu
       }
       multipliers_ = sol;  // kept: the KKT test, and the step if the re-solve fails
       have_multipliers = true;
+      // The step projected onto the boxes (an interior point meets them
+      // only to its tolerance): the line search moves along what it
+      // executes. Unprojected, a slack at 0 that the QP pushed 1e-9 below
+      // it carried most of the predicted decrease (slack_l1 = 1e3 of cost
+      // per metre) and no step length could find it.
+      step_v_ = sol.dv.cwiseMax(qp_.lv).cwiseMin(qp_.uv);
+      step_s_ = sol.ds.cwiseMax(qp_.ls).cwiseMin(qp_.us);
       for (int r = 0; r < m; ++r) {
         if (row_kind_[r] == RowKind::kAcceleration) lambda_g_[r] = -sol.lambda_a[row_index_[r]];
         if (row_kind_[r] == RowKind::kDistance) lambda_g_[r] = -sol.lambda_r[row_index_[r]];
@@ -292,21 +299,20 @@ void SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double bu
                                      sol.lambda_r.size() ? sol.lambda_r.lpNorm<Eigen::Infinity>() : 0.0});
       nu = std::max(nu, 1.1 * y_max);
       phi0 = f + nu * violation;
-      slope = qp_.c_v.dot(sol.dv) + qp_.c_s.dot(sol.ds) - nu * violation;
+      slope = qp_.c_v.dot(step_v_) + qp_.c_s.dot(step_s_) - nu * violation;
       if (slope < 0 || attempt == 1) break;
       if (budget_s > 0 && Seconds(start) > budget_s) return finish(SqpStatus::kOutOfTime, "out of time");
       ++result.qp_resolves;
     }
-    const HorizonQpSolution& sol = multipliers_;  // the last QP solved to its tolerance
-
-    // Line search on f + ν·violation along d.
+    // Line search on f + ν·violation along the last QP's step (the one
+    // solved to its tolerance; multipliers_ holds its multipliers).
     double row_scale = 1.0;
     for (int r = 0; r < g_.size(); ++r) row_scale += row_kind_[r] == RowKind::kDynamics ? 0.0 : std::abs(g_[r]);
     double alpha = 1.0;
     for (;;) {
       x_trial_ = x_;
-      x_trial_.head(N) += alpha * sol.dv;
-      x_trial_.tail(S) += alpha * sol.ds;
+      x_trial_.head(N) += alpha * step_v_;
+      x_trial_.tail(S) += alpha * step_s_;
       x_trial_ = x_trial_.cwiseMax(xl_).cwiseMin(xu_);  // rounding only: the QP keeps the boxes
       Integrate(problem, x_trial_);
       const double f_trial = problem.Objective(x_trial_), violation_trial = Violation(problem, x_trial_);

@@ -123,6 +123,7 @@ class SqpSolver {
   HorizonQp qp_;
   HorizonQpSolver qp_solver_;
   HorizonQpSolution multipliers_;  // the last QP's, for the KKT test
+  Eigen::VectorXd step_v_, step_s_;  // the QP's step, projected onto the boxes
   Eigen::VectorXd x_, x_trial_, grad_, g_, g_trial_, xl_, xu_, gl_, gu_, lambda_g_, lambda_x_, q_grad_;
   std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
   std::vector<double> jac_values_, hess_values_;
