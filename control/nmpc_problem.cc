@@ -198,7 +198,7 @@ void NmpcProblem::SetInput(const NmpcInput& input, bool activate_at_initial_gues
   }
 }
 
-Eigen::Vector3d NmpcProblem::RowDelta(const Row& row) const {
+inline Eigen::Vector3d NmpcProblem::RowDelta(const Row& row) const {
   const robot::Data& d = data_[row.k - 1];
   return row.b >= 0 ? Eigen::Vector3d(d.p_WS.col(row.a) - d.p_WS.col(row.b))
                     : Eigen::Vector3d(d.p_WS.col(input_.obstacles[row.a].robot_sphere) -
