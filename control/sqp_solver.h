@@ -29,8 +29,10 @@
 ///     the QP tolerance. The Hessian is evaluated for this step only (the
 ///     KKT test needs none).
 ///  4. Globalises with a backtracking line search on the ℓ1 merit function
-///     f + ν·Σ|violations| (Armijo on its directional derivative along d,
-///     ν at least 1.1× the largest multiplier).
+///     f + ν·Σ|violations| (Armijo on its directional derivative along d
+///     projected onto the variable boxes, which the QP's interior point
+///     meets only to its tolerance; ν at least 1.1× the largest
+///     multiplier).
 /// Infeasible or failed QPs, a failed line search, iterations or time
 /// running out: not converged (the controller then falls back; the shield
 /// decides what runs).

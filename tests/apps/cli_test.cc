@@ -277,17 +277,15 @@ TEST_F(CliTest, PaperTablePrintsARowPerRun) {
 // a screenshot is not blank.
 // The adversarial set's person who stops in the path, the whole run: the
 // robot must not touch them (true geometry), its held failsafe never
-// touching either, must leave the reference that runs through them, and
-// every stuck step must be reported. Catches: a robot that drives into a
-// person standing in its path, and one that stops without saying so (the
-// landed pipeline had no blocked report: unreported_stuck_steps would
-// equal stuck_steps). Until the shield grew a turning base's capsule by
-// the path's curvature (safety/shield.cc) it refused the base's detour
-// and the robot waited in front of the person (29.7 cm, 35 stuck and 25
-// blocked steps); now it drives around them (35.6 cm largest error,
-// 0.168 m, 0 stuck steps). A robot with no way around, stopped and
-// reported blocked: NmpcControllerTest.ADeadEndStopsTheRobotAndSaysBlocked.
-TEST_F(CliTest, SimAPersonWhoStopsInThePathIsNeverTouched) {
+// touching either, and it drives around them. Until the shield grew a
+// turning base's capsule by the path's curvature (safety/shield.cc) it
+// refused the base's detour and the robot waited in front of the person
+// (29.7 cm, 35 stuck and 25 blocked steps); now it drives around them
+// (35.6 cm largest error, 0.168 m, 0 stuck steps). Catches: a robot that
+// drives into a person standing in its path, and a shield that refuses
+// the detour again (stuck steps). A robot with no way around, stopped
+// and reported blocked: SimADeadEndStopsTheRobotAndSaysItIsBlocked.
+TEST_F(CliTest, SimAPersonWhoStopsInThePathIsDrivenAround) {
   const std::filesystem::path out = dir_.path() / "stops";
   const Output output =
       Run(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/adversarial_stops_in_path.yaml --out " + out.string());
@@ -297,6 +295,30 @@ TEST_F(CliTest, SimAPersonWhoStopsInThePathIsNeverTouched) {
   EXPECT_EQ(j["failsafe_true_collisions"], 0);
   EXPECT_GT(j["min_true_distance_m"].get<double>(), 0.0);
   EXPECT_GT(j["max_position_error_m"].get<double>(), 0.1);  // the reference runs through the person
+  EXPECT_LT(j["max_position_error_m"].get<double>(), 0.5);
+  EXPECT_EQ(j["stuck_steps"], 0);
+  EXPECT_EQ(j["unreported_stuck_steps"], 0);
+}
+
+// A wall across the path (data/scenarios/dead_end.yaml), the whole run,
+// through the pipeline and the simulator's counting: the robot stops short
+// of it without touching, and every stuck step is reported blocked (the
+// first as the robot has been still for a second). Measured: 0.217 m
+// closest, 34 stuck and 24 blocked steps, 0 unreported. Catches: the
+// pipeline not passing the progress monitor's verdict on
+// (out_.progress), the simulator not counting it (blocked_steps), and a
+// robot that stops without saying so (unreported_stuck_steps would equal
+// stuck_steps, as in the landed pipeline).
+TEST_F(CliTest, SimADeadEndStopsTheRobotAndSaysItIsBlocked) {
+  const std::filesystem::path out = dir_.path() / "dead_end";
+  const Output output = Run(std::string("sim ") + VIGIL_DATA_DIR "/scenarios/dead_end.yaml --out " + out.string());
+  ASSERT_EQ(output.exit_code, 0) << output.err;
+  const json j = json::parse(testing::ReadFile(out / "summary.json"));
+  EXPECT_EQ(j["collisions"], 0);
+  EXPECT_EQ(j["failsafe_true_collisions"], 0);
+  EXPECT_GT(j["min_true_distance_m"].get<double>(), 0.0);
+  EXPECT_GT(j["stuck_steps"].get<int>(), 10);  // the wall does block it
+  EXPECT_GT(j["blocked_steps"].get<int>(), 0);
   EXPECT_EQ(j["unreported_stuck_steps"], 0);
 }
 
