@@ -87,8 +87,8 @@ double PathLengthBound(const robot::Model& model, int s, const Eigen::VectorXd& 
 // and turns 0.03 rad is within 0.05 mm of its chord, where the ellipsoid
 // bound from the path's length gave 6.5 mm (the random set's run 8, whose
 // every plan the shield refused for it).
-double CurvatureDeviationBound(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
-                               const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev) {
+double CurvatureDeviationBoundImpl(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
+                                   const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev) {
   const std::vector<int>& support = model.links[model.spheres[s].link].support;
   double W = 0.0, P = 0.0, P_after_revolute = 0.0, rho0 = 0.0;
   for (int i : support) {
@@ -126,10 +126,15 @@ double CurvatureDeviationBound(const robot::Model& model, int s, const Eigen::Ve
 double ChordDeviation(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a, double c,
                       double length, const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev) {
   return std::min(0.5 * std::sqrt(std::max(0.0, length * length - c * c)),
-                  CurvatureDeviationBound(model, s, dq, a, axis_prev, origin_prev));
+                  CurvatureDeviationBoundImpl(model, s, dq, a, axis_prev, origin_prev));
 }
 
 }  // namespace
+
+double CurvatureDeviationBound(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
+                               const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev) {
+  return CurvatureDeviationBoundImpl(model, s, dq, a, axis_prev, origin_prev);
+}
 
 double SubStepDeviation(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
                         const Eigen::Vector3d& b, const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev,

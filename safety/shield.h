@@ -137,6 +137,11 @@ double SubStepDeviation(const robot::Model& model, int s, const Eigen::VectorXd&
                         const Eigen::Vector3d& b, const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev,
                         const robot::Data& data);
 
+/// The curvature bound alone (M/8, shield.cc), the second of the two that
+/// SubStepDeviation takes the smaller of; exposed for its test.
+double CurvatureDeviationBound(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
+                               const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev);
+
 /// The result of checking one motion.
 struct Verification {
   bool ok = false;

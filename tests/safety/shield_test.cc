@@ -7,7 +7,10 @@
 
 #include <gtest/gtest.h>
 
+#include "robot/loader.h"
 #include "tests/default_robot.h"
+#include "tests/robot/toy_robot.h"
+#include "tests/test_utils.h"
 
 namespace vigil::safety {
 namespace {
@@ -261,6 +264,72 @@ TEST(VerifyMotionTest, TheChordDeviationBoundHoldsOnDensePaths) {
   EXPECT_LT(base_worst, 1e-4);
   std::printf("%d sphere paths, truth at most %.2f of the bound; a turning base: at most %.2g m\n", checked, tightest,
               base_worst);
+}
+
+// The same on a chain the default robot lacks: an omni base, then
+// revolute-z, revolute-y and a prismatic joint after them (the toy URDF of
+// tests/robot), so the prismatic terms of the curvature bound (P_≥i, the
+// axis that rotates, Grönwall's P) are in play; spheres on every moving
+// link, large and small motions, and 100 motions of j1 turning while the
+// prismatic joint extends (the Coriolis term 2·Ω × v). Checked against the
+// curvature bound alone: the ellipsoid's would hide its errors. Catches
+// (each tried): the prismatic joint without its Ω_i × a_i term
+// (|dq_i|·W_<i dropped), P_≥i dropped from the revolute terms. Not caught:
+// ρ̂ without Grönwall's growth (as above).
+TEST(VerifyMotionTest, TheChordDeviationBoundHoldsWithAPrismaticJointAfterRevoluteOnes) {
+  testing::TempDir dir;
+  robot::UrdfRobotOptions load;
+  load.end_effector = "ee";
+  load.base = robot::BaseType::kOmni;
+  robot::Model model = robot::LoadUrdfRobot(dir.Write("toy.urdf", testing::ToyUrdf()), load);
+  const auto link = [&](const std::string& name) {
+    for (int l = 0; l < static_cast<int>(model.links.size()); ++l) {
+      if (model.links[l].name == name) return l;
+    }
+    ADD_FAILURE() << "no link " << name;
+    return 0;
+  };
+  model.spheres.push_back({link("l1"), Eigen::Vector3d(0.5, 0.1, 0.0), 0.1});
+  model.spheres.push_back({link("l2"), Eigen::Vector3d(0.25, 0.0, 0.2), 0.05});
+  model.spheres.push_back({link("l3"), Eigen::Vector3d(0.1, -0.2, 0.3), 0.05});
+  model.spheres.push_back({link("ee"), Eigen::Vector3d(0.0, 0.0, 0.0), 0.05});
+  robot::Data data(model), end(model), at(model);
+  const int n = model.num_dofs();
+  ASSERT_EQ(n, 6);
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-1, 1);
+  double tightest = 0.0;
+  for (int trial = 0; trial < 400; ++trial) {
+    Eigen::VectorXd q(n), dq(n);
+    for (int i = 0; i < n; ++i) q[i] = 0.8 * u(rng);
+    const double scale = std::pow(10.0, -2.0 + 2.0 * (0.5 + 0.5 * u(rng)));
+    for (int i = 0; i < n; ++i) dq[i] = scale * u(rng);
+    if (trial < 100) {  // j1 turns while the prismatic joint extends: Coriolis
+      dq.setZero();
+      dq[3] = 0.3 * u(rng);
+      dq[5] = 0.8 * u(rng);
+    }
+    robot::ForwardKinematics(model, data, q);
+    robot::ComputeSphereCentres(model, data);
+    robot::ForwardKinematics(model, end, q + dq);
+    robot::ComputeSphereCentres(model, end);
+    for (int s = 0; s < model.num_spheres(); ++s) {
+      const Eigen::Vector3d a = data.p_WS.col(s), b = end.p_WS.col(s), ab = b - a;
+      // The curvature bound alone (the ellipsoid's would hide its errors).
+      const double bound = CurvatureDeviationBound(model, s, dq, a, data.axis_W, data.origin_W);
+      double truth = 0.0;
+      for (int k = 1; k < 400; ++k) {
+        robot::ForwardKinematics(model, at, q + (k / 400.0) * dq);
+        robot::ComputeSphereCentres(model, at);
+        const Eigen::Vector3d p = at.p_WS.col(s);
+        const double t = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+        truth = std::max(truth, (p - (a + t * ab)).norm());
+      }
+      ASSERT_LE(truth, bound + 1e-12) << "trial " << trial << " sphere " << s;
+      if (bound > 1e-9) tightest = std::max(tightest, truth / bound);
+    }
+  }
+  std::printf("toy chain: truth at most %.2f of the bound\n", tightest);
 }
 
 // A fast base motion whose sphere passes through a small obstacle between
