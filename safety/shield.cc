@@ -69,6 +69,8 @@ double PathLengthBound(const robot::Model& model, int s, const Eigen::VectorXd& 
   return length + straight.norm();
 }
 
+}  // namespace
+
 // A bound on how far sphere s's path over a sub-step of joint motion dq
 // strays from its chord, from the path's curvature (file comment of
 // shield.h, "the chord"). With the joints moving linearly, q(τ) = q_a +
@@ -87,8 +89,8 @@ double PathLengthBound(const robot::Model& model, int s, const Eigen::VectorXd& 
 // and turns 0.03 rad is within 0.05 mm of its chord, where the ellipsoid
 // bound from the path's length gave 6.5 mm (the random set's run 8, whose
 // every plan the shield refused for it).
-double CurvatureDeviationBoundImpl(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
-                                   const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev) {
+double CurvatureDeviationBound(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
+                               const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev) {
   const std::vector<int>& support = model.links[model.spheres[s].link].support;
   double W = 0.0, P = 0.0, P_after_revolute = 0.0, rho0 = 0.0;
   for (int i : support) {
@@ -119,6 +121,8 @@ double CurvatureDeviationBoundImpl(const robot::Model& model, int s, const Eigen
   return std::isfinite(M) ? M / 8.0 : std::numeric_limits<double>::infinity();
 }
 
+namespace {
+
 // Sphere s's path over the sub-step, of length at most L from a to b (c
 // apart), lies within √(L² − c²)/2 of the segment ab (the ellipsoid with
 // foci a, b and major axis L), and within CurvatureDeviationBound of it:
@@ -126,15 +130,10 @@ double CurvatureDeviationBoundImpl(const robot::Model& model, int s, const Eigen
 double ChordDeviation(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a, double c,
                       double length, const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev) {
   return std::min(0.5 * std::sqrt(std::max(0.0, length * length - c * c)),
-                  CurvatureDeviationBoundImpl(model, s, dq, a, axis_prev, origin_prev));
+                  CurvatureDeviationBound(model, s, dq, a, axis_prev, origin_prev));
 }
 
 }  // namespace
-
-double CurvatureDeviationBound(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
-                               const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev) {
-  return CurvatureDeviationBoundImpl(model, s, dq, a, axis_prev, origin_prev);
-}
 
 double SubStepDeviation(const robot::Model& model, int s, const Eigen::VectorXd& dq, const Eigen::Vector3d& a,
                         const Eigen::Vector3d& b, const Eigen::Matrix3Xd& axis_prev, const Eigen::Matrix3Xd& origin_prev,
@@ -291,8 +290,10 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
           // Any point of a path of length L from a to b lies within L/2 of
           // their midpoint, and within SubStepDeviation of the segment ab.
           // The first is one point query; the second, near an obstacle
-          // only, is exact for a straight path.
-          const double deviation = ChordDeviation(model, s, dq_sub, a, c, length, axis_prev, origin_prev) + kSweptSlack;
+          // only (computed there only), is exact for a straight path.
+          const auto chord_deviation = [&] {
+            return ChordDeviation(model, s, dq_sub, a, c, length, axis_prev, origin_prev) + kSweptSlack;
+          };
           const auto refuse = [&](double clearance, double need) {
             std::ostringstream why;
             why << "sphere " << s << " (link " << model.links[model.spheres[s].link].name << ") comes within "
@@ -305,6 +306,7 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
             // checked positions are on it, exact): the curved path between
             // them may dip below the bound by its deviation from the chord,
             // but never into a cell it did not start in.
+            const double deviation = chord_deviation();
             double worst = std::numeric_limits<double>::infinity(), worst_need = 0.0;
             bool touches = false;
             obstacles->ForEachArrivedNearSegment(
@@ -332,6 +334,7 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
           const double grow = 0.5 * length + kSweptSlack;
           double clearance = obstacles->NearestArrivedBy(0.5 * (a + b), t_by, r_s + grow + need + 0.1) - r_s - grow;
           if (clearance < need + 0.02) {
+            const double deviation = chord_deviation();
             clearance = std::max(clearance, obstacles->NearestToSegmentArrivedBy(a, b, t_by,
                                                                                r_s + deviation + need + 0.1) -
                                                 r_s - deviation);

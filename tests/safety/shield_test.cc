@@ -201,6 +201,29 @@ TEST(VerifyMotionTest, AgreesWithDenseBruteForce) {
   std::printf("%d accepted, %d refused; %d truly unsafe, %d clear by 4 cm\n", accepted, refused, unsafe, clear);
 }
 
+// The truth for the capsule's growth: each sphere's largest distance from
+// its chord (start to end centre) over the joint motion q + τ·dq, the path
+// sampled at 400 points.
+std::vector<double> DenseChordDeviations(const robot::Model& model, const Eigen::VectorXd& q,
+                                         const Eigen::VectorXd& dq) {
+  robot::Data start(model), end(model), at(model);
+  robot::ForwardKinematics(model, start, q);
+  robot::ComputeSphereCentres(model, start);
+  robot::ForwardKinematics(model, end, q + dq);
+  robot::ComputeSphereCentres(model, end);
+  std::vector<double> truth(model.num_spheres(), 0.0);
+  for (int k = 1; k < 400; ++k) {
+    robot::ForwardKinematics(model, at, q + (k / 400.0) * dq);
+    robot::ComputeSphereCentres(model, at);
+    for (int s = 0; s < model.num_spheres(); ++s) {
+      const Eigen::Vector3d a = start.p_WS.col(s), ab = end.p_WS.col(s) - a, p = at.p_WS.col(s);
+      const double t = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+      truth[s] = std::max(truth[s], (p - (a + t * ab)).norm());
+    }
+  }
+  return truth;
+}
+
 // The capsule's growth (SubStepDeviation) against the truth: random
 // configurations and sub-step motions, from a base that drives and turns
 // a little to every joint at once by up to 0.3 rad, every sphere's path
@@ -231,21 +254,12 @@ TEST(VerifyMotionTest, TheChordDeviationBoundHoldsOnDensePaths) {
     robot::ComputeSphereCentres(model, data);
     robot::ForwardKinematics(model, end, q + dq);
     robot::ComputeSphereCentres(model, end);
+    const std::vector<double> truth = DenseChordDeviations(model, q, dq);
     for (int s = 0; s < S; ++s) {
       const Eigen::Vector3d a = data.p_WS.col(s), b = end.p_WS.col(s);
       const double bound = SubStepDeviation(model, s, dq, a, b, data.axis_W, data.origin_W, end);
-      robot::Data at(model);
-      double truth = 0.0;
-      for (int k = 1; k < 400; ++k) {
-        const double tau = k / 400.0;
-        robot::ForwardKinematics(model, at, q + tau * dq);
-        robot::ComputeSphereCentres(model, at);
-        const Eigen::Vector3d p = at.p_WS.col(s), ab = b - a;
-        const double t = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
-        truth = std::max(truth, (p - (a + t * ab)).norm());
-      }
-      ASSERT_LE(truth, bound + 1e-12) << "trial " << trial << " sphere " << s;
-      if (bound > 1e-9) tightest = std::max(tightest, truth / bound);
+      ASSERT_LE(truth[s], bound + 1e-12) << "trial " << trial << " sphere " << s;
+      if (bound > 1e-9) tightest = std::max(tightest, truth[s] / bound);
       ++checked;
     }
   }
@@ -293,7 +307,7 @@ TEST(VerifyMotionTest, TheChordDeviationBoundHoldsWithAPrismaticJointAfterRevolu
   model.spheres.push_back({link("l2"), Eigen::Vector3d(0.25, 0.0, 0.2), 0.05});
   model.spheres.push_back({link("l3"), Eigen::Vector3d(0.1, -0.2, 0.3), 0.05});
   model.spheres.push_back({link("ee"), Eigen::Vector3d(0.0, 0.0, 0.0), 0.05});
-  robot::Data data(model), end(model), at(model);
+  robot::Data data(model);
   const int n = model.num_dofs();
   ASSERT_EQ(n, 6);
   std::mt19937_64 rng(9);
@@ -311,22 +325,12 @@ TEST(VerifyMotionTest, TheChordDeviationBoundHoldsWithAPrismaticJointAfterRevolu
     }
     robot::ForwardKinematics(model, data, q);
     robot::ComputeSphereCentres(model, data);
-    robot::ForwardKinematics(model, end, q + dq);
-    robot::ComputeSphereCentres(model, end);
+    const std::vector<double> truth = DenseChordDeviations(model, q, dq);
     for (int s = 0; s < model.num_spheres(); ++s) {
-      const Eigen::Vector3d a = data.p_WS.col(s), b = end.p_WS.col(s), ab = b - a;
       // The curvature bound alone (the ellipsoid's would hide its errors).
-      const double bound = CurvatureDeviationBound(model, s, dq, a, data.axis_W, data.origin_W);
-      double truth = 0.0;
-      for (int k = 1; k < 400; ++k) {
-        robot::ForwardKinematics(model, at, q + (k / 400.0) * dq);
-        robot::ComputeSphereCentres(model, at);
-        const Eigen::Vector3d p = at.p_WS.col(s);
-        const double t = ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
-        truth = std::max(truth, (p - (a + t * ab)).norm());
-      }
-      ASSERT_LE(truth, bound + 1e-12) << "trial " << trial << " sphere " << s;
-      if (bound > 1e-9) tightest = std::max(tightest, truth / bound);
+      const double bound = CurvatureDeviationBound(model, s, dq, data.p_WS.col(s), data.axis_W, data.origin_W);
+      ASSERT_LE(truth[s], bound + 1e-12) << "trial " << trial << " sphere " << s;
+      if (bound > 1e-9) tightest = std::max(tightest, truth[s] / bound);
     }
   }
   std::printf("toy chain: truth at most %.2f of the bound\n", tightest);
