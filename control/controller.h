@@ -151,13 +151,13 @@ class NmpcController : public Controller {
   /// Changes the step's wall-clock budget (a fraction of Ts; ≤ 0: none).
   void set_budget_fraction(double fraction) { options_.budget_fraction = fraction; }
   /// The last accepted plan x (empty before the first).
-  const Eigen::VectorXd& plan() const { return plan_; }
+  const CapacityVector& plan() const { return plan_; }
   const NmpcProblem& problem() const { return problem_; }
 
  private:
   // The fallback proposal: the previous plan's next step while one is
   // left, else braking.
-  void Fallback(const ControllerInput& input, const Eigen::VectorXd& v_prev, std::string reason,
+  void Fallback(const ControllerInput& input, const Eigen::VectorXd& v_prev, std::string_view reason,
                 ControlCommand& command);
   // The selection's pairs are the nearest at q0 (Section V-B); along the
   // plan another obstacle sphere may come closer. Adds to nlp, as new
@@ -187,11 +187,11 @@ class NmpcController : public Controller {
   SqpSolver sqp_;
   robot::Data data_;
   mutable robot::Data check_data_;
-  Eigen::VectorXd plan_;   // the last accepted solution
+  CapacityVector plan_;    // the last accepted solution
   // The last iterate of a solve that ran out of time or iterations: never
   // commanded, only the next step's starting point when there is no plan
   // (else a hard cold start that times out would time out on every step).
-  Eigen::VectorXd resume_;
+  CapacityVector resume_;
   int plan_age_ = 0;       // steps since it was accepted
   // Pairs outside the selection (robot sphere, obstacle centre) that a
   // step had to add and whose cost still acts along the last accepted
@@ -201,12 +201,16 @@ class NmpcController : public Controller {
   std::vector<std::pair<int, Eigen::Vector3d>> carried_;
   std::vector<char> near_;  // AddUnselectedPairs' per-pair flags for CarryPairs
   Eigen::VectorXd last_command_;
+  const Eigen::VectorXd zero_;  // braking's request
   // Step's storage, kept between steps (no allocation in a steady state).
   Eigen::VectorXd v_prev_;
   NmpcInput nlp_;
   std::vector<fusion::SpherePair> nearest_;  // each sphere's nearest obstacle at q0
-  Eigen::VectorXd x_, x0_, lower_, upper_, start_x_;   // the iterate, with slacks, the variables' bounds
+  SelectionWorkspace selection_;
+  Eigen::VectorXd x_, start_x_;            // the iterate's trajectory, and the step's start
+  CapacityVector x0_, lower_, upper_;      // the iterate with its slacks, the variables' bounds
   SolveResult result_;
+  std::string failure_;  // Step's fallback reason
 };
 
 /// True when y_ref has at least one entry and every one is finite with a

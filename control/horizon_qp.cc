@@ -50,8 +50,8 @@ void HorizonQp::Resize(int Np_, int n_, int S_, int num_acc, int num_rows) {
   if (row_gradients.rows() != n || row_gradients.cols() != num_rows) row_gradients.resize(n, num_rows);
 }
 
-double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds,
-                          Eigen::VectorXd& q) {
+double HorizonQpObjective(const HorizonQp& qp, const Eigen::Ref<const Eigen::VectorXd>& dv,
+                          const Eigen::Ref<const Eigen::VectorXd>& ds, CapacityVector& q) {
   const int N = qp.N(), n = qp.n;
   q.resize(N);
   HorizonTimesT(qp.Np, n, qp.Ts, dv, q);
@@ -64,8 +64,8 @@ double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const 
 // The constraint list: [0, N) velocity box, [N, N+S) slack box, [N+S,
 // 2N+S) joint limits on Δq, then the acceleration rows, then the distance
 // rows.
-void HorizonQpSolver::Forward(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds,
-                              Eigen::VectorXd& w) {
+void HorizonQpSolver::Forward(const HorizonQp& qp, const CapacityVector& dv, const CapacityVector& ds,
+                              CapacityVector& w) {
   const int N = qp.N(), S = qp.S, n = qp.n;
   w.head(N) = dv;
   w.segment(N, S) = ds;
@@ -81,8 +81,8 @@ void HorizonQpSolver::Forward(const HorizonQp& qp, const Eigen::VectorXd& dv, co
   }
 }
 
-void HorizonQpSolver::Adjoint(const HorizonQp& qp, const Eigen::VectorXd& y, Eigen::VectorXd& g_v,
-                              Eigen::VectorXd& g_s) {
+void HorizonQpSolver::Adjoint(const HorizonQp& qp, const CapacityVector& y, CapacityVector& g_v,
+                              CapacityVector& g_s) {
   const int N = qp.N(), S = qp.S, n = qp.n;
   g_v += y.head(N);
   g_s += y.segment(N, S);
@@ -101,8 +101,8 @@ void HorizonQpSolver::Adjoint(const HorizonQp& qp, const Eigen::VectorXd& y, Eig
   HorizonAddTransposeT(qp.Np, n, qp.Ts, qbuf_, g_v);
 }
 
-void HorizonQpSolver::HessianTimes(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds,
-                                   Eigen::VectorXd& hv, Eigen::VectorXd& hs) {
+void HorizonQpSolver::HessianTimes(const HorizonQp& qp, const CapacityVector& dv, const CapacityVector& ds,
+                                   CapacityVector& hv, CapacityVector& hs) {
   const int N = qp.N(), n = qp.n;
   hv = qp.h_v.cwiseProduct(dv);
   hs = qp.h_s.cwiseProduct(ds);
@@ -176,7 +176,7 @@ void BandCholesky::SolveInPlace(Eigen::Ref<Eigen::VectorXd> x) const {
   }
 }
 
-bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D, bool regularise) {
+bool HorizonQpSolver::Factorise(const HorizonQp& qp, const CapacityVector& D, bool regularise) {
   const int N = qp.N(), S = qp.S;
   const int acc0 = 2 * N + S, row0 = acc0 + static_cast<int>(qp.acc_index.size());
   // The slacks' diagonal, with their rows' terms.
@@ -208,7 +208,7 @@ bool HorizonQpSolver::Factorise(const HorizonQp& qp, const Eigen::VectorXd& D, b
   return FactoriseDense(qp, D, regularise);
 }
 
-void HorizonQpSolver::FormBand(const HorizonQp& qp, const Eigen::VectorXd& D) {
+void HorizonQpSolver::FormBand(const HorizonQp& qp, const CapacityVector& D) {
   const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
   const int acc0 = 2 * N + S;
   // M_q = W + T⁻ᵀBT⁻¹ (the file's comment), lower band, q(k) in block k − 1.
@@ -259,7 +259,7 @@ void HorizonQpSolver::FormBand(const HorizonQp& qp, const Eigen::VectorXd& D) {
   }
 }
 
-bool HorizonQpSolver::FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd& D, bool regularise) {
+bool HorizonQpSolver::FactoriseDense(const HorizonQp& qp, const CapacityVector& D, bool regularise) {
   const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
   const int acc0 = 2 * N + S;
   // W_k: the step's Hessian block, its joint-limit terms and its rows, each
@@ -308,8 +308,8 @@ bool HorizonQpSolver::FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd&
   return llt_.info() == Eigen::Success;
 }
 
-void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs,
-                                  Eigen::VectorXd& dv, Eigen::VectorXd& ds) {
+void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const CapacityVector& rv, const CapacityVector& rs,
+                                  CapacityVector& dv, CapacityVector& ds) {
   const int N = qp.N(), S = qp.S, n = qp.n, Np = qp.Np;
   // The velocity system M·dv = rv − Tᵀ·g, g the slacks' terms in q-space
   // (g_s = D_r·c_r/Dss·rs_s on its row's gradient); qbuf_ = −g.
@@ -344,8 +344,8 @@ void HorizonQpSolver::SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& rv
   for (int s = 0; s < S; ++s) ds[s] /= slack_diag_[s];
 }
 
-void HorizonQpSolver::SolveRefined(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs,
-                                   double target, Eigen::VectorXd& dv, Eigen::VectorXd& ds) {
+void HorizonQpSolver::SolveRefined(const HorizonQp& qp, const CapacityVector& rv, const CapacityVector& rs,
+                                   double target, CapacityVector& dv, CapacityVector& ds) {
   // Iterative refinement: the residual of (H + CᵀDC)·d = r with the exact
   // operators, corrected with the same factorisation while it halves.
   // Near a solution D spans many orders of magnitude (multiplier/slack
@@ -400,15 +400,17 @@ bool HorizonQpSolver::HessianIsPositiveDefinite(const HorizonQp& qp) {
 }
 
 bool HorizonQpSolver::SolveNormalEquations(const HorizonQp& qp, const Eigen::VectorXd& D, bool band,
-                                           const Eigen::VectorXd& rv, const Eigen::VectorXd& rs, Eigen::VectorXd& dv,
-                                           Eigen::VectorXd& ds) {
+                                           const Eigen::VectorXd& rv, const Eigen::VectorXd& rs, CapacityVector& dv,
+                                           CapacityVector& ds) {
   VIGIL_DEMAND(D.size() == 2 * qp.N() + qp.S + static_cast<int>(qp.acc_index.size() + qp.rows.size()) &&
                    rv.size() == qp.N() && rs.size() == qp.S,
                "normal equations sized for the QP");
   D_ = D;
   dense_ = !band;
   if (!Factorise(qp, D_) || dense_ != !band) return false;
-  SolveNormal(qp, rv, rs, dv, ds);
+  rv_ = rv;
+  rs_ = rs;
+  SolveNormal(qp, rv_, rs_, dv, ds);
   return true;
 }
 
@@ -539,7 +541,7 @@ const HorizonQpSolution& HorizonQpSolver::Solve(const HorizonQp& qp, double tole
     dzl_ = (rcl_ - zl_.cwiseProduct(dtl_)).cwiseQuotient(tl_).cwiseProduct(has_lo_);
     dzu_ = (rcu_ - zu_.cwiseProduct(dtu_)).cwiseQuotient(tu_).cwiseProduct(has_hi_);
   };
-  const auto max_step = [&](const Eigen::VectorXd& v, const Eigen::VectorXd& dv) {
+  const auto max_step = [&](const CapacityVector& v, const CapacityVector& dv) {
     double alpha = 1.0;
     for (int j = 0; j < m; ++j) {
       if (dv[j] < 0) alpha = std::min(alpha, -v[j] / dv[j]);

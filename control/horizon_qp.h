@@ -44,14 +44,18 @@
 /// the N×N M, built from suffix sums of W: block (a, b) of TᵀWT is
 /// Ts²·Σ_{k>max(a,b)} W_k), where the velocity bounds stay on the diagonal.
 /// In `vigil bench control` 0.1% of the interior-point iterations or fewer
-/// run densely (`sqp_*_qp_dense_iteration_percent`). The factorisations' storage is kept between solves; the
-/// row vectors still reallocate when the number of rows changes.
+/// run densely (`sqp_*_qp_dense_iteration_percent`). All storage is kept
+/// between solves, the vectors sized by the rows and slacks included
+/// (control/capacity_vector.h): a QP no larger than one solved before
+/// allocates nothing.
 
 #include <limits>
 #include <vector>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+
+#include "control/capacity_vector.h"
 
 namespace vigil::control {
 
@@ -68,17 +72,17 @@ struct HorizonDistanceRow {
 struct HorizonQp {
   int Np = 0, n = 0, S = 0;
   double Ts = 0.0;
-  Eigen::VectorXd h_v;              ///< N: the velocity Hessian's diagonal (> 0).
+  CapacityVector h_v;               ///< N: the velocity Hessian's diagonal (> 0).
   std::vector<Eigen::MatrixXd> H;   ///< Np blocks n×n: H[k − 1] for q(k), symmetric.
-  Eigen::VectorXd h_s;              ///< S: the slacks' Hessian diagonal (≥ 0).
-  Eigen::VectorXd c_v, c_s;         ///< N, S: the linear cost, in the variables' own space.
-  Eigen::VectorXd lv, uv, ls, us;   ///< Boxes on Δv (N) and Δσ (S).
-  Eigen::VectorXd lq, uq;           ///< N: bounds on Δq = T·Δv; q(k) is block k − 1 (k = 1 … Np).
+  CapacityVector h_s;               ///< S: the slacks' Hessian diagonal (≥ 0).
+  CapacityVector c_v, c_s;          ///< N, S: the linear cost, in the variables' own space.
+  CapacityVector lv, uv, ls, us;    ///< Boxes on Δv (N) and Δσ (S).
+  CapacityVector lq, uq;            ///< N: bounds on Δq = T·Δv; q(k) is block k − 1 (k = 1 … Np).
   /// Acceleration rows: index (k − 1)·n + i for Δv_i(k) − Δv_i(k−1), k = 1 … Np−1.
   std::vector<int> acc_index;
-  Eigen::VectorXd la, ua;           ///< Per acceleration row.
+  CapacityVector la, ua;            ///< Per acceleration row.
   std::vector<HorizonDistanceRow> rows;
-  Eigen::MatrixXd row_gradients;    ///< n × rows: aᵣ in column r.
+  CapacityMatrix row_gradients;     ///< n × rows: aᵣ in column r.
 
   int N() const { return Np * n; }
   /// Sets the sizes, keeping storage (no allocation for a size seen before).
@@ -108,8 +112,8 @@ struct HorizonQpSolution {
   QpStatus status = QpStatus::kNumerical;
   int iterations = 0;
   int dense_iterations = 0;  ///< Iterations on the dense velocity system (the band's switch).
-  Eigen::VectorXd dv, ds;
-  Eigen::VectorXd lambda_v, lambda_s, lambda_q, lambda_a, lambda_r;
+  CapacityVector dv, ds;
+  CapacityVector lambda_v, lambda_s, lambda_q, lambda_a, lambda_r;
   double objective = 0.0;
   /// The final residuals (∞-norms): stationarity, feasibility, and the
   /// largest product of a multiplier and its slack.
@@ -167,7 +171,7 @@ class HorizonQpSolver {
   /// q-space band (no refinement, no switch) or on the dense velocity
   /// system. false if the factorisation fails. For tests of each.
   bool SolveNormalEquations(const HorizonQp& qp, const Eigen::VectorXd& D, bool band, const Eigen::VectorXd& rv,
-                            const Eigen::VectorXd& rs, Eigen::VectorXd& dv, Eigen::VectorXd& ds);
+                            const Eigen::VectorXd& rs, CapacityVector& dv, CapacityVector& ds);
   /// At d = 0 with the multipliers of `multipliers` (sized for this QP).
   HorizonQpResidual ResidualAtZero(const HorizonQp& qp, const HorizonQpSolution& multipliers);
   const HorizonQpOptions& options() const { return options_; }
@@ -175,50 +179,50 @@ class HorizonQpSolver {
  private:
   // The constraints as one list of m = 2N + S + A + R values w = C·d, with
   // lower and upper sides (absent sides are masked: slack 1, multiplier 0).
-  void Forward(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds, Eigen::VectorXd& w);
+  void Forward(const HorizonQp& qp, const CapacityVector& dv, const CapacityVector& ds, CapacityVector& w);
   // g_v += Cᵀy (velocity part), g_s += Cᵀy (slack part).
-  void Adjoint(const HorizonQp& qp, const Eigen::VectorXd& y, Eigen::VectorXd& g_v, Eigen::VectorXd& g_s);
+  void Adjoint(const HorizonQp& qp, const CapacityVector& y, CapacityVector& g_v, CapacityVector& g_s);
   // H·d.
-  void HessianTimes(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds, Eigen::VectorXd& hv,
-                    Eigen::VectorXd& hs);
+  void HessianTimes(const HorizonQp& qp, const CapacityVector& dv, const CapacityVector& ds, CapacityVector& hv,
+                    CapacityVector& hs);
   // Factorises H + CᵀDC with the slacks eliminated (the q-space band, or
   // the dense velocity system once the band has failed in this QP); false
   // if not positive definite. `regularise`: the dense system may add a
   // growing primal regularisation where rounding breaks its Cholesky
   // (an interior-point direction), or not (a test of definiteness).
-  bool Factorise(const HorizonQp& qp, const Eigen::VectorXd& D, bool regularise = true);
-  void FormBand(const HorizonQp& qp, const Eigen::VectorXd& D);
-  bool FactoriseDense(const HorizonQp& qp, const Eigen::VectorXd& D, bool regularise = true);
+  bool Factorise(const HorizonQp& qp, const CapacityVector& D, bool regularise = true);
+  void FormBand(const HorizonQp& qp, const CapacityVector& D);
+  bool FactoriseDense(const HorizonQp& qp, const CapacityVector& D, bool regularise = true);
   // Solves (H + CᵀDC)(dv, ds) = (rv, rs) with the factorisation.
-  void SolveNormal(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs, Eigen::VectorXd& dv,
-                   Eigen::VectorXd& ds);
+  void SolveNormal(const HorizonQp& qp, const CapacityVector& rv, const CapacityVector& rs, CapacityVector& dv,
+                   CapacityVector& ds);
 
   // SolveNormal, then iterative refinement against the exact operators.
   // Stops when the residual's ∞-norm is below target; otherwise refines
   // while it halves (at most kMaxRefinements), then tries the dense system,
   // and returns the best solve.
-  void SolveRefined(const HorizonQp& qp, const Eigen::VectorXd& rv, const Eigen::VectorXd& rs, double target,
-                    Eigen::VectorXd& dv, Eigen::VectorXd& ds);
+  void SolveRefined(const HorizonQp& qp, const CapacityVector& rv, const CapacityVector& rs, double target,
+                    CapacityVector& dv, CapacityVector& ds);
   static constexpr int kMaxRefinements = 3;
 
   HorizonQpOptions options_;
   HorizonQpSolution solution_;
   // Workspace, kept between solves.
-  Eigen::VectorXd lo_, hi_, has_lo_, has_hi_;
-  Eigen::VectorXd w_, tl_, tu_, zl_, zu_, D_, y_, rpl_, rpu_, rcl_, rcu_;
-  Eigen::VectorXd dtl_, dtu_, dzl_, dzu_, ddv_, dds_, rv_, rs_, hv_, hs_, gv_, gs_;
-  Eigen::VectorXd res_v_, res_s_, cdv_, cds_, cw_;  // the refinement's residual and correction
-  Eigen::VectorXd best_dv_, best_ds_;               // its best solve so far
-  Eigen::VectorXd slack_diag_, slack_coupling_;  // per slack: its diagonal, and its row's D·c
-  Eigen::VectorXd row_weight_;                    // per distance row: D after its slack's elimination
+  CapacityVector lo_, hi_, has_lo_, has_hi_;
+  CapacityVector w_, tl_, tu_, zl_, zu_, D_, y_, rpl_, rpu_, rcl_, rcu_;
+  CapacityVector dtl_, dtu_, dzl_, dzu_, ddv_, dds_, rv_, rs_, hv_, hs_, gv_, gs_;
+  CapacityVector res_v_, res_s_, cdv_, cds_, cw_;  // the refinement's residual and correction
+  CapacityVector best_dv_, best_ds_;               // its best solve so far
+  CapacityVector slack_diag_, slack_coupling_;  // per slack: its diagonal, and its row's D·c
+  CapacityVector row_weight_;                    // per distance row: D after its slack's elimination
   std::vector<int> slack_row_;                    // per slack: its row (−1: none)
   BandCholesky M_q_;                              // the normal equations in q-space
   bool dense_ = false;                            // this QP factorises densely (SolveRefined)
   std::vector<Eigen::MatrixXd> W_;                // per step: H_k + the q-space terms (dense)
   Eigen::MatrixXd M_;                             // the velocity system (dense)
   Eigen::LLT<Eigen::MatrixXd> llt_;
-  Eigen::VectorXd qbuf_;                          // N: a q-space vector
-  Eigen::VectorXd block_;                         // n: one step's product
+  CapacityVector qbuf_;                          // N: a q-space vector
+  CapacityVector block_;                         // n: one step's product
 };
 
 /// Δq = T·dv: q's block k − 1 (for q(k)) is Ts·Σ_{j ≤ k−1} dv(j), the
@@ -243,10 +247,11 @@ void HorizonAddTransposeT(int Np, int n, double Ts, G&& g, Out&& g_v) {
 
 /// The QP's objective at (dv, ds); q_work holds T·dv after (no allocation
 /// once it is sized N).
-double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds,
-                          Eigen::VectorXd& q_work);
-inline double HorizonQpObjective(const HorizonQp& qp, const Eigen::VectorXd& dv, const Eigen::VectorXd& ds) {
-  Eigen::VectorXd q_work;
+double HorizonQpObjective(const HorizonQp& qp, const Eigen::Ref<const Eigen::VectorXd>& dv,
+                          const Eigen::Ref<const Eigen::VectorXd>& ds, CapacityVector& q_work);
+inline double HorizonQpObjective(const HorizonQp& qp, const Eigen::Ref<const Eigen::VectorXd>& dv,
+                                 const Eigen::Ref<const Eigen::VectorXd>& ds) {
+  CapacityVector q_work;
   return HorizonQpObjective(qp, dv, ds, q_work);
 }
 

@@ -31,11 +31,11 @@ class NmpcTnlp : public Ipopt::TNLP {
   /// Prepares a solve of `problem` from x0; returns whether the NLP has the
   /// previous solve's structure (the same problem, sizes, sparsity and
   /// fixed variables), so that Ipopt may reuse its symbolic factorisation.
-  bool Prepare(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s) {
+  bool Prepare(NmpcProblem& problem, const Eigen::Ref<const Eigen::VectorXd>& x0, double budget_s) {
     std::vector<int> jac_rows, jac_cols, hess_rows, hess_cols;
     problem.JacobianStructure(jac_rows, jac_cols);
     problem.HessianStructure(hess_rows, hess_cols);
-    Eigen::VectorXd lo, hi;
+    CapacityVector lo, hi;
     problem.VariableBounds(lo, hi);
     std::vector<bool> fixed(lo.size());
     for (int i = 0; i < lo.size(); ++i) fixed[i] = lo[i] == hi[i];  // Ipopt removes these
@@ -72,7 +72,7 @@ class NmpcTnlp : public Ipopt::TNLP {
 
   bool get_bounds_info(Ipopt::Index n, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index m,
                        Ipopt::Number* g_l, Ipopt::Number* g_u) override {
-    Eigen::VectorXd lo, hi;
+    CapacityVector lo, hi;
     problem_->VariableBounds(lo, hi);
     for (int i = 0; i < n; ++i) {
       x_l[i] = Finite(lo[i]);
@@ -164,7 +164,7 @@ class NmpcTnlp : public Ipopt::TNLP {
   NmpcProblem* problem_ = nullptr;
   int m_ = -1;
   std::vector<bool> fixed_;
-  Eigen::VectorXd x0_, x_, grad_, g_;
+  CapacityVector x0_, x_, grad_, g_;
   double budget_s_ = 0.0;
   Clock::time_point start_;
   std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
@@ -249,7 +249,8 @@ const IpoptOptions& IpoptSolver::options() const { return impl_->options; }
 
 IpoptSolver::~IpoptSolver() { delete impl_; }
 
-SolveResult IpoptSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s, Start from) {
+SolveResult IpoptSolver::Solve(NmpcProblem& problem, const Eigen::Ref<const Eigen::VectorXd>& x0, double budget_s,
+                               Start from) {
   const auto start = Clock::now();
   NmpcTnlp* tnlp = GetRawPtr(impl_->tnlp);
   const bool same = tnlp->Prepare(problem, x0, budget_s < 0 ? impl_->options.wall_budget_s : budget_s) &&
@@ -269,7 +270,11 @@ SolveResult IpoptSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, 
   result.out_of_time = tnlp->out_of_time_;
   result.iterations = tnlp->iterations_;
   result.objective = tnlp->objective_;
-  result.x = tnlp->x_.size() ? tnlp->x_ : x0;
+  if (tnlp->x_.size()) {
+    result.x = tnlp->x_;
+  } else {
+    result.x = x0;
+  }
   result.wall_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
   result.message = result.converged ? "converged" : (result.out_of_time ? "out of time" : "not converged");
   return result;

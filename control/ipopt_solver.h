@@ -118,7 +118,7 @@ class IpoptSolver {
   };
   /// Solves from the initial guess x0 (a shifted previous plan warm-starts)
   /// within budget_s of wall time (< 0: the options' budget; 0: none).
-  SolveResult Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s = -1.0,
+  SolveResult Solve(NmpcProblem& problem, const Eigen::Ref<const Eigen::VectorXd>& x0, double budget_s = -1.0,
                     Start start = Start::kNearSolution);
 
   const IpoptOptions& options() const;

@@ -81,7 +81,8 @@ NmpcController::NmpcController(const robot::Model& model, const NmpcControllerOp
       sqp_(options.sqp),
       data_(model),
       check_data_(model),
-      last_command_(Eigen::VectorXd::Zero(model.num_dofs())) {
+      last_command_(Eigen::VectorXd::Zero(model.num_dofs())),
+      zero_(Eigen::VectorXd::Zero(model.num_dofs())) {
   VIGIL_DEMAND(options.max_solves >= 1, "NMPC needs max_solves >= 1");
   if (options_.solver == NmpcSolver::kAuto) {
     options_.solver = model.base == robot::BaseType::kDifferential ? NmpcSolver::kIpopt : NmpcSolver::kSqp;
@@ -165,8 +166,8 @@ int NmpcController::AddUnselectedPairs(const fusion::NearestObstacles& obstacles
 }
 
 void NmpcController::Fallback(const ControllerInput& input, const Eigen::VectorXd& v_prev,
-                              std::string reason, ControlCommand& command) {
-  command.reason = std::move(reason);
+                              std::string_view reason, ControlCommand& command) {
+  command.reason.assign(reason);  // within its kept capacity: no allocation
   const int n = model_.num_dofs();
   const int next = plan_age_ + 1;  // the plan's v(next) is this step's command
   if (plan_.size() && next < options_.nmpc.Np && input.q.allFinite()) {
@@ -175,7 +176,7 @@ void NmpcController::Fallback(const ControllerInput& input, const Eigen::VectorX
     plan_age_ = next;
   } else {
     command.proposal = ProposalKind::kBraking;
-    FinishCommand(model_, input.q, v_prev, Eigen::VectorXd::Zero(n), Ts(), command);
+    FinishCommand(model_, input.q, v_prev, zero_, Ts(), command);
     plan_.resize(0);
   }
 }
@@ -242,7 +243,7 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
   nlp.obstacles.clear();
   if (input.obstacles) {
     input.obstacles->PerSphere(model_, data_, nearest);
-    SelectObstacles(options_.selection, model_, nearest, *input.obstacles, nlp.obstacles);
+    SelectObstacles(options_.selection, model_, nearest, *input.obstacles, nlp.obstacles, selection_);
   }
   const size_t selected = nlp.obstacles.size();
   if (input.obstacles) AddCarriedPairs(*input.obstacles, nlp);
@@ -277,7 +278,11 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
 
   const double budget_s = options_.budget_fraction > 0 ? options_.budget_fraction * Ts() : 0.0;
   bool accepted = false;
-  std::string failure;
+  // Why the step falls back, built into storage kept between steps (a
+  // message longer than the short-string buffer allocated on every step
+  // that re-solved).
+  std::string& failure = failure_;
+  failure.clear();
   start_x_ = x;
   bool restarted = false, restarting = false;
   for (int solve = 0; solve < options_.max_solves; ++solve) {
@@ -331,9 +336,13 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
         continue;
       }
       if (result.x.size() >= traj && result.x.allFinite()) resume_ = result.x.head(traj);
-      failure = result.out_of_time                      ? "out of time"
-                : options_.solver == NmpcSolver::kSqp ? "SQP failed: " + result.message
-                                                      : "solver failed (Ipopt status " + std::to_string(result.status) + ")";
+      if (result.out_of_time) {
+        failure = "out of time";
+      } else if (options_.solver == NmpcSolver::kSqp) {
+        failure.assign("SQP failed: ").append(result.message);
+      } else {
+        failure.assign("solver failed (Ipopt status ").append(std::to_string(result.status)).append(")");
+      }
       break;
     }
     if (!result.x.allFinite()) {
@@ -350,21 +359,28 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
         break;
       }
       command.added_pairs += added;
-      failure = "solution comes closer than d_s to " + std::to_string(added) + " unselected obstacle pairs";
+      failure.assign("solution comes closer than d_s to ")
+          .append(std::to_string(added))
+          .append(" unselected obstacle pairs");
       problem_.SetInput(nlp);  // with the rows near the initial guess
       problem_.ActivateRows(x);
       continue;
     }
-    failure = "solution violates " + std::to_string(check.violated - check.acceleration_violated) +
-              " distance rows (by up to " + std::to_string(check.worst_m) + " m) and " +
-              std::to_string(check.acceleration_violated) + " acceleration rows (by up to " +
-              std::to_string(check.worst_acceleration) + ")";
+    failure.assign("solution violates ")
+        .append(std::to_string(check.violated - check.acceleration_violated))
+        .append(" distance rows (by up to ")
+        .append(std::to_string(check.worst_m))
+        .append(" m) and ")
+        .append(std::to_string(check.acceleration_violated))
+        .append(" acceleration rows (by up to ")
+        .append(std::to_string(check.worst_acceleration))
+        .append(")");
     if (check.added == 0) break;  // an active row itself is violated: no re-solve helps
   }
   if (accepted) {
     // The point must also meet its variable bounds (Ipopt keeps them up to
     // its tolerance; the guard below enforces them exactly).
-    Eigen::VectorXd &lo = lower_, &hi = upper_;
+    CapacityVector &lo = lower_, &hi = upper_;
     problem_.VariableBounds(lo, hi);
     const double slack = 1e-6;
     if (((x.array() < lo.head(traj).array() - slack) || (x.array() > hi.head(traj).array() + slack)).any()) {

@@ -117,6 +117,11 @@ NmpcProblem::NmpcProblem(const robot::Model& model, const NmpcSettings& settings
   const size_t self_rows = num_self_candidates();
   const size_t capacity = self_rows + static_cast<size_t>(settings_.Np) * model.num_links() * model.num_spheres();
   candidates_.reserve(capacity);
+  // The active list and ActivateRows' buffers hold at most as many (and
+  // active_ and merged_ trade storage at every merge: both reserved).
+  active_.reserve(capacity);
+  merged_.reserve(capacity);
+  newly_active_.reserve(capacity);
   for (int k = 1; k <= settings_.Np; ++k) {
     for (const robot::SelfCollisionPair& pair : model_.self_collision_pairs) {
       candidates_.push_back({k, pair.a, pair.b, 0.0, false});
@@ -227,7 +232,7 @@ void NmpcProblem::RebuildActiveRows() {
   }
 }
 
-NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::VectorXd& x, double tolerance_m) {
+NmpcProblem::RowCheck NmpcProblem::ActivateRows(const Eigen::Ref<const Eigen::VectorXd>& x, double tolerance_m) {
   VIGIL_DEMAND(x.size() >= num_trajectory_variables(), "a point with this problem's trajectory");
   for (int k = 1; k <= settings_.Np; ++k) Positions(x, k);
   RowCheck check;
@@ -335,7 +340,7 @@ int NmpcProblem::distance_row_offset() const {
 
 int NmpcProblem::num_constraints() const { return distance_row_offset() + static_cast<int>(active_.size()); }
 
-void NmpcProblem::VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
+void NmpcProblem::VariableBounds(CapacityVector& lower, CapacityVector& upper) const {
   lower.resize(num_variables());
   upper.resize(num_variables());
   for (int r = num_active_self_, j = num_trajectory_variables(); r < static_cast<int>(active_.size()); ++r, ++j) {
@@ -370,7 +375,7 @@ void NmpcProblem::VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper)
   }
 }
 
-void NmpcProblem::ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const {
+void NmpcProblem::ConstraintBounds(CapacityVector& lower, CapacityVector& upper) const {
   lower = Eigen::VectorXd::Zero(num_constraints());
   upper = Eigen::VectorXd::Zero(num_constraints());
   int row = settings_.Np * n_ + num_nonholonomic_constraints();
@@ -386,7 +391,7 @@ void NmpcProblem::ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& uppe
   }
 }
 
-const Eigen::VectorXd& NmpcProblem::InitialGuess() {
+const CapacityVector& NmpcProblem::InitialGuess() {
   // The shield's stop along the path from v0 (every joint scaled alike,
   // at most a_max·Ts a step: safety::StopAlongPath): within the ramps, the
   // acceleration rows and the terminal condition. From rest (or a
@@ -404,16 +409,16 @@ const Eigen::VectorXd& NmpcProblem::InitialGuess() {
   return guess_;
 }
 
-Eigen::VectorXd NmpcProblem::WithSlacks(const Eigen::VectorXd& x) {
-  Eigen::VectorXd full;
+Eigen::VectorXd NmpcProblem::WithSlacks(const Eigen::Ref<const Eigen::VectorXd>& x) {
+  CapacityVector full;
   WithSlacks(x, full);
   return full;
 }
 
-void NmpcProblem::WithSlacks(const Eigen::VectorXd& x, Eigen::VectorXd& full) {
+void NmpcProblem::WithSlacks(const Eigen::Ref<const Eigen::VectorXd>& x, CapacityVector& full) {
   const int traj = num_trajectory_variables();
   VIGIL_DEMAND(x.size() >= traj, "a point with this problem's trajectory");
-  VIGIL_DEMAND(&x != &full, "WithSlacks into its own argument");
+  VIGIL_DEMAND(x.data() != full.data() || full.capacity() == 0, "WithSlacks into its own argument");
   full.resize(num_variables());
   full.head(traj) = x.head(traj);
   for (int k = 1; k <= settings_.Np; ++k) Positions(x, k);
@@ -423,7 +428,7 @@ void NmpcProblem::WithSlacks(const Eigen::VectorXd& x, Eigen::VectorXd& full) {
   }
 }
 
-Eigen::VectorXd NmpcProblem::ShiftedPlan(const Eigen::VectorXd& x) const {
+Eigen::VectorXd NmpcProblem::ShiftedPlan(const Eigen::Ref<const Eigen::VectorXd>& x) const {
   VIGIL_DEMAND(x.size() >= num_trajectory_variables(), "a plan with this problem's trajectory");
   Eigen::VectorXd shifted = x.head(num_trajectory_variables());
   ShiftPlan(shifted);
@@ -437,7 +442,7 @@ void NmpcProblem::ShiftPlan(Eigen::VectorXd& x) const {
   for (int k = 1; k < settings_.Np; ++k) x.segment(q_index(k), n_) = x.segment(q_index(k + 1), n_);
 }
 
-void NmpcProblem::Positions(const Eigen::VectorXd& x, int k) {
+void NmpcProblem::Positions(const Eigen::Ref<const Eigen::VectorXd>& x, int k) {
   const auto q = x.segment(q_index(k), n_);
   Eigen::VectorXd& held = data_q_[k - 1];
   if (held.size() == n_ && held == q) return;
@@ -448,7 +453,7 @@ void NmpcProblem::Positions(const Eigen::VectorXd& x, int k) {
   std::fill(sphere_jacobians_[k - 1].begin(), sphere_jacobians_[k - 1].end(), false);
 }
 
-void NmpcProblem::Kinematics(const Eigen::VectorXd& x, int k) {
+void NmpcProblem::Kinematics(const Eigen::Ref<const Eigen::VectorXd>& x, int k) {
   Positions(x, k);
   if (data_jacobians_[k - 1]) return;
   robot::ComputeEndEffectorJacobian(model_, data_[k - 1]);
@@ -480,7 +485,7 @@ double ObstacleCostWeight(int k, const NmpcSettings& s) { return k == s.Np ? 1.0
 
 }  // namespace
 
-double NmpcProblem::Objective(const Eigen::VectorXd& x) {
+double NmpcProblem::Objective(const Eigen::Ref<const Eigen::VectorXd>& x) {
   double f = 0.0;
   for (int k = 0; k < settings_.Np; ++k) f += settings_.Qv * x.segment(v_index(k), n_).squaredNorm();
   for (int k = 1; k <= settings_.Np; ++k) {
@@ -500,7 +505,7 @@ double NmpcProblem::Objective(const Eigen::VectorXd& x) {
   return f;
 }
 
-void NmpcProblem::Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
+void NmpcProblem::Gradient(const Eigen::Ref<const Eigen::VectorXd>& x, CapacityVector& grad) {
   grad = Eigen::VectorXd::Zero(num_variables());
   const int S = num_obstacle_constraints();
   grad.tail(S) = Eigen::VectorXd::Constant(S, settings_.slack_l1) + 2 * settings_.slack_l2 * x.tail(S);
@@ -529,7 +534,7 @@ void NmpcProblem::Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
   }
 }
 
-void NmpcProblem::Constraints(const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+void NmpcProblem::Constraints(const Eigen::Ref<const Eigen::VectorXd>& x, CapacityVector& g) {
   g.resize(num_constraints());
   g.segment(0, n_) = x.segment(q_index(1), n_) - input_.q0 - settings_.Ts * x.segment(v_index(0), n_);
   for (int k = 1; k < settings_.Np; ++k) {
@@ -604,7 +609,7 @@ void NmpcProblem::JacobianStructure(std::vector<int>& rows, std::vector<int>& co
   }
 }
 
-void NmpcProblem::JacobianValues(const Eigen::VectorXd& x, std::vector<double>& values) {
+void NmpcProblem::JacobianValues(const Eigen::Ref<const Eigen::VectorXd>& x, std::vector<double>& values) {
   values.clear();
   for (int k = 0; k < settings_.Np; ++k) {
     for (int i = 0; i < n_; ++i) {
@@ -671,8 +676,8 @@ void NmpcProblem::HessianStructure(std::vector<int>& rows, std::vector<int>& col
   }
 }
 
-void NmpcProblem::HessianValues(const Eigen::VectorXd& x, double sigma, const Eigen::VectorXd& lambda,
-                                std::vector<double>& values) {
+void NmpcProblem::HessianValues(const Eigen::Ref<const Eigen::VectorXd>& x, double sigma,
+                                const Eigen::Ref<const Eigen::VectorXd>& lambda, std::vector<double>& values) {
   values.clear();
   for (int k = 0; k < settings_.Np; ++k) {
     for (int i = 0; i < n_; ++i) values.push_back(sigma * 2 * settings_.Qv);

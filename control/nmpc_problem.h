@@ -94,6 +94,8 @@
 
 #include <Eigen/Core>
 
+#include "control/capacity_vector.h"
+
 #include "robot/kinematics.h"
 #include "robot/model.h"
 
@@ -185,9 +187,9 @@ class NmpcProblem {
   /// x for this NLP from a trajectory (or a full x of any earlier NLP:
   /// its trajectory is used): each slack the least that meets its row,
   /// within its bounds.
-  Eigen::VectorXd WithSlacks(const Eigen::VectorXd& x);
+  Eigen::VectorXd WithSlacks(const Eigen::Ref<const Eigen::VectorXd>& x);
   /// The same into `full` (no allocation once it is sized). @pre full is not x.
-  void WithSlacks(const Eigen::VectorXd& x, Eigen::VectorXd& full);
+  void WithSlacks(const Eigen::Ref<const Eigen::VectorXd>& x, CapacityVector& full);
   int num_constraints() const;
   /// Active rows of each kind.
   int num_self_collision_constraints() const;
@@ -214,7 +216,7 @@ class NmpcProblem {
   /// Checks every candidate row at x: activates those closer to their bound
   /// than row_activation_m, and counts the violated ones (active or not).
   /// Changes the NLP's size: call between solves.
-  RowCheck ActivateRows(const Eigen::VectorXd& x, double tolerance_m = 1e-4);
+  RowCheck ActivateRows(const Eigen::Ref<const Eigen::VectorXd>& x, double tolerance_m = 1e-4);
   /// Every acceleration row (a cold start: its guess, v = 0, says nothing
   /// about where the solution accelerates).
   void ActivateAllAccelerationRows();
@@ -223,31 +225,32 @@ class NmpcProblem {
   int v_index(int k) const { return k * n_; }
   int q_index(int k) const { return (settings_.Np + k - 1) * n_; }
 
-  void VariableBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
-  void ConstraintBounds(Eigen::VectorXd& lower, Eigen::VectorXd& upper) const;
+  void VariableBounds(CapacityVector& lower, CapacityVector& upper) const;
+  void ConstraintBounds(CapacityVector& lower, CapacityVector& upper) const;
   /// A start without a previous plan: the stop along the path from v0
   /// (from rest: v = 0, q(k) = q0), with its slacks. Valid until the next
   /// call (the problem keeps its storage).
-  const Eigen::VectorXd& InitialGuess();
+  const CapacityVector& InitialGuess();
   /// The warm start from the previous step's solution x: every v(k) and
   /// q(k) moved one step earlier, the last ones repeated (the trajectory
   /// only; WithSlacks adds them).
-  Eigen::VectorXd ShiftedPlan(const Eigen::VectorXd& x) const;
+  Eigen::VectorXd ShiftedPlan(const Eigen::Ref<const Eigen::VectorXd>& x) const;
   /// The same in place, on x's trajectory (its head).
   void ShiftPlan(Eigen::VectorXd& x) const;
 
-  double Objective(const Eigen::VectorXd& x);
-  void Gradient(const Eigen::VectorXd& x, Eigen::VectorXd& grad);
-  void Constraints(const Eigen::VectorXd& x, Eigen::VectorXd& g);
+  double Objective(const Eigen::Ref<const Eigen::VectorXd>& x);
+  void Gradient(const Eigen::Ref<const Eigen::VectorXd>& x, CapacityVector& grad);
+  void Constraints(const Eigen::Ref<const Eigen::VectorXd>& x, CapacityVector& g);
 
   /// The constraint Jacobian's fixed structure (row, column) and values.
   void JacobianStructure(std::vector<int>& rows, std::vector<int>& cols) const;
-  void JacobianValues(const Eigen::VectorXd& x, std::vector<double>& values);
+  void JacobianValues(const Eigen::Ref<const Eigen::VectorXd>& x, std::vector<double>& values);
 
   /// The Lagrangian Hessian σ∇²f + Σλ_j∇²g_j, lower triangle: fixed
   /// structure and values.
   void HessianStructure(std::vector<int>& rows, std::vector<int>& cols) const;
-  void HessianValues(const Eigen::VectorXd& x, double sigma, const Eigen::VectorXd& lambda,
+  void HessianValues(const Eigen::Ref<const Eigen::VectorXd>& x, double sigma,
+                     const Eigen::Ref<const Eigen::VectorXd>& lambda,
                      std::vector<double>& values);
 
   const NmpcSettings& settings() const { return settings_; }
@@ -294,8 +297,8 @@ class NmpcProblem {
   // (Positions), and their Jacobians too (Kinematics). Each is computed
   // once per q(k): Ipopt evaluates the objective, constraints and their
   // derivatives at the same point in turn.
-  void Positions(const Eigen::VectorXd& x, int k);
-  void Kinematics(const Eigen::VectorXd& x, int k);
+  void Positions(const Eigen::Ref<const Eigen::VectorXd>& x, int k);
+  void Kinematics(const Eigen::Ref<const Eigen::VectorXd>& x, int k);
   // Sphere s's Jacobian at step k, computed on first use at this q(k)
   // (most spheres are far from every obstacle and in no active row).
   // @pre Positions(x, k).
@@ -311,7 +314,8 @@ class NmpcProblem {
   NmpcInput input_;
   Eigen::VectorXd home_weight_;  // diag Q_q
   Eigen::VectorXd q_min_, q_max_;  // the joint limits (7)
-  Eigen::VectorXd guess_, guess_trajectory_, guess_q_;  // InitialGuess' storage
+  CapacityVector guess_;  // InitialGuess' storage: the guess with its slacks,
+  Eigen::VectorXd guess_trajectory_, guess_q_;  // its trajectory, and q along it
   std::vector<Row> candidates_;  // self-collision rows first: (k − 1)·P + p
   std::vector<int> active_;  // indices into candidates_, in row order (ascending)
   std::vector<int> newly_active_, merged_;  // ActivateRows' additions, and the merge's buffer
@@ -374,7 +378,7 @@ struct SolveResult {
   int qp_dense_iterations = 0;  ///< SQP: interior-point iterations on the dense system (horizon_qp.h).
   double wall_ms = 0.0;
   double objective = 0.0;
-  Eigen::VectorXd x;       ///< The last iterate (check converged before use).
+  CapacityVector x;        ///< The last iterate (check converged before use).
   std::string message;
 };
 

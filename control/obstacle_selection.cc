@@ -45,13 +45,14 @@ std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const rob
                                           const std::vector<fusion::SpherePair>& nearest,
                                           const fusion::NearestObstacles& obstacles) {
   std::vector<ObstaclePair> pairs;
-  SelectObstacles(selection, model, nearest, obstacles, pairs);
+  SelectionWorkspace workspace;
+  SelectObstacles(selection, model, nearest, obstacles, pairs, workspace);
   return pairs;
 }
 
 void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
                      const std::vector<fusion::SpherePair>& nearest, const fusion::NearestObstacles& obstacles,
-                     std::vector<ObstaclePair>& pairs) {
+                     std::vector<ObstaclePair>& pairs, SelectionWorkspace& workspace) {
   pairs.clear();
   if (obstacles.obstacles().empty()) return;
   VIGIL_DEMAND(static_cast<int>(nearest.size()) == model.num_spheres(), "one nearest obstacle per robot sphere");
@@ -59,8 +60,10 @@ void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
   switch (selection) {
     case ObstacleSelection::kCase1:
     case ObstacleSelection::kCase2: {
-      std::vector<int> nearest_to_links;
-      for (int o : fusion::LinkObstaclesOf(model, nearest)) {
+      std::vector<int>& nearest_to_links = workspace.link_obstacles;
+      nearest_to_links.clear();
+      fusion::LinkObstaclesOf(model, nearest, workspace.link_obstacle, workspace.link_distance);
+      for (int o : workspace.link_obstacle) {
         if (o >= 0) nearest_to_links.push_back(o);
       }
       std::sort(nearest_to_links.begin(), nearest_to_links.end());
@@ -71,7 +74,8 @@ void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
       break;
     }
     case ObstacleSelection::kCase3: {
-      const std::vector<int> link_obstacle = fusion::LinkObstaclesOf(model, nearest);
+      fusion::LinkObstaclesOf(model, nearest, workspace.link_obstacle, workspace.link_distance);
+      const std::vector<int>& link_obstacle = workspace.link_obstacle;
       for (int s = 0; s < model.num_spheres(); ++s) {
         const int o = link_obstacle[model.spheres[s].link];
         if (o >= 0) add(s, o);

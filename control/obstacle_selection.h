@@ -42,11 +42,17 @@ std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const rob
 std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const robot::Model& model,
                                           const std::vector<fusion::SpherePair>& nearest,
                                           const fusion::NearestObstacles& obstacles);
-/// The same into `pairs` (replaced; its storage kept: case 4 allocates
-/// nothing once it holds as many pairs).
+/// Cases 1–3's per-link storage, kept by a caller between steps.
+struct SelectionWorkspace {
+  std::vector<int> link_obstacle;  ///< Per link: its nearest pair's obstacle.
+  std::vector<double> link_distance;
+  std::vector<int> link_obstacles;  ///< Cases 1–2: those obstacles, sorted, each once.
+};
+/// The same into `pairs` (replaced; its storage kept, and the workspace's:
+/// a selection no larger than one made before allocates nothing).
 void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
                      const std::vector<fusion::SpherePair>& nearest, const fusion::NearestObstacles& obstacles,
-                     std::vector<ObstaclePair>& pairs);
+                     std::vector<ObstaclePair>& pairs, SelectionWorkspace& workspace);
 
 /// The smallest clearance |p_i − p_O| − r_i − r_O over every robot sphere
 /// and its nearest obstacle sphere at `data` [m]; +inf without obstacles.

@@ -23,7 +23,7 @@ constexpr double kScaleMax = 100.0;
 constexpr double kTightestQpTolerance = 1e-10;
 }  // namespace
 
-void SqpSolver::Integrate(const NmpcProblem& problem, Eigen::VectorXd& x) const {
+void SqpSolver::Integrate(const NmpcProblem& problem, CapacityVector& x) const {
   const int n = problem.input().q0.size(), Np = problem.settings().Np;
   const double Ts = problem.settings().Ts;
   Eigen::Ref<Eigen::VectorXd> q1 = x.segment(problem.q_index(1), n);
@@ -33,7 +33,7 @@ void SqpSolver::Integrate(const NmpcProblem& problem, Eigen::VectorXd& x) const 
   }
 }
 
-double SqpSolver::Violation(NmpcProblem& problem, const Eigen::VectorXd& x) {
+double SqpSolver::Violation(NmpcProblem& problem, const CapacityVector& x) {
   problem.Constraints(x, g_trial_);
   double total = 0.0;
   for (int r = 0; r < g_trial_.size(); ++r) {
@@ -138,17 +138,18 @@ void SqpSolver::BuildQpHessian(NmpcProblem& problem) {
   }
 }
 
-SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s) {
+SolveResult SqpSolver::Solve(NmpcProblem& problem, const Eigen::Ref<const Eigen::VectorXd>& x0, double budget_s) {
   SolveResult result;
   Solve(problem, x0, budget_s, result);
   return result;
 }
 
-void SqpSolver::Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s, SolveResult& result) {
+void SqpSolver::Solve(NmpcProblem& problem, const Eigen::Ref<const Eigen::VectorXd>& x0, double budget_s,
+                      SolveResult& result) {
   const auto start = Clock::now();
   {
     // A fresh result that keeps x's and the message's storage.
-    Eigen::VectorXd x = std::move(result.x);
+    CapacityVector x = std::move(result.x);
     std::string message = std::move(result.message);
     result = SolveResult();
     result.x = std::move(x);

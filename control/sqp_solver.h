@@ -94,19 +94,20 @@ class SqpSolver {
   /// Solves from x0 (its trajectory's velocities and its slacks; the
   /// positions are recomputed from the velocities) within budget_s of wall
   /// time (< 0: the options' budget; 0: none).
-  SolveResult Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s = -1.0);
+  SolveResult Solve(NmpcProblem& problem, const Eigen::Ref<const Eigen::VectorXd>& x0, double budget_s = -1.0);
   /// The same into `result`, whose storage it keeps: a solve of a problem
-  /// the size of the last one allocates nothing
+  /// no larger than one solved before allocates nothing
   /// (tests/control/allocation_test.cc).
-  void Solve(NmpcProblem& problem, const Eigen::VectorXd& x0, double budget_s, SolveResult& result);
+  void Solve(NmpcProblem& problem, const Eigen::Ref<const Eigen::VectorXd>& x0, double budget_s,
+             SolveResult& result);
 
   /// The constraint multipliers of the last solve, in the NLP's row order
   /// and Ipopt's sign convention (L = f + λᵀg: ≤ 0 at an active lower
   /// bound); the dynamics rows' are 0 (they are eliminated).
-  const Eigen::VectorXd& constraint_multipliers() const { return lambda_g_; }
+  const CapacityVector& constraint_multipliers() const { return lambda_g_; }
   /// The bound multipliers of the last solve per variable (lower active:
   /// > 0, upper active: < 0), the positions' from the joint-limit rows.
-  const Eigen::VectorXd& bound_multipliers() const { return lambda_x_; }
+  const CapacityVector& bound_multipliers() const { return lambda_x_; }
   const SqpOptions& options() const { return options_; }
 
  private:
@@ -116,17 +117,17 @@ class SqpSolver {
   void BuildQp(NmpcProblem& problem);
   void BuildQpHessian(NmpcProblem& problem);
   // q(k) = q0 + Ts·Σ_{j<k} v(j) in x.
-  void Integrate(const NmpcProblem& problem, Eigen::VectorXd& x) const;
+  void Integrate(const NmpcProblem& problem, CapacityVector& x) const;
   // The ℓ1 merit's violation term at x: rows and joint limits (g_trial_
   // holds the rows' values after).
-  double Violation(NmpcProblem& problem, const Eigen::VectorXd& x);
+  double Violation(NmpcProblem& problem, const CapacityVector& x);
 
   SqpOptions options_;
   HorizonQp qp_;
   HorizonQpSolver qp_solver_;
   HorizonQpSolution multipliers_;  // the last QP's, for the KKT test
-  Eigen::VectorXd step_v_, step_s_;  // the QP's step, projected onto the boxes
-  Eigen::VectorXd x_, x_trial_, grad_, g_, g_trial_, xl_, xu_, gl_, gu_, lambda_g_, lambda_x_, q_grad_;
+  CapacityVector step_v_, step_s_;  // the QP's step, projected onto the boxes
+  CapacityVector x_, x_trial_, grad_, g_, g_trial_, xl_, xu_, gl_, gu_, lambda_g_, lambda_x_, q_grad_;
   std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
   std::vector<double> jac_values_, hess_values_;
   // Per NLP row: its kind and its index in the QP.

@@ -208,9 +208,25 @@ std::vector<LinkPair> LinkPairsOf(const robot::Model& model, const std::vector<S
 }
 
 std::vector<int> LinkObstaclesOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere) {
-  std::vector<int> link_obstacle(model.num_links(), -1);
-  for (const LinkPair& p : LinkPairsOf(model, per_sphere)) link_obstacle[p.link] = p.obstacle;
+  std::vector<int> link_obstacle;
+  std::vector<double> link_distance;
+  LinkObstaclesOf(model, per_sphere, link_obstacle, link_distance);
   return link_obstacle;
+}
+
+void LinkObstaclesOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere,
+                     std::vector<int>& link_obstacle, std::vector<double>& link_distance) {
+  // LinkPairsOf's choice: per link the first of its spheres' pairs at the
+  // smallest distance.
+  link_obstacle.assign(model.num_links(), -1);
+  link_distance.assign(model.num_links(), std::numeric_limits<double>::infinity());
+  for (const SpherePair& p : per_sphere) {
+    const int link = model.spheres[p.robot_sphere].link;
+    if (p.obstacle >= 0 && p.distance_m < link_distance[link]) {
+      link_obstacle[link] = p.obstacle;
+      link_distance[link] = p.distance_m;
+    }
+  }
 }
 
 std::vector<SpherePair> NearestObstacles::PerLinkForAllSpheres(const robot::Model& model,

@@ -166,5 +166,9 @@ std::vector<LinkPair> LinkPairsOf(const robot::Model& model, const std::vector<S
 /// Per link (indexed by link), the obstacle of its nearest pair among the
 /// case-4 pairs; −1 for a link without spheres or without an obstacle.
 std::vector<int> LinkObstaclesOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere);
+/// The same into `link_obstacle`, with `link_distance` its pair's
+/// distance [m] (+inf where none): both replaced, their storage kept.
+void LinkObstaclesOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere,
+                     std::vector<int>& link_obstacle, std::vector<double>& link_distance);
 
 }  // namespace vigil::fusion

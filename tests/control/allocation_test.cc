@@ -9,6 +9,9 @@
 #include <cstddef>
 #include <cstdio>
 #include <random>
+#include <set>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -130,20 +133,27 @@ TEST(AllocationTest, ASecondSqpSolveOfTheSameProblemAllocatesNothing) {
   }
 }
 
-// A controller step in a steady state (the SQP backend, a wall of cells
-// beside the arm with 4 distance rows active, a reference moving along x)
-// allocates nothing once the steps before it have sized its storage: the
-// NLP's input, the selection, the warm start, the solve and the command
-// are kept between steps. (A step whose row count changes resizes the
-// QP's vectors: 29-55 allocations.) Catches a per-step copy: the 10-DoF
-// q_min()/q_max() of InitialGuess (20 a step), the selection's vector, the
-// guard's VectorXd, a solve's result — 49-51 a step before.
+// A controller step allocates nothing once the steps before it have sized
+// its storage, also where the NLP's size changes (the SQP backend, a wall
+// of 25 cells beside the arm, a reference moving along x; each obstacle
+// selection case). A first pass of 30 steps sizes the storage: its rows go
+// from 80-120 at the cold start to 2-14 (a different row and slack count
+// at most steps; in case 4 a re-solve for unselected pairs at one; cases
+// 1 and 2 brake at the cold start, the SQP at its 30 iterations), and each
+// step may allocate. After Reset() a second pass replays the same steps,
+// commands bitwise the same, and allocates nothing at any of them: every
+// buffer is within the largest size it reached. Catches a buffer that
+// follows the row count (an Eigen::VectorXd reallocates on every size
+// change: 16-23 allocations at each such step before, from the QP's
+// workspace, the NLP's bounds, gradient and rows, the solve's result; and
+// Capacity::resize reallocating on any change fails it too), a fallback
+// reason built by operator+ (2 at the re-solve), braking's request built
+// per call, cases 1-3's per-link vectors built per step, the active-row
+// list and its merge buffer reserved only as they grow (they swap at each
+// merge: 3 at case 3's first step), a per-step copy (the 10-DoF
+// q_min()/q_max() of InitialGuess, 20 a step), the guard's VectorXd.
 TEST(AllocationTest, AControllerStepAllocatesNothing) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
-  NmpcControllerOptions options;
-  options.solver = NmpcSolver::kSqp;
-  options.budget_fraction = 0;  // no clock in the arithmetic
-  NmpcController controller(model, options);
   robot::Data data(model);
   robot::ForwardKinematics(model, data, model.home);
   robot::ComputeSphereCentres(model, data);
@@ -153,23 +163,53 @@ TEST(AllocationTest, AControllerStepAllocatesNothing) {
     for (int j = -2; j <= 2; ++j) cells.push_back({ee + Eigen::Vector3d(0.1 * i, 0.18, 0.1 * j), 0.0f});
   }
   const fusion::NearestObstacles obstacles(std::move(cells), 0.5 * std::sqrt(3.0) * 0.1, 0.3);
-  ControllerInput input;
-  input.q = model.home;
-  input.v = Eigen::VectorXd::Zero(model.num_dofs());
-  input.obstacles = &obstacles;
-  ControlCommand command;
-  Eigen::Matrix<double, 7, 1> y = robot::EndEffectorPoseVector(model, data);
-  input.y_ref.assign(controller.horizon(), y);
-  for (int step = 0; step < 30; ++step) {
-    for (int k = 0; k < controller.horizon(); ++k) input.y_ref[k][0] = y[0] + 0.002 * (step + k + 1);
-    const long count = AllocationsOf([&] { controller.Step(input, command); });
-    ASSERT_FALSE(command.is_fallback()) << "step " << step << ": " << command.reason;
-    if (step >= 15) {
-      EXPECT_EQ(count, 0) << "step " << step << ", " << command.iterations << " QPs";
-      EXPECT_GT(command.active_rows, 0) << "the premise: distance rows in the NLP";
+  const Eigen::Matrix<double, 7, 1> y = robot::EndEffectorPoseVector(model, data);
+  for (const ObstacleSelection selection : {ObstacleSelection::kCase4, ObstacleSelection::kCase1,
+                                            ObstacleSelection::kCase2, ObstacleSelection::kCase3}) {
+    SCOPED_TRACE(std::string(ToString(selection)));
+    NmpcControllerOptions options;
+    options.solver = NmpcSolver::kSqp;
+    options.selection = selection;
+    options.budget_fraction = 0;  // no clock in the arithmetic
+    NmpcController controller(model, options);
+    constexpr int kSteps = 30;
+    std::vector<Eigen::VectorXd> first_pass(kSteps);
+    std::set<int> row_counts;
+    int resolved_steps = 0, fallbacks = 0;
+    ControlCommand command;  // the caller's, kept between steps
+    for (int pass = 0; pass < 2; ++pass) {
+      controller.Reset();
+      ControllerInput input;
+      input.q = model.home;
+      input.v = Eigen::VectorXd::Zero(model.num_dofs());
+      input.obstacles = &obstacles;
+      input.y_ref.assign(controller.horizon(), y);
+      for (int step = 0; step < kSteps; ++step) {
+        for (int k = 0; k < controller.horizon(); ++k) input.y_ref[k][0] = y[0] + 0.002 * (step + k + 1);
+        const long count = AllocationsOf([&] { controller.Step(input, command); });
+        if (pass == 0) {
+          fallbacks += command.is_fallback();
+          first_pass[step] = command.v;
+          row_counts.insert(command.active_rows);
+          resolved_steps += command.solves > 1;
+        } else {
+          ASSERT_EQ(command.v, first_pass[step]) << "the replay differs at step " << step;
+          EXPECT_EQ(count, 0) << "step " << step << ": " << command.active_rows << " rows, " << command.iterations
+                              << " QPs, " << command.solves << " solves";
+        }
+        input.q += controller.Ts() * command.v;
+        input.v = command.v;
+      }
     }
-    input.q += controller.Ts() * command.v;
-    input.v = command.v;
+    // The premises: rows in the NLP whose count changes.
+    EXPECT_GE(row_counts.size(), 3u);
+    EXPECT_GT(*row_counts.rbegin(), 0);
+    if (selection == ObstacleSelection::kCase4) {
+      EXPECT_GE(resolved_steps, 1);  // and a re-solve
+    }
+    printf("%s: %zu row counts (%d to %d), %d steps re-solved, %d fallbacks\n", std::string(ToString(selection)).c_str(),
+           row_counts.size(), *row_counts.begin(), *row_counts.rbegin(), resolved_steps, fallbacks);
+    fflush(stdout);
   }
 }
 

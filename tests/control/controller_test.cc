@@ -485,7 +485,7 @@ TEST(NmpcControllerTest, ApproachingAWallFasterThanItCanBrakeOutsideTheMarginSta
     problem.ActivateRows(x);
     x = problem.WithSlacks(x);
     ASSERT_GT(problem.num_obstacle_constraints(), 0);
-    Eigen::VectorXd g, g_lo, g_hi, x_lo, x_hi;
+    CapacityVector g, g_lo, g_hi, x_lo, x_hi;
     problem.Constraints(x, g);
     problem.ConstraintBounds(g_lo, g_hi);
     problem.VariableBounds(x_lo, x_hi);

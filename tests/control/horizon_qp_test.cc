@@ -238,7 +238,7 @@ TEST(HorizonQpTest, TheBandAndTheDenseSystemSolveTheNormalEquations) {
       const Eigen::MatrixXd K = d.H + d.C.transpose() * D.asDiagonal() * d.C;
       const Eigen::VectorXd reference = K.ldlt().solve(r);
       for (const bool band : {true, false}) {
-        Eigen::VectorXd dv, ds;
+        CapacityVector dv, ds;
         ASSERT_TRUE(solver.SolveNormalEquations(qp, D, band, r.head(N), r.tail(S), dv, ds));
         Eigen::VectorXd z(N + S);
         z << dv, ds;

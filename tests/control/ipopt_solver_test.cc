@@ -37,7 +37,7 @@ TEST(IpoptSolverTest, FreeSpaceTrackingConvergesWithinTheLimits) {
     input.v0 = v;
     input.y_ref.assign(settings.Np, target);
     problem.SetInput(input);
-    const Eigen::VectorXd x0 = warm.size() ? problem.WithSlacks(warm) : problem.InitialGuess();
+    const Eigen::VectorXd x0 = warm.size() ? problem.WithSlacks(warm) : Eigen::VectorXd(problem.InitialGuess());
     const SolveResult result = solver.Solve(problem, x0);
     converged += result.converged;
     iterations += result.iterations;
@@ -104,7 +104,7 @@ TEST(IpoptSolverTest, StaticObstacleConstraintsHoldAtEveryStep) {
     input.y_ref.assign(settings.Np, target);
     for (int s = 0; s < model.num_spheres(); ++s) input.obstacles.push_back({s, p_O, r_O, 0.0});  // case 4
     problem.SetInput(input);
-    const SolveResult result = solver.Solve(problem, warm.size() ? problem.WithSlacks(warm) : problem.InitialGuess());
+    const SolveResult result = solver.Solve(problem, warm.size() ? problem.WithSlacks(warm) : Eigen::VectorXd(problem.InitialGuess()));
     ASSERT_TRUE(result.converged) << "step " << step << ": " << result.message;
     v = result.x.segment(problem.v_index(0), n);
     q += settings.Ts * v;

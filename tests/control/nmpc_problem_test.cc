@@ -178,7 +178,7 @@ TEST_F(NmpcProblemTest, SelfCollisionRowsActivateAsTheirDistancesSay) {
 }
 
 TEST_F(NmpcProblemTest, VelocityBoundsRampFromTheMeasuredVelocity) {
-  Eigen::VectorXd lo, hi;
+  CapacityVector lo, hi;
   problem_->VariableBounds(lo, hi);
   const int n = model_.num_dofs();
   for (int i = 0; i < n; ++i) {
@@ -207,7 +207,7 @@ TEST_F(NmpcProblemTest, GradientMatchesFiniteDifferences) {
   std::mt19937_64 rng(1);
   for (int trial = 0; trial < 3; ++trial) {
     const Eigen::VectorXd x = RandomX(rng);
-    Eigen::VectorXd grad;
+    CapacityVector grad;
     problem_->Gradient(x, grad);
     const Eigen::MatrixXd numeric = NumericJacobian(x, [&](const Eigen::VectorXd& y) {
       return Eigen::VectorXd::Constant(1, problem_->Objective(y));
@@ -230,7 +230,7 @@ TEST_F(NmpcProblemTest, JacobianMatchesFiniteDifferences) {
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(problem_->num_constraints(), problem_->num_variables());
   for (size_t e = 0; e < values.size(); ++e) J(rows[e], cols[e]) += values[e];
   const Eigen::MatrixXd numeric = NumericJacobian(x, [&](const Eigen::VectorXd& y) {
-    Eigen::VectorXd g;
+    CapacityVector g;
     problem_->Constraints(y, g);
     return g;
   });
@@ -258,7 +258,7 @@ TEST_F(NmpcProblemTest, HessianMatchesFiniteDifferences) {
   }
   problem_->JacobianStructure(jr, jc);
   const Eigen::MatrixXd expected = NumericJacobian(x, [&](const Eigen::VectorXd& y) {
-    Eigen::VectorXd grad;
+    CapacityVector grad;
     problem_->Gradient(y, grad);
     grad *= sigma;
     problem_->JacobianValues(y, jv);
@@ -328,7 +328,7 @@ TEST_F(NmpcProblemTest, EveryTermsDerivativesAloneMatchFiniteDifferences) {
     Eigen::VectorXd x = problem.InitialGuess();
     for (int i = 0; i < x.size(); ++i) x[i] += 0.05 * normal(rng);
     for (int i = problem.num_trajectory_variables(); i < x.size(); ++i) x[i] = 0.01 + 0.01 * std::abs(normal(rng));
-    Eigen::VectorXd grad;
+    CapacityVector grad;
     problem.Gradient(x, grad);
     compare(grad.transpose(), NumericJacobian(x, [&](const Eigen::VectorXd& y) {
               return Eigen::VectorXd::Constant(1, problem.Objective(y));
@@ -345,7 +345,7 @@ TEST_F(NmpcProblemTest, EveryTermsDerivativesAloneMatchFiniteDifferences) {
       if (rows[e] != cols[e]) H(cols[e], rows[e]) += values[e];
     }
     compare(H, NumericJacobian(x, [&](const Eigen::VectorXd& y) {
-              Eigen::VectorXd g;
+              CapacityVector g;
               problem.Gradient(y, g);
               return g;
             }),

@@ -59,7 +59,7 @@ NmpcInput RandomInput(const robot::Model& model, const NmpcSettings& settings, s
 // on either side). Rows first (from the first non-dynamics row), then the
 // variables.
 std::vector<int> ActiveSet(NmpcProblem& problem, const Eigen::VectorXd& x, double active, double inactive) {
-  Eigen::VectorXd g, gl, gu, xl, xu;
+  CapacityVector g, gl, gu, xl, xu;
   problem.Constraints(x, g);
   problem.ConstraintBounds(gl, gu);
   problem.VariableBounds(xl, xu);
