@@ -52,36 +52,6 @@ struct MonitorArgs {
   std::string controller;
 };
 
-// Obstacle cells where the robot's own sphere model is: cells whose box a
-// sphere at `data` reaches. Each is an obstacle at distance zero from the
-// robot: what the self-filter left of the robot itself, unless something
-// real touches it.
-long ObstacleCellsInRobotSpheres(const fusion::ObstacleMap& map, const robot::Model& model, const robot::Data& data) {
-  const kernels::VoxelGrid& grid = map.grid;
-  std::vector<std::int64_t> cells;
-  for (int s = 0; s < model.num_spheres(); ++s) {
-    const Eigen::Vector3d c = data.p_WS.col(s);
-    const double r = model.spheres[s].radius;
-    std::array<int, 3> lo, hi;
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::max(0, grid.Coordinate(c[a] - r, a));
-      hi[a] = std::min(grid.dims[a] - 1, grid.Coordinate(c[a] + r, a));
-    }
-    for (int k = lo[2]; k <= hi[2]; ++k) {
-      for (int j = lo[1]; j <= hi[1]; ++j) {
-        for (int i = lo[0]; i <= hi[0]; ++i) {
-          const std::int64_t index = grid.Index(i, j, k);
-          if (map.states[index] != fusion::CellState::kObstacle) continue;
-          const Eigen::Vector3d box_lo = grid.origin_W + grid.resolution_m * Eigen::Vector3d(i, j, k);
-          const Eigen::Vector3d nearest = c.cwiseMax(box_lo).cwiseMin(box_lo + Eigen::Vector3d::Constant(grid.resolution_m));
-          if ((nearest - c).norm() < r) cells.push_back(index);
-        }
-      }
-    }
-  }
-  std::sort(cells.begin(), cells.end());
-  return static_cast<long>(std::unique(cells.begin(), cells.end()) - cells.begin());
-}
 
 
 void RunMonitor(const MonitorArgs& args) {
@@ -147,7 +117,7 @@ void RunMonitor(const MonitorArgs& args) {
     free_cells.push_back(static_cast<double>(result.map.Count(fusion::CellState::kFree)));
     robot::ForwardKinematics(model, data, q);
     robot::ComputeSphereCentres(model, data);
-    cells_in_spheres.push_back(static_cast<double>(ObstacleCellsInRobotSpheres(result.map, model, data)));
+    cells_in_spheres.push_back(static_cast<double>(fusion::ObstacleCellsInRobotSpheres(result.map, model, data).size()));
     double nearest = std::numeric_limits<double>::infinity();
     for (const fusion::SpherePair& p : result.pairs) nearest = std::min(nearest, p.distance_m);
     if (std::isfinite(nearest)) closest.push_back(nearest);

@@ -1,6 +1,7 @@
 #include "fusion/monitor.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -221,6 +222,36 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
   out.link_pairs = LinkPairsOf(model_, out.pairs);  // PerLink, without searching again
   out.timings.nearest_pairs = MsSince(t);
   out.timings.total = MsSince(start);
+}
+
+std::vector<std::int64_t> ObstacleCellsInRobotSpheres(const ObstacleMap& map, const robot::Model& model,
+                                                      const robot::Data& data) {
+  const kernels::VoxelGrid& grid = map.grid;
+  std::vector<std::int64_t> cells;
+  for (int s = 0; s < model.num_spheres(); ++s) {
+    const Eigen::Vector3d c = data.p_WS.col(s);
+    const double r = model.spheres[s].radius;
+    std::array<int, 3> lo, hi;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::max(0, grid.Coordinate(c[a] - r, a));
+      hi[a] = std::min(grid.dims[a] - 1, grid.Coordinate(c[a] + r, a));
+    }
+    for (int k = lo[2]; k <= hi[2]; ++k) {
+      for (int j = lo[1]; j <= hi[1]; ++j) {
+        for (int i = lo[0]; i <= hi[0]; ++i) {
+          const std::int64_t index = grid.Index(i, j, k);
+          if (map.states[index] != CellState::kObstacle) continue;
+          const Eigen::Vector3d box_lo = grid.origin_W + grid.resolution_m * Eigen::Vector3d(i, j, k);
+          const Eigen::Vector3d nearest =
+              c.cwiseMax(box_lo).cwiseMin(box_lo + Eigen::Vector3d::Constant(grid.resolution_m));
+          if ((nearest - c).norm() < r) cells.push_back(index);
+        }
+      }
+    }
+  }
+  std::sort(cells.begin(), cells.end());
+  cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
+  return cells;
 }
 
 }  // namespace vigil::fusion

@@ -6,6 +6,7 @@
 /// nearest pairs. Each stage is timed. The pipeline object of the closed
 /// loop calls this; `vigil monitor` and `vigil bench monitoring` do too.
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -104,5 +105,13 @@ class Monitor {
   std::vector<ClassifyScratch> scratch_;  // per sensor
   ArrivalField field_;                    // T_A, from step to step
 };
+
+/// Obstacle cells where the robot's own sphere model is: the cells of `map`
+/// in state kObstacle whose box a sphere at `data` reaches, ascending. Each
+/// is an obstacle at distance zero from the robot: what the self-filter left
+/// of the robot itself, unless something real touches it (`vigil monitor`
+/// reports their count per frame).
+std::vector<std::int64_t> ObstacleCellsInRobotSpheres(const ObstacleMap& map, const robot::Model& model,
+                                                      const robot::Data& data);
 
 }  // namespace vigil::fusion

@@ -64,7 +64,7 @@ vigil_add_test(fusion_test
     fusion/octree_export_test.cc
     fusion/reachability_test.cc
     fusion/sensor_volume_test.cc
-  LIBS vigil::fusion ${OCTOMAP_LIBRARIES})
+  LIBS vigil::fusion ${OCTOMAP_LIBRARIES} opencv_core opencv_imgcodecs)
 target_include_directories(fusion_test PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 
 vigil_add_test(safety_test

@@ -1,9 +1,18 @@
 #include "fusion/monitor.h"
 
+#include <array>
+#include <cstdio>
+#include <map>
 #include <random>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
+#include "perception/frame_sync.h"
+#include "perception/recording.h"
 #include "perception/sensor_yaml.h"
 #include "perception/simulator.h"
 #include "robot/errors.h"
@@ -177,6 +186,114 @@ TEST(MonitorTest, NoFalseFreeCellsOverNoisyFramesOfSeveralScenes) {
   EXPECT_GT(tally.free, tally.true_obstacle / 4);
   std::printf("frames %ld, true obstacle cells %ld, reported obstacle cells %ld, free cells %ld, false free %ld\n",
               tally.frames, tally.true_obstacle, tally.reported_obstacle, tally.free, tally.false_free);
+}
+
+
+// The obstacle cells the monitor puts where the robot's own spheres are, on
+// real frames (data/real/lbr_med7_zed2i: five ZED2i frames of a KUKA LBR
+// Med 7 on a table, SAM2 robot masks as truth), each classified by the
+// frame's obstacle returns inside it against the mask.
+struct RobotCellSplit {
+  long cells = 0;             // obstacle cells a robot sphere reaches, over the frames
+  long robot_only = 0;        // held only by returns the mask calls robot: the robot itself
+  long with_background = 0;   // with a return outside the mask: something real beside it
+  long without_returns = 0;   // no return inside: occluded, or occupied by one within the noise margin
+  std::vector<long> robot_only_per_frame;
+};
+
+RobotCellSplit SplitRobotCellsOnMed7(int edge_margin_px) {
+  const std::string dir = VIGIL_DATA_DIR "/real/lbr_med7_zed2i";
+  const robot::Model model = robot::LoadRobot(VIGIL_DATA_DIR "/robots/lbr_med7/lbr_med7.yaml");
+  const auto reader = perception::OpenRecording(dir + "/recording", &model);
+  const perception::SensorRig rig = reader->rig();
+  EXPECT_EQ(rig.sensors.size(), 1u);
+  const raycast::Device device;
+  raycast::RobotScene scene(device, model);
+  MonitorOptions options;
+  options.obstacle_points = true;
+  options.self_filter.edge_margin_px = edge_margin_px;
+  Monitor monitor(model, rig, scene, options);
+  std::vector<perception::DepthFrame> frames(1);
+  std::vector<Eigen::VectorXd> frame_q(1);
+  MonitorResult result;
+  robot::Data data(model);
+  RobotCellSplit split;
+  int frame_index = 0;
+  const auto process = [&](perception::DepthFrame frame, const Eigen::VectorXd& q) {
+    const int index = frame_index++;
+    frames[0] = std::move(frame);
+    frame_q[0] = q;
+    monitor.Step(frames, q, frames[0].stamp_s, result, &frame_q);
+    const cv::Mat mask = cv::imread(dir + "/truth/mask_" + std::to_string(index) + ".png", cv::IMREAD_GRAYSCALE);
+    const perception::LabelledFrame& labelled = result.labelled[0];
+    ASSERT_EQ(mask.cols, labelled.width) << "mask " << index;
+    ASSERT_EQ(mask.rows, labelled.height) << "mask " << index;
+    robot::ForwardKinematics(model, data, q);
+    robot::ComputeSphereCentres(model, data);
+    const kernels::VoxelGrid& grid = result.map.grid;
+    // Per cell: its obstacle returns in the mask, and outside it.
+    std::map<std::int64_t, std::pair<long, long>> returns;
+    for (size_t p = 0; p < labelled.obstacle_points_W.size(); ++p) {
+      const Eigen::Vector3f& x = labelled.obstacle_points_W[p];
+      std::array<int, 3> ijk;
+      bool inside = true;
+      for (int a = 0; a < 3; ++a) {
+        ijk[a] = grid.Coordinate(x[a], a);
+        inside = inside && ijk[a] >= 0 && ijk[a] < grid.dims[a];
+      }
+      if (!inside) continue;
+      const int ray = labelled.obstacle_rays[p];
+      const bool robot = mask.at<std::uint8_t>(ray / labelled.width, ray % labelled.width) > 0;
+      auto& [in_mask, outside_mask] = returns[grid.Index(ijk[0], ijk[1], ijk[2])];
+      ++(robot ? in_mask : outside_mask);
+    }
+    long robot_only = 0;
+    const std::vector<std::int64_t> cells = ObstacleCellsInRobotSpheres(result.map, model, data);
+    for (const std::int64_t c : cells) {
+      const auto it = returns.find(c);
+      if (it == returns.end()) {
+        ++split.without_returns;
+      } else if (it->second.second == 0) {
+        ++robot_only;
+      } else {
+        ++split.with_background;
+      }
+    }
+    split.cells += static_cast<long>(cells.size());
+    split.robot_only += robot_only;
+    split.robot_only_per_frame.push_back(robot_only);
+  };
+  perception::FrameSync sync(model, reader->has_joint_states(), 0.5, process);
+  perception::RecordedMessage message;
+  while (reader->Next(message)) sync.Add(message);
+  sync.Finish();
+  EXPECT_EQ(frame_index, 5);
+  return split;
+}
+
+// The issue's "no obstacle cell inside the robot's own spheres where
+// nothing else is near", measured against the masks (the README's "Real
+// edges"). Measured with the default edge test: 343 cells over the five
+// frames (51-79 a frame), 46 held only by returns the mask calls robot
+// (7-11 a frame: the robot reported as an obstacle, returns just outside
+// the fitted spheres), 79 with returns of the table or other background,
+// 218 without a return inside; without the edge test 454 cells, 75 robot
+// only. Not the target (0 robot-only cells) yet: this pins what the edge
+// test removes. Fails if the edge test stops relabelling (LabelEdges
+// skipped: 75 robot-only cells), and if it took the table for the robot
+// (no cell with background returns left).
+TEST(MonitorOnRealFramesTest, TheEdgeTestRemovesRobotCellsAndKeepsTheTable) {
+  const RobotCellSplit with_edges = SplitRobotCellsOnMed7(perception::SelfFilterOptions{}.edge_margin_px);
+  const RobotCellSplit without = SplitRobotCellsOnMed7(0);
+  std::printf("edge test on: %ld cells, %ld robot only, %ld with background returns, %ld without returns\n",
+              with_edges.cells, with_edges.robot_only, with_edges.with_background, with_edges.without_returns);
+  std::printf("edge test off: %ld cells, %ld robot only, %ld with background returns, %ld without returns\n",
+              without.cells, without.robot_only, without.with_background, without.without_returns);
+  ASSERT_EQ(with_edges.robot_only_per_frame.size(), 5u);
+  EXPECT_GT(without.robot_only, 0);  // the premise: real edges leak
+  EXPECT_LT(with_edges.robot_only, 0.75 * without.robot_only);
+  EXPECT_LT(with_edges.cells, without.cells);
+  EXPECT_GT(with_edges.with_background, 0.5 * without.with_background);  // the table stays
 }
 
 }  // namespace
