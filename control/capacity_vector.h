@@ -17,7 +17,12 @@
 ///
 /// Not a general container: a growing resize keeps no values (like
 /// Eigen's resize), and a view taken before a resize may dangle after one
-/// that grows.
+/// that grows. Assignments that do not resize (noalias(), swap with a plain
+/// vector) demand equal sizes, as on any Map: Eigen asserts them in debug
+/// builds only. The Map is re-pointed by placement new on the base
+/// subobject, Eigen's documented idiom for a Map (formally the C++17
+/// object-lifetime rules ask more of a base subobject with const members;
+/// GCC and Clang compile it as intended, and the sanitizer build runs it).
 
 #include <new>
 #include <utility>
@@ -56,7 +61,11 @@ class Capacity : public Eigen::Map<Plain, Eigen::AlignedMax> {
   }
   template <typename Derived>
   Capacity& operator=(const Eigen::DenseBase<Derived>& other) {
-    resize(other.rows(), other.cols());
+    if constexpr (Plain::IsVectorAtCompileTime) {
+      resize(other.size());  // a row vector into a column one, as a plain vector takes it
+    } else {
+      resize(other.rows(), other.cols());
+    }
     Base::operator=(other.derived());
     return *this;
   }

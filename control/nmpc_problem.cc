@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <iterator>
 #include <limits>
 #include <tuple>
@@ -418,7 +419,13 @@ Eigen::VectorXd NmpcProblem::WithSlacks(const Eigen::Ref<const Eigen::VectorXd>&
 void NmpcProblem::WithSlacks(const Eigen::Ref<const Eigen::VectorXd>& x, CapacityVector& full) {
   const int traj = num_trajectory_variables();
   VIGIL_DEMAND(x.size() >= traj, "a point with this problem's trajectory");
-  VIGIL_DEMAND(x.data() != full.data() || full.capacity() == 0, "WithSlacks into its own argument");
+  {
+    // x may not view full's storage (resizing full would move or overwrite it).
+    const auto at = [](const double* p) { return reinterpret_cast<std::uintptr_t>(p); };
+    const std::uintptr_t x_begin = at(x.data()), x_end = x_begin + sizeof(double) * x.size();
+    const std::uintptr_t full_begin = at(full.data()), full_end = full_begin + sizeof(double) * full.capacity();
+    VIGIL_DEMAND(x_end <= full_begin || x_begin >= full_end, "WithSlacks into its own argument (or storage x views)");
+  }
   full.resize(num_variables());
   full.head(traj) = x.head(traj);
   for (int k = 1; k <= settings_.Np; ++k) Positions(x, k);

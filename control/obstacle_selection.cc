@@ -45,9 +45,15 @@ std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const rob
                                           const std::vector<fusion::SpherePair>& nearest,
                                           const fusion::NearestObstacles& obstacles) {
   std::vector<ObstaclePair> pairs;
+  SelectObstacles(selection, model, nearest, obstacles, pairs);
+  return pairs;
+}
+
+void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
+                     const std::vector<fusion::SpherePair>& nearest, const fusion::NearestObstacles& obstacles,
+                     std::vector<ObstaclePair>& pairs) {
   SelectionWorkspace workspace;
   SelectObstacles(selection, model, nearest, obstacles, pairs, workspace);
-  return pairs;
 }
 
 void SelectObstacles(ObstacleSelection selection, const robot::Model& model,

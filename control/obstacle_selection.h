@@ -42,6 +42,11 @@ std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const rob
 std::vector<ObstaclePair> SelectObstacles(ObstacleSelection selection, const robot::Model& model,
                                           const std::vector<fusion::SpherePair>& nearest,
                                           const fusion::NearestObstacles& obstacles);
+/// The same into `pairs` (replaced; its storage kept: case 4 allocates
+/// nothing once it holds as many pairs).
+void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
+                     const std::vector<fusion::SpherePair>& nearest, const fusion::NearestObstacles& obstacles,
+                     std::vector<ObstaclePair>& pairs);
 /// Cases 1–3's per-link storage, kept by a caller between steps.
 struct SelectionWorkspace {
   std::vector<int> link_obstacle;  ///< Per link: its nearest pair's obstacle.

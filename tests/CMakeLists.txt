@@ -75,6 +75,7 @@ vigil_add_test(safety_test
 
 vigil_add_test(control_test
   SOURCES
+    control/capacity_vector_test.cc
     control/controller_test.cc
     control/horizon_qp_test.cc
     control/ipopt_solver_test.cc

@@ -52,6 +52,19 @@ class NmpcProblemTest : public ::testing::Test {
   std::unique_ptr<NmpcProblem> problem_;
 };
 
+// WithSlacks writes `full`: an x that views full's storage would be moved
+// or overwritten under it, and is refused. Fails if the check compared
+// only the first entries' addresses (a segment of full starting later).
+TEST_F(NmpcProblemTest, WithSlacksRefusesAViewOfItsOutput) {
+  CapacityVector full = problem_->InitialGuess();
+  const int traj = problem_->num_trajectory_variables();
+  ASSERT_GT(full.size(), traj);
+  EXPECT_DEATH(problem_->WithSlacks(full.segment(1, traj), full), "WithSlacks into its own argument");
+  CapacityVector other;
+  problem_->WithSlacks(full, other);  // distinct storage: fine
+  EXPECT_EQ(Eigen::VectorXd(other), Eigen::VectorXd(full));
+}
+
 TEST_F(NmpcProblemTest, SizesAndPruning) {
   const int n = model_.num_dofs();
   EXPECT_EQ(problem_->num_trajectory_variables(), 2 * 3 * n);
