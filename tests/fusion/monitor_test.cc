@@ -189,6 +189,75 @@ TEST(MonitorTest, NoFalseFreeCellsOverNoisyFramesOfSeveralScenes) {
 }
 
 
+// The controller's obstacle spheres are the flagged cells in index order,
+// less the interior ones: a cell whose six neighbours and itself all carry
+// kSphereNow (an obstacle may be in each now) adds no nearest pair. Checked
+// against that rule cell by cell on the cell world at 5 cm (its unknown
+// space makes large interior regions: 52 372 spheres, 541 882 interior
+// cells left out). Fails if the listing dropped a boundary cell (without
+// the +z neighbour in Monitor::Step's interior test: 51 634 spheres), kept
+// an interior one, or took a sphere's times from another cell. (A
+// branch-free rewrite of that listing was tried against it: the same
+// spheres, 23% more instructions, not landed.)
+TEST(MonitorTest, ObstacleSpheresAreTheFlaggedCellsLessTheInteriorOnes) {
+  const robot::Model model = robot::LoadRobot(VIGIL_DEFAULT_ROBOT);
+  const perception::SensorRig rig =
+      perception::LoadSensorRig(VIGIL_DATA_DIR "/sensors/omni_iiwa14_rig.yaml", model);
+  const raycast::Device device;
+  raycast::RobotScene robot(device, model);
+  perception::WorldScene scene(device, perception::LoadWorld(VIGIL_DATA_DIR "/worlds/cell.yaml"));
+  const double t = 6.0;
+  scene.SetTime(t);
+  robot::Data data(model);
+  robot::ForwardKinematics(model, data, model.home);
+  robot.Update(data);
+  std::vector<perception::DepthFrame> frames(rig.sensors.size());
+  for (int s = 0; s < static_cast<int>(rig.sensors.size()); ++s) {
+    frames[s] = perception::SimulateFrame(rig, s, perception::SensorPose(rig.sensors[s], data), scene, robot, t, 1).frame;
+  }
+  MonitorOptions options;
+  options.resolution_m = 0.05;
+  Monitor monitor(model, rig, robot, options);
+  MonitorResult result;
+  monitor.Step(frames, model.home, t, result);
+  const ObstacleMap& map = result.map;
+  const kernels::VoxelGrid& grid = map.grid;
+  const auto flag = [&](int i, int j, int k) { return map.sphere_flags[grid.Index(i, j, k)]; };
+  std::vector<ObstacleSphere> expected;
+  long interior = 0;
+  for (int k = 0; k < grid.dims[2]; ++k) {
+    for (int j = 0; j < grid.dims[1]; ++j) {
+      for (int i = 0; i < grid.dims[0]; ++i) {
+        if (!(flag(i, j, k) & ObstacleMap::kSphere)) continue;
+        const bool inner = i > 0 && j > 0 && k > 0 && i + 1 < grid.dims[0] && j + 1 < grid.dims[1] && k + 1 < grid.dims[2];
+        if (inner) {
+          bool all_now = true;
+          for (const auto& [di, dj, dk] : {std::array{0, 0, 0}, std::array{-1, 0, 0}, std::array{1, 0, 0},
+                                           std::array{0, -1, 0}, std::array{0, 1, 0}, std::array{0, 0, -1},
+                                           std::array{0, 0, 1}}) {
+            all_now = all_now && (flag(i + di, j + dj, k + dk) & ObstacleMap::kSphereNow);
+          }
+          if (all_now) {
+            ++interior;
+            continue;
+          }
+        }
+        expected.push_back({grid.Centre(i, j, k), monitor.reachability()->time(i, j, k),
+                            map.arrival_s[grid.Index(i, j, k)]});
+      }
+    }
+  }
+  const std::vector<ObstacleSphere>& spheres = result.obstacle_spheres();
+  std::printf("%zu spheres, %ld interior cells left out\n", spheres.size(), interior);
+  EXPECT_GT(interior, 10000);  // the premise: large interior regions
+  ASSERT_EQ(spheres.size(), expected.size());
+  for (size_t n = 0; n < spheres.size(); ++n) {
+    ASSERT_EQ(spheres[n].p_W, expected[n].p_W) << n;
+    ASSERT_EQ(spheres[n].t_reach_s, expected[n].t_reach_s) << n;
+    ASSERT_EQ(spheres[n].t_arrive_s, expected[n].t_arrive_s) << n;
+  }
+}
+
 // The obstacle cells the monitor puts where the robot's own spheres are, on
 // real frames (data/real/lbr_med7_zed2i: five ZED2i frames of a KUKA LBR
 // Med 7 on a table, SAM2 robot masks as truth), each classified by the
