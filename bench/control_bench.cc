@@ -114,6 +114,7 @@ ControlRunStats RunControlScenario(const robot::Model& model, control::Controlle
   int steps = static_cast<int>(std::round(scenario.duration_s / Ts));
   if (max_steps >= 0) steps = std::min(steps, max_steps);
   double rows = 0;
+  control::ControlCommand command;
   for (int step = 0; step < steps; ++step) {
     const double t = step * Ts;
     robot::ForwardKinematics(model, data, q);
@@ -131,7 +132,7 @@ ControlRunStats RunControlScenario(const robot::Model& model, control::Controlle
     input.v = v;
     for (int k = 1; k <= controller.horizon(); ++k) input.y_ref.push_back(scenario.reference(t + k * Ts));
     input.obstacles = &obstacles;
-    control::ControlCommand command = controller.Step(input);
+    controller.Step(input, command);  // its storage kept between steps
     control::ApplyShield(shield, model, input, command);
     stats.step_ms.push_back(command.step_ms);
     stats.shield_ms.push_back(command.shield.verify_ms);

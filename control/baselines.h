@@ -103,6 +103,7 @@ class PotentialFieldController : public Controller {
   int horizon() const override { return 2; }
   double Ts() const override { return options_.tracker.Ts; }
   ControlCommand Step(const ControllerInput& input) override;
+  using Controller::Step;  // the one into a command
 
  private:
   const robot::Model& model_;
@@ -118,6 +119,7 @@ class SeparationMonitoringController : public Controller {
   int horizon() const override { return 2; }
   double Ts() const override { return options_.tracker.Ts; }
   ControlCommand Step(const ControllerInput& input) override;
+  using Controller::Step;  // the one into a command
 
  private:
   const robot::Model& model_;

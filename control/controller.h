@@ -107,6 +107,10 @@ class Controller {
   virtual int horizon() const = 0;
   virtual double Ts() const = 0;
   virtual ControlCommand Step(const ControllerInput& input) = 0;
+  /// The same into `command`, replacing it; a controller may keep its
+  /// storage (NmpcController does: no allocation in its step). The
+  /// pipeline and the benchmark call this one.
+  virtual void Step(const ControllerInput& input, ControlCommand& command) { command = Step(input); }
   /// Forgets any plan (a new run).
   virtual void Reset() {}
 };
@@ -144,7 +148,7 @@ class NmpcController : public Controller {
   /// The same into `command`, whose storage it keeps: with solver sqp, a
   /// step whose problem sizes earlier steps have seen allocates nothing
   /// (tests/control/allocation_test.cc).
-  void Step(const ControllerInput& input, ControlCommand& command);
+  void Step(const ControllerInput& input, ControlCommand& command) override;
   void Reset() override;
 
   const NmpcControllerOptions& options() const { return options_; }

@@ -104,7 +104,7 @@ const StepOutput& Pipeline::Step(const std::vector<perception::DepthFrame>& fram
   }
   const auto control_start = Clock::now();
   try {
-    out_.command = controller_->Step(input);
+    controller_->Step(input, out_.command);  // its storage kept from step to step
   } catch (...) {
     monitoring.wait();  // the monitor task still uses frames and q
     throw;

@@ -172,6 +172,7 @@ TEST(AllocationTest, AControllerStepAllocatesNothing) {
     options.selection = selection;
     options.budget_fraction = 0;  // no clock in the arithmetic
     NmpcController controller(model, options);
+    Controller& interface = controller;
     constexpr int kSteps = 30;
     std::vector<Eigen::VectorXd> first_pass(kSteps);
     std::set<int> row_counts;
@@ -186,7 +187,8 @@ TEST(AllocationTest, AControllerStepAllocatesNothing) {
       input.y_ref.assign(controller.horizon(), y);
       for (int step = 0; step < kSteps; ++step) {
         for (int k = 0; k < controller.horizon(); ++k) input.y_ref[k][0] = y[0] + 0.002 * (step + k + 1);
-        const long count = AllocationsOf([&] { controller.Step(input, command); });
+        // Through the interface, as the pipeline and the benchmark call it.
+        const long count = AllocationsOf([&] { interface.Step(input, command); });
         if (pass == 0) {
           fallbacks += command.is_fallback();
           first_pass[step] = command.v;
