@@ -63,7 +63,7 @@ void ApplyShield(safety::Shield& shield, const robot::Model& model, const Contro
     yaw = std::isfinite(input.q[2]) ? input.q[2] : predicted.size() == input.q.size() ? predicted[2] : yaw;
   }
   command.proposed = command.v;
-  command.v = shield.Step(input.q, input.v, command.proposed, input.obstacles, &command.shield);
+  shield.Step(input.q, input.v, command.proposed, input.obstacles, command.v, &command.shield);
   command.platform = PlatformOf(model, yaw, command.v);
 }
 

@@ -170,8 +170,10 @@ VelocitySequence StopAlongPath(const robot::Model& model, const Eigen::VectorXd&
 
 Verification VerifyMotion(const robot::Model& model, robot::Data& data, const ShieldOptions& options,
                           const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev, const VelocitySequence& velocities,
-                          const fusion::NearestObstacles* obstacles) {
+                          const fusion::NearestObstacles* obstacles, VerifyWorkspace* workspace) {
   const int n = model.num_dofs();
+  VerifyWorkspace local;
+  VerifyWorkspace& w = workspace ? *workspace : local;
   VIGIL_DEMAND(q.size() == n && v_prev.size() == n, "VerifyMotion: q and v_prev sized as the model");
   const double Ts = options.Ts;
   Verification out;
@@ -181,7 +183,12 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
     return out;
   };
   if (!q.allFinite()) return fail("non-finite joint state");
-  const Eigen::VectorXd start_v = v_prev.allFinite() ? v_prev : Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd& start_v = w.start_v;
+  if (v_prev.allFinite()) {
+    start_v = v_prev;
+  } else {
+    start_v.setZero(n);
+  }
   if (velocities.empty()) {
     if (!start_v.isZero(0.0)) return fail("does not end at rest");
     out.ok = true;
@@ -199,7 +206,8 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
   const int num_spheres = model.num_spheres();
   robot::ForwardKinematics(model, data, q);
   robot::ComputeSphereCentres(model, data);
-  std::vector<double> self_bound;
+  std::vector<double>& self_bound = w.self_bound;
+  self_bound.clear();
   for (const robot::SelfCollisionPair& pair : model.self_collision_pairs) {
     self_bound.push_back(std::min(pair.min_distance, (data.p_WS.col(pair.a) - data.p_WS.col(pair.b)).norm()));
   }
@@ -210,9 +218,12 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
   // clearance to the cells it does not overlap that can be occupied now
   // (d_s when that is no less): never into contact, and never below
   // min(c0, d_s/2) however many steps it takes.
-  std::vector<char> inside(num_spheres, 0);
-  std::vector<double> bound(num_spheres, options.margin_m);
-  const Eigen::Matrix3Xd p_start = data.p_WS;
+  std::vector<char>& inside = w.inside;
+  inside.assign(num_spheres, 0);
+  std::vector<double>& bound = w.bound;
+  bound.assign(num_spheres, options.margin_m);
+  w.p_start = data.p_WS;
+  const Eigen::Matrix3Xd& p_start = w.p_start;
   if (have_obstacles) {
     const double t_end = static_cast<double>(velocities.size()) * Ts;
     for (int s = 0; s < num_spheres; ++s) {
@@ -229,13 +240,19 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
       }
     }
   }
-  Eigen::Matrix3Xd p_prev = data.p_WS;  // sphere centres at the last checked position
-  Eigen::Matrix3Xd axis_prev = data.axis_W, origin_prev = data.origin_W;  // its joint axes
-  Eigen::VectorXd q_j = q, v_before = start_v;
+  Eigen::Matrix3Xd& p_prev = w.p_prev;  // sphere centres at the last checked position
+  Eigen::Matrix3Xd &axis_prev = w.axis_prev, &origin_prev = w.origin_prev;  // its joint axes
+  p_prev = data.p_WS;
+  axis_prev = data.axis_W;
+  origin_prev = data.origin_W;
+  Eigen::VectorXd &q_j = w.q_j, &v_before = w.v_before;
+  q_j = q;
+  v_before = start_v;
   for (int j = 0; j < static_cast<int>(velocities.size()); ++j) {
     const Eigen::VectorXd& v = velocities[j];
     if (v.size() != n || !v.allFinite()) return fail("non-finite velocity at step " + std::to_string(j));
-    const Eigen::VectorXd q_next = q_j + Ts * v;
+    Eigen::VectorXd& q_next = w.q_next;
+    q_next = q_j + Ts * v;
     for (int i = 0; i < n; ++i) {  // rule (a)
       const robot::Dof& dof = model.dofs[i];
       if (std::abs(v[i]) > dof.v_max + kLimitTolerance) {
@@ -263,11 +280,13 @@ Verification VerifyMotion(const robot::Model& model, robot::Data& data, const Sh
     robot::ComputeSphereCentres(model, data);
     const double chord = (data.p_WS - p_prev).colwise().norm().maxCoeff();
     const int sub = std::max(1, static_cast<int>(std::ceil(chord / options.max_step_m)));
-    const Eigen::VectorXd dq_sub = (q_next - q_j) / sub;
+    Eigen::VectorXd& dq_sub = w.dq_sub;
+    dq_sub = (q_next - q_j) / sub;
     const double t_by = (j + 1) * Ts;  // the interval's end: every arrival by then
     for (int l = 1; l <= sub; ++l) {
       if (l < sub) {
-        robot::ForwardKinematics(model, data, q_j + (static_cast<double>(l) / sub) * (q_next - q_j));
+        w.q_sub = q_j + (static_cast<double>(l) / sub) * (q_next - q_j);
+        robot::ForwardKinematics(model, data, w.q_sub);
         robot::ComputeSphereCentres(model, data);
       } else if (sub > 1) {
         robot::ForwardKinematics(model, data, q_next);
@@ -368,10 +387,10 @@ Shield::Shield(const robot::Model& model, const ShieldOptions& options)
 }
 
 void Shield::Reset() {
-  failsafe_.clear();
+  Resize(failsafe_, 0);  // its vectors kept for the next steps
   last_command_.setZero();
   velocity_known_ = false;
-  predicted_q_.resize(0);
+  has_predicted_q_ = false;  // its storage kept
 }
 
 double Shield::MaxFailsafeDuration() const {
@@ -379,9 +398,41 @@ double Shield::MaxFailsafeDuration() const {
   return static_cast<double>(StopAlongPath(model_, model_.v_max(), options_.Ts).size() + 1) * options_.Ts;
 }
 
+void Shield::Resize(VelocitySequence& seq, size_t length) {
+  while (seq.size() > length) {
+    spare_.push_back(std::move(seq.back()));
+    seq.pop_back();
+  }
+  while (seq.size() < length) {
+    if (spare_.empty()) {
+      seq.emplace_back();
+    } else {
+      seq.push_back(std::move(spare_.back()));
+      spare_.pop_back();
+    }
+  }
+}
+
+void Shield::Motion(const Eigen::VectorXd& command, VelocitySequence& out) {
+  // StopAlongPath's steps after the command, written in place.
+  const int m = StopSteps(model_, command, options_.Ts);
+  Resize(out, static_cast<size_t>(m) + 1);
+  out[0] = command;
+  for (int j = 1; j <= m; ++j) out[j] = command * StopScale(j, m);
+  if (m > 0) out[m].setZero();
+}
+
 Eigen::VectorXd Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_measured, const Eigen::VectorXd& proposed,
                              const fusion::NearestObstacles* obstacles, ShieldReport* report) {
+  Eigen::VectorXd command;
+  Step(q, v_measured, proposed, obstacles, command, report);
+  return command;
+}
+
+void Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_measured, const Eigen::VectorXd& proposed,
+                  const fusion::NearestObstacles* obstacles, Eigen::VectorXd& command_out, ShieldReport* report) {
   const auto start = Clock::now();
+  VIGIL_DEMAND(&command_out != &proposed, "Shield::Step into its own proposal");
   const int n = model_.num_dofs();
   VIGIL_DEMAND(q.size() == n && v_measured.size() == n && proposed.size() == n,
                "shield input sized as the model");
@@ -390,7 +441,12 @@ Eigen::VectorXd Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_
   r = ShieldReport{};
   // The command in force: the measured velocity, or the last command when
   // the measurement is unusable.
-  const Eigen::VectorXd v_prev = v_measured.allFinite() ? v_measured : last_command_;
+  if (v_measured.allFinite()) {
+    v_prev_ = v_measured;
+  } else {
+    v_prev_ = last_command_;
+  }
+  const Eigen::VectorXd& v_prev = v_prev_;
 
   // The motion a command leads to: the command, then its stop.
   const auto motion = [&](const Eigen::VectorXd& command) {
@@ -400,17 +456,22 @@ Eigen::VectorXd Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_
     return m;
   };
   const auto finish = [&](const Eigen::VectorXd& command, const VelocitySequence& held, const Verification& check) {
-    failsafe_.assign(held.begin() + 1, held.end());
+    // failsafe_ = held after its first step (held is never failsafe_ itself).
+    Resize(failsafe_, held.size() - 1);
+    for (size_t j = 1; j < held.size(); ++j) failsafe_[j - 1] = held[j];
     last_command_ = command;
     velocity_known_ = true;
     // Where the robot will be: from the measured q, or on from the last
     // prediction when q is not finite.
-    const Eigen::VectorXd& from = q.allFinite() ? q : predicted_q_;
-    if (from.size() == n) predicted_q_ = from + options_.Ts * command;
+    const Eigen::VectorXd& from = q.allFinite() ? q : predicted_q();
+    if (from.size() == n) {
+      predicted_q_ = from + options_.Ts * command;  // from may be predicted_q_: coefficient-wise, no aliasing
+      has_predicted_q_ = true;
+    }
     r.failsafe_steps = static_cast<int>(failsafe_.size());
     r.clearance_m = check.clearance_m;
     r.verify_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-    return command;
+    command_out = command;
   };
 
   // 1. The proposal, as the guard lets it through, and its stop. Not when
@@ -418,16 +479,16 @@ Eigen::VectorXd Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_
   // since the reset): no rollout can start from it.
   const bool velocity_unknown = !v_measured.allFinite() && !velocity_known_;
   if (!velocity_unknown) {
-    GuardReport guard;
-    const Eigen::VectorXd command = SafeVelocity(model_, q, v_prev, proposed, options_.Ts, &guard);
-    const VelocitySequence proposal = motion(command);
-    const Verification check = VerifyMotion(model_, data_, options_, q, v_prev, proposal, obstacles);
+    GuardReport& guard = r.guard;  // the executed command's, if it verifies (reset below if not)
+    SafeVelocity(model_, q, v_prev, proposed, options_.Ts, command_, &guard);
+    Motion(command_, proposal_);
+    const Verification check = VerifyMotion(model_, data_, options_, q, v_prev, proposal_, obstacles, &workspace_);
     r.positions += check.positions;
     if (check.ok) {
       r.source = Source::kController;
-      r.guard = guard;
-      return finish(command, proposal, check);
+      return finish(command_, proposal_, check);
     }
+    r.guard = GuardReport{};
     r.reason = "proposal refused: " + check.why;
   } else {
     r.reason = "proposal refused: the robot's velocity is unknown";

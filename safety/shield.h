@@ -152,12 +152,24 @@ struct Verification {
   int positions = 0;  ///< Sphere-model positions checked.
 };
 
+/// VerifyMotion's buffers, kept by a caller between calls (the shield keeps
+/// one: a verification allocates nothing once they are sized, unless it
+/// fails and says why).
+struct VerifyWorkspace {
+  std::vector<double> self_bound, bound;
+  std::vector<char> inside;
+  Eigen::Matrix3Xd p_start, p_prev, axis_prev, origin_prev;
+  Eigen::VectorXd start_v, q_j, v_before, q_next, dq_sub, q_sub;
+};
+
 /// Checks the motion that starts at (q, v_prev) and executes `velocities`
 /// one per Ts against rules (a)–(c) of the invariant, ending at rest.
-/// `obstacles` may be null (none). `data` is scratch.
+/// `obstacles` may be null (none). `data` is scratch, and so is
+/// `workspace` (null: its own).
 Verification VerifyMotion(const robot::Model& model, robot::Data& data, const ShieldOptions& options,
                           const Eigen::VectorXd& q, const Eigen::VectorXd& v_prev,
-                          const VelocitySequence& velocities, const fusion::NearestObstacles* obstacles);
+                          const VelocitySequence& velocities, const fusion::NearestObstacles* obstacles,
+                          VerifyWorkspace* workspace = nullptr);
 
 enum class Source {
   kController,  ///< The proposal, verified.
@@ -188,6 +200,11 @@ class Shield {
   /// Always finite and within every joint limit the guard enforces.
   Eigen::VectorXd Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_measured, const Eigen::VectorXd& proposed,
                        const fusion::NearestObstacles* obstacles, ShieldReport* report = nullptr);
+  /// The same into `command` (not `proposed`): a step whose proposal
+  /// verifies allocates nothing once the shield's storage is sized
+  /// (tests/control/allocation_test.cc).
+  void Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_measured, const Eigen::VectorXd& proposed,
+            const fusion::NearestObstacles* obstacles, Eigen::VectorXd& command, ShieldReport* report = nullptr);
 
   /// Forgets the held failsafe and the last command (a new run, at rest).
   void Reset();
@@ -196,7 +213,7 @@ class Shield {
   const VelocitySequence& failsafe() const { return failsafe_; }
   /// Where the last command leads: the measured q (or, without one, the
   /// previous prediction) plus Ts times the command; empty before the first.
-  const Eigen::VectorXd& predicted_q() const { return predicted_q_; }
+  const Eigen::VectorXd& predicted_q() const { return has_predicted_q_ ? predicted_q_ : empty_; }
   const ShieldOptions& options() const { return options_; }
   /// The longest stop from any velocity within v_max, plus one step [s]:
   /// the obstacle horizon the field must cover.
@@ -207,11 +224,23 @@ class Shield {
   ShieldOptions options_;
   robot::Data data_;
   bool WithinAcceleration(const Eigen::VectorXd& v, const Eigen::VectorXd& v_prev) const;
+  // `out` = the command, then its stop along the path (StopAlongPath), in
+  // place.
+  void Motion(const Eigen::VectorXd& command, VelocitySequence& out);
+  // Sets seq's length, its elements moved to and from spare_ (no
+  // allocation once both have held as many).
+  void Resize(VelocitySequence& seq, size_t length);
 
   VelocitySequence failsafe_;
   Eigen::VectorXd last_command_;
   bool velocity_known_ = false;  // a command was executed since the reset
   Eigen::VectorXd predicted_q_;
+  bool has_predicted_q_ = false;
+  const Eigen::VectorXd empty_;
+  // Step's storage, kept between steps.
+  Eigen::VectorXd v_prev_, command_;
+  VelocitySequence proposal_, spare_;
+  VerifyWorkspace workspace_;
 };
 
 }  // namespace vigil::safety

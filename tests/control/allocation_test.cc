@@ -151,7 +151,10 @@ TEST(AllocationTest, ASecondSqpSolveOfTheSameProblemAllocatesNothing) {
 // per call, cases 1-3's per-link vectors built per step, the active-row
 // list and its merge buffer reserved only as they grow (they swap at each
 // merge: 3 at case 3's first step), a per-step copy (the 10-DoF
-// q_min()/q_max() of InitialGuess, 20 a step), the guard's VectorXd.
+// q_min()/q_max() of InitialGuess, 20 a step), the guard's VectorXd. The
+// shield's step (ApplyShield) is counted apart: 1, the proposal's copy
+// (28-62 before); a VerifyMotion without the shield's workspace fails it
+// (25), and so does a Reset() that frees the held failsafe's vectors.
 TEST(AllocationTest, AControllerStepAllocatesNothing) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   robot::Data data(model);
@@ -173,13 +176,15 @@ TEST(AllocationTest, AControllerStepAllocatesNothing) {
     options.budget_fraction = 0;  // no clock in the arithmetic
     NmpcController controller(model, options);
     Controller& interface = controller;
+    safety::Shield shield(model, ShieldOptionsFor(controller));
     constexpr int kSteps = 30;
     std::vector<Eigen::VectorXd> first_pass(kSteps);
     std::set<int> row_counts;
-    int resolved_steps = 0, fallbacks = 0;
+    int resolved_steps = 0, fallbacks = 0, refused = 0;
     ControlCommand command;  // the caller's, kept between steps
     for (int pass = 0; pass < 2; ++pass) {
       controller.Reset();
+      shield.Reset();
       ControllerInput input;
       input.q = model.home;
       input.v = Eigen::VectorXd::Zero(model.num_dofs());
@@ -187,10 +192,13 @@ TEST(AllocationTest, AControllerStepAllocatesNothing) {
       input.y_ref.assign(controller.horizon(), y);
       for (int step = 0; step < kSteps; ++step) {
         for (int k = 0; k < controller.horizon(); ++k) input.y_ref[k][0] = y[0] + 0.002 * (step + k + 1);
-        // Through the interface, as the pipeline and the benchmark call it.
+        // Through the interface, as the pipeline and the benchmark call
+        // it; then the shield's verification of its proposal.
         const long count = AllocationsOf([&] { interface.Step(input, command); });
+        const long shield_count = AllocationsOf([&] { ApplyShield(shield, model, input, command); });
         if (pass == 0) {
           fallbacks += command.is_fallback();
+          refused += command.is_failsafe();
           first_pass[step] = command.v;
           row_counts.insert(command.active_rows);
           resolved_steps += command.solves > 1;
@@ -198,6 +206,11 @@ TEST(AllocationTest, AControllerStepAllocatesNothing) {
           ASSERT_EQ(command.v, first_pass[step]) << "the replay differs at step " << step;
           EXPECT_EQ(count, 0) << "step " << step << ": " << command.active_rows << " rows, " << command.iterations
                               << " QPs, " << command.solves << " solves";
+          // One: ApplyShield's copy of the proposal into command.proposed,
+          // which every controller step empties (AReusedCommandStartsFresh:
+          // no stale proposal). The shield's verification itself allocates
+          // nothing where the proposal verifies (every step here).
+          EXPECT_EQ(shield_count, 1) << "step " << step << ": " << command.shield.reason;
         }
         input.q += controller.Ts() * command.v;
         input.v = command.v;
@@ -209,8 +222,9 @@ TEST(AllocationTest, AControllerStepAllocatesNothing) {
     if (selection == ObstacleSelection::kCase4) {
       EXPECT_GE(resolved_steps, 1);  // and a re-solve
     }
-    printf("%s: %zu row counts (%d to %d), %d steps re-solved, %d fallbacks\n", std::string(ToString(selection)).c_str(),
-           row_counts.size(), *row_counts.begin(), *row_counts.rbegin(), resolved_steps, fallbacks);
+    printf("%s: %zu row counts (%d to %d), %d steps re-solved, %d fallbacks, %d proposals the shield refused\n",
+           std::string(ToString(selection)).c_str(), row_counts.size(), *row_counts.begin(), *row_counts.rbegin(),
+           resolved_steps, fallbacks, refused);
     fflush(stdout);
   }
 }
