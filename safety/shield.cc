@@ -456,7 +456,10 @@ void Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_measured, c
     return m;
   };
   const auto finish = [&](const Eigen::VectorXd& command, const VelocitySequence& held, const Verification& check) {
-    // failsafe_ = held after its first step (held is never failsafe_ itself).
+    // failsafe_ = held after its first step. held may not be failsafe_
+    // itself (Resize would move its tail away while it is read): each path
+    // passes a copy of it.
+    VIGIL_DEMAND(&held != &failsafe_, "the shield's failsafe refilled from itself");
     Resize(failsafe_, held.size() - 1);
     for (size_t j = 1; j < held.size(); ++j) failsafe_[j - 1] = held[j];
     last_command_ = command;
