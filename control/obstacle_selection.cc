@@ -68,9 +68,9 @@ void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
     case ObstacleSelection::kCase2: {
       std::vector<int>& nearest_to_links = workspace.link_obstacles;
       nearest_to_links.clear();
-      fusion::LinkObstaclesOf(model, nearest, workspace.link_obstacle, workspace.link_distance);
-      for (int o : workspace.link_obstacle) {
-        if (o >= 0) nearest_to_links.push_back(o);
+      fusion::LinkPairsByLink(model, nearest, workspace.by_link);
+      for (const fusion::LinkPair& p : workspace.by_link) {
+        if (p.obstacle >= 0) nearest_to_links.push_back(p.obstacle);
       }
       std::sort(nearest_to_links.begin(), nearest_to_links.end());
       nearest_to_links.erase(std::unique(nearest_to_links.begin(), nearest_to_links.end()), nearest_to_links.end());
@@ -80,10 +80,9 @@ void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
       break;
     }
     case ObstacleSelection::kCase3: {
-      fusion::LinkObstaclesOf(model, nearest, workspace.link_obstacle, workspace.link_distance);
-      const std::vector<int>& link_obstacle = workspace.link_obstacle;
+      fusion::LinkPairsByLink(model, nearest, workspace.by_link);
       for (int s = 0; s < model.num_spheres(); ++s) {
-        const int o = link_obstacle[model.spheres[s].link];
+        const int o = workspace.by_link[model.spheres[s].link].obstacle;
         if (o >= 0) add(s, o);
       }
       break;

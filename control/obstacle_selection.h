@@ -49,8 +49,7 @@ void SelectObstacles(ObstacleSelection selection, const robot::Model& model,
                      std::vector<ObstaclePair>& pairs);
 /// Cases 1–3's per-link storage, kept by a caller between steps.
 struct SelectionWorkspace {
-  std::vector<int> link_obstacle;  ///< Per link: its nearest pair's obstacle.
-  std::vector<double> link_distance;
+  std::vector<fusion::LinkPair> by_link;  ///< Per link: its nearest pair (fusion::LinkPairsByLink).
   std::vector<int> link_obstacles;  ///< Cases 1–2: those obstacles, sorted, each once.
 };
 /// The same into `pairs` (replaced; its storage kept, and the workspace's:

@@ -188,7 +188,18 @@ std::vector<LinkPair> NearestObstacles::PerLink(const robot::Model& model,
 }
 
 std::vector<LinkPair> LinkPairsOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere) {
-  std::vector<LinkPair> by_link(model.num_links());
+  std::vector<LinkPair> by_link;
+  LinkPairsByLink(model, per_sphere, by_link);
+  std::vector<LinkPair> out;
+  for (const LinkPair& p : by_link) {
+    if (p.link >= 0) out.push_back(p);
+  }
+  return out;
+}
+
+void LinkPairsByLink(const robot::Model& model, const std::vector<SpherePair>& per_sphere,
+                     std::vector<LinkPair>& by_link) {
+  by_link.assign(model.num_links(), LinkPair{});
   for (const SpherePair& p : per_sphere) {
     LinkPair& best = by_link[model.spheres[p.robot_sphere].link];
     best.link = model.spheres[p.robot_sphere].link;
@@ -200,33 +211,14 @@ std::vector<LinkPair> LinkPairsOf(const robot::Model& model, const std::vector<S
       best.t_arrive_s = p.t_arrive_s;
     }
   }
-  std::vector<LinkPair> out;
-  for (const LinkPair& p : by_link) {
-    if (p.link >= 0) out.push_back(p);
-  }
-  return out;
 }
 
 std::vector<int> LinkObstaclesOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere) {
-  std::vector<int> link_obstacle;
-  std::vector<double> link_distance;
-  LinkObstaclesOf(model, per_sphere, link_obstacle, link_distance);
+  std::vector<LinkPair> by_link;
+  LinkPairsByLink(model, per_sphere, by_link);
+  std::vector<int> link_obstacle(by_link.size());
+  for (size_t l = 0; l < by_link.size(); ++l) link_obstacle[l] = by_link[l].obstacle;
   return link_obstacle;
-}
-
-void LinkObstaclesOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere,
-                     std::vector<int>& link_obstacle, std::vector<double>& link_distance) {
-  // LinkPairsOf's choice: per link the first of its spheres' pairs at the
-  // smallest distance.
-  link_obstacle.assign(model.num_links(), -1);
-  link_distance.assign(model.num_links(), std::numeric_limits<double>::infinity());
-  for (const SpherePair& p : per_sphere) {
-    const int link = model.spheres[p.robot_sphere].link;
-    if (p.obstacle >= 0 && p.distance_m < link_distance[link]) {
-      link_obstacle[link] = p.obstacle;
-      link_distance[link] = p.distance_m;
-    }
-  }
 }
 
 std::vector<SpherePair> NearestObstacles::PerLinkForAllSpheres(const robot::Model& model,

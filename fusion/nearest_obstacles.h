@@ -162,13 +162,14 @@ void NearestObstacles::ForEachArrivedNearSegment(const Eigen::Vector3d& a, const
 /// Cases 1–2 from the case-4 pairs (PerSphere): per link that has spheres,
 /// its sphere's pair of smallest distance (what PerLink computes).
 std::vector<LinkPair> LinkPairsOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere);
+/// The same indexed by link, every link of the model (link −1 and no
+/// obstacle for one without spheres), into `by_link`: replaced, its storage
+/// kept. LinkPairsOf is its links with spheres.
+void LinkPairsByLink(const robot::Model& model, const std::vector<SpherePair>& per_sphere,
+                     std::vector<LinkPair>& by_link);
 
 /// Per link (indexed by link), the obstacle of its nearest pair among the
 /// case-4 pairs; −1 for a link without spheres or without an obstacle.
 std::vector<int> LinkObstaclesOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere);
-/// The same into `link_obstacle`, with `link_distance` its pair's
-/// distance [m] (+inf where none): both replaced, their storage kept.
-void LinkObstaclesOf(const robot::Model& model, const std::vector<SpherePair>& per_sphere,
-                     std::vector<int>& link_obstacle, std::vector<double>& link_distance);
 
 }  // namespace vigil::fusion
