@@ -160,11 +160,21 @@ int StopSteps(const robot::Model& model, const Eigen::VectorXd& v, double Ts) {
   return static_cast<int>(std::ceil(steps - 1e-9));
 }
 
+namespace {
+
+// The stop along the path from v in m = StopSteps steps, into out[first] …
+// out[first + m − 1] (out holds them already).
+void WriteStop(const Eigen::VectorXd& v, int m, VelocitySequence& out, size_t first) {
+  for (int j = 1; j <= m; ++j) out[first + j - 1] = v * StopScale(j, m);
+  if (m > 0) out[first + m - 1].setZero();
+}
+
+}  // namespace
+
 VelocitySequence StopAlongPath(const robot::Model& model, const Eigen::VectorXd& v, double Ts) {
   const int m = StopSteps(model, v, Ts);
-  VelocitySequence stop;
-  for (int j = 1; j <= m; ++j) stop.push_back(v * StopScale(j, m));
-  if (m > 0) stop.back().setZero();
+  VelocitySequence stop(m);
+  WriteStop(v, m, stop, 0);
   return stop;
 }
 
@@ -414,12 +424,10 @@ void Shield::Resize(VelocitySequence& seq, size_t length) {
 }
 
 void Shield::Motion(const Eigen::VectorXd& command, VelocitySequence& out) {
-  // StopAlongPath's steps after the command, written in place.
   const int m = StopSteps(model_, command, options_.Ts);
   Resize(out, static_cast<size_t>(m) + 1);
   out[0] = command;
-  for (int j = 1; j <= m; ++j) out[j] = command * StopScale(j, m);
-  if (m > 0) out[m].setZero();
+  WriteStop(command, m, out, 1);
 }
 
 Eigen::VectorXd Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_measured, const Eigen::VectorXd& proposed,
@@ -448,13 +456,6 @@ void Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_measured, c
   }
   const Eigen::VectorXd& v_prev = v_prev_;
 
-  // The motion a command leads to: the command, then its stop.
-  const auto motion = [&](const Eigen::VectorXd& command) {
-    VelocitySequence m{command};
-    const VelocitySequence stop = StopAlongPath(model_, command, options_.Ts);
-    m.insert(m.end(), stop.begin(), stop.end());
-    return m;
-  };
   const auto finish = [&](const Eigen::VectorXd& command, const VelocitySequence& held, const Verification& check) {
     // failsafe_ = held after its first step. held may not be failsafe_
     // itself (Resize would move its tail away while it is read): each path
@@ -539,7 +540,7 @@ void Shield::Step(const Eigen::VectorXd& q, const Eigen::VectorXd& v_measured, c
     const Eigen::VectorXd first = SafeVelocity(model_, q, v_prev, candidate.front(), options_.Ts, &guard);
     if (guard.clamped && held) continue;
     if (guard.clamped) {
-      candidate = motion(first);
+      Motion(first, candidate);
     } else {
       candidate.front() = first;
     }
