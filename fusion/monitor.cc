@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include <tbb/blocked_range.h>
@@ -184,32 +185,56 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
   const bool evidence_only = options_.fusion.spheres == ObstacleSpheres::kEvidence;
   const std::uint8_t* flags = out.map.sphere_flags.data();
   // One pass over z slabs, each listing its spheres in index order; then
-  // the slabs' lists end to end.
-  std::vector<std::vector<ObstacleSphere>> per_slab(grid.dims[2]);
-  tbb::parallel_for(0, grid.dims[2], [&](int k) {
-    std::vector<ObstacleSphere>& list = per_slab[k];
-    const bool inner_k = k > 0 && k + 1 < grid.dims[2];
-    for (int j = 0; j < grid.dims[1]; ++j) {
+  // the slabs' lists end to end. Per row, which cells are listed (flagged
+  // and not interior) is a loop of byte ANDs that the compiler vectorises;
+  // the listing then skips the row's empty 8-byte words (most of a row: at
+  // 5 cm about 52 000 of 720 000 cells are listed, and 540 000 flagged
+  // cells are interior). The lists keep their storage from step to step.
+  const int nx = grid.dims[0], ny = grid.dims[1], nz = grid.dims[2];
+  slab_spheres_.resize(nz);
+  tbb::parallel_for(0, nz, [&](int k) {
+    std::vector<ObstacleSphere>& list = slab_spheres_[k];
+    list.clear();
+    // Padded to whole words (zero past nx).
+    const int words = (nx + 7) / 8;
+    std::vector<std::uint8_t> row(8 * static_cast<size_t>(words), 0);
+    std::uint8_t* __restrict keep = row.data();
+    const bool inner_k = k > 0 && k + 1 < nz;
+    for (int j = 0; j < ny; ++j) {
       const std::int64_t first = grid.Index(0, j, k);
-      const std::uint8_t* e = flags + first;
-      const bool inner_jk = inner_k && j > 0 && j + 1 < grid.dims[1];
-      for (int i = 0; i < grid.dims[0]; ++i) {
-        if (!(e[i] & 1)) continue;
-        if (inner_jk && i > 0 && i + 1 < grid.dims[0] &&
-            (e[i] & e[i - 1] & e[i + 1] & e[i - grid.dims[0]] & e[i + grid.dims[0]] & e[i - slab] & e[i + slab] & 2)) {
-          continue;  // interior
+      const std::uint8_t* __restrict e = flags + first;
+      if (inner_k && j > 0 && j + 1 < ny && nx > 2) {
+        const std::uint8_t* __restrict below = e - nx;
+        const std::uint8_t* __restrict above = e + nx;
+        const std::uint8_t* __restrict down = e - slab;
+        const std::uint8_t* __restrict up = e + slab;
+        keep[0] = e[0] & 1;
+        keep[nx - 1] = e[nx - 1] & 1;
+        for (int i = 1; i + 1 < nx; ++i) {
+          const unsigned interior = e[i] & e[i - 1] & e[i + 1] & below[i] & above[i] & down[i] & up[i] & 2u;
+          keep[i] = static_cast<std::uint8_t>(e[i] & ((interior >> 1) ^ 1u));
         }
-        list.push_back({grid.Centre(i, j, k), reach_->time(i, j, k),
-                        evidence_only ? 0.0f : out.map.arrival_s[first + i]});
+      } else {
+        for (int i = 0; i < nx; ++i) keep[i] = e[i] & 1;
+      }
+      for (int w = 0; w < words; ++w) {
+        std::uint64_t word;
+        std::memcpy(&word, keep + 8 * w, 8);
+        if (word == 0) continue;
+        for (int i = 8 * w; i < 8 * w + 8; ++i) {
+          if (!keep[i]) continue;
+          list.push_back({grid.Centre(i, j, k), reach_->time(i, j, k),
+                          evidence_only ? 0.0f : out.map.arrival_s[first + i]});
+        }
       }
     }
   });
   std::vector<ObstacleSphere> spheres;
   {
     size_t total = 0;
-    for (const std::vector<ObstacleSphere>& list : per_slab) total += list.size();
+    for (const std::vector<ObstacleSphere>& list : slab_spheres_) total += list.size();
     spheres.reserve(total);
-    for (const std::vector<ObstacleSphere>& list : per_slab) spheres.insert(spheres.end(), list.begin(), list.end());
+    for (const std::vector<ObstacleSphere>& list : slab_spheres_) spheres.insert(spheres.end(), list.begin(), list.end());
   }
   const double r_o = 0.5 * std::sqrt(3.0) * grid.resolution_m;  // Section IV-C: r_O = (√3/2)·r
   // Free cells whose T_A lies beyond the sphere horizon have no sphere.

@@ -104,6 +104,7 @@ class Monitor {
   std::vector<std::uint8_t> close_;       // the close-range mask of the step
   std::vector<ClassifyScratch> scratch_;  // per sensor
   ArrivalField field_;                    // T_A, from step to step
+  std::vector<std::vector<ObstacleSphere>> slab_spheres_;  // the spheres per z slab, kept
 };
 
 /// Obstacle cells where the robot's own sphere model is: the cells of `map`

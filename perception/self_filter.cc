@@ -7,6 +7,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "kernels/window_min.h"
 #include "perception/ray_tiles.h"
 #include "robot/errors.h"
 
@@ -217,49 +218,45 @@ void SelfFilter::Apply(const DepthFrame& frame, const Eigen::Isometry3d& X_WS,
 void SelfFilter::LabelEdges(const Sensor& sensor, const DepthFrame& frame, const robot::Data& data,
                             LabelledFrame& out) const {
   const int w = frame.width, h = frame.height, M = options_.edge_margin_px;
-  // The window around the rays that met the robot.
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  // The window around the rays that met the robot: the rows with a robot
+  // value (a loop the compiler vectorises), then their first and last.
   int u_lo = w, u_hi = -1, v_lo = h, v_hi = -1;
   for (int v = 0; v < h; ++v) {
-    const float* row = out.robot_values.data() + static_cast<size_t>(v) * w;
-    for (int u = 0; u < w; ++u) {
-      if (!std::isfinite(row[u])) continue;
-      u_lo = std::min(u_lo, u), u_hi = std::max(u_hi, u), v_lo = std::min(v_lo, v), v_hi = std::max(v_hi, v);
-    }
+    const float* __restrict row = out.robot_values.data() + static_cast<size_t>(v) * w;
+    int hits = 0;
+    for (int u = 0; u < w; ++u) hits += std::abs(row[u]) < kInf;  // finite (NaN: no robot)
+    if (hits == 0) continue;
+    int first = 0, last = w - 1;
+    while (!(std::abs(row[first]) < kInf)) ++first;
+    while (!(std::abs(row[last]) < kInf)) --last;
+    u_lo = std::min(u_lo, first), u_hi = std::max(u_hi, last), v_lo = std::min(v_lo, v), v_hi = std::max(v_hi, v);
   }
   if (u_hi < 0) return;
   u_lo = std::max(0, u_lo - M), u_hi = std::min(w - 1, u_hi + M);
   v_lo = std::max(0, v_lo - M), v_hi = std::min(h - 1, v_hi + M);
   const int bw = u_hi - u_lo + 1, bh = v_hi - v_lo + 1;
-  // Nearest robot surface within M pixels (Chebyshev): a min filter over
-  // the robot values (no hit: +inf), along rows by scattering each hit over
-  // its ±M neighbours, then along columns for the obstacle returns only.
-  constexpr float kInf = std::numeric_limits<float>::infinity();
-  std::vector<float> across(static_cast<size_t>(bw) * bh, kInf);
-  for (int v = v_lo; v <= v_hi; ++v) {
-    const float* row = out.robot_values.data() + static_cast<size_t>(v) * w;
-    float* a = across.data() + static_cast<size_t>(v - v_lo) * bw;  // indexed by u − u_lo
-    for (int x = u_lo; x <= u_hi; ++x) {
-      if (!std::isfinite(row[x])) continue;
-      for (int u = std::max(u_lo, x - M); u <= std::min(u_hi, x + M); ++u) a[u - u_lo] = std::min(a[u - u_lo], row[x]);
-    }
-  }
-  // ... and along columns by scattering each finite entry over its ±M rows.
-  std::vector<float> nearest(static_cast<size_t>(bw) * bh, kInf);
+  // Nearest robot surface within M pixels (Chebyshev): a min filter of
+  // width 2M + 1 over the robot values (no hit: +inf), separable, each
+  // axis by doubling (kernels::WindowMin): about log2(2M + 1) passes instead of
+  // 2M + 1 per robot pixel.
+  std::vector<float> nearest(static_cast<size_t>(bw) * bh);
   for (int y = 0; y < bh; ++y) {
-    const float* a = across.data() + static_cast<size_t>(y) * bw;
-    for (int u = 0; u < bw; ++u) {
-      if (!(a[u] < kInf)) continue;
-      for (int v = std::max(0, y - M); v <= std::min(bh - 1, y + M); ++v) {
-        float& n = nearest[static_cast<size_t>(v) * bw + u];
-        n = std::min(n, a[u]);
-      }
-    }
+    const float* __restrict row = out.robot_values.data() + static_cast<size_t>(v_lo + y) * w + u_lo;
+    float* __restrict n = nearest.data() + static_cast<size_t>(y) * bw;
+    for (int u = 0; u < bw; ++u) n[u] = std::abs(row[u]) < kInf ? row[u] : kInf;
   }
-  // The sphere model at this configuration.
-  std::vector<Eigen::Vector4f> spheres;
-  for (const robot::Sphere& s : model_.spheres) {
+  kernels::WindowMin(nearest.data(), bw, bh, M);
+  // The sphere model at this configuration, as arrays of floats (padded
+  // to whole lanes with spheres nothing is inside).
+  const int num_spheres = model_.num_spheres(), lanes = (num_spheres + 7) / 8 * 8;
+  std::vector<float> cx(lanes, 0.0f), cy(lanes, 0.0f), cz(lanes, 0.0f), r2(lanes, -1.0f);
+  for (int k = 0; k < num_spheres; ++k) {
+    const robot::Sphere& s = model_.spheres[k];
     const Eigen::Vector3d c = data.p_WL[s.link] + data.R_WL[s.link] * s.p_LC;
-    spheres.emplace_back(c.x(), c.y(), c.z(), static_cast<float>(s.radius));
+    cx[k] = static_cast<float>(c.x()), cy[k] = static_cast<float>(c.y()), cz[k] = static_cast<float>(c.z());
+    const float r = static_cast<float>(s.radius);
+    r2[k] = r * r;
   }
   const Eigen::Isometry3f X = out.X_WS.cast<float>();
   const CameraRayBasis basis(sensor.camera, X.linear());
@@ -276,13 +273,21 @@ void SelfFilter::LabelEdges(const Sensor& sensor, const DepthFrame& frame, const
       const float m = frame.values[i];
       if (m < r - front) continue;
       const Eigen::Vector3f p = o + m * (d_row + static_cast<float>(u) * basis.du);
-      for (const Eigen::Vector4f& s : spheres) {
-        if ((p - s.head<3>()).squaredNorm() >= s.w() * s.w()) continue;
-        out.labels[i] = PixelLabel::kRobot;
-        out.robot_values[i] = m;  // free up to the return, the robot's beyond
-        ++row_relabelled[v - v_lo];
-        break;
+      // Inside any sphere (a loop the compiler vectorises; no early exit).
+      const float px = p.x(), py = p.y(), pz = p.z();
+      const float* __restrict sx = cx.data();
+      const float* __restrict sy = cy.data();
+      const float* __restrict sz = cz.data();
+      const float* __restrict sr = r2.data();
+      int inside = 0;
+      for (int k = 0; k < lanes; ++k) {
+        const float dx = px - sx[k], dy = py - sy[k], dz = pz - sz[k];
+        inside |= (dx * dx + dy * dy) + dz * dz < sr[k];
       }
+      if (!inside) continue;
+      out.labels[i] = PixelLabel::kRobot;
+      out.robot_values[i] = m;  // free up to the return, the robot's beyond
+      ++row_relabelled[v - v_lo];
     }
   });
   const int relabelled = std::accumulate(row_relabelled.begin(), row_relabelled.end(), 0);

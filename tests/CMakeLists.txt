@@ -54,6 +54,7 @@ vigil_add_test(kernels_test
   SOURCES
     kernels/min_pyramid_test.cc
     kernels/voxel_grid_test.cc
+    kernels/window_min_test.cc
   LIBS vigil::kernels)
 
 vigil_add_test(fusion_test
