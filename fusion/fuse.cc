@@ -5,7 +5,6 @@
 #include <cmath>
 
 #include <tbb/blocked_range.h>
-#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include "kernels/distance_transform.h"
@@ -181,31 +180,26 @@ void BoxDistanceToSeeds(const kernels::VoxelGrid& grid, const std::vector<std::u
       }
     }
   });
-  // The exact squared distance transform along x (rows, contiguous), then
-  // along y and z in batches of kLanes neighbouring lines: each step of a
-  // batch reads one contiguous run of kLanes cells instead of kLanes cache
-  // lines.
-  tbb::enumerable_thread_specific<kernels::DistanceLineScratch> scratch;
+  // The exact squared distance transform along x (rows, contiguous; the
+  // input is 0 or +inf: two scans), then along y and z in batches of
+  // kDistanceLanes neighbouring lines, which DistanceTransformLanes takes
+  // together: each step of a batch reads one contiguous run of lanes
+  // instead of one cache line per lane.
   tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, static_cast<std::int64_t>(ny) * nz, 16),
                     [&](const tbb::blocked_range<std::int64_t>& r) {
-    kernels::DistanceLineScratch& s = scratch.local();
-    for (std::int64_t line = r.begin(); line < r.end(); ++line) {
-      float* p = distance_m.data() + line * row;
-      kernels::DistanceTransform1d(p, p, nx, 1, s);
-    }
+    for (std::int64_t line = r.begin(); line < r.end(); ++line) kernels::SeedDistance1d(distance_m.data() + line * row, nx);
   });
-  constexpr int kLanes = 16;
-  tbb::enumerable_thread_specific<std::vector<float>> batches;
+  constexpr int kLanes = kernels::kDistanceLanes;
   const auto batched = [&](int n, std::int64_t stride, std::int64_t num_groups, auto group_start) {
     tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, num_groups), [&](const tbb::blocked_range<std::int64_t>& r) {
-      kernels::DistanceLineScratch& s = scratch.local();
-      std::vector<float>& batch = batches.local();
-      batch.resize(static_cast<size_t>(n) * kLanes);
+      // Lanes past the grid's edge are +inf (they never hold a batch open).
+      std::vector<float> batch(static_cast<size_t>(n) * kLanes), result(batch.size());
       for (std::int64_t g = r.begin(); g < r.end(); ++g) {
         const auto [first, lanes] = group_start(g);
+        if (lanes < kLanes) std::fill(batch.begin(), batch.end(), kInf);
         for (int t = 0; t < n; ++t) std::copy_n(distance_m.data() + first + t * stride, lanes, &batch[t * kLanes]);
-        for (int lane = 0; lane < lanes; ++lane) kernels::DistanceTransform1d(&batch[lane], &batch[lane], n, kLanes, s);
-        for (int t = 0; t < n; ++t) std::copy_n(&batch[t * kLanes], lanes, distance_m.data() + first + t * stride);
+        kernels::DistanceTransformLanes(batch.data(), result.data(), n);
+        for (int t = 0; t < n; ++t) std::copy_n(&result[t * kLanes], lanes, distance_m.data() + first + t * stride);
       }
     });
   };
@@ -222,8 +216,10 @@ void BoxDistanceToSeeds(const kernels::VoxelGrid& grid, const std::vector<std::u
   });
   const float r = static_cast<float>(grid.resolution_m);
   float* __restrict d = distance_m.data();
-  const std::int64_t n = grid.num_cells();
-  for (std::int64_t c = 0; c < n; ++c) d[c] = std::sqrt(d[c]) * r;
+  tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, grid.num_cells(), 1 << 14),
+                    [&](const tbb::blocked_range<std::int64_t>& range) {
+    for (std::int64_t c = range.begin(); c < range.end(); ++c) d[c] = std::sqrt(d[c]) * r;
+  });
 }
 
 void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reach, const robot::Model& model,

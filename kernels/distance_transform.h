@@ -6,9 +6,17 @@
 /// lower envelope of the parabolas rooted at each j. Applied along x, then
 /// y, then z of a grid whose f is 0 on seed cells and +inf elsewhere, it
 /// gives every cell's squared distance (in cells, centre to centre) to the
-/// nearest seed. Header-only, no threads: fusion/arrival.cc runs it over the
-/// grid's lines on TBB, and tests/kernels compare it against brute force.
+/// nearest seed. Header-only, no threads: fusion/fuse.cc runs it over the
+/// grid's lines on TBB; tests/kernels compare it against brute force.
+///
+/// Two cheaper forms of the same minimum for that use: a line whose inputs
+/// are all 0 or +inf (the first axis) takes two scans (SeedDistance1d);
+/// and kLanes neighbouring lines at once (DistanceTransformLanes) take the
+/// minimum over ever wider windows, across the lanes in loops the compiler
+/// vectorises, stopping once the window's squared half-width reaches every
+/// lane's best (near seeds, after a few steps).
 
+#include <algorithm>
 #include <limits>
 #include <vector>
 
@@ -68,6 +76,70 @@ inline void DistanceTransform1d(const float* in, float* out, int n, std::ptrdiff
     while (z[j + 1] < static_cast<float>(i)) ++j;
     const float d = static_cast<float>(i - v[j]);
     out[i * stride] = f[v[j]] + d * d;
+  }
+}
+
+/// The same minimum for a line whose inputs are 0 (a seed) or +inf: the
+/// squared distance to the nearest seed (+inf: none), in place, from a scan
+/// each way.
+inline void SeedDistance1d(float* line, int n) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  int last = -1;
+  for (int i = 0; i < n; ++i) {
+    if (line[i] == 0.0f) last = i;
+    const float d = static_cast<float>(i - last);
+    line[i] = last >= 0 ? d * d : kInf;
+  }
+  int next = -1;
+  for (int i = n - 1; i >= 0; --i) {
+    if (line[i] == 0.0f) next = i;
+    if (next < 0) continue;
+    const float d = static_cast<float>(next - i);
+    line[i] = std::min(line[i], d * d);
+  }
+}
+
+/// The lanes of DistanceTransformLanes.
+inline constexpr int kDistanceLanes = 16;
+
+/// out[i·L + l] = min_j (in[j·L + l] + (i − j)²) for the L = kDistanceLanes
+/// lanes l of n samples each (+inf inputs are never roots). For each i the
+/// window |i − j| < r grows until r² reaches the largest of the lanes'
+/// minima so far: no j farther away can lower any of them. `out` must not
+/// be `in`.
+inline void DistanceTransformLanes(const float* __restrict in, float* __restrict out, int n) {
+  constexpr int L = kDistanceLanes;
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  // Lanes without a finite input stay +inf and do not hold the window open.
+  float empty[L];
+  for (int l = 0; l < L; ++l) empty[l] = 1.0f;
+  for (int i = 0; i < n; ++i) {
+    for (int l = 0; l < L; ++l) empty[l] = in[i * L + l] < kInf ? 0.0f : empty[l];
+  }
+  for (int i = 0; i < n; ++i) {
+    float best[L];
+    for (int l = 0; l < L; ++l) best[l] = in[i * L + l];
+    for (int r = 1; r < n; ++r) {
+      float worst = 0.0f;
+      for (int l = 0; l < L; ++l) worst = empty[l] == 0.0f && best[l] > worst ? best[l] : worst;
+      const float d = static_cast<float>(r) * static_cast<float>(r);
+      if (d >= worst) break;
+      if (i - r >= 0) {
+        const float* __restrict f = in + (i - r) * L;
+        for (int l = 0; l < L; ++l) {
+          const float c = f[l] + d;
+          best[l] = c < best[l] ? c : best[l];
+        }
+      }
+      if (i + r < n) {
+        const float* __restrict f = in + (i + r) * L;
+        for (int l = 0; l < L; ++l) {
+          const float c = f[l] + d;
+          best[l] = c < best[l] ? c : best[l];
+        }
+      }
+    }
+    for (int l = 0; l < L; ++l) out[i * L + l] = best[l];
   }
 }
 

@@ -52,6 +52,7 @@ vigil_add_test(perception_test
 
 vigil_add_test(kernels_test
   SOURCES
+    kernels/distance_transform_test.cc
     kernels/min_pyramid_test.cc
     kernels/voxel_grid_test.cc
     kernels/window_min_test.cc

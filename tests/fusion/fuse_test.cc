@@ -243,28 +243,37 @@ TEST_F(ArrivalFieldTest, AnOldFrameFreesOnlyWhatNobodyCouldHaveReachedSince) {
   EXPECT_EQ(map.states[grid_.Index(11, 10, 4)], CellState::kFree);
 }
 
-// The distance transform against brute force over random seeds.
+// The distance transform against brute force over random seeds: a grid
+// narrower than a batch of lanes, and one of three batches (the last one
+// partial) with seeds so sparse that most lines hold none.
 TEST(BoxDistanceTest, MatchesBruteForce) {
-  const kernels::VoxelGrid grid = kernels::VoxelGrid::Centred({0, 0, 0}, {1.3, 0.9, 0.7}, 0.1);
-  std::mt19937 rng(7);
-  std::vector<std::uint8_t> seeds(grid.num_cells());
-  for (auto& s : seeds) s = rng() % 40 == 0;
-  for (const bool open : {false, true}) {
-    std::vector<float> d;
-    BoxDistanceToSeeds(grid, seeds, open, d);
-    for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
-      const auto a = grid.Cell(c);
-      double best = open ? 0.1 * std::min({a[0], grid.dims[0] - 1 - a[0], a[1], grid.dims[1] - 1 - a[1],
-                                           grid.dims[2] - 1 - a[2]})
-                         : std::numeric_limits<double>::infinity();
-      for (std::int64_t o = 0; o < grid.num_cells(); ++o) {
-        if (!seeds[o]) continue;
-        const auto b = grid.Cell(o);
-        double sq = 0;
-        for (int k = 0; k < 3; ++k) sq += std::pow(std::max(0, std::abs(a[k] - b[k]) - 1), 2);
-        best = std::min(best, 0.1 * std::sqrt(sq));
+  struct Case {
+    Eigen::Vector3d size;
+    unsigned one_in;
+  };
+  for (const Case& test : {Case{{1.3, 0.9, 0.7}, 40}, Case{{3.7, 1.1, 0.9}, 300}}) {
+    const kernels::VoxelGrid grid = kernels::VoxelGrid::Centred({0, 0, 0}, test.size, 0.1);
+    std::mt19937 rng(7);
+    std::vector<std::uint8_t> seeds(grid.num_cells());
+    for (auto& s : seeds) s = rng() % test.one_in == 0;
+    for (const bool open : {false, true}) {
+      std::vector<float> d;
+      BoxDistanceToSeeds(grid, seeds, open, d);
+      for (std::int64_t c = 0; c < grid.num_cells(); ++c) {
+        const auto a = grid.Cell(c);
+        double best = open ? 0.1 * std::min({a[0], grid.dims[0] - 1 - a[0], a[1], grid.dims[1] - 1 - a[1],
+                                             grid.dims[2] - 1 - a[2]})
+                           : std::numeric_limits<double>::infinity();
+        for (std::int64_t o = 0; o < grid.num_cells(); ++o) {
+          if (!seeds[o]) continue;
+          const auto b = grid.Cell(o);
+          double sq = 0;
+          for (int k = 0; k < 3; ++k) sq += std::pow(std::max(0, std::abs(a[k] - b[k]) - 1), 2);
+          best = std::min(best, 0.1 * std::sqrt(sq));
+        }
+        ASSERT_NEAR(d[c], best, 1e-5) << "cell " << c << (open ? " open" : " closed") << ", grid "
+                                      << grid.dims[0] << " × " << grid.dims[1] << " × " << grid.dims[2];
       }
-      ASSERT_NEAR(d[c], best, 1e-5) << "cell " << c << (open ? " open" : " closed");
     }
   }
 }
