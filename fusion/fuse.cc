@@ -183,8 +183,8 @@ void BoxDistanceToSeeds(const kernels::VoxelGrid& grid, const std::vector<std::u
   // The exact squared distance transform along x (rows, contiguous; the
   // input is 0 or +inf: two scans), then along y and z in batches of
   // kDistanceLanes neighbouring lines, which DistanceTransformLanes takes
-  // together: each step of a batch reads one contiguous run of lanes
-  // instead of one cache line per lane.
+  // together where the distances are short: each step of a batch reads one
+  // contiguous run of lanes instead of one cache line per lane.
   tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, static_cast<std::int64_t>(ny) * nz, 16),
                     [&](const tbb::blocked_range<std::int64_t>& r) {
     for (std::int64_t line = r.begin(); line < r.end(); ++line) kernels::SeedDistance1d(distance_m.data() + line * row, nx);
@@ -192,13 +192,15 @@ void BoxDistanceToSeeds(const kernels::VoxelGrid& grid, const std::vector<std::u
   constexpr int kLanes = kernels::kDistanceLanes;
   const auto batched = [&](int n, std::int64_t stride, std::int64_t num_groups, auto group_start) {
     tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, num_groups), [&](const tbb::blocked_range<std::int64_t>& r) {
-      // Lanes past the grid's edge are +inf (they never hold a batch open).
+      // Lanes past the grid's edge are 0: they never hold a window open or
+      // send a batch to the envelope (DistanceTransformLanes).
       std::vector<float> batch(static_cast<size_t>(n) * kLanes), result(batch.size());
+      kernels::DistanceLineScratch scratch;
       for (std::int64_t g = r.begin(); g < r.end(); ++g) {
         const auto [first, lanes] = group_start(g);
-        if (lanes < kLanes) std::fill(batch.begin(), batch.end(), kInf);
+        if (lanes < kLanes) std::fill(batch.begin(), batch.end(), 0.0f);
         for (int t = 0; t < n; ++t) std::copy_n(distance_m.data() + first + t * stride, lanes, &batch[t * kLanes]);
-        kernels::DistanceTransformLanes(batch.data(), result.data(), n);
+        kernels::DistanceTransformLanes(batch.data(), result.data(), n, scratch);
         for (int t = 0; t < n; ++t) std::copy_n(&result[t * kLanes], lanes, distance_m.data() + first + t * stride);
       }
     });

@@ -11,12 +11,12 @@
 ///
 /// Two cheaper forms of the same minimum for that use: a line whose inputs
 /// are all 0 or +inf (the first axis) takes two scans (SeedDistance1d);
-/// and kLanes neighbouring lines at once (DistanceTransformLanes) take the
-/// minimum over ever wider windows, across the lanes in loops the compiler
-/// vectorises, stopping once the window's squared half-width reaches every
-/// lane's best (near seeds, after a few steps).
+/// and kDistanceLanes neighbouring lines at once (DistanceTransformLanes)
+/// take the minimum over ever wider windows where the distances are short,
+/// across the lanes in loops the compiler vectorises.
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <vector>
 
@@ -103,11 +103,13 @@ inline void SeedDistance1d(float* line, int n) {
 inline constexpr int kDistanceLanes = 16;
 
 /// out[i·L + l] = min_j (in[j·L + l] + (i − j)²) for the L = kDistanceLanes
-/// lanes l of n samples each (+inf inputs are never roots). For each i the
-/// window |i − j| < r grows until r² reaches the largest of the lanes'
-/// minima so far: no j farther away can lower any of them. `out` must not
-/// be `in`.
-inline void DistanceTransformLanes(const float* __restrict in, float* __restrict out, int n) {
+/// lanes l of n samples each (+inf inputs are never roots), by windows: for
+/// each i the window |i − j| < r grows until r² reaches the largest of the
+/// lanes' minima so far (no j farther away can lower any of them), across
+/// the lanes in loops the compiler vectorises. Its cost grows with the
+/// distances; DistanceTransformLanes picks it where they are short. `out`
+/// must not be `in`.
+inline void DistanceWindowLanes(const float* __restrict in, float* __restrict out, int n) {
   constexpr int L = kDistanceLanes;
   constexpr float kInf = std::numeric_limits<float>::infinity();
   // Lanes without a finite input stay +inf and do not hold the window open.
@@ -140,6 +142,29 @@ inline void DistanceTransformLanes(const float* __restrict in, float* __restrict
       }
     }
     for (int l = 0; l < L; ++l) out[i * L + l] = best[l];
+  }
+}
+
+/// The same minimum for the L lanes (in[j·L + l]), by windows where they
+/// are cheap, else lane by lane by the envelope. The window at i never
+/// grows past √(max_l in[i·L + l]) (each lane's minimum starts below it),
+/// so that sum bounds its steps; beyond kWindowSteps a sample (far from
+/// every root, or a lane without one here) the envelope, whose cost does
+/// not grow with the distances, is cheaper. `out` must not be `in`.
+inline void DistanceTransformLanes(const float* __restrict in, float* __restrict out, int n,
+                                   DistanceLineScratch& scratch) {
+  constexpr int L = kDistanceLanes;
+  constexpr float kWindowSteps = 8.0f;
+  float steps = 0.0f;
+  for (int i = 0; i < n; ++i) {
+    float top = 0.0f;
+    for (int l = 0; l < L; ++l) top = in[i * L + l] > top ? in[i * L + l] : top;
+    steps += std::sqrt(top);  // +inf for a lane without a finite input here
+  }
+  if (steps <= kWindowSteps * static_cast<float>(n)) {
+    DistanceWindowLanes(in, out, n);
+  } else {
+    for (int l = 0; l < L; ++l) DistanceTransform1d(in + l, out + l, n, L, scratch);
   }
 }
 

@@ -58,28 +58,49 @@ TEST(DistanceTransformTest, SeedLinesTakeTheNearestSeedEitherSide) {
   }
 }
 
-// Sixteen lanes at once, with lanes that hold no finite value beside lanes
-// whose nearest root is far. Fails if the window stops before r² reaches
-// every lane's best (at the smallest lane's best instead of the largest),
-// or one step short of the line's ends (r < n − 1).
+// Sixteen lanes at once, by windows and by the chooser: lanes that hold no
+// finite value beside lanes whose nearest root is far, and batches of
+// finite values only (the windows' case in the fusion: there the grid's
+// sides are roots). Fails if the window stops before r² reaches every
+// lane's best (at the smallest lane's best instead of the largest), or one
+// step short of the line's ends (r < n − 1).
 TEST(DistanceTransformTest, LanesMatchTheDefinitionPerLane) {
   std::mt19937 rng(11);
+  std::uniform_real_distribution<float> value(0.0f, 40.0f);
   constexpr int L = kDistanceLanes;
-  for (int trial = 0; trial < 300; ++trial) {
+  DistanceLineScratch scratch;
+  int windowed = 0;
+  for (int trial = 0; trial < 600; ++trial) {
     const int n = 1 + static_cast<int>(rng() % 70);
+    const bool all_finite = trial % 2 == 0;
     std::vector<std::vector<float>> lanes(L);
-    for (auto& lane : lanes) lane = RandomLine(rng, n, false);
-    std::vector<float> in(static_cast<size_t>(n) * L), out(in.size());
-    for (int t = 0; t < n; ++t) {
-      for (int l = 0; l < L; ++l) in[t * L + l] = lanes[l][t];
+    for (auto& lane : lanes) {
+      lane = RandomLine(rng, n, false);
+      if (all_finite) {
+        for (float& x : lane) x = std::round(value(rng));
+      }
     }
-    DistanceTransformLanes(in.data(), out.data(), n);
+    std::vector<float> in(static_cast<size_t>(n) * L), by_window(in.size()), chosen(in.size());
+    float steps = 0.0f;
+    for (int t = 0; t < n; ++t) {
+      float top = 0.0f;
+      for (int l = 0; l < L; ++l) top = std::max(top, in[t * L + l] = lanes[l][t]);
+      steps += std::sqrt(top);
+    }
+    windowed += steps <= 8.0f * n;
+    DistanceWindowLanes(in.data(), by_window.data(), n);
+    DistanceTransformLanes(in.data(), chosen.data(), n, scratch);
     for (int l = 0; l < L; ++l) {
       for (int i = 0; i < n; ++i) {
-        ASSERT_EQ(out[i * L + l], BruteForce(lanes[l], i)) << "lane " << l << ", sample " << i << " of " << n;
+        const float expected = BruteForce(lanes[l], i);
+        ASSERT_EQ(by_window[i * L + l], expected) << "window: lane " << l << ", sample " << i << " of " << n;
+        ASSERT_EQ(chosen[i * L + l], expected) << "chosen: lane " << l << ", sample " << i << " of " << n;
       }
     }
   }
+  // The test's own coverage: both of the chooser's ways were taken.
+  EXPECT_GT(windowed, 100);
+  EXPECT_LT(windowed, 500);
 }
 
 }  // namespace
