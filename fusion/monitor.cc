@@ -181,20 +181,23 @@ void Monitor::Step(const std::vector<perception::DepthFrame>& frames, const Eige
   // are all spheres with T_A = t, as it is, adds nothing: any point outside
   // their boxes is nearer to one of them, so no nearest pair changes
   // (robot sphere centres lie in kRobot cells).
-  const std::int64_t slab = static_cast<std::int64_t>(grid.dims[0]) * grid.dims[1];
   const bool evidence_only = options_.fusion.spheres == ObstacleSpheres::kEvidence;
-  const std::uint8_t* flags = out.map.sphere_flags.data();
   // One pass over z slabs, each listing its spheres in index order; then
   // the slabs' lists end to end. Per row, which cells are listed (flagged
   // and not interior) is a loop of byte ANDs that the compiler vectorises;
   // the listing then skips the row's empty 8-byte words (most of a row: at
   // 5 cm about 52 000 of 720 000 cells are listed, and 540 000 flagged
   // cells are interior). The lists keep their storage from step to step.
-  const int nx = grid.dims[0], ny = grid.dims[1], nz = grid.dims[2];
+  const int nz = grid.dims[2];
   slab_spheres_.resize(nz);
   tbb::parallel_for(0, nz, [&](int k) {
     std::vector<ObstacleSphere>& list = slab_spheres_[k];
     list.clear();
+    // Locals: read through the lambda's captures, which byte stores may
+    // alias, they keep the loops below from vectorising.
+    const int nx = grid.dims[0], ny = grid.dims[1];
+    const std::int64_t slab = static_cast<std::int64_t>(nx) * ny;
+    const std::uint8_t* const flags = out.map.sphere_flags.data();
     // Padded to whole words (zero past nx).
     const int words = (nx + 7) / 8;
     std::vector<std::uint8_t> row(8 * static_cast<size_t>(words), 0);
