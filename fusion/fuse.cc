@@ -386,20 +386,24 @@ void Fuse(const std::vector<SensorVolume>& volumes, const ReachabilityGrid& reac
   for (int i = 0; i < grid.dims[0]; ++i) block_of[i] = i / f;
   std::vector<std::uint8_t> seeds(blocks.num_cells(), 0);
   tbb::parallel_for(0, blocks.dims[2], [&](int kb) {
-    std::vector<std::uint8_t> unknown(grid.dims[0]);
-    for (int k = kb * f; k < std::min(grid.dims[2], (kb + 1) * f); ++k) {
-      for (int j = 0; j < grid.dims[1]; ++j) {
+    // Locals: read through the captures, which the byte stores below may
+    // alias, the sizes keep the loops from vectorising.
+    const int nx = grid.dims[0], ny = grid.dims[1], nz = grid.dims[2];
+    const int* const block_x = block_of.data();
+    std::vector<std::uint8_t> unknown(nx);
+    for (int k = kb * f; k < std::min(nz, (kb + 1) * f); ++k) {
+      for (int j = 0; j < ny; ++j) {
         const std::uint8_t* __restrict code_row = code.data() + grid.Index(0, j, k);
         std::uint8_t* __restrict out = seeds.data() + blocks.Index(0, j / f, kb);
         std::uint8_t* __restrict u = unknown.data();
-        for (int i = 0; i < grid.dims[0]; ++i) u[i] = (code_row[i] & kKnown) ^ 1;
+        for (int i = 0; i < nx; ++i) u[i] = (code_row[i] & kKnown) ^ 1;
         if (f == 1) {
-          std::copy(u, u + grid.dims[0], out);
+          std::copy(u, u + nx, out);
         } else if (f == 2) {
-          for (int i = 0; i + 1 < grid.dims[0]; i += 2) out[i / 2] |= u[i] | u[i + 1];
-          if (grid.dims[0] % 2) out[grid.dims[0] / 2] |= u[grid.dims[0] - 1];
+          for (int i = 0; i + 1 < nx; i += 2) out[i / 2] |= u[i] | u[i + 1];
+          if (nx % 2) out[nx / 2] |= u[nx - 1];
         } else {
-          for (int i = 0; i < grid.dims[0]; ++i) out[block_of[i]] |= u[i];
+          for (int i = 0; i < nx; ++i) out[block_x[i]] |= u[i];
         }
       }
     }

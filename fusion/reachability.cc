@@ -212,17 +212,22 @@ void ReachabilityGrid::CloseRange(double close_range_s, std::vector<std::uint8_t
   mask.resize(grid_.num_cells());
   const int nx = grid_.dims[0];
   tbb::parallel_for(0, grid_.dims[2], [&](int k) {
-    std::vector<std::uint8_t> in(blocks_.dims[0]);
-    for (int j = 0; j < grid_.dims[1]; ++j) {
-      std::uint8_t* out = &mask[grid_.Index(0, j, k)];
-      if (j % block_ != 0) {  // the same blocks as the row below
-        std::copy(out - nx, out, out);
+    // Locals: read through members and captures, which the byte stores
+    // below may alias, they would be reloaded at every cell.
+    const int row_cells = nx, ny = grid_.dims[1], num_blocks = blocks_.dims[0], block = block_;
+    const int* __restrict block_x = block_of_[0].data();
+    std::vector<std::uint8_t> in(num_blocks);
+    std::uint8_t* __restrict flag = in.data();
+    for (int j = 0; j < ny; ++j) {
+      std::uint8_t* __restrict out = &mask[grid_.Index(0, j, k)];
+      if (j % block != 0) {  // the same blocks as the row below
+        std::copy(out - row_cells, out, out);
         continue;
       }
       // The row's blocks first, then each cell copies its block's flag.
-      const float* row = &block_times_[blocks_.Index(0, block_of_[1][j], block_of_[2][k])];
-      for (int b = 0; b < blocks_.dims[0]; ++b) in[b] = static_cast<double>(row[b]) <= close_range_s;
-      for (int i = 0; i < nx; ++i) out[i] = in[block_of_[0][i]];
+      const float* __restrict row = &block_times_[blocks_.Index(0, block_of_[1][j], block_of_[2][k])];
+      for (int b = 0; b < num_blocks; ++b) flag[b] = static_cast<double>(row[b]) <= close_range_s;
+      for (int i = 0; i < row_cells; ++i) out[i] = flag[block_x[i]];
     }
   });
 }
