@@ -36,7 +36,10 @@ struct DistanceLineScratch {
 
 /// out[i·stride] = min_j (in[j·stride] + (i − j)²) over a line of n samples
 /// (+inf inputs are never roots; an all-+inf line stays +inf). `in` and
-/// `out` may be the same line.
+/// `out` may be the same line. Exact for inputs that are whole numbers with
+/// every sum below 2²⁴ (squared distances in cells, lines up to about 4 000
+/// cells: the fusion's case); for other inputs the envelope's crossing
+/// points round, and a result can exceed the minimum by a rounding.
 inline void DistanceTransform1d(const float* in, float* out, int n, std::ptrdiff_t stride,
                                 DistanceLineScratch& s) {
   constexpr float kInf = std::numeric_limits<float>::infinity();
@@ -107,8 +110,10 @@ inline constexpr int kDistanceLanes = 16;
 /// each i the window |i − j| < r grows until r² reaches the largest of the
 /// lanes' minima so far (no j farther away can lower any of them), across
 /// the lanes in loops the compiler vectorises. Its cost grows with the
-/// distances; DistanceTransformLanes picks it where they are short. `out`
-/// must not be `in`.
+/// distances; DistanceTransformLanes picks it where they are short. Inputs
+/// must be ≥ 0 or +inf (not NaN): the window stops once r² reaches every
+/// lane's minimum, which a negative input could still undercut. `out` must
+/// not be `in`.
 inline void DistanceWindowLanes(const float* __restrict in, float* __restrict out, int n) {
   constexpr int L = kDistanceLanes;
   constexpr float kInf = std::numeric_limits<float>::infinity();
@@ -150,7 +155,8 @@ inline void DistanceWindowLanes(const float* __restrict in, float* __restrict ou
 /// grows past √(max_l in[i·L + l]) (each lane's minimum starts below it),
 /// so that sum bounds its steps; beyond kWindowSteps a sample (far from
 /// every root, or a lane without one here) the envelope, whose cost does
-/// not grow with the distances, is cheaper. `out` must not be `in`.
+/// not grow with the distances, is cheaper. Inputs as for
+/// DistanceWindowLanes; `out` must not be `in`.
 inline void DistanceTransformLanes(const float* __restrict in, float* __restrict out, int n,
                                    DistanceLineScratch& scratch) {
   constexpr int L = kDistanceLanes;

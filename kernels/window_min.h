@@ -22,7 +22,8 @@ namespace vigil::kernels {
 /// +inf, and columns processed as whole rows: loops the compiler
 /// vectorises.
 inline void WindowMin(float* image, int width, int height, int M) {
-  if (M <= 0) return;
+  if (M <= 0 || width <= 0 || height <= 0) return;
+  M = std::min(M, std::max(width, height));  // a wider window adds nothing (and keeps 2M + 1 an int)
   constexpr float kInf = std::numeric_limits<float>::infinity();
   const int window = 2 * M + 1;
   int top = 1;

@@ -282,7 +282,7 @@ void SelfFilter::LabelEdges(const Sensor& sensor, const DepthFrame& frame, const
       int inside = 0;
       for (int k = 0; k < lanes; ++k) {
         const float dx = px - sx[k], dy = py - sy[k], dz = pz - sz[k];
-        inside |= (dx * dx + dy * dy) + dz * dz < sr[k];
+        inside |= dx * dx + (dy * dy + dz * dz) < sr[k];  // Eigen's squaredNorm order: the same labels
       }
       if (!inside) continue;
       out.labels[i] = PixelLabel::kRobot;

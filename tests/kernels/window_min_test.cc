@@ -12,8 +12,7 @@ namespace {
 // Against the definition, on random images with runs of +inf (the edge
 // test's "no robot here"), every window radius up to beyond the image and
 // sizes down to one pixel. Fails if the closing step's offset is off by one
-// (window − top − 1) or if the columns' pass is skipped; a row padding too
-// short (a read past the row's end) fails it under ASan.
+// (window − top − 1) or if the columns' pass is skipped.
 TEST(WindowMinTest, MatchesTheWindowMinimumEverywhere) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> value(0.0f, 10.0f);
@@ -21,7 +20,7 @@ TEST(WindowMinTest, MatchesTheWindowMinimumEverywhere) {
   constexpr float kInf = std::numeric_limits<float>::infinity();
   for (int trial = 0; trial < 300; ++trial) {
     const int width = 1 + static_cast<int>(rng() % 37), height = 1 + static_cast<int>(rng() % 23);
-    const int M = static_cast<int>(rng() % 12);
+    const int M = static_cast<int>(rng() % 12) + (trial % 50 == 0 ? 1000 : 0);  // and far wider than the image
     std::vector<float> image(static_cast<size_t>(width) * height);
     for (float& x : image) x = empty(rng) ? kInf : value(rng);
     std::vector<float> filtered = image;
