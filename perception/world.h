@@ -79,7 +79,11 @@ World LoadWorld(const std::filesystem::path& file);
 /// The world in Embree at one time. Hits map back to objects.
 class WorldScene {
  public:
+  /// Keeps a reference to `world`, which must outlive the scene.
   WorldScene(const raycast::Device& device, const World& world);
+  /// A temporary world would dangle (a test built one so, 2026-12-18:
+  /// AddressSanitizer's stack-use-after-scope): refused at compile time.
+  WorldScene(const raycast::Device& device, World&& world) = delete;
   /// Moves every animated object to time t and re-commits.
   void SetTime(double t_s);
   const raycast::Scene& scene() const { return scene_; }

@@ -106,8 +106,9 @@ TEST(MonitorTest, FramesAreFilteredAtTheirOwnJointState) {
   const raycast::Device device;
   raycast::RobotScene robot(device, model);
   const testing::TempDir dir;
-  perception::WorldScene scene(device, perception::LoadWorld(dir.Write("w.yaml",
-      "objects:\n  - {name: floor, plane: {normal: [0, 0, 1]}}\n")));
+  const perception::World world =
+      perception::LoadWorld(dir.Write("w.yaml", "objects:\n  - {name: floor, plane: {normal: [0, 0, 1]}}\n"));
+  perception::WorldScene scene(device, world);
   Eigen::VectorXd q_then = model.home;
   q_then[4] += 0.6;  // iiwa_joint_2: the arm leans forward into the cameras' view
   Eigen::VectorXd q_now = q_then;
@@ -205,7 +206,8 @@ TEST(MonitorTest, ObstacleSpheresAreTheFlaggedCellsLessTheInteriorOnes) {
       perception::LoadSensorRig(VIGIL_DATA_DIR "/sensors/omni_iiwa14_rig.yaml", model);
   const raycast::Device device;
   raycast::RobotScene robot(device, model);
-  perception::WorldScene scene(device, perception::LoadWorld(VIGIL_DATA_DIR "/worlds/cell.yaml"));
+  const perception::World world = perception::LoadWorld(VIGIL_DATA_DIR "/worlds/cell.yaml");
+  perception::WorldScene scene(device, world);
   const double t = 6.0;
   scene.SetTime(t);
   robot::Data data(model);
