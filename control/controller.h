@@ -58,7 +58,8 @@ struct ControlCommand {
   /// three: world-frame v1, v2 and the yaw rate v3). Within every limit.
   /// After ApplyShield: what the shield executes; before: the proposal.
   Eigen::VectorXd v;
-  /// The controller's proposal (through the guard), kept by ApplyShield.
+  /// The controller's proposal (through the guard): NmpcController sets it
+  /// with v, ApplyShield keeps it while v becomes what the shield executes.
   Eigen::VectorXd proposed;
   /// The platform's command in its own frame (eq. 24) of v; zero without a base.
   safety::PlatformVelocity platform;

@@ -195,6 +195,7 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
     // A fresh command that keeps its vectors' and strings' storage.
     ControlCommand fresh;
     fresh.v.swap(command.v);  // overwritten below on every path
+    fresh.proposed.swap(command.proposed);  // likewise (finish: the proposal)
     fresh.reason.swap(command.reason);
     fresh.reason.clear();
     fresh.guard.what.swap(command.guard.what);
@@ -212,6 +213,9 @@ void NmpcController::Step(const ControllerInput& input, ControlCommand& command)
   const Eigen::VectorXd& v_prev = v_prev_;
   const auto finish = [&]() {
     last_command_ = command.v;
+    // The proposal, into the kept storage: never a stale one from another
+    // step, and ApplyShield's copy of it then allocates nothing.
+    command.proposed = command.v;
     command.step_ms = 1e3 * Seconds(start);
   };
 

@@ -206,11 +206,13 @@ TEST(AllocationTest, AControllerStepAllocatesNothing) {
           ASSERT_EQ(command.v, first_pass[step]) << "the replay differs at step " << step;
           EXPECT_EQ(count, 0) << "step " << step << ": " << command.active_rows << " rows, " << command.iterations
                               << " QPs, " << command.solves << " solves";
-          // One: ApplyShield's copy of the proposal into command.proposed,
-          // which every controller step empties (AReusedCommandStartsFresh:
-          // no stale proposal). The shield's verification itself allocates
-          // nothing where the proposal verifies (every step here).
-          EXPECT_EQ(shield_count, 1) << "step " << step << ": " << command.shield.reason;
+          // None: ApplyShield copies the proposal into command.proposed,
+          // whose storage the controller step keeps (it sets it to its
+          // proposal: AReusedCommandStartsFresh), and the shield's
+          // verification allocates nothing where the proposal verifies
+          // (every step here). Fails if the controller step empties
+          // command.proposed (1 a step, as until 2026-12-18).
+          EXPECT_EQ(shield_count, 0) << "step " << step << ": " << command.shield.reason;
         }
         input.q += controller.Ts() * command.v;
         input.v = command.v;

@@ -312,8 +312,10 @@ TEST(NmpcControllerTest, PairsAStepAddedAreTheNextStepsFromItsFirstSolve) {
 
 // Step(input, command) keeps the command's storage, not its contents: a
 // command left from another step (a shield's proposal in it, a reason, a
-// status, counters) comes back as the one-argument Step's. Catches a
-// field carried over (the proposal's vector was, until a review).
+// status, counters) comes back as the one-argument Step's, its proposal
+// this step's. Catches a field carried over (the proposal's vector was,
+// until a review; and is again if the step keeps its storage without
+// setting it).
 TEST(NmpcControllerTest, AReusedCommandStartsFresh) {
   const robot::Model model = testing::DefaultRobotWithoutMeshes();
   NmpcController a(model, TestOptions()), b(model, TestOptions());
@@ -336,7 +338,8 @@ TEST(NmpcControllerTest, AReusedCommandStartsFresh) {
   reused.status = reused.iterations = reused.qp_iterations = reused.solves = reused.added_pairs = 99;
   b.Step(input, reused);
   EXPECT_EQ(reused.v, expected.v);
-  EXPECT_EQ(reused.proposed.size(), 0);
+  EXPECT_EQ(reused.proposed, expected.proposed);  // this step's proposal, not the 7s
+  EXPECT_EQ(reused.proposed, reused.v);
   EXPECT_EQ(reused.reason, expected.reason);
   EXPECT_EQ(reused.guard.what, expected.guard.what);
   EXPECT_EQ(reused.guard.clamped, expected.guard.clamped);
