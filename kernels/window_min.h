@@ -64,5 +64,4 @@ inline void WindowMin(float* image, int width, int height, int M) {
   }
 }
 
-
 }  // namespace vigil::kernels
